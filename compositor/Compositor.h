@@ -1,0 +1,38 @@
+// IceT-style compositing interface: each rank's per-pass fragment images in, the averaged image
+// out on rank 0, over a communicator. Strategies are swappable behind it.
+#pragma once
+#include <array>
+#include <memory>
+#include <optional>
+
+#include <mpi.h>
+
+#include "compositor/Image.h"
+
+namespace pbvr {
+
+struct CompositeStats {
+  double compositeSeconds = 0, averageSeconds = 0, gatherSeconds = 0;
+  uint64_t bytesSent = 0;
+};
+
+class Compositor {
+ public:
+  virtual ~Compositor() = default;
+  // Min-z merges `local` with the other ranks' batches of the same passes and accumulates them.
+  // Collective over the communicator.
+  virtual void AddPasses(const FragmentBatch& local) = 0;
+  // The averaged image on rank 0 (nullopt elsewhere). Collective.
+  virtual std::optional<AveragedImage> Finish() = 0;
+  virtual const CompositeStats& Stats() const = 0;
+};
+
+// The default: MPI_Reduce_scatter_block(MPI_MIN) into per-rank tiles, tile averaging, MPI_Gatherv.
+std::unique_ptr<Compositor> MakeReduceScatterCompositor(MPI_Comm comm, int width, int height,
+                                                        std::array<double, 3> background);
+
+// The naive strategy: MPI_Reduce(MPI_MIN) of whole fragment images to rank 0, which averages.
+std::unique_ptr<Compositor> MakeReduceToRootCompositor(MPI_Comm comm, int width, int height,
+                                                       std::array<double, 3> background);
+
+}  // namespace pbvr

@@ -1,0 +1,36 @@
+#include "compositor/PassAverager.h"
+
+namespace pbvr {
+namespace {
+constexpr uint64_t kEmpty = ~uint64_t(0);
+inline double Channel(uint64_t f, int c) { return double((f >> (20 - 10 * c)) & 1023u) / 1023.0; }
+}  // namespace
+
+PassAverager::PassAverager(size_t pixels, std::array<double, 3> background)
+    : background_(background), sum_(pixels * 3, 0.0), hits_(pixels, 0) {}
+
+void PassAverager::Add(const uint64_t* fragments, int passes) {
+  const size_t pixels = hits_.size();
+  for (int p = 0; p < passes; ++p) {
+    const uint64_t* f = fragments + size_t(p) * pixels;
+    for (size_t i = 0; i < pixels; ++i) {
+      if (f[i] == kEmpty) continue;
+      for (int c = 0; c < 3; ++c) sum_[3 * i + c] += Channel(f[i], c);
+      ++hits_[i];
+    }
+  }
+  passes_ += passes;
+}
+
+std::vector<float> PassAverager::Finish() const {
+  std::vector<float> rgba(4 * hits_.size());
+  const double n = passes_ > 0 ? passes_ : 1;
+  for (size_t i = 0; i < hits_.size(); ++i) {
+    const double miss = double(passes_) - hits_[i];
+    for (int c = 0; c < 3; ++c) rgba[4 * i + c] = float((sum_[3 * i + c] + miss * background_[c]) / n);
+    rgba[4 * i + 3] = float(hits_[i] / n);
+  }
+  return rgba;
+}
+
+}  // namespace pbvr

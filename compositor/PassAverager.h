@@ -1,0 +1,29 @@
+// Pixel superimposing (section 4.2, Algorithm 4): averages the passes' nearest-particle colours in
+// double precision, background where a pass has no particle. Covers a run of pixels (a tile or the
+// whole image).
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace pbvr {
+
+class PassAverager {
+ public:
+  PassAverager(size_t pixels, std::array<double, 3> background);
+
+  // Adds `passes` fragment images of `pixels` pixels each, pass-major.
+  void Add(const uint64_t* fragments, int passes);
+  // RGBA floats, 4 per pixel: RGB over the background, A = fraction of passes with a particle.
+  std::vector<float> Finish() const;
+  int passes() const { return passes_; }
+
+ private:
+  int passes_ = 0;
+  std::array<double, 3> background_;
+  std::vector<double> sum_;     // 3 per pixel
+  std::vector<uint32_t> hits_;  // passes with a particle, per pixel
+};
+
+}  // namespace pbvr

@@ -1,0 +1,112 @@
+// The default min-z strategy: MPI_Reduce_scatter_block(MPI_MIN) over packed fragments, so each rank
+// receives the merged passes of one image tile, averages them, and MPI_Gatherv brings the averaged
+// tiles to rank 0. Every rank sends (P-1)/P of its batch once; no rank receives whole images.
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+
+#include "compositor/Compositor.h"
+#include "compositor/PassAverager.h"
+
+namespace pbvr {
+namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+class ReduceScatterCompositor final : public Compositor {
+ public:
+  ReduceScatterCompositor(MPI_Comm comm, int width, int height, std::array<double, 3> background)
+      : comm_(comm), width_(width), height_(height), pixels_(size_t(width) * height) {
+    MPI_Comm_rank(comm_, &rank_);
+    MPI_Comm_size(comm_, &size_);
+    tile_ = (pixels_ + size_t(size_) - 1) / size_t(size_);
+    first_ = std::min(pixels_, tile_ * size_t(rank_));
+    mine_ = std::min(pixels_, first_ + tile_) - first_;
+    averager_ = std::make_unique<PassAverager>(mine_, background);
+  }
+
+  void AddPasses(const FragmentBatch& local) override {
+    const double t0 = Now();
+    const size_t passes = size_t(local.passes);
+    if (size_ == 1) {  // one rank owns the whole image: nothing to merge
+      averager_->Add(local.fragments.data(), local.passes);
+      stats_.averageSeconds += Now() - t0;
+      return;
+    }
+    // Pack [rank][pass][tile pixel]; the padding past the image stays empty.
+    send_.assign(size_t(size_) * passes * tile_, ~uint64_t(0));
+    for (int r = 0; r < size_; ++r) {
+      const size_t first = std::min(pixels_, tile_ * size_t(r)), n = std::min(pixels_, first + tile_) - first;
+      for (size_t p = 0; p < passes; ++p)
+        std::memcpy(&send_[(size_t(r) * passes + p) * tile_], &local.fragments[p * pixels_ + first],
+                    n * sizeof(uint64_t));
+    }
+    recv_.resize(passes * tile_);
+    ReduceScatter(passes * tile_);
+    const double t1 = Now();
+    stats_.compositeSeconds += t1 - t0;
+    stats_.bytesSent += (size_ - 1) * passes * tile_ * sizeof(uint64_t);
+    // Averager wants `mine_` pixels per pass: compact away the padding of the last tile.
+    if (mine_ != tile_)
+      for (size_t p = 1; p < passes; ++p)
+        std::memmove(&recv_[p * mine_], &recv_[p * tile_], mine_ * sizeof(uint64_t));
+    averager_->Add(recv_.data(), int(passes));
+    stats_.averageSeconds += Now() - t1;
+  }
+
+  std::optional<AveragedImage> Finish() override {
+    const double t0 = Now();
+    std::vector<float> tile = averager_->Finish();
+    std::vector<int> counts(size_), displs(size_);
+    for (int r = 0; r < size_; ++r) {
+      const size_t first = std::min(pixels_, tile_ * size_t(r));
+      counts[r] = int(4 * (std::min(pixels_, first + tile_) - first));
+      displs[r] = int(4 * first);
+    }
+    AveragedImage img;
+    if (rank_ == 0) {
+      img.width = width_;
+      img.height = height_;
+      img.rgba.resize(4 * pixels_);
+    }
+    MPI_Gatherv(tile.data(), int(tile.size()), MPI_FLOAT, img.rgba.data(), counts.data(), displs.data(),
+                MPI_FLOAT, 0, comm_);
+    if (rank_ != 0) stats_.bytesSent += tile.size() * sizeof(float);
+    stats_.gatherSeconds += Now() - t0;
+    if (rank_ != 0) return std::nullopt;
+    return img;
+  }
+
+  const CompositeStats& Stats() const override { return stats_; }
+
+ private:
+  // MPI counts are int: split very large batches into several collectives of whole blocks.
+  void ReduceScatter(size_t block) {
+    const size_t maxBlock = size_t(1) << 28;
+    for (size_t off = 0; off < block; off += maxBlock) {
+      const size_t n = std::min(maxBlock, block - off);
+      std::vector<uint64_t> part(n * size_t(size_));
+      for (int r = 0; r < size_; ++r)
+        std::memcpy(&part[size_t(r) * n], &send_[size_t(r) * block + off], n * sizeof(uint64_t));
+      MPI_Reduce_scatter_block(part.data(), &recv_[off], int(n), MPI_UINT64_T, MPI_MIN, comm_);
+    }
+  }
+
+  MPI_Comm comm_;
+  int rank_ = 0, size_ = 1, width_, height_;
+  size_t pixels_, tile_ = 0, first_ = 0, mine_ = 0;
+  std::unique_ptr<PassAverager> averager_;
+  std::vector<uint64_t> send_, recv_;
+  CompositeStats stats_;
+};
+
+}  // namespace
+
+std::unique_ptr<Compositor> MakeReduceScatterCompositor(MPI_Comm comm, int width, int height,
+                                                        std::array<double, 3> background) {
+  return std::make_unique<ReduceScatterCompositor>(comm, width, height, background);
+}
+
+}  // namespace pbvr

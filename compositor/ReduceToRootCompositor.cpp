@@ -1,0 +1,70 @@
+// The naive min-z strategy: packed (depth << 32 | colour) fragments reduced with MPI_MIN on rank 0.
+#include <algorithm>
+#include <chrono>
+#include <climits>
+
+#include "compositor/Compositor.h"
+#include "compositor/PassAverager.h"
+
+namespace pbvr {
+namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+class ReduceToRootCompositor final : public Compositor {
+ public:
+  ReduceToRootCompositor(MPI_Comm comm, int width, int height, std::array<double, 3> background)
+      : comm_(comm), width_(width), height_(height), averager_(size_t(width) * height, background) {
+    MPI_Comm_rank(comm_, &rank_);
+    MPI_Comm_size(comm_, &size_);
+  }
+
+  void AddPasses(const FragmentBatch& local) override {
+    double t0 = Now();
+    const uint64_t* merged = local.fragments.data();
+    if (size_ > 1) {
+      if (rank_ == 0) buffer_.resize(local.fragments.size());
+      const size_t n = local.fragments.size();
+      for (size_t off = 0; off < n; off += size_t(INT_MAX)) {
+        int chunk = int(std::min(n - off, size_t(INT_MAX)));
+        MPI_Reduce(local.fragments.data() + off, rank_ == 0 ? buffer_.data() + off : nullptr, chunk,
+                   MPI_UINT64_T, MPI_MIN, 0, comm_);
+      }
+      if (rank_ != 0) stats_.bytesSent += n * sizeof(uint64_t);
+      merged = buffer_.data();
+    }
+    double t1 = Now();
+    stats_.compositeSeconds += t1 - t0;
+    if (rank_ == 0) averager_.Add(merged, local.passes);
+    stats_.averageSeconds += Now() - t1;
+  }
+
+  std::optional<AveragedImage> Finish() override {
+    if (rank_ != 0) return std::nullopt;
+    AveragedImage img;
+    img.width = width_;
+    img.height = height_;
+    img.rgba = averager_.Finish();
+    return img;
+  }
+
+  const CompositeStats& Stats() const override { return stats_; }
+
+ private:
+  MPI_Comm comm_;
+  int rank_ = 0, size_ = 1, width_, height_;
+  PassAverager averager_;
+  std::vector<uint64_t> buffer_;
+  CompositeStats stats_;
+};
+
+}  // namespace
+
+std::unique_ptr<Compositor> MakeReduceToRootCompositor(MPI_Comm comm, int width, int height,
+                                                       std::array<double, 3> background) {
+  return std::make_unique<ReduceToRootCompositor>(comm, width, height, background);
+}
+
+}  // namespace pbvr

@@ -1,0 +1,151 @@
+#include "mpi/RenderJob.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "compositor/Compositor.h"
+#include "compositor/ImageWriter.h"
+#include "mpi/CollectiveErrors.h"
+#include "node/Camera.h"
+#include "node/CellSetup.h"
+#include "node/ClDevice.h"
+#include "node/ParticleRenderer.h"
+#include "node/TransferFunction.h"
+
+namespace pbvr {
+namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// Wall seconds per stage on this rank, in pipeline order.
+struct StageClock {
+  std::vector<std::pair<std::string, double>> stages;
+  double mark = Now();
+  void Lap(const std::string& name) {
+    double t = Now();
+    auto it = std::find_if(stages.begin(), stages.end(), [&](auto& s) { return s.first == name; });
+    if (it == stages.end()) stages.emplace_back(name, t - mark); else it->second += t - mark;
+    mark = t;
+  }
+};
+
+uint32_t PassesPerBatch(const Scene& s) {
+  const double perPass = double(s.width) * s.height * sizeof(uint64_t);
+  const double budget = s.render.batchMemoryMB * 1024.0 * 1024.0;
+  return uint32_t(std::clamp(budget / perPass, 1.0, double(s.render.passes)));
+}
+
+nlohmann::json MinMeanMax(double v, MPI_Comm comm) {
+  int size;
+  MPI_Comm_size(comm, &size);
+  double mn, mx, sum;
+  MPI_Allreduce(&v, &mn, 1, MPI_DOUBLE, MPI_MIN, comm);
+  MPI_Allreduce(&v, &mx, 1, MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(&v, &sum, 1, MPI_DOUBLE, MPI_SUM, comm);
+  return {{"min", mn}, {"mean", sum / size}, {"max", mx}};
+}
+
+uint64_t SumOverRanks(uint64_t v, MPI_Comm comm) {
+  uint64_t s;
+  MPI_Allreduce(&v, &s, 1, MPI_UINT64_T, MPI_SUM, comm);
+  return s;
+}
+
+void Progress(bool on, int done, int total) {
+  if (!on) return;
+  std::fprintf(stderr, "\rpbvr: passes %d/%d", done, total);
+  if (done == total) std::fputc('\n', stderr);
+  std::fflush(stderr);
+}
+
+}  // namespace
+
+void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const RenderOptions& opt,
+               MPI_Comm comm) {
+  int rank;
+  MPI_Comm_rank(comm, &rank);
+  StageClock clock;
+  MeshPartition mesh;
+  RunAgreed(comm, [&] { mesh = meshIn ? std::move(*meshIn) : ReadMesh(scene.meshPath, scene.field); });
+  clock.Lap("read");
+
+  std::optional<TransferFunction> tf;
+  CellSetup cells;
+  device::ViewParams view{};
+  std::optional<ClDevice> cl;
+  std::optional<ParticleRenderer> renderer;
+  RunAgreed(comm, [&] {
+    tf.emplace(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1]);
+    cells = PrepareCells(mesh, *tf, scene.render.count == CountMode::kRounding);
+    CameraSpec camera = scene.camera ? *scene.camera : FitCamera(mesh.bounds);
+    view = MakeViewParams(camera, scene.width, scene.height, mesh.origin);
+    cl.emplace(OpenClDevice());
+    renderer.emplace(*cl, mesh, *tf, cells);
+  });
+  auto compositor = opt.compositor == "reduce"
+                        ? MakeReduceToRootCompositor(comm, scene.width, scene.height, scene.background)
+                        : MakeReduceScatterCompositor(comm, scene.width, scene.height, scene.background);
+  clock.Lap("setup");
+
+  const int total = scene.render.passes;
+  const uint32_t batch = PassesPerBatch(scene);
+  const bool progress = opt.progress && rank == 0;
+  GenerateStats gen;
+  FragmentBatch local{scene.width, scene.height, 0, {}};
+  for (int done = 0; done < total;) {
+    const uint32_t n = std::min<uint32_t>(batch, uint32_t(total - done));
+    RunAgreed(comm, [&] {
+      renderer->RenderPasses(view, scene.render, opt.firstPass + uint32_t(done), n, local.fragments, gen);
+    });
+    local.passes = int(n);
+    clock.Lap("generate+project");
+    compositor->AddPasses(local);
+    clock.Lap("composite+average");
+    done += int(n);
+    Progress(progress, done, total);
+  }
+  std::optional<AveragedImage> image = compositor->Finish();
+  clock.Lap("gather");
+  RunAgreed(comm, [&] { if (rank == 0) WriteImage(*image, opt.output); });
+  clock.Lap("write");
+
+  nlohmann::json stages = nlohmann::json::object();
+  for (auto& [name, sec] : clock.stages) stages[name] = MinMeanMax(sec, comm);
+  const uint64_t particles = SumOverRanks(gen.particles, comm);
+  const uint64_t candidates = SumOverRanks(gen.candidates, comm);
+  const uint64_t culledTf = SumOverRanks(uint64_t(cells.culledByTransferFunction), comm);
+  const uint64_t degenerate = SumOverRanks(uint64_t(cells.degenerate), comm);
+  const uint64_t outside = SumOverRanks(gen.cellVisitsOutsideView, comm);
+  const uint64_t cellsTotal = SumOverRanks(uint64_t(mesh.CellCount()), comm);
+  const CompositeStats& cs = compositor->Stats();
+  const uint64_t bytes = SumOverRanks(cs.bytesSent, comm);
+  stages["composite"] = MinMeanMax(cs.compositeSeconds, comm);
+  stages["average"] = MinMeanMax(cs.averageSeconds, comm);
+  if (rank != 0) return;
+  double gp = stages["generate+project"]["max"].get<double>();
+  std::fprintf(stderr, "pbvr: %s %dx%d, %d passes, %llu cells (%llu culled by transfer function, %llu outside view), "
+               "%llu particles, generate+project %.3f s (%.1f M particles/s)\n",
+               opt.output.c_str(), scene.width, scene.height, total, (unsigned long long)cellsTotal,
+               (unsigned long long)culledTf, (unsigned long long)outside, (unsigned long long)particles, gp,
+               gp > 0 ? particles / gp * 1e-6 : 0.0);
+  if (opt.timingsPath.empty()) return;
+  int size;
+  MPI_Comm_size(comm, &size);
+  nlohmann::json t = {{"ranks", size}, {"passes", total}, {"width", scene.width}, {"height", scene.height},
+                      {"device", cl->description}, {"compositor", opt.compositor}, {"stages_seconds", stages}, {"cells", cellsTotal},
+                      {"cells_culled_transfer_function", culledTf}, {"cells_degenerate", degenerate},
+                      {"cell_visits_outside_view", outside}, {"candidates", candidates},
+                      {"particles", particles}, {"bytes_sent", bytes}};
+  std::ofstream(opt.timingsPath) << t.dump(2) << "\n";
+}
+
+}  // namespace pbvr

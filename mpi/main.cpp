@@ -1,0 +1,147 @@
+// pbvr: command line, MPI launch and error-to-exit-code mapping.
+#include <mpi.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <regex>
+
+#include <CLI/CLI.hpp>
+
+#include "mpi/CollectiveErrors.h"
+#include "mpi/RenderJob.h"
+#include "node/DemoScene.h"
+#include "node/Error.h"
+#include "node/MeshReader.h"
+#include "node/Scene.h"
+
+namespace {
+
+using namespace pbvr;
+
+std::string OneLine(std::string s) {
+  auto nl = s.find('\n');
+  if (nl != std::string::npos) s = s.substr(0, nl);
+  return s;
+}
+
+struct RenderArgs {
+  std::string scene, output, timings, size;
+  int passes = 0;
+  int64_t seed = -1;
+  int64_t firstPass = 0;
+  bool progress = false;
+};
+
+void ApplyOverrides(const RenderArgs& a, Scene& s) {
+  if (a.passes != 0) {
+    if (a.passes < 0) throw UsageError("--passes: must be > 0");
+    s.render.passes = a.passes;
+  }
+  if (a.seed >= 0) s.render.seed = uint32_t(a.seed);
+  if (!a.size.empty()) {
+    std::smatch m;
+    if (!std::regex_match(a.size, m, std::regex(R"((\d{1,7})x(\d{1,7}))")))
+      throw UsageError("--size: expected WxH, e.g. 512x512 (got '" + a.size + "')");
+    s.width = std::stoi(m[1]);
+    s.height = std::stoi(m[2]);
+    if (s.width <= 0 || s.height <= 0) throw UsageError("--size: width and height must be > 0");
+  }
+}
+
+RenderOptions Options(const RenderArgs& a, const std::string& defaultOutput) {
+  RenderOptions o;
+  o.output = a.output.empty() ? defaultOutput : a.output;
+  o.timingsPath = a.timings;
+  o.firstPass = uint32_t(a.firstPass);
+  o.progress = a.progress || isatty(STDERR_FILENO);
+  return o;
+}
+
+void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
+  if (withScene) cmd->add_option("scene", a.scene, "scene JSON file (docs/scene.md)")->required();
+  cmd->add_option("-o,--output", a.output, "output image: .png (8-bit), .exr (float RGBA), .tif (16-bit)");
+  cmd->add_option("--passes", a.passes, "number of passes (overrides render.passes)");
+  cmd->add_option("--seed", a.seed, "random seed (overrides render.seed)")->check(CLI::Range(int64_t(0), int64_t(0xFFFFFFFF)));
+  cmd->add_option("--size", a.size, "image size WxH (overrides image.width/height)");
+  cmd->add_option("--timings", a.timings, "write per-stage timings as JSON to this file");
+  cmd->add_option("--first-pass", a.firstPass, "index of the first pass (split a render across jobs)")
+      ->check(CLI::Range(int64_t(0), int64_t(0x7FFFFFFF)));
+  cmd->add_flag("--progress", a.progress, "print passes done/total on stderr");
+}
+
+int Run(int argc, char** argv) {
+  CLI::App app{"pbvr: sort-free particle-based volume rendering of unstructured meshes"};
+  app.require_subcommand(1);
+  RenderArgs render, demo;
+  std::string infoMesh;
+  auto* renderCmd = app.add_subcommand("render", "render a scene file");
+  AddRenderFlags(renderCmd, render, true);
+  auto* infoCmd = app.add_subcommand("info", "describe a mesh file: cells, points, arrays, bounds");
+  infoCmd->add_option("mesh", infoMesh, "mesh file")->required();
+  auto* demoCmd = app.add_subcommand("demo", "render the built-in procedural demo");
+  AddRenderFlags(demoCmd, demo, false);
+  std::string parseError;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    parseError = OneLine(e.what()) + " (see pbvr --help)";
+  }
+  RunAgreed(MPI_COMM_WORLD, [&] { if (!parseError.empty()) throw UsageError(parseError); });
+  if (infoCmd->parsed()) {
+    std::string text;
+    RunAgreed(MPI_COMM_WORLD, [&] { text = DescribeMesh(infoMesh); });
+    int rank;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    if (rank == 0) std::cout << text;
+    return kExitOk;
+  }
+  if (demoCmd->parsed()) {
+    Scene s = MakeDemoScene();
+    RunAgreed(MPI_COMM_WORLD, [&] { ApplyOverrides(demo, s); });
+    RunRender(s, MakeDemoMesh(), Options(demo, "demo.png"), MPI_COMM_WORLD);
+    return kExitOk;
+  }
+  Scene s;
+  RunAgreed(MPI_COMM_WORLD, [&] {
+    s = LoadScene(render.scene);
+    ApplyOverrides(render, s);
+  });
+  RunRender(s, std::nullopt, Options(render, std::filesystem::path(render.scene).stem().string() + ".png"),
+            MPI_COMM_WORLD);
+  return kExitOk;
+}
+
+// `agreed`: every rank has the error (rank 0 prints it); otherwise only this rank does, and it
+// aborts the others.
+int Fail(int code, const std::string& what, bool agreed) {
+  int size = 1, rank = 0;
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (!agreed || rank == 0) {
+    std::fprintf(stderr, "pbvr: error: %s\n", OneLine(what).c_str());
+    std::fflush(stderr);
+  }
+  if (!agreed && size > 1) MPI_Abort(MPI_COMM_WORLD, code);
+  MPI_Finalize();
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int code;
+  try {
+    code = Run(argc, argv);
+  } catch (const CollectiveFailure& e) {
+    return Fail(e.exitCode, e.what(), true);
+  } catch (const std::exception& e) {
+    const int c = ExitCodeOf(e);
+    return Fail(c, (c == kExitInternal ? "internal: " : "") + std::string(e.what()), false);
+  }
+  MPI_Finalize();
+  return code;
+}

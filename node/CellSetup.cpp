@@ -1,0 +1,53 @@
+#include "node/CellSetup.h"
+
+#include <algorithm>
+
+#include "node/CountIntegral.h"
+#include "node/DeviceMath.h"
+
+namespace pbvr {
+namespace {
+
+struct CellVertices {
+  float v[24];
+  float s[8];
+  int n;
+};
+
+CellVertices Gather(const MeshPartition& mesh, int64_t c) {
+  CellVertices cv{};
+  cv.n = NodesOf(mesh.kinds[c]);
+  const int64_t o = mesh.offsets[c];
+  for (int i = 0; i < cv.n; ++i) {
+    const int32_t p = mesh.connectivity[o + i];
+    for (int k = 0; k < 3; ++k) cv.v[3 * i + k] = mesh.points[3 * p + k];
+    cv.s[i] = mesh.cellScalars ? mesh.scalars[c] : mesh.scalars[p];
+  }
+  return cv;
+}
+
+}  // namespace
+
+CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bool withIntegral) {
+  CellSetup out;
+  const int64_t n = mesh.CellCount();
+  out.majorant.assign(n, 0.0f);
+  if (withIntegral) out.tauIntegral.assign(n, 0.0f);
+  for (int64_t c = 0; c < n; ++c) {
+    CellVertices cv = Gather(mesh, c);
+    const float lo = *std::min_element(cv.s, cv.s + cv.n), hi = *std::max_element(cv.s, cv.s + cv.n);
+    const double tauMax = tf.MaxTau(lo, hi);
+    if (!(tauMax > 0)) { ++out.culledByTransferFunction; continue; }
+    const int kind = mesh.kinds[c];
+    const double jBound = device::CellAbsDetJBound(kind, cv.v);
+    if (!(jBound > 0)) { ++out.degenerate; continue; }
+    out.majorant[c] = static_cast<float>(tauMax * jBound * device::ReferenceVolume(kind));
+    if (withIntegral)
+      out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(
+          tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
+    out.visible.push_back(static_cast<uint32_t>(c));
+  }
+  return out;
+}
+
+}  // namespace pbvr

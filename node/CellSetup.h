@@ -1,0 +1,23 @@
+// Per-cell quantities computed once per mesh and transfer function, valid for every pass and camera:
+// the thinning majorant and transfer-function culling (a cell whose scalar range maps to tau = 0
+// everywhere costs only this range check).
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "node/MeshPartition.h"
+#include "node/TransferFunction.h"
+
+namespace pbvr {
+
+struct CellSetup {
+  std::vector<float> majorant;     // tau_max(cell's scalar range) * |det J| bound * reference volume
+  std::vector<float> tauIntegral;  // integral of tau~ dV (filled only when asked: eq. 9 rounding)
+  std::vector<uint32_t> visible;   // cells that can emit particles, ascending
+  int64_t culledByTransferFunction = 0;
+  int64_t degenerate = 0;          // zero-volume cells
+};
+
+CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bool withIntegral);
+
+}  // namespace pbvr

@@ -1,0 +1,53 @@
+#include "node/ClDevice.h"
+
+#include <cstdlib>
+#include <stdexcept>
+#include <vector>
+
+namespace pbvr {
+
+extern const char* const kKernelSource;
+
+namespace {
+
+bool Wanted(const cl::Platform& p) {
+  const char* want = std::getenv("PBVR_OPENCL_PLATFORM");
+  return !want || p.getInfo<CL_PLATFORM_NAME>().find(want) != std::string::npos;
+}
+
+cl::Device PickDevice(std::string& description) {
+  std::vector<cl::Platform> platforms;
+  cl::Platform::get(&platforms);
+  for (cl_device_type type : {cl_device_type(CL_DEVICE_TYPE_GPU), cl_device_type(CL_DEVICE_TYPE_ALL)}) {
+    for (auto& p : platforms) {
+      if (!Wanted(p)) continue;
+      std::vector<cl::Device> devices;
+      try { p.getDevices(type, &devices); } catch (const cl::Error&) { continue; }
+      if (devices.empty()) continue;
+      description = p.getInfo<CL_PLATFORM_NAME>() + " / " + devices[0].getInfo<CL_DEVICE_NAME>();
+      return devices[0];
+    }
+  }
+  throw std::runtime_error("no OpenCL device found (is pocl-opencl-icd installed?)");
+}
+
+}  // namespace
+
+ClDevice OpenClDevice() {
+  ClDevice d;
+  d.device = PickDevice(d.description);
+  d.context = cl::Context(d.device);
+  d.queue = cl::CommandQueue(d.context, d.device);
+  d.program = cl::Program(d.context, std::string(kKernelSource));
+  const std::string options = std::string("-I ") + RANDOM123_INC + " -cl-std=CL1.2";
+  try {
+    d.program.build({d.device}, options.c_str());
+  } catch (const cl::BuildError& e) {
+    std::string log;
+    for (auto& l : e.getBuildLog()) log += l.second;
+    throw std::runtime_error("OpenCL kernel build failed on " + d.description + ":\n" + log);
+  }
+  return d;
+}
+
+}  // namespace pbvr

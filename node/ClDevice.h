@@ -1,0 +1,26 @@
+// The OpenCL device and the built particle program (PoCL on CPUs; any ICD on GPU clusters).
+#pragma once
+#include <string>
+
+#include <CL/opencl.hpp>
+
+namespace pbvr {
+
+struct ClDevice {
+  cl::Context context;
+  cl::Device device;
+  cl::CommandQueue queue;
+  cl::Program program;
+  std::string description;  // "platform / device"
+};
+
+// Picks the first device of the platform whose name contains $PBVR_OPENCL_PLATFORM (any platform
+// when unset; GPUs before CPUs) and builds the embedded kernels. PoCL's kernel cache stays on.
+// Throws std::runtime_error with the build log on failure.
+ClDevice OpenClDevice();
+
+constexpr size_t kWorkGroupSize = 64;  // fixed: PoCL compiles one specialisation per local size
+
+inline size_t RoundUpToGroup(size_t n) { return (n + kWorkGroupSize - 1) / kWorkGroupSize * kWorkGroupSize; }
+
+}  // namespace pbvr

@@ -1,0 +1,369 @@
+// The integral of tau~(s(x)) over a cell. Tetrahedra: exact, from the quadratic B-spline density
+// of a linear field. Hexahedra (wedges as hexes with a collapsed edge): 2x2x2 Gauss, exact when no
+// breakpoint of tau~ lies inside the cell's field range; otherwise exact along lines of one axis
+// (the field is linear and det J quadratic on each) with Gauss rules across, split at the curves
+// where strong breakpoints meet the faces so that every Gauss piece integrates a smooth function.
+#include "node/CountIntegral.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <vector>
+
+#include "node/DeviceMath.h"
+
+
+namespace pbvr {
+namespace {
+
+// A breakpoint counts as a seam (its curves on the faces split the cross-axis Gauss pieces) when
+// |step| + |slope change| * (cell field range) > kSeamStrength * (max tau~ over the cell range).
+// Weaker ones (the -ln(1 - alpha) refinement) are still integrated exactly along the lines.
+constexpr double kSeamStrength = 0.01;
+
+// tau~ in double over the float tables: the kernels' breakpoints and values, clamped outside.
+class TauCurve {
+ public:
+  explicit TauCurve(const TransferTables& t)
+      : xs_(t.tauS.data()), ys_(t.tauV.data()), n_(static_cast<int>(t.tauS.size())) {}
+  int Size() const { return n_; }
+  double X(int i) const { return xs_[i]; }
+  double Y(int i) const { return ys_[i]; }
+  // The linear piece j holding t: -1 below xs[0], n-1 from xs[n-1] on, else xs[j] <= t < xs[j+1].
+  int Piece(double t) const {
+    return static_cast<int>(std::upper_bound(xs_, xs_ + n_, t, [](double a, float x) { return a < x; }) - xs_) - 1;
+  }
+  // Piece j at t (its linear extension).
+  double Eval(int j, double t) const {
+    if (j < 0) return ys_[0];
+    if (j >= n_ - 1) return ys_[n_ - 1];
+    double x0 = xs_[j], x1 = xs_[j + 1];
+    return ys_[j] + (t - x0) / (x1 - x0) * (static_cast<double>(ys_[j + 1]) - ys_[j]);
+  }
+  double operator()(double t) const { return Eval(Piece(t), t); }
+  // Slope of piece j (0 outside the table).
+  double Slope(int j) const {
+    if (j < 0 || j >= n_ - 1) return 0.0;
+    return (static_cast<double>(ys_[j + 1]) - ys_[j]) / (static_cast<double>(xs_[j + 1]) - xs_[j]);
+  }
+
+ private:
+  const float* xs_;
+  const float* ys_;
+  int n_;
+};
+
+// Clamps non-finite or huge field values so that every product below stays finite (NaN -> 0).
+double Sane(double s) { return std::isnan(s) ? 0.0 : std::clamp(s, -1e100, 1e100); }
+
+// ---- tetrahedra ----------------------------------------------------------------------------
+
+// One quadratic piece of the density on [a, b], given by its values at a, (a+b)/2 and b.
+struct DensityPiece {
+  double a, b, pa, pm, pb;
+  double At(double t) const {  // quadratic Lagrange interpolation
+    double u = (t - a) / (b - a);
+    return pa * 2.0 * (u - 0.5) * (u - 1.0) - pm * 4.0 * u * (u - 1.0) + pb * 2.0 * u * (u - 0.5);
+  }
+};
+
+// integral of tau~ p over the piece: split at the breakpoints inside, Simpson on each sub-interval
+// (tau~ linear times p quadratic is cubic: exact).
+double IntegratePiece(const TauCurve& tau, const DensityPiece& d) {
+  double sum = 0.0, c = d.a;
+  for (int j = tau.Piece(d.a);; ++j) {
+    double next = j + 1 < tau.Size() ? tau.X(j + 1) : INFINITY;
+    double e = std::min(next, d.b);
+    if (e > c) {
+      double m = 0.5 * (c + e);
+      double pc = c == d.a ? d.pa : d.At(c), pe = e == d.b ? d.pb : d.At(e);
+      sum += (e - c) / 6.0 * (tau.Eval(j, c) * pc + 4.0 * tau.Eval(j, m) * d.At(m) + tau.Eval(j, e) * pe);
+    }
+    if (next >= d.b) break;
+    c = std::max(c, next);
+  }
+  return sum;
+}
+
+// ---- hexahedra -----------------------------------------------------------------------------
+
+constexpr double kG2 = 0.21132486540518711775;  // 2-point Gauss-Legendre on [0, 1]: 1/2 -+ 1/(2 sqrt 3)
+constexpr double kG3[3] = {0.11270166537925831148, 0.5, 0.88729833462074168852};  // 3-point
+constexpr double kW3[3] = {5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0};
+
+// VTK hex node i sits at reference corner (kCorner[i][0], kCorner[i][1], kCorner[i][2]).
+constexpr int kCorner[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+
+// A hexahedron, or a wedge as the hex (0,1,2,2,3,4,5,5): its trilinear map is the wedge map after the
+// Duffy map (r, s) -> (r (1 - s), s), whose Jacobian 1 - s makes the two integrals equal.
+struct Hex {
+  float v[24];           // nodes relative to node 0 (det J is translation invariant)
+  double f[2][2][2];     // field at the corners [r][s][t]
+  double lo, hi;         // field range
+};
+
+Hex MakeHex(uint8_t kind, const float* v, const float* sv, double cellValue) {
+  static constexpr int kWedgeAsHex[8] = {0, 1, 2, 2, 3, 4, 5, 5};
+  Hex h;
+  bool wedge = kind == PBVR_KIND_WEDGE;
+  h.lo = INFINITY;
+  h.hi = -INFINITY;
+  for (int i = 0; i < 8; ++i) {
+    int src = wedge ? kWedgeAsHex[i] : i;
+    for (int k = 0; k < 3; ++k) h.v[3 * i + k] = v[3 * src + k] - v[k];
+    double s = Sane(sv ? sv[src] : cellValue);
+    h.f[kCorner[i][0]][kCorner[i][1]][kCorner[i][2]] = s;
+    h.lo = std::min(h.lo, s);
+    h.hi = std::max(h.hi, s);
+  }
+  return h;
+}
+
+double Trilinear(const double f[2][2][2], double r, double s, double t) {
+  double a = (1 - s) * ((1 - t) * f[0][0][0] + t * f[0][0][1]) + s * ((1 - t) * f[0][1][0] + t * f[0][1][1]);
+  double b = (1 - s) * ((1 - t) * f[1][0][0] + t * f[1][0][1]) + s * ((1 - t) * f[1][1][0] + t * f[1][1][1]);
+  return (1 - r) * a + r * b;
+}
+
+// Signed det J at reference (r, s, t), from the kernels' shape functions.
+double DetJ(const Hex& h, float r, float s, float t) {
+  float N[8], dN[24], j0[3] = {0, 0, 0}, j1[3] = {0, 0, 0}, j2[3] = {0, 0, 0};
+  device::HexShape(r, s, t, N, dN);
+  for (int n = 0; n < 8; ++n)
+    for (int a = 0; a < 3; ++a) {
+      j0[a] += dN[3 * n] * h.v[3 * n + a];
+      j1[a] += dN[3 * n + 1] * h.v[3 * n + a];
+      j2[a] += dN[3 * n + 2] * h.v[3 * n + a];
+    }
+  return device::Det3(j0, j1, j2);
+}
+
+// 2x2x2 Gauss: tau~ is one linear piece over the field range and det J is triquadratic, so the
+// integrand has degree <= 3 per axis (exact unless det J changes sign in a tangled cell).
+double GaussHex(const TauCurve& tau, const Hex& h) {
+  int piece = tau.Piece(0.5 * (h.lo + h.hi));
+  double sum = 0.0;
+  for (int q = 0; q < 8; ++q) {
+    double r = q & 1 ? 1 - kG2 : kG2, s = q & 2 ? 1 - kG2 : kG2, t = q & 4 ? 1 - kG2 : kG2;
+    sum += tau.Eval(piece, Trilinear(h.f, r, s, t)) * std::fabs(DetJ(h, r, s, t));
+  }
+  return sum / 8.0;
+}
+
+// Quadratic Lagrange weights at nodes 0, 1/2, 1.
+std::array<double, 3> Lagrange3(double x) {
+  return {2.0 * (x - 0.5) * (x - 1.0), -4.0 * x * (x - 1.0), 2.0 * x * (x - 0.5)};
+}
+
+// Roots of d0 + d1 u + d2 u^2 strictly inside (0, 1), appended to cuts.
+void QuadraticRoots(double d0, double d1, double d2, std::vector<double>& cuts) {
+  double scale = std::fabs(d0) + std::fabs(d1) + std::fabs(d2);
+  if (!(scale > 0.0)) return;
+  auto add = [&](double u) { if (u > 0.0 && u < 1.0) cuts.push_back(u); };
+  if (std::fabs(d2) <= 1e-12 * scale) {
+    if (d1 != 0.0) add(-d0 / d1);
+    return;
+  }
+  double disc = d1 * d1 - 4.0 * d2 * d0;
+  if (disc < 0.0) return;
+  double qq = -0.5 * (d1 + std::copysign(std::sqrt(disc), d1));
+  add(qq / d2);
+  if (qq != 0.0) add(d0 / qq);
+}
+
+// Lines along one reference axis u (the one with most field variation); p, q are the other two.
+class LineRule {
+ public:
+  LineRule(const TauCurve& tau, const Hex& h) : tau_(tau) {
+    int axis = MainAxis(h);
+    for (int iu = 0; iu < 3; ++iu)
+      for (int ip = 0; ip < 3; ++ip)
+        for (int iq = 0; iq < 3; ++iq) {
+          int i[3];
+          Place(axis, iu, ip, iq, i);
+          c_[iu][ip][iq] = DetJ(h, 0.5f * i[0], 0.5f * i[1], 0.5f * i[2]);
+        }
+    for (int iu = 0; iu < 2; ++iu)
+      for (int ip = 0; ip < 2; ++ip)
+        for (int iq = 0; iq < 2; ++iq) {
+          int i[3];
+          Place(axis, iu, ip, iq, i);
+          f_[iu][ip][iq] = h.f[i[0]][i[1]][i[2]];
+        }
+  }
+
+  // The integral over the cube; `seams` are the strong breakpoints (ascending).
+  double Integrate(const std::vector<double>& seams) const {
+    std::vector<double> qc{0.0, 1.0};
+    for (double P : seams)
+      for (int iu = 0; iu < 2; ++iu)
+        for (int ip = 0; ip < 2; ++ip) Crossing(f_[iu][ip][0], f_[iu][ip][1], P, qc);
+    std::sort(qc.begin(), qc.end());
+    double sum = 0.0;
+    std::vector<double> pc;
+    for (size_t a = 0; a + 1 < qc.size(); ++a) {
+      double q0 = qc[a], dq = qc[a + 1] - q0;
+      if (!(dq > 0.0)) continue;
+      for (int g = 0; g < 3; ++g) {
+        double q = q0 + kG3[g] * dq;
+        pc.assign({0.0, 1.0});
+        for (double P : seams)
+          for (int iu = 0; iu < 2; ++iu)
+            Crossing(Lerp(f_[iu][0][0], f_[iu][0][1], q), Lerp(f_[iu][1][0], f_[iu][1][1], q), P, pc);
+        std::sort(pc.begin(), pc.end());
+        double inner = 0.0;
+        for (size_t b = 0; b + 1 < pc.size(); ++b) {
+          double dp = pc[b + 1] - pc[b];
+          for (int k = 0; dp > 0.0 && k < 3; ++k) inner += kW3[k] * dp * Line(pc[b] + kG3[k] * dp, q);
+        }
+        sum += kW3[g] * dq * inner;
+      }
+    }
+    return sum;
+  }
+
+ private:
+  static double Lerp(double a, double b, double t) { return a + (b - a) * t; }
+
+  // The axis whose four edges change the field most.
+  static int MainAxis(const Hex& h) {
+    double var[3] = {0, 0, 0};
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) {
+        var[0] += std::fabs(h.f[1][a][b] - h.f[0][a][b]);
+        var[1] += std::fabs(h.f[a][1][b] - h.f[a][0][b]);
+        var[2] += std::fabs(h.f[a][b][1] - h.f[a][b][0]);
+      }
+    return var[0] >= var[1] && var[0] >= var[2] ? 0 : var[1] >= var[2] ? 1 : 2;
+  }
+
+  // (u, p, q) indices -> (r, s, t) indices for the chosen axis.
+  static void Place(int axis, int iu, int ip, int iq, int i[3]) {
+    if (axis == 0) { i[0] = iu; i[1] = ip; i[2] = iq; }
+    else if (axis == 1) { i[0] = ip; i[1] = iu; i[2] = iq; }
+    else { i[0] = ip; i[1] = iq; i[2] = iu; }
+  }
+
+  // Where a - (a - b) x crosses P for x in (0, 1).
+  static void Crossing(double a, double b, double P, std::vector<double>& cuts) {
+    if ((a - P) * (b - P) < 0.0) cuts.push_back((P - a) / (b - a));
+  }
+
+  // integral over u in [0, 1] of tau~(A + B u) |D(u)| at (p, q): split at the breakpoints and the
+  // roots of det J; 2-point Gauss is exact on each piece (linear times quadratic).
+  double Line(double p, double q) const {
+    auto lp = Lagrange3(p), lq = Lagrange3(q);
+    double D[3];
+    for (int iu = 0; iu < 3; ++iu) {
+      D[iu] = 0.0;
+      for (int ip = 0; ip < 3; ++ip)
+        for (int iq = 0; iq < 3; ++iq) D[iu] += c_[iu][ip][iq] * lp[ip] * lq[iq];
+    }
+    double d0 = D[0], d1 = -3.0 * D[0] + 4.0 * D[1] - D[2], d2 = 2.0 * D[0] - 4.0 * D[1] + 2.0 * D[2];
+    double A = (1 - p) * Lerp(f_[0][0][0], f_[0][0][1], q) + p * Lerp(f_[0][1][0], f_[0][1][1], q);
+    double A1 = (1 - p) * Lerp(f_[1][0][0], f_[1][0][1], q) + p * Lerp(f_[1][1][0], f_[1][1][1], q);
+    double B = A1 - A;
+
+    static thread_local std::vector<double> cuts;
+    cuts.assign({0.0});
+    QuadraticRoots(d0, d1, d2, cuts);
+    bool roots = cuts.size() > 1;
+    if (B != 0.0) {
+      double lo = std::min(A, A1), hi = std::max(A, A1);
+      size_t first = cuts.size();
+      for (int k = tau_.Piece(lo) + 1; k < tau_.Size() && tau_.X(k) < hi; ++k)
+        cuts.push_back((tau_.X(k) - A) / B);
+      if (B < 0.0) std::reverse(cuts.begin() + first, cuts.end());
+    }
+    if (roots) std::sort(cuts.begin(), cuts.end());
+    cuts.push_back(1.0);
+
+    double sum = 0.0;
+    for (size_t i = 0; i + 1 < cuts.size(); ++i) {
+      double c = cuts[i], w = cuts[i + 1] - c;
+      if (!(w > 0.0)) continue;
+      int piece = tau_.Piece(A + B * (c + 0.5 * w));
+      for (double g : {kG2, 1.0 - kG2}) {
+        double u = c + g * w;
+        sum += 0.5 * w * tau_.Eval(piece, A + B * u) * std::fabs(d0 + u * (d1 + u * d2));
+      }
+    }
+    return sum;
+  }
+
+  const TauCurve& tau_;
+  double c_[3][3][3];  // signed det J at (u, p, q) in {0, 1/2, 1}^3; det J is triquadratic
+  double f_[2][2][2];  // corner field [u][p][q]
+};
+
+// Breakpoint positions strictly inside (lo, hi) strong enough to be seams.
+std::vector<double> Seams(const TauCurve& tau, double lo, double hi, double maxTau) {
+  std::vector<double> seams;
+  for (int i = tau.Piece(lo) + 1; i < tau.Size() && tau.X(i) < hi;) {
+    int last = i;
+    while (last + 1 < tau.Size() && tau.X(last + 1) == tau.X(i)) ++last;
+    double strength = std::fabs(tau.Y(last) - tau.Y(i)) + std::fabs(tau.Slope(last) - tau.Slope(i - 1)) * (hi - lo);
+    if (strength > kSeamStrength * maxTau) seams.push_back(tau.X(i));
+    i = last + 1;
+  }
+  return seams;
+}
+
+double IntegrateHex(const TransferFunction& tf, const Hex& h) {
+  TauCurve tau(tf.Tables());
+  int first = tau.Piece(h.lo) + 1;  // first breakpoint > lo
+  bool breakpointInside = first < tau.Size() && tau.X(first) < h.hi;
+  if (!breakpointInside) return GaussHex(tau, h);
+  double maxTau = tf.MaxTau(h.lo, h.hi);
+  if (!(maxTau > 0.0)) return 0.0;
+  return LineRule(tau, h).Integrate(Seams(tau, h.lo, h.hi, maxTau));
+}
+
+}  // namespace
+
+double MeanTauOverTetrahedron(const TransferFunction& tf, double s0, double s1, double s2, double s3) {
+  TauCurve tau(tf.Tables());
+  double s[4] = {Sane(s0), Sane(s1), Sane(s2), Sane(s3)};
+  std::sort(s, s + 4);
+  double W = s[3] - s[0];
+  if (!(W > 0.0)) return std::max(0.0, tau(s[0]));
+  // Density of the field value over the tet (quadratic B-spline, knots s0..s3), piece by piece;
+  // the middle piece's mid value comes from the Cox-de Boor form (no cancellation).
+  double h1 = s[1] - s[0], h2 = s[2] - s[1], h3 = s[3] - s[2];
+  double sum = 0.0, mass = 0.0;
+  auto add = [&](const DensityPiece& d) {
+    sum += IntegratePiece(tau, d);
+    mass += (d.b - d.a) / 6.0 * (d.pa + 4.0 * d.pm + d.pb);
+  };
+  double p1 = h1 > 0.0 ? 3.0 * h1 / ((s[2] - s[0]) * W) : 0.0;  // p(s1)
+  double p2 = h3 > 0.0 ? 3.0 * h3 / ((s[3] - s[1]) * W) : 0.0;  // p(s2)
+  if (h1 > 0.0) add({s[0], s[1], 0.0, 0.25 * p1, p1});
+  if (h2 > 0.0) {
+    double tm = 0.5 * (s[1] + s[2]);
+    double pm = 1.5 / W * ((tm - s[0]) / (s[2] - s[0]) + (s[3] - tm) / (s[3] - s[1]));
+    add({s[1], s[2], p1, pm, p2});
+  }
+  if (h3 > 0.0) add({s[2], s[3], p2, 0.25 * p2, 0.0});
+  double mean = mass > 0.0 ? sum / mass : tau(s[0]);
+  return std::isfinite(mean) ? std::max(0.0, mean) : 0.0;
+}
+
+double IntegrateTauOverCell(const TransferFunction& tf, uint8_t kind, const float* v, const float* sv,
+                            double cellValue) {
+  double result;
+  if (kind == PBVR_KIND_TETRA) {
+    double volume = device::TetraAbsDetJ(v) / 6.0;
+    double mean = sv ? MeanTauOverTetrahedron(tf, sv[0], sv[1], sv[2], sv[3])
+                     : std::max(0.0, TauCurve(tf.Tables())(Sane(cellValue)));
+    result = volume * mean;
+  } else if (kind == PBVR_KIND_HEXAHEDRON || kind == PBVR_KIND_WEDGE) {
+    result = IntegrateHex(tf, MakeHex(kind, v, sv, cellValue));
+  } else {
+    throw std::invalid_argument("IntegrateTauOverCell: unknown cell kind " + std::to_string(kind));
+  }
+  return std::isfinite(result) ? std::max(0.0, result) : 0.0;
+}
+
+}  // namespace pbvr

@@ -1,0 +1,23 @@
+// Typed errors; each maps to one exit code of the pbvr command line.
+#pragma once
+#include <stdexcept>
+#include <string>
+
+namespace pbvr {
+
+// Usage or scene error (bad flag, bad scene JSON, unknown key): exit code 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Input-data error (missing/unreadable mesh, missing array, NaN, bad connectivity): exit code 3.
+struct DataError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+constexpr int kExitOk = 0;
+constexpr int kExitInternal = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitData = 3;
+
+}  // namespace pbvr

@@ -1,0 +1,34 @@
+// One rank's piece of the mesh as plain structs of arrays, ready for the kernels.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace pbvr {
+
+// Kernel cell kinds. A pyramid is stored as a hexahedron whose top four nodes are the apex
+// (VTK's pyramid shape functions are exactly those of such a collapsed hex).
+enum CellKind : uint8_t { kTetra = 0, kHexahedron = 1, kWedge = 2 };
+
+constexpr int NodesOf(uint8_t kind) { return kind == kTetra ? 4 : kind == kWedge ? 6 : 8; }
+
+struct MeshPartition {
+  std::array<double, 3> origin{0, 0, 0};   // points are stored relative to this (partition centre)
+  std::vector<float> points;               // 3 floats per point, relative to origin
+  std::vector<int64_t> offsets{0};         // nCells + 1, into connectivity
+  std::vector<int32_t> connectivity;       // VTK node order per kind
+  std::vector<uint8_t> kinds;              // CellKind per cell
+  std::vector<uint64_t> globalCellIds;     // per cell, independent of rank layout (RNG key)
+  std::vector<float> scalars;              // the requested field: per point, or per cell
+  bool cellScalars = false;                // true: scalars are cell data (constant per cell)
+  std::array<double, 6> bounds{0, 0, 0, 0, 0, 0};  // world xmin,xmax,ymin,ymax,zmin,zmax
+  std::array<double, 2> scalarRange{0, 0};         // of the requested field over used values
+  std::map<std::string, int64_t> skippedCellTypes; // VTK cell type name -> count skipped
+
+  int64_t CellCount() const { return static_cast<int64_t>(kinds.size()); }
+  int64_t PointCount() const { return static_cast<int64_t>(points.size() / 3); }
+};
+
+}  // namespace pbvr

@@ -1,0 +1,85 @@
+#include "node/ParticleRenderer.h"
+
+namespace pbvr {
+namespace {
+
+template <typename T>
+cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v) {
+  static const T kDummy{};
+  const void* data = v.empty() ? &kDummy : v.data();   // zero-size buffers are invalid in OpenCL
+  size_t bytes = v.empty() ? sizeof(T) : v.size() * sizeof(T);
+  return cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, const_cast<void*>(data));
+}
+
+}  // namespace
+
+ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
+                                   const CellSetup& cells)
+    : cl_(cl), kernel_(cl.program, "GenerateProject") {
+  auto& ctx = cl_.context;
+  points_ = ReadOnly(ctx, mesh.points);
+  scalars_ = ReadOnly(ctx, mesh.scalars);
+  offsets_ = ReadOnly(ctx, mesh.offsets);
+  conn_ = ReadOnly(ctx, mesh.connectivity);
+  kinds_ = ReadOnly(ctx, mesh.kinds);
+  globalIds_ = ReadOnly(ctx, mesh.globalCellIds);
+  cellList_ = ReadOnly(ctx, cells.visible);
+  majorant_ = ReadOnly(ctx, cells.majorant);
+  integral_ = ReadOnly(ctx, cells.tauIntegral.empty() ? cells.majorant : cells.tauIntegral);
+  const TransferTables& t = tf.Tables();
+  tauS_ = ReadOnly(ctx, t.tauS);
+  tauV_ = ReadOnly(ctx, t.tauV);
+  colS_ = ReadOnly(ctx, t.colS);
+  colRGB_ = ReadOnly(ctx, t.colRGB);
+  nTau_ = static_cast<int>(t.tauS.size());
+  nCol_ = static_cast<int>(t.colS.size());
+  cellScalars_ = mesh.cellScalars ? 1 : 0;
+  visibleCount_ = static_cast<uint32_t>(cells.visible.size());
+  view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
+  stats_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, 3 * sizeof(uint64_t));
+}
+
+void ParticleRenderer::RenderPasses(const device::ViewParams& view, const RenderSpec& spec,
+                                    uint32_t firstPass, uint32_t count, std::vector<uint64_t>& fragments,
+                                    GenerateStats& stats) {
+  const size_t pixels = static_cast<size_t>(view.width) * view.height;
+  const size_t bytes = pixels * count * sizeof(uint64_t);
+  fragments.resize(pixels * count);
+  if (bytes > zbufBytes_) {
+    zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE, bytes);
+    zbufBytes_ = bytes;
+  }
+  auto& q = cl_.queue;
+  q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
+  q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
+  q.enqueueFillBuffer(stats_, static_cast<cl_ulong>(0), 0, 3 * sizeof(uint64_t));
+  if (visibleCount_ > 0) {
+    int a = 0;
+    for (cl::Buffer* b : {&points_, &scalars_}) kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, cellScalars_);
+    for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &cellList_}) kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, visibleCount_);
+    for (cl::Buffer* b : {&majorant_, &integral_, &tauS_, &tauV_}) kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, nTau_);
+    for (cl::Buffer* b : {&colS_, &colRGB_}) kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, nCol_);
+    kernel_.setArg(a++, view_);
+    kernel_.setArg(a++, spec.seed);
+    kernel_.setArg(a++, firstPass);
+    kernel_.setArg(a++, count);
+    kernel_.setArg(a++, static_cast<int>(spec.count));
+    kernel_.setArg(a++, spec.hardCore ? 1 : 0);
+    kernel_.setArg(a++, zbuf_);
+    kernel_.setArg(a++, stats_);
+    q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(RoundUpToGroup(visibleCount_)),
+                           cl::NDRange(kWorkGroupSize));
+  }
+  uint64_t s[3];
+  q.enqueueReadBuffer(stats_, CL_FALSE, 0, sizeof s, s);
+  q.enqueueReadBuffer(zbuf_, CL_TRUE, 0, bytes, fragments.data());
+  stats.candidates += s[0];
+  stats.particles += s[1];
+  stats.cellVisitsOutsideView += s[2];
+}
+
+}  // namespace pbvr

@@ -1,0 +1,42 @@
+// Host side of particle generation + projection: owns the device buffers of one partition and
+// schedules GenerateProject over batches of passes. Output: one packed z-buffer per pass.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "node/CellSetup.h"
+#include "node/ClDevice.h"
+#include "node/DeviceMath.h"
+#include "node/MeshPartition.h"
+#include "node/Scene.h"
+#include "node/TransferFunction.h"
+
+namespace pbvr {
+
+struct GenerateStats {
+  uint64_t candidates = 0;   // particles drawn before thinning / rejection attempts
+  uint64_t particles = 0;    // particles written to a z-buffer
+  uint64_t cellVisitsOutsideView = 0;
+};
+
+class ParticleRenderer {
+ public:
+  ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
+                   const CellSetup& cells);
+
+  // Renders passes [firstPass, firstPass + count) into `fragments` (count * W * H, pass-major,
+  // row 0 = top; PBVR_EMPTY_FRAGMENT where no particle).
+  void RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
+                    uint32_t count, std::vector<uint64_t>& fragments, GenerateStats& stats);
+
+ private:
+  ClDevice& cl_;
+  cl::Kernel kernel_;
+  cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, cellList_, majorant_, integral_;
+  cl::Buffer tauS_, tauV_, colS_, colRGB_, view_, stats_, zbuf_;
+  size_t zbufBytes_ = 0;
+  uint32_t visibleCount_ = 0;
+  int nTau_ = 0, nCol_ = 0, cellScalars_ = 0;
+};
+
+}  // namespace pbvr

@@ -1,0 +1,162 @@
+#include "node/Scene.h"
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "node/Error.h"
+
+namespace pbvr {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void Fail(const std::string& origin, const std::string& key, const std::string& what) {
+  throw UsageError(origin + ": " + key + ": " + what);
+}
+
+void CheckKeys(const json& j, const std::set<std::string>& allowed, const std::string& origin,
+               const std::string& where) {
+  if (!j.is_object()) Fail(origin, where, "must be an object");
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!allowed.count(it.key()))
+      Fail(origin, where.empty() ? it.key() : where + "." + it.key(), "unknown key");
+}
+
+double Number(const json& j, const std::string& origin, const std::string& key) {
+  if (!j.is_number()) Fail(origin, key, "must be a number");
+  double v = j.get<double>();
+  if (!std::isfinite(v)) Fail(origin, key, "must be finite");
+  return v;
+}
+
+std::array<double, 3> Vec3(const json& j, const std::string& origin, const std::string& key) {
+  if (!j.is_array() || j.size() != 3) Fail(origin, key, "must be an array of 3 numbers");
+  return {Number(j[0], origin, key + "[0]"), Number(j[1], origin, key + "[1]"),
+          Number(j[2], origin, key + "[2]")};
+}
+
+int PositiveInt(const json& j, const std::string& origin, const std::string& key) {
+  if (!j.is_number_integer()) Fail(origin, key, "must be an integer");
+  auto v = j.get<int64_t>();
+  if (v <= 0 || v > 1 << 20) Fail(origin, key, "must be a positive integer (got " + std::to_string(v) + ")");
+  return static_cast<int>(v);
+}
+
+void ParseImage(const json& j, const std::string& origin, Scene& s) {
+  CheckKeys(j, {"width", "height", "background"}, origin, "image");
+  if (j.contains("width")) s.width = PositiveInt(j["width"], origin, "image.width");
+  if (j.contains("height")) s.height = PositiveInt(j["height"], origin, "image.height");
+  if (int64_t(s.width) * s.height > (int64_t(1) << 28)) Fail(origin, "image", "too many pixels");
+  if (j.contains("background")) {
+    s.background = Vec3(j["background"], origin, "image.background");
+    for (double c : s.background)
+      if (c < 0 || c > 1) Fail(origin, "image.background", "components must lie in [0, 1]");
+  }
+}
+
+CameraSpec ParseCamera(const json& j, const std::string& origin) {
+  CheckKeys(j, {"position", "focal_point", "view_up", "view_angle", "parallel_projection", "parallel_scale"},
+            origin, "camera");
+  CameraSpec c;
+  if (!j.contains("position") || !j.contains("focal_point"))
+    Fail(origin, "camera", "needs position and focal_point (or omit camera to fit the mesh)");
+  c.position = Vec3(j["position"], origin, "camera.position");
+  c.focalPoint = Vec3(j["focal_point"], origin, "camera.focal_point");
+  if (j.contains("view_up")) c.viewUp = Vec3(j["view_up"], origin, "camera.view_up");
+  if (j.contains("view_angle")) c.viewAngle = Number(j["view_angle"], origin, "camera.view_angle");
+  if (!(c.viewAngle > 0 && c.viewAngle < 180)) Fail(origin, "camera.view_angle", "must lie in (0, 180) degrees");
+  if (j.contains("parallel_projection")) {
+    if (!j["parallel_projection"].is_boolean()) Fail(origin, "camera.parallel_projection", "must be true or false");
+    c.parallel = j["parallel_projection"].get<bool>();
+  }
+  if (j.contains("parallel_scale")) {
+    c.parallelScale = Number(j["parallel_scale"], origin, "camera.parallel_scale");
+    if (!(*c.parallelScale > 0)) Fail(origin, "camera.parallel_scale", "must be > 0");
+  }
+  return c;
+}
+
+void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
+  CheckKeys(j, {"passes", "seed", "count", "hard_core", "batch_memory_mb"}, origin, "render");
+  if (j.contains("passes")) r.passes = PositiveInt(j["passes"], origin, "render.passes");
+  if (j.contains("seed")) {
+    if (!j["seed"].is_number_unsigned() || j["seed"].get<uint64_t>() > 0xFFFFFFFFull)
+      Fail(origin, "render.seed", "must be an unsigned 32-bit integer");
+    r.seed = static_cast<uint32_t>(j["seed"].get<uint64_t>());
+  }
+  if (j.contains("count")) {
+    std::string m = j["count"].is_string() ? j["count"].get<std::string>() : "";
+    if (m == "poisson") r.count = CountMode::kPoisson;
+    else if (m == "rounding") r.count = CountMode::kRounding;
+    else Fail(origin, "render.count", "must be \"poisson\" or \"rounding\"");
+  }
+  if (j.contains("hard_core")) {
+    if (!j["hard_core"].is_boolean()) Fail(origin, "render.hard_core", "must be true or false");
+    r.hardCore = j["hard_core"].get<bool>();
+  }
+  if (j.contains("batch_memory_mb")) {
+    r.batchMemoryMB = Number(j["batch_memory_mb"], origin, "render.batch_memory_mb");
+    if (!(r.batchMemoryMB >= 1)) Fail(origin, "render.batch_memory_mb", "must be >= 1");
+  }
+}
+
+FieldRequest ParseField(const json& doc, const std::string& origin) {
+  FieldRequest f;
+  if (!doc.contains("field") || !doc["field"].is_string() || doc["field"].get<std::string>().empty())
+    Fail(origin, "field", "required: the name of a point or cell array");
+  f.name = doc["field"].get<std::string>();
+  if (doc.contains("component")) {
+    const json& c = doc["component"];
+    if (c.is_number_unsigned()) f.component = std::to_string(c.get<uint64_t>());
+    else if (c.is_string() && (c.get<std::string>() == "magnitude")) f.component = "magnitude";
+    else Fail(origin, "component", "must be \"magnitude\" or a component index >= 0");
+  }
+  return f;
+}
+
+}  // namespace
+
+Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin) {
+  json doc;
+  try {
+    doc = json::parse(jsonText);
+  } catch (const json::parse_error& e) {
+    std::string msg = e.what();
+    throw UsageError(origin + ": invalid JSON: " + msg.substr(msg.find(']') + 2));
+  }
+  CheckKeys(doc, {"mesh", "field", "component", "image", "camera", "transfer_function", "render"}, origin, "");
+  Scene s;
+  s.sceneDir = sceneDir;
+  if (!doc.contains("mesh") || !doc["mesh"].is_string() || doc["mesh"].get<std::string>().empty())
+    Fail(origin, "mesh", "required: path of the mesh file");
+  std::filesystem::path mesh = doc["mesh"].get<std::string>();
+  s.meshPath = (mesh.is_absolute() ? mesh : std::filesystem::path(sceneDir) / mesh).lexically_normal().string();
+  s.field = ParseField(doc, origin);
+  if (doc.contains("image")) ParseImage(doc["image"], origin, s);
+  if (doc.contains("camera")) s.camera = ParseCamera(doc["camera"], origin);
+  if (!doc.contains("transfer_function")) Fail(origin, "transfer_function", "required");
+  try {
+    s.transferFunction = ParseTransferFunction(doc["transfer_function"], sceneDir);
+  } catch (const UsageError& e) {
+    throw UsageError(origin + ": " + e.what());
+  }
+  if (doc.contains("render")) ParseRender(doc["render"], origin, s.render);
+  return s;
+}
+
+Scene LoadScene(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw UsageError(path + ": no such scene file");
+  std::ifstream in(path);
+  if (!in) throw UsageError(path + ": cannot open scene file");
+  std::stringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw UsageError(path + ": cannot read scene file");
+  std::string dir = std::filesystem::path(path).parent_path().string();
+  return ParseScene(text.str(), dir.empty() ? "." : dir, path);
+}
+
+}  // namespace pbvr

@@ -1,0 +1,46 @@
+// The scene file (docs/scene.md): mesh, field, image, camera, transfer function, render settings.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "node/MeshReader.h"
+#include "node/TransferFunction.h"
+
+namespace pbvr {
+
+struct CameraSpec {
+  std::array<double, 3> position{0, 0, 1}, focalPoint{0, 0, 0}, viewUp{0, 1, 0};
+  double viewAngle = 30.0;          // vertical field of view, degrees
+  bool parallel = false;
+  std::optional<double> parallelScale;  // half image height in world units
+};
+
+enum class CountMode { kPoisson = 0, kRounding = 1 };
+
+struct RenderSpec {
+  int passes = 100;
+  uint32_t seed = 1;
+  CountMode count = CountMode::kPoisson;
+  bool hardCore = false;        // eq. 7 density clamp
+  double batchMemoryMB = 256;   // z-buffers of one batch of passes
+};
+
+struct Scene {
+  std::string meshPath;   // resolved against the scene file's directory
+  std::string sceneDir;
+  FieldRequest field;
+  int width = 512, height = 512;
+  std::array<double, 3> background{0, 0, 0};
+  std::optional<CameraSpec> camera;  // absent: fit to the mesh bounds
+  TransferFunctionSpec transferFunction;
+  RenderSpec render;
+};
+
+// Reads and validates a scene file; throws UsageError naming the file and key at fault.
+Scene LoadScene(const std::string& path);
+// Same from parsed JSON text (`origin` names the source in messages).
+Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin);
+
+}  // namespace pbvr

@@ -1,0 +1,56 @@
+// The scene's transfer function: colour c(s) and extinction tau(s) per world unit.
+// Opacity alpha(s) is piecewise linear between control points (ParaView semantics) and means the
+// opacity accumulated over unit_distance d, so tau(s) = -ln(1 - alpha(s)) / d ("opacity" semantics)
+// or tau = alpha / d ("attenuation": VTK's unstructured mappers). Because -ln(1-alpha) is not linear,
+// tau is represented by a piecewise-linear tau~ on a refined breakpoint set (relative error <= 1e-4);
+// tau~ is *the* model: counts, kernels and the reference ray caster all use the same tables.
+#pragma once
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace pbvr {
+
+enum class OpacitySemantics { kOpacity, kAttenuation };
+
+struct TransferFunctionSpec {
+  std::vector<double> rgbPoints;                  // x r g b ...
+  std::vector<double> points;                     // x alpha midpoint sharpness ...
+  std::optional<std::array<double, 2>> range;     // maps the control points' x span onto [lo, hi]
+  double unitDistance = 1.0;                      // d, world units
+  OpacitySemantics semantics = OpacitySemantics::kOpacity;
+  std::string colorSpace = "RGB";                 // RGB, Lab, Diverging, HSV (non-RGB resampled)
+};
+
+// Parses scene["transfer_function"]; `sceneDir` resolves a relative "preset" path. Keys:
+// RGBPoints, Points, range, unit_distance, opacity_semantics, preset, ColorSpace.
+// Throws UsageError naming the key at fault ("transfer_function.Points[5]: ...").
+TransferFunctionSpec ParseTransferFunction(const nlohmann::json& tf, const std::string& sceneDir);
+
+// The arrays the kernels read (plain structs of arrays, float).
+struct TransferTables {
+  std::vector<float> tauS, tauV;   // breakpoints s (ascending) and tau~ (>= 0, finite); clamped outside
+  std::vector<float> colS, colRGB; // breakpoints s (ascending) and RGB (3 per point, in [0,1])
+};
+
+class TransferFunction {
+ public:
+  // Maps the spec onto the data range [fieldLo, fieldHi] (used when spec.range is absent).
+  TransferFunction(const TransferFunctionSpec& spec, double fieldLo, double fieldHi);
+
+  double Tau(double s) const;                        // tau~(s), per world unit
+  std::array<double, 3> Colour(double s) const;      // RGB in [0,1]
+  double MaxTau(double lo, double hi) const;         // max of tau~ over [lo, hi] (exact, O(log n))
+  const TransferTables& Tables() const { return tables_; }
+  std::array<double, 2> Range() const { return range_; }
+
+ private:
+  TransferTables tables_;
+  std::array<double, 2> range_{0, 1};
+  std::vector<std::vector<float>> sparseMax_;  // range-max table over tauV
+};
+
+}  // namespace pbvr

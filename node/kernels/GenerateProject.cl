@@ -1,0 +1,178 @@
+// Cell-by-cell particle generation and projection (Algorithm 3, streaming mode), several passes per
+// visit. One work item per visible cell; particles are never stored: each goes straight to the
+// pass's z-buffer with a 64-bit atomic min.
+#include "CellShape.h"
+#include "FragmentPack.h"
+#include "PoissonSample.h"
+#include "Random.h"
+#include "TransferLookup.h"
+#include "ViewParams.h"
+
+#define PBVR_COUNT_POISSON 0
+#define PBVR_COUNT_ROUNDING 1
+#define PBVR_MAX_ATTEMPTS 4096
+
+typedef struct {
+  float v[24], sv[8];
+  int kind, n;
+  float tauConst;   // cell data: tau~ of the cell's value; else -1
+  float tetDetJ;
+} CellData;
+
+typedef struct {
+  __global const float* tauS; __global const float* tauV; int nTau;
+  __global const float* colS; __global const float* colRGB; int nCol;
+} Tables;
+
+inline void LoadCell(__global const float* points, __global const float* scalars, int cellScalars,
+                     __global const long* offsets, __global const int* conn,
+                     __global const uchar* kinds, uint c, Tables t, CellData* cd) {
+  cd->kind = kinds[c];
+  cd->n = CellNodeCount(cd->kind);
+  long o = offsets[c];
+  for (int i = 0; i < cd->n; ++i) {
+    int p = conn[o + i];
+    cd->v[3 * i] = points[3 * p]; cd->v[3 * i + 1] = points[3 * p + 1]; cd->v[3 * i + 2] = points[3 * p + 2];
+    cd->sv[i] = cellScalars ? scalars[c] : scalars[p];
+  }
+  cd->tauConst = cellScalars ? PiecewiseLinear(t.tauS, t.tauV, t.nTau, 1, 0, scalars[c]) : -1.0f;
+  cd->tetDetJ = cd->kind == PBVR_KIND_TETRA ? TetraAbsDetJ(cd->v) : 0.0f;
+}
+
+// Bound of the perspective weight over the cell (the cell lies in its vertices' convex hull) and a
+// conservative screen-space cull. Returns 0 when the cell cannot reach the image.
+inline int CellViewBound(__constant const ViewParams* vp, const CellData* cd, float* wMax) {
+  float zMin = INFINITY, rMax = 0.0f, x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  int behind = 0;
+  for (int i = 0; i < cd->n; ++i) {
+    Projection p = ProjectPoint(vp, &cd->v[3 * i]);
+    float d[3] = {cd->v[3 * i] - vp->eye[0], cd->v[3 * i + 1] - vp->eye[1], cd->v[3 * i + 2] - vp->eye[2]};
+    zMin = fmin(zMin, p.depth);
+    rMax = fmax(rMax, sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+    behind += p.valid ? 0 : 1;
+    x0 = fmin(x0, p.sx); x1 = fmax(x1, p.sx); y0 = fmin(y0, p.sy); y1 = fmax(y1, p.sy);
+  }
+  if (!vp->perspective) { *wMax = 1.0f; return !(x1 < 0.0f || y1 < 0.0f || x0 > vp->width || y0 > vp->height); }
+  if (behind == cd->n) return 0;
+  float z = fmax(zMin, vp->nearZ);
+  *wMax = rMax / (z * z * z);
+  if (behind > 0) return 1;
+  return !(x1 < 0.0f || y1 < 0.0f || x0 > vp->width || y0 > vp->height);
+}
+
+// A uniform reference point -> world position, field value, |det J|.
+inline void SampleCell(const CellData* cd, RngStream* rng, float x[3], float* s, float* detJ) {
+  float u0 = RngUniform(rng), u1 = RngUniform(rng), u2 = RngUniform(rng);
+  if (cd->kind == PBVR_KIND_TETRA) {
+    float b[4];
+    SampleUniformTetrahedron(u0, u1, u2, b);
+    x[0] = x[1] = x[2] = 0.0f; *s = 0.0f;
+    for (int i = 0; i < 4; ++i) {
+      x[0] += b[i] * cd->v[3 * i]; x[1] += b[i] * cd->v[3 * i + 1]; x[2] += b[i] * cd->v[3 * i + 2];
+      *s += b[i] * cd->sv[i];
+    }
+    *detJ = cd->tetDetJ;
+    return;
+  }
+  float r = u0, t = u1;
+  if (cd->kind == PBVR_KIND_WEDGE) SampleUniformTriangle(u0, u1, &r, &t);
+  EvalIsoparametric(cd->kind, cd->v, cd->sv, r, t, u2, x, s, detJ);
+}
+
+// Projects one accepted particle into its pass's z-buffer; returns 1 if it landed in the image.
+inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float s, RngStream* rng,
+                 __global ulong* zbuf) {
+  if (!p.valid || !(p.sx >= 0.0f && p.sy >= 0.0f && p.sx < (float)vp->width && p.sy < (float)vp->height))
+    return 0;
+  int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
+  uint rgb[3];
+  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(PiecewiseLinear(t.colS, t.colRGB, t.nCol, 3, c, s), RngUniform(rng) - 0x1.0p-25f);
+  atom_min(&zbuf[(long)py * vp->width + px], PackFragment(p.depth, rgb[0], rgb[1], rgb[2]));
+  return 1;
+}
+
+inline float TauAt(const CellData* cd, Tables t, float s) {
+  return cd->tauConst >= 0.0f ? cd->tauConst : PiecewiseLinear(t.tauS, t.tauV, t.nTau, 1, 0, s);
+}
+
+// Thinning: candidates ~ Poisson(majorant), each kept with probability rho|J| / majorant.
+inline uint PoissonPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
+                        float majorant, float wMax, uint seed, uint pass, int hardCore, __global ulong* zbuf,
+                        uint* kept) {
+  float k2 = vp->pixelScale * vp->pixelScale;
+  RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
+  uint m = SamplePoisson((double)k2 * (double)wMax * (double)majorant, &rc);
+  float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
+  for (uint j = 0; j < m; ++j) {
+    RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
+    float x[3], s, detJ;
+    SampleCell(cd, &rng, x, &s, &detJ);
+    Projection p = ProjectPoint(vp, x);
+    float tw = TauAt(cd, t, s) * p.weight;
+    if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p.depth));
+    if (!p.valid || RngUniform(&rng) * bound * wMax >= tw * detJ) continue;
+    *kept += Splat(vp, t, p, s, &rng, zbuf);
+  }
+  return m;
+}
+
+// The paper's scheme: n = eq. 9 rounding of the expected count, positions by rejection against the
+// cell's bound of tau|J|, then perspective thinning.
+inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
+                         float majorant, float integral, float wMax, uint seed, uint pass, int hardCore,
+                         __global ulong* zbuf, uint* kept) {
+  float k2 = vp->pixelScale * vp->pixelScale;
+  float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
+  RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
+  float expected = k2 * wMax * integral;
+  uint n = (uint)floor(expected + RngUniform(&rc) - 0x1.0p-25f);  // eq. 9
+  uint tries = 0;
+  for (uint j = 0; j < n; ++j) {
+    RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
+    float x[3], s, detJ;
+    int ok = 0;
+    for (int a = 0; a < PBVR_MAX_ATTEMPTS && !ok; ++a, ++tries) {
+      SampleCell(cd, &rng, x, &s, &detJ);
+      ok = RngUniform(&rng) * bound < TauAt(cd, t, s) * detJ;
+    }
+    if (!ok) continue;
+    Projection p = ProjectPoint(vp, x);
+    float keep = p.weight / wMax;
+    if (hardCore) keep = fmin(keep, HardCoreWeight(vp, p.depth) / (TauAt(cd, t, s) * wMax));
+    if (!p.valid || RngUniform(&rng) >= keep) continue;
+    *kept += Splat(vp, t, p, s, &rng, zbuf);
+  }
+  return tries;
+}
+
+__kernel void GenerateProject(
+    __global const float* points, __global const float* scalars, int cellScalars,
+    __global const long* offsets, __global const int* conn, __global const uchar* kinds,
+    __global const ulong* globalIds, __global const uint* cellList, uint nList,
+    __global const float* majorant, __global const float* tauIntegral,
+    __global const float* tauS, __global const float* tauV, int nTau,
+    __global const float* colS, __global const float* colRGB, int nCol,
+    __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, int countMode,
+    int hardCore, __global ulong* zbuf, __global ulong* stats) {
+  uint i = get_global_id(0);
+  if (i >= nList) return;
+  uint c = cellList[i];
+  Tables t = {tauS, tauV, nTau, colS, colRGB, nCol};
+  CellData cd;
+  LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
+  float wMax;
+  if (!CellViewBound(vp, &cd, &wMax)) { atom_inc(&stats[2]); return; }
+  ulong gid = globalIds[c];
+  long pixels = (long)vp->width * vp->height;
+  uint candidates = 0, kept = 0;
+  for (uint q = 0; q < passCount; ++q) {
+    __global ulong* zb = zbuf + (long)q * pixels;
+    if (countMode == PBVR_COUNT_POISSON)
+      candidates += PoissonPass(vp, t, &cd, gid, majorant[c], wMax, seed, firstPass + q, hardCore, zb, &kept);
+    else
+      candidates += RoundingPass(vp, t, &cd, gid, majorant[c], tauIntegral[c], wMax, seed, firstPass + q,
+                                 hardCore, zb, &kept);
+  }
+  atom_add(&stats[0], (ulong)candidates);
+  atom_add(&stats[1], (ulong)kept);
+}

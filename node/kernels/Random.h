@@ -1,0 +1,36 @@
+// Counter-based random streams: Random123 Philox4x32-10 keyed by (seed, pass), counter
+// (global cell id, particle index, purpose tag | block). Any thread order gives the same numbers.
+#ifndef PBVR_RANDOM_H
+#define PBVR_RANDOM_H
+#include "Portable.h"
+#include <Random123/philox.h>
+
+#define PBVR_TAG_COUNT 1u
+#define PBVR_TAG_PARTICLE 2u
+
+typedef struct {
+  philox4x32_key_t key;
+  philox4x32_ctr_t ctr;
+  philox4x32_ctr_t out;
+  int used;
+} RngStream;
+
+PBVR_FN RngStream RngStart(pbvr_u32 seed, pbvr_u32 pass, pbvr_u64 cellId, pbvr_u32 index, pbvr_u32 tag) {
+  RngStream s;
+  s.key.v[0] = seed; s.key.v[1] = pass;
+  s.ctr.v[0] = (pbvr_u32)(cellId & 0xFFFFFFFFu); s.ctr.v[1] = (pbvr_u32)(cellId >> 32);
+  s.ctr.v[2] = index; s.ctr.v[3] = tag << 24;
+  s.out = s.ctr;
+  s.used = 4;
+  return s;
+}
+
+// Uniform in the open interval (0, 1), 24 bits.
+PBVR_FN float RngUniform(RngStream* s) {
+  if (s->used == 4) { s->out = philox4x32(s->ctr, s->key); s->ctr.v[3] += 1u; s->used = 0; }
+  pbvr_u32 x = s->out.v[s->used];
+  s->used += 1;
+  return ((float)(x >> 8) + 0.5f) * (1.0f / 16777216.0f);
+}
+
+#endif

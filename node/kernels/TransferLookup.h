@@ -1,0 +1,27 @@
+// Piecewise-linear lookups of the transfer tables (extinction tau~(s), colour), clamped at the ends.
+#ifndef PBVR_TRANSFER_LOOKUP_H
+#define PBVR_TRANSFER_LOOKUP_H
+#include "Portable.h"
+
+// Index i with xs[i] <= s < xs[i+1] (n >= 2, xs ascending); clamped to [0, n-2].
+PBVR_FN int FindSegment(const PBVR_GLOBAL float* xs, int n, float s) {
+  int lo = 0, hi = n - 1;
+  while (hi - lo > 1) {
+    int mid = (lo + hi) >> 1;
+    if (xs[mid] <= s) lo = mid; else hi = mid;
+  }
+  return lo;
+}
+
+// y(s) for breakpoints (xs, ys) with stride `stride` and channel offset `c` in ys.
+PBVR_FN float PiecewiseLinear(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL float* ys, int n,
+                              int stride, int c, float s) {
+  if (n == 1 || s <= xs[0]) return ys[c];
+  if (s >= xs[n - 1]) return ys[stride * (n - 1) + c];
+  int i = FindSegment(xs, n, s);
+  float h = xs[i + 1] - xs[i];
+  float w = h > 0.0f ? (s - xs[i]) / h : 0.0f;
+  return ys[stride * i + c] + w * (ys[stride * (i + 1) + c] - ys[stride * i + c]);
+}
+
+#endif

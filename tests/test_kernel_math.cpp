@@ -1,0 +1,155 @@
+// The kernels' maths (node/kernels/*.h) compiled as C++: sampling, Poisson counts, fragment packing,
+// projection and the density weight.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "node/Camera.h"
+#include "node/DeviceMath.h"
+
+namespace pbvr::device {
+namespace {
+
+TEST(KernelMath, UniformTetrahedronIsUniform) {
+  RngStream rng = RngStart(7, 0, 42, 0, PBVR_TAG_PARTICLE);
+  const int n = 200000;
+  int nearVertex0 = 0;
+  double mean[4] = {0, 0, 0, 0};
+  for (int i = 0; i < n; ++i) {
+    float b[4];
+    SampleUniformTetrahedron(RngUniform(&rng), RngUniform(&rng), RngUniform(&rng), b);
+    float sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      ASSERT_GE(b[k], -1e-6f);
+      sum += b[k];
+      mean[k] += b[k] / n;
+    }
+    ASSERT_NEAR(sum, 1.0f, 1e-5f);
+    nearVertex0 += b[0] > 0.5f;  // the corner tet scaled by 1/2 holds 1/8 of the volume
+  }
+  for (double m : mean) EXPECT_NEAR(m, 0.25, 0.003);
+  EXPECT_NEAR(double(nearVertex0) / n, 0.125, 0.003);
+}
+
+TEST(KernelMath, PoissonMeanAndVariance) {
+  for (double lambda : {0.05, 0.7, 4.0, 9.9, 10.1, 37.0, 2500.0, 1e6}) {
+    const int n = 40000;
+    double s = 0, s2 = 0;
+    for (int i = 0; i < n; ++i) {
+      RngStream rng = RngStart(3, 1, uint64_t(i), 0, PBVR_TAG_COUNT);
+      double k = SamplePoisson(lambda, &rng);
+      s += k;
+      s2 += k * k;
+    }
+    const double mean = s / n, var = s2 / n - mean * mean;
+    EXPECT_NEAR(mean, lambda, 4.0 * std::sqrt(lambda / n)) << lambda;
+    EXPECT_NEAR(var / lambda, 1.0, 0.05) << lambda;
+  }
+  RngStream rng = RngStart(1, 1, 1, 0, 0);
+  EXPECT_EQ(SamplePoisson(0.0, &rng), 0u);
+  EXPECT_EQ(SamplePoisson(std::nan(""), &rng), 0u);
+}
+
+TEST(KernelMath, RngIsDeterministicAndOpen) {
+  RngStream a = RngStart(5, 2, 1ull << 40, 9, PBVR_TAG_PARTICLE), b = a;
+  for (int i = 0; i < 1000; ++i) {
+    float u = RngUniform(&a);
+    ASSERT_EQ(u, RngUniform(&b));
+    ASSERT_GT(u, 0.0f);
+    ASSERT_LT(u, 1.0f);
+  }
+  RngStream c = RngStart(5, 3, 1ull << 40, 9, PBVR_TAG_PARTICLE);
+  EXPECT_NE(RngUniform(&c), RngUniform(&b));
+}
+
+TEST(KernelMath, DepthKeyPreservesOrder) {
+  std::vector<float> z = {-1e30f, -5.0f, -1e-20f, -0.0f, 0.0f, 1e-30f, 0.5f, 1.0f, 3.0f, 1e30f};
+  for (size_t i = 1; i < z.size(); ++i) EXPECT_LE(DepthKey(z[i - 1]), DepthKey(z[i])) << z[i];
+  EXPECT_LT(PackFragment(1.0f, 1023, 1023, 1023), PackFragment(1.5f, 0, 0, 0));
+  EXPECT_LT(PackFragment(1e30f, 1023, 1023, 1023), PBVR_EMPTY_FRAGMENT);
+  pbvr_u64 f = PackFragment(2.0f, 1, 512, 1023);
+  EXPECT_FLOAT_EQ(FragmentChannel(f, 0), 1.0f / 1023);
+  EXPECT_FLOAT_EQ(FragmentChannel(f, 1), 512.0f / 1023);
+  EXPECT_FLOAT_EQ(FragmentChannel(f, 2), 1.0f);
+}
+
+TEST(KernelMath, DitheredQuantizationIsUnbiased) {
+  for (float c : {0.0f, 0.1234f, 0.5f, 0.77777f, 1.0f}) {
+    const int n = 100000;
+    double s = 0;
+    for (int i = 0; i < n; ++i) s += Quantize10(c, (i + 0.5f) / n);
+    EXPECT_NEAR(s / n / 1023.0, c, 2e-6) << c;
+  }
+}
+
+// One pixel's frustum at depth z has cross-section (z / pixelScale)^2 and the density weight is
+// 1 / (A(z) cos(phi)) / pixelScale^2.
+TEST(KernelMath, PerspectiveFootprintAndWeight) {
+  CameraSpec cam;
+  cam.position = {0, 0, 10};
+  cam.focalPoint = {0, 0, 0};
+  cam.viewUp = {0, 1, 0};
+  cam.viewAngle = 40;
+  ViewParams vp = MakeViewParams(cam, 200, 100, {0, 0, 0});
+  const float centre[3] = {0, 0, 0};
+  Projection p = ProjectPoint(&vp, centre);
+  EXPECT_FLOAT_EQ(p.sx, 100.0f);
+  EXPECT_FLOAT_EQ(p.sy, 50.0f);
+  EXPECT_FLOAT_EQ(p.depth, 10.0f);
+  // The image top edge is at half the vertical field of view.
+  const float top[3] = {0, float(10.0 * std::tan(20.0 * M_PI / 180.0)), 0};
+  EXPECT_NEAR(ProjectPoint(&vp, top).sy, 0.0f, 1e-3f);
+  // A point one pixel side to the right moves one pixel.
+  const double side = 10.0 / vp.pixelScale;
+  const float right[3] = {float(side), 0, 0};
+  EXPECT_NEAR(ProjectPoint(&vp, right).sx, 101.0f, 1e-3f);
+  // Off axis: weight = |v| / z^3.
+  const float off[3] = {3, 2, -5};
+  Projection q = ProjectPoint(&vp, off);
+  const double r = std::sqrt(9.0 + 4.0 + 225.0);
+  EXPECT_NEAR(q.weight, r / (15.0 * 15.0 * 15.0), 1e-9);
+  const float behind[3] = {0, 0, 11};
+  EXPECT_FALSE(ProjectPoint(&vp, behind).valid);
+}
+
+TEST(KernelMath, ParallelFootprint) {
+  CameraSpec cam;
+  cam.position = {1, 2, 3};
+  cam.focalPoint = {1, 2, 0};
+  cam.parallel = true;
+  cam.parallelScale = 2.0;
+  ViewParams vp = MakeViewParams(cam, 64, 64, {1, 2, 0});
+  const float top[3] = {0, 2, 0};   // relative to origin: at the top edge
+  EXPECT_NEAR(ProjectPoint(&vp, top).sy, 0.0f, 1e-5f);
+  EXPECT_FLOAT_EQ(ProjectPoint(&vp, top).weight, 1.0f);
+  EXPECT_FLOAT_EQ(vp.pixelScale, 16.0f);  // 32 pixels per 2 world units
+}
+
+TEST(KernelMath, FittedCameraSeesTheBounds) {
+  std::array<double, 6> b{-1, 3, 0, 2, 5, 6};
+  CameraSpec cam = FitCamera(b);
+  ViewParams vp = MakeViewParams(cam, 100, 100, {1, 1, 5.5});
+  for (int i = 0; i < 8; ++i) {
+    const float x[3] = {float((i & 1 ? b[1] : b[0]) - 1), float((i & 2 ? b[3] : b[2]) - 1),
+                        float((i & 4 ? b[5] : b[4]) - 5.5)};
+    Projection p = ProjectPoint(&vp, x);
+    EXPECT_TRUE(p.valid);
+    EXPECT_GE(p.sx, 0.0f);
+    EXPECT_LE(p.sx, 100.0f);
+    EXPECT_GE(p.sy, 0.0f);
+    EXPECT_LE(p.sy, 100.0f);
+  }
+}
+
+TEST(KernelMath, DegenerateCameraIsAnError) {
+  CameraSpec cam;
+  cam.position = cam.focalPoint = {1, 1, 1};
+  EXPECT_THROW(MakeViewParams(cam, 10, 10, {0, 0, 0}), std::runtime_error);
+  cam.position = {1, 1, 2};
+  cam.viewUp = {0, 0, 1};
+  EXPECT_THROW(MakeViewParams(cam, 10, 10, {0, 0, 0}), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace pbvr::device

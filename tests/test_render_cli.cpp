@@ -1,0 +1,452 @@
+// End-to-end command-line contract: determinism, pass independence, output formats, orientation,
+// error handling (exit codes, one-line messages naming the culprit), info and demo.
+#include <gtest/gtest.h>
+
+#include <sys/stat.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <regex>
+#include <set>
+
+#include <vtkDataArray.h>
+#include <vtkPointData.h>
+
+#include "tests/RenderHarness.h"
+#include "tests/TestMeshes.h"
+
+namespace pbvr::test {
+namespace {
+
+constexpr int kW = 48, kH = 48;
+
+// A small scene with structure: linear field through a slab, varying colour, moderate opacity.
+std::string MakeStandardDir(const std::string& tag, nlohmann::json& scene) {
+  const std::string dir = MakeTempDir(tag);
+  auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.5}, {0.8, 0.8, 0.5}}, 3, 3, 2, CubeSplit::kSixTets);
+  AddLinearPointField(grid, "f", 0.0, {0.5, 0.3, 1.0});
+  WriteMesh(grid, dir + "/mesh.vtu");
+  CameraModel cam;
+  cam.position = {0.3, 0.2, 5};
+  cam.focalPoint = {0, 0, 0};
+  cam.viewAngle = 30;
+  scene = {{"mesh", "mesh.vtu"},
+           {"field", "f"},
+           {"image", {{"width", kW}, {"height", kH}, {"background", {0.1, 0.2, 0.3}}}},
+           {"camera", cam.ToJson()},
+           {"transfer_function",
+            {{"RGBPoints", {0, 0, 0, 1, 0.5, 1, 1, 1, 1, 1, 0, 0}},
+             {"Points", {0, 0.1, 0.5, 0, 1, 0.7, 0.5, 0}},
+             {"unit_distance", 0.5}}},
+           {"render", {{"passes", 4}, {"seed", 42}}}};
+  return dir;
+}
+
+double MaxAbsDiff(const Image& a, const Image& b) {
+  double m = 0;
+  for (size_t k = 0; k < a.px.size(); ++k) m = std::max(m, std::abs(a.px[k] - b.px[k]));
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+TEST(CliDeterminism, SameSeedByteIdenticalAcrossThreadCounts) {
+  nlohmann::json scene;
+  const std::string dir = MakeStandardDir("determ", scene);
+  WriteJson(scene, dir + "/scene.json");
+  const std::string sc = dir + "/scene.json";
+  for (const std::string ext : {"exr", "png"}) {
+    const std::string a = dir + "/t1." + ext, b = dir + "/t2." + ext;
+    RunResult r1 = RunPbvr({"render", sc, "-o", a}, {{"POCL_MAX_PTHREAD_COUNT", "1"}});
+    ASSERT_EQ(r1.exitCode, 0) << r1.command << "\n" << r1.err;
+    RunResult r2 = RunPbvr({"render", sc, "-o", b}, {{"POCL_MAX_PTHREAD_COUNT", "2"}});
+    ASSERT_EQ(r2.exitCode, 0) << r2.command << "\n" << r2.err;
+    const std::string ba = ReadBytes(a), bb = ReadBytes(b);
+    EXPECT_FALSE(ba.empty());
+    EXPECT_TRUE(ba == bb) << ext << " files differ between POCL_MAX_PTHREAD_COUNT=1 and =2 (" << a << ", " << b
+                          << ")";
+  }
+  // a different seed gives a different image
+  RunResult r3 = RunPbvr({"render", sc, "-o", dir + "/s2.exr", "--seed", "43"});
+  ASSERT_EQ(r3.exitCode, 0) << r3.command << "\n" << r3.err;
+  const Image i1 = ReadImage(dir + "/t1.exr"), i3 = ReadImage(dir + "/s2.exr");
+  ASSERT_EQ(i1.px.size(), i3.px.size());
+  EXPECT_GT(MaxAbsDiff(i1, i3), 0.05) << "--seed 42 and --seed 43 give (nearly) the same image";
+  // and the scene's seed is what --seed overrides: --seed 42 reproduces the scene's seed 42
+  RunResult r4 = RunPbvr({"render", sc, "-o", dir + "/s42.exr", "--seed", "42"});
+  ASSERT_EQ(r4.exitCode, 0) << r4.command << "\n" << r4.err;
+  EXPECT_EQ(MaxAbsDiff(i1, ReadImage(dir + "/s42.exr")), 0.0);
+}
+
+TEST(CliPasses, TwoPassImageIsAverageOfTheSinglePasses) {
+  nlohmann::json scene;
+  const std::string dir = MakeStandardDir("passes", scene);
+  WriteJson(scene, dir + "/scene.json");
+  const std::string sc = dir + "/scene.json";
+  RunResult r0 = RunPbvr({"render", sc, "-o", dir + "/p0.exr", "--passes", "1", "--first-pass", "0"});
+  ASSERT_EQ(r0.exitCode, 0) << r0.command << "\n" << r0.err;
+  RunResult r1 = RunPbvr({"render", sc, "-o", dir + "/p1.exr", "--passes", "1", "--first-pass", "1"});
+  ASSERT_EQ(r1.exitCode, 0) << r1.command << "\n" << r1.err;
+  RunResult r2 = RunPbvr({"render", sc, "-o", dir + "/p01.exr", "--passes", "2"});
+  ASSERT_EQ(r2.exitCode, 0) << r2.command << "\n" << r2.err;
+  const Image a = ReadImage(dir + "/p0.exr"), b = ReadImage(dir + "/p1.exr"), ab = ReadImage(dir + "/p01.exr");
+  ASSERT_EQ(a.channels, 4);
+  ASSERT_EQ(a.px.size(), ab.px.size());
+  ASSERT_EQ(b.px.size(), ab.px.size());
+  double maxErr = 0;
+  size_t differ = 0;
+  for (size_t k = 0; k < ab.px.size(); ++k) {
+    maxErr = std::max(maxErr, std::abs(ab.px[k] - 0.5 * (a.px[k] + b.px[k])));
+    differ += a.px[k] != b.px[k];
+  }
+  EXPECT_LE(maxErr, 1e-6) << "2-pass image != average of passes 0 and 1";
+  EXPECT_GT(differ, ab.px.size() / 100) << "passes 0 and 1 are (nearly) identical: " << differ << " values differ";
+  // single pass: A is exactly 0 or 1, and a pixel without a particle shows the background
+  size_t covered = 0;
+  for (int p = 0; p < kW * kH; ++p) {
+    const double A = a.px[p * 4 + 3];
+    EXPECT_TRUE(A == 0.0 || A == 1.0) << "pixel " << p << " A=" << A;
+    if (A == 0.0) {
+      EXPECT_NEAR(a.px[p * 4 + 0], 0.1, 1e-6);
+      EXPECT_NEAR(a.px[p * 4 + 1], 0.2, 1e-6);
+      EXPECT_NEAR(a.px[p * 4 + 2], 0.3, 1e-6);
+    }
+    covered += A == 1.0;
+  }
+  EXPECT_GT(covered, static_cast<size_t>(kW * kH / 10));
+  // two passes: A in {0, 0.5, 1}
+  for (int p = 0; p < kW * kH; ++p) {
+    const double A = ab.px[p * 4 + 3];
+    EXPECT_TRUE(A == 0.0 || A == 0.5 || A == 1.0) << "pixel " << p << " A=" << A;
+  }
+}
+
+TEST(CliOutput, PngAndTifAreTheRoundedExr) {
+  nlohmann::json scene;
+  const std::string dir = MakeStandardDir("formats", scene);
+  WriteJson(scene, dir + "/scene.json");
+  const std::string sc = dir + "/scene.json";
+  for (const std::string ext : {"exr", "png", "tif"}) {
+    RunResult r = RunPbvr({"render", sc, "-o", dir + "/o." + ext, "--size", "40x24"});
+    ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  }
+  const Image exr = ReadImage(dir + "/o.exr");
+  const Image png = ReadImage(dir + "/o.png", true), tif = ReadImage(dir + "/o.tif", true);
+  ASSERT_EQ(exr.width, 40);
+  ASSERT_EQ(exr.height, 24);
+  ASSERT_EQ(exr.channels, 4);
+  EXPECT_EQ(exr.format, "float") << "EXR must be float (half would bias the statistics)";
+  ASSERT_EQ(png.width, 40);
+  ASSERT_EQ(png.height, 24);
+  EXPECT_EQ(png.channels, 3);
+  EXPECT_EQ(png.format, "uint8");
+  ASSERT_EQ(tif.width, 40);
+  ASSERT_EQ(tif.height, 24);
+  EXPECT_EQ(tif.channels, 3);
+  EXPECT_EQ(tif.format, "uint16");
+  ASSERT_GE(png.channels, 3);
+  ASSERT_GE(tif.channels, 3);
+  double maxPng = 0, maxTif = 0;
+  for (int y = 0; y < 24; ++y)
+    for (int x = 0; x < 40; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const double v = std::clamp(exr.At(x, y, c), 0.0, 1.0);
+        maxPng = std::max(maxPng, std::abs(png.At(x, y, c) - v * 255));
+        maxTif = std::max(maxTif, std::abs(tif.At(x, y, c) - v * 65535));
+      }
+  EXPECT_LE(maxPng, 0.5 + 1e-3) << "PNG is not the rounded EXR";
+  EXPECT_LE(maxTif, 0.5 + 0.05) << "TIFF is not the rounded EXR";
+}
+
+TEST(CliOutput, TimingsFileIsJson) {
+  nlohmann::json scene;
+  const std::string dir = MakeStandardDir("timings", scene);
+  WriteJson(scene, dir + "/scene.json");
+  RunResult r = RunPbvr({"render", dir + "/scene.json", "-o", dir + "/o.exr", "--timings", dir + "/t.json"});
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  ASSERT_TRUE(FileExists(dir + "/t.json"));
+  nlohmann::json t;
+  EXPECT_NO_THROW(t = nlohmann::json::parse(ReadBytes(dir + "/t.json")));
+  EXPECT_FALSE(t.is_null());
+}
+
+// Opaque box only in the upper-left quadrant: rows 0.. are the top, columns 0.. the left.
+TEST(CliOrientation, RowZeroIsTopColumnZeroIsLeft) {
+  const std::string dir = MakeTempDir("orient");
+  const Vec3 lo{-2, 0.25, -0.5}, hi{-0.25, 2, 0.5};
+  auto grid = MakeBoxMesh(Box{lo, hi}, 2, 2, 1, CubeSplit::kHex);
+  AddLinearPointField(grid, "f", 1.0, {0, 0, 0});
+  WriteMesh(grid, dir + "/box.vtu");
+  CameraModel cam;
+  cam.position = {0, 0, 5};
+  cam.parallel = true;
+  cam.parallelScale = 1.0;
+  const TfModel tf = TfModel::Constant({1, 1, 1}, 0.99, 0.02, {0, 2});
+  const nlohmann::json scene = {{"mesh", "box.vtu"},
+                                {"field", "f"},
+                                {"image", {{"width", kW}, {"height", kH}, {"background", {0, 0, 0}}}},
+                                {"camera", cam.ToJson()},
+                                {"transfer_function", tf.ToJson()},
+                                {"render", {{"passes", 2}, {"seed", 3}}}};
+  RunResult r = RenderScene(dir, scene, "o.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  const Image img = ReadImage(dir + "/o.exr");
+  ASSERT_EQ(img.width, kW);
+  ASSERT_EQ(img.height, kH);
+  // model check: the box covers the upper-left quadrant of the view
+  const std::vector<int> inside = InteriorPixels(cam, kW, kH, lo, hi, 2);
+  ASSERT_GT(inside.size(), 150u);
+  for (int p : inside) ASSERT_TRUE(p % kW < kW / 2 && p / kW < kH / 2);
+  double aIn = ValueStats(img, inside, 3).mean;
+  EXPECT_GT(aIn, 0.99) << "the upper-left box is not in the upper-left of the image";
+  double lower = 0, right = 0;
+  int nl = 0, nr = 0;
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) {
+      if (y >= kH / 2 + 2) lower += img.At(x, y, 3), ++nl;
+      if (x >= kW / 2 + 2) right += img.At(x, y, 3), ++nr;
+    }
+  EXPECT_EQ(lower / nl, 0.0) << "particles in the lower half: image upside down?";
+  EXPECT_EQ(right / nr, 0.0) << "particles in the right half: image mirrored?";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Errors: exit code, exactly one line on stderr, naming the culprit.
+void ExpectError(const RunResult& r, int code, const std::vector<std::string>& mention) {
+  EXPECT_EQ(r.exitCode, code) << r.command << "\nstderr: " << r.err;
+  EXPECT_TRUE(IsOneLine(r.err)) << r.command << "\nstderr is not exactly one line:\n<<<" << r.err << ">>>";
+  for (const auto& m : mention)
+    EXPECT_NE(r.err.find(m), std::string::npos) << r.command << "\nstderr does not mention '" << m << "': " << r.err;
+}
+
+class CliErrors : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = MakeStandardDir("err", scene_); }
+  RunResult Render(const nlohmann::json& scene, const std::vector<std::string>& extra = {}) {
+    return RenderScene(dir_, scene, "o.exr", extra);
+  }
+  std::string dir_;
+  nlohmann::json scene_;
+};
+
+TEST_F(CliErrors, ValidSceneRenders) {  // control: the scene the error tests mutate is fine
+  RunResult r = Render(scene_);
+  EXPECT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+}
+
+TEST_F(CliErrors, MissingMeshFile) {
+  scene_["mesh"] = "no_such_mesh.vtu";
+  ExpectError(Render(scene_), 3, {"no_such_mesh.vtu"});
+}
+
+TEST_F(CliErrors, TruncatedMeshFile) {
+  const std::string bytes = ReadBytes(dir_ + "/mesh.vtu");
+  WriteText(dir_ + "/cut.vtu", bytes.substr(0, bytes.size() * 6 / 10));
+  scene_["mesh"] = "cut.vtu";
+  ExpectError(Render(scene_), 3, {"cut.vtu"});
+}
+
+TEST_F(CliErrors, MeshFileCutInsideAppendedData) {
+  const std::string bytes = ReadBytes(dir_ + "/mesh.vtu");
+  WriteText(dir_ + "/cut2.vtu", bytes.substr(0, bytes.size() - 100));  // XML header intact, data short
+  scene_["mesh"] = "cut2.vtu";
+  ExpectError(Render(scene_), 3, {"cut2.vtu"});
+}
+
+TEST_F(CliErrors, GarbageMeshFile) {
+  std::string junk = "this is not a mesh\n";
+  for (int k = 0; k < 4000; ++k) junk.push_back(static_cast<char>((k * 7919 + 13) & 0xff));
+  WriteText(dir_ + "/junk.vtu", junk);
+  scene_["mesh"] = "junk.vtu";
+  ExpectError(Render(scene_), 3, {"junk.vtu"});
+}
+
+TEST_F(CliErrors, MeshPathIsADirectory) {
+  std::filesystem::create_directory(dir_ + "/adir.vtu");
+  scene_["mesh"] = "adir.vtu";
+  ExpectError(Render(scene_), 3, {"adir.vtu"});
+}
+
+TEST_F(CliErrors, MissingArray) {
+  scene_["field"] = "no_such_array";
+  ExpectError(Render(scene_), 3, {"no_such_array"});
+}
+
+TEST_F(CliErrors, NaNInField) {
+  auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.5}, {0.8, 0.8, 0.5}}, 3, 3, 2, CubeSplit::kSixTets);
+  AddLinearPointField(grid, "temperature", 0.0, {0.5, 0.3, 1.0});
+  grid->GetPointData()->GetArray("temperature")->SetTuple1(7, std::numeric_limits<double>::quiet_NaN());
+  WriteMesh(grid, dir_ + "/nan.vtu");
+  scene_["mesh"] = "nan.vtu";
+  scene_["field"] = "temperature";
+  ExpectError(Render(scene_), 3, {"temperature"});
+}
+
+// A hand-written ASCII .vtu: the unit cube as 5 tets; `bad` replaces one id of cell `badCell`.
+std::string FiveTetVtu(int badCell, const std::string& bad) {
+  const int tets[5][4] = {{0, 1, 3, 4}, {1, 2, 3, 6}, {1, 4, 5, 6}, {1, 3, 4, 6}, {3, 4, 6, 7}};
+  std::string conn;
+  for (int c = 0; c < 5; ++c)
+    for (int k = 0; k < 4; ++k)
+      conn += (c == badCell && k == 3 ? bad : std::to_string(tets[c][k])) + " ";
+  return R"(<?xml version="1.0"?>
+<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">
+  <UnstructuredGrid>
+    <Piece NumberOfPoints="8" NumberOfCells="5">
+      <PointData Scalars="f">
+        <DataArray type="Float32" Name="f" format="ascii">0 0.1 0.2 0.3 0.4 0.5 0.6 0.7</DataArray>
+      </PointData>
+      <Points>
+        <DataArray type="Float32" NumberOfComponents="3" format="ascii">
+          0 0 0  1 0 0  1 1 0  0 1 0  0 0 1  1 0 1  1 1 1  0 1 1
+        </DataArray>
+      </Points>
+      <Cells>
+        <DataArray type="Int32" Name="connectivity" format="ascii">)" +
+         conn + R"(</DataArray>
+        <DataArray type="Int32" Name="offsets" format="ascii">4 8 12 16 20</DataArray>
+        <DataArray type="UInt8" Name="types" format="ascii">10 10 10 10 10</DataArray>
+      </Cells>
+    </Piece>
+  </UnstructuredGrid>
+</VTKFile>
+)";
+}
+
+bool MentionsCell(const std::string& err, int cell) {
+  const std::regex num("(^|[^0-9])" + std::to_string(cell) + "([^0-9]|$)");
+  std::string lower = err;
+  for (auto& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return lower.find("cell") != std::string::npos && std::regex_search(err, num);
+}
+
+TEST_F(CliErrors, OutOfRangeConnectivity) {
+  // control: the same hand-written file with valid ids renders
+  WriteText(dir_ + "/good.vtu", FiveTetVtu(-1, ""));
+  scene_["mesh"] = "good.vtu";
+  scene_.erase("camera");
+  {
+    RunResult r = Render(scene_);
+    ASSERT_EQ(r.exitCode, 0) << "control (valid hand-written .vtu) failed: " << r.err;
+  }
+  WriteText(dir_ + "/badconn.vtu", FiveTetVtu(3, "12345"));
+  scene_["mesh"] = "badconn.vtu";
+  RunResult r = Render(scene_);
+  ExpectError(r, 3, {});
+  EXPECT_TRUE(MentionsCell(r.err, 3)) << "does not name cell 3: " << r.err;
+
+  WriteText(dir_ + "/negconn.vtu", FiveTetVtu(2, "-1"));
+  scene_["mesh"] = "negconn.vtu";
+  RunResult rn = Render(scene_);
+  ExpectError(rn, 3, {});
+  EXPECT_TRUE(MentionsCell(rn.err, 2)) << "does not name cell 2: " << rn.err;
+}
+
+TEST_F(CliErrors, BadJsonSyntax) {
+  WriteText(dir_ + "/broken.json", R"({"mesh": "mesh.vtu", "field": "f", "image": {"width": 32,)");
+  ExpectError(RunPbvr({"render", dir_ + "/broken.json", "-o", dir_ + "/o.exr"}), 2, {"broken.json"});
+}
+
+TEST_F(CliErrors, UnknownTopLevelKey) {
+  scene_["colour_map"] = "viridis";
+  ExpectError(Render(scene_), 2, {"colour_map"});
+}
+
+TEST_F(CliErrors, UnknownNestedKeys) {
+  nlohmann::json s = scene_;
+  s["camera"]["zoom_factor"] = 2;
+  ExpectError(Render(s), 2, {"zoom_factor"});
+  s = scene_;
+  s["render"]["quality_knob"] = 1;
+  ExpectError(Render(s), 2, {"quality_knob"});
+  s = scene_;
+  s["transfer_function"]["gamma_fudge"] = 1;
+  ExpectError(Render(s), 2, {"gamma_fudge"});
+  s = scene_;
+  s["image"]["depth_bits"] = 8;
+  ExpectError(Render(s), 2, {"depth_bits"});
+}
+
+TEST_F(CliErrors, NonPositivePasses) {
+  nlohmann::json s = scene_;
+  s["render"]["passes"] = 0;
+  ExpectError(Render(s), 2, {"passes"});
+  s["render"]["passes"] = -3;
+  ExpectError(Render(s), 2, {"passes"});
+  ExpectError(Render(scene_, {"--passes", "0"}), 2, {"passes"});
+}
+
+TEST_F(CliErrors, ZeroImageSize) {
+  nlohmann::json s = scene_;
+  s["image"]["width"] = 0;
+  ExpectError(Render(s), 2, {"width"});
+  s = scene_;
+  s["image"]["height"] = 0;
+  ExpectError(Render(s), 2, {"height"});
+  ExpectError(Render(scene_, {"--size", "0x10"}), 2, {"size"});
+}
+
+TEST_F(CliErrors, MissingSceneFile) {
+  ExpectError(RunPbvr({"render", dir_ + "/nope_scene.json", "-o", dir_ + "/o.exr"}), 2, {"nope_scene.json"});
+}
+
+TEST_F(CliErrors, UnknownSubcommand) {
+  ExpectError(RunPbvr({"frobnicate", dir_ + "/scene.json"}), 2, {"frobnicate"});
+}
+
+TEST_F(CliErrors, RenderWithoutScene) {
+  RunResult r = RunPbvr({"render"});
+  ExpectError(r, 2, {});
+}
+
+// ---------------------------------------------------------------------------------------------
+bool HasToken(const std::string& text, const std::string& tok) {
+  const std::regex re("(^|[^0-9A-Za-z_])" + tok + "([^0-9A-Za-z_]|$)");
+  return std::regex_search(text, re);
+}
+
+TEST(CliInfo, PrintsCellCountsAndArrayNames) {
+  const std::string dir = MakeTempDir("info");
+  auto wedges = MakeBoxMesh(Box{}, 3, 1, 1, CubeSplit::kTwoWedges);  // 6 wedges
+  AddLinearPointField(wedges, "pressure_xyz", 1.0, {1, 0, 0});
+  AddLinearPointField(wedges, "temp_q", 0.0, {0, 1, 0});
+  WriteMesh(wedges, dir + "/wedges.vtu");
+  RunResult r = RunPbvr({"info", dir + "/wedges.vtu"});
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  EXPECT_TRUE(HasToken(r.out, "6")) << "no cell count 6 in:\n" << r.out;
+  EXPECT_NE(r.out.find("pressure_xyz"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("temp_q"), std::string::npos) << r.out;
+
+  auto tets = MakeBoxMesh(Box{}, 2, 1, 1, CubeSplit::kFiveTets);  // 10 tets
+  AddLinearPointField(tets, "density_k", 1.0, {1, 0, 0});
+  WriteMesh(tets, dir + "/tets.vtu");
+  RunResult r2 = RunPbvr({"info", dir + "/tets.vtu"});
+  ASSERT_EQ(r2.exitCode, 0) << r2.command << "\n" << r2.err;
+  EXPECT_TRUE(HasToken(r2.out, "10")) << "no cell count 10 in:\n" << r2.out;
+  EXPECT_NE(r2.out.find("density_k"), std::string::npos) << r2.out;
+  EXPECT_EQ(r2.out.find("pressure_xyz"), std::string::npos) << r2.out;
+
+  ExpectError(RunPbvr({"info", dir + "/missing.vtu"}), 3, {"missing.vtu"});
+}
+
+TEST(CliDemo, WritesNonTrivialPng) {
+  const std::string dir = MakeTempDir("demo");
+  RunResult r = RunPbvr({"demo", "-o", dir + "/x.png"});
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  ASSERT_TRUE(FileExists(dir + "/x.png"));
+  const Image img = ReadImage(dir + "/x.png", true);
+  ASSERT_GT(img.width, 8);
+  ASSERT_GT(img.height, 8);
+  EXPECT_EQ(img.format, "uint8");
+  std::set<int> distinct;
+  std::vector<double> v;
+  for (size_t k = 0; k < img.px.size(); ++k) {
+    distinct.insert(static_cast<int>(img.px[k]));
+    v.push_back(img.px[k]);
+  }
+  EXPECT_GT(distinct.size(), 10u) << "demo image has almost no distinct values";
+  EXPECT_GT(Summarize(v).sd, 5.0) << "demo image is (nearly) uniform";
+}
+
+}  // namespace
+}  // namespace pbvr::test

@@ -1,0 +1,263 @@
+// End-to-end: a slab wider than the view, rendered by the pbvr binary, against the analytic
+// emission-absorption integral along each pixel-centre ray.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+#include <tuple>
+
+#include "tests/RenderHarness.h"
+#include "tests/TestMeshes.h"
+
+namespace pbvr::test {
+namespace {
+
+constexpr double kSigmas = 3.0;   // acceptance: |mean residual| <= 3 SE
+constexpr int kW = 48, kH = 48;   // every pixel of the image lies inside the slab
+const Vec3 kLo{-2, -2, -0.5}, kHi{2, 2, 0.5};  // slab: thickness L = 1 along z, 4 x 4 across
+constexpr double kL = 1.0;
+constexpr int kMargin = 2;        // pixels kept away from the slab's silhouette
+
+CameraModel SlabCamera(bool parallel) {
+  CameraModel cam;
+  cam.position = {0, 0, 5};
+  cam.focalPoint = {0, 0, 0};
+  cam.viewUp = {0, 1, 0};
+  cam.parallel = parallel;
+  cam.parallelScale = 1.0;   // view [-1,1]^2, slab [-2,2]^2
+  cam.viewAngle = 30;        // at the far face the view is +-1.47, slab +-2
+  return cam;
+}
+
+nlohmann::json Scene(const TfModel& tf, const CameraModel& cam, std::array<double, 3> bg, int passes,
+                     int seed) {
+  return {{"mesh", "slab.vtu"},
+          {"field", "f"},
+          {"image", {{"width", kW}, {"height", kH}, {"background", bg}}},
+          {"camera", cam.ToJson()},
+          {"transfer_function", tf.ToJson()},
+          {"render", {{"passes", passes}, {"seed", seed}}}};
+}
+
+std::string SplitName(CubeSplit s) {
+  switch (s) {
+    case CubeSplit::kHex: return "Hex";
+    case CubeSplit::kFiveTets: return "FiveTets";
+    case CubeSplit::kSixTets: return "SixTets";
+    case CubeSplit::kTwoWedges: return "TwoWedges";
+    case CubeSplit::kSixPyramids: return "SixPyramids";
+  }
+  return "?";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Homogeneous slab: constant field, colour c, opacity alpha over unit distance d.
+using HomogeneousParam = std::tuple<bool /*parallel*/, double /*L/d*/, double /*alpha*/, CubeSplit>;
+
+class HomogeneousSlab : public ::testing::TestWithParam<HomogeneousParam> {};
+
+TEST_P(HomogeneousSlab, MeanResidualWithinThreeStandardErrors) {
+  const auto [parallel, lOverD, alpha, split] = GetParam();
+  const std::array<double, 3> c{0.9, 0.5, 0.1}, bg{0.1, 0.3, 0.6};
+  const double d = kL / lOverD;
+  const int passes = 16;
+  const int seed = 1000 + static_cast<int>(lOverD * 8) * 31 + static_cast<int>(alpha * 10) * 7 +
+                   static_cast<int>(split) * 3 + (parallel ? 1 : 0);
+
+  const std::string dir = MakeTempDir("slab");
+  auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, split);
+  AddLinearPointField(grid, "f", 1.0, {0, 0, 0});
+  WriteMesh(grid, dir + "/slab.vtu");
+
+  const TfModel tf = TfModel::Constant(c, alpha, d, {0.0, 2.0});
+  const CameraModel cam = SlabCamera(parallel);
+  const RunResult r = RenderScene(dir, Scene(tf, cam, bg, passes, seed), "out.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  const Image img = ReadImage(dir + "/out.exr");
+  ASSERT_EQ(img.width, kW);
+  ASSERT_EQ(img.height, kH);
+  ASSERT_EQ(img.channels, 4);
+
+  const std::vector<int> pixels = InteriorPixels(cam, kW, kH, kLo, kHi, kMargin);
+  ASSERT_GE(pixels.size(), static_cast<size_t>(0.8 * kW * kH)) << "slab should fill the view";
+
+  const double tau = -std::log1p(-alpha) / d;
+  std::vector<Rgba> expected(static_cast<size_t>(kW) * kH);
+  std::vector<double> modelVar(4, 0.0);  // mean over pixels of the per-pixel variance of the N-pass mean
+  const double q = 1.0 / 1023.0;         // 10-bit colour dithering: extra variance <= q^2/4 per hit
+  for (int p : pixels) {
+    const Ray ray = PixelRay(cam, kW, kH, p % kW, p / kW);
+    double t0, t1;
+    ASSERT_TRUE(IntersectBox(ray, kLo, kHi, t0, t1));
+    const double len = t1 - t0;
+    // the contract's path length: L*|dir| (perspective), L (parallel)
+    ASSERT_NEAR(len, kL / std::abs(ray.dir[2]), 1e-9);
+    expected[p] = HomogeneousPixel(tau, len, c, bg);
+    const double T = 1 - expected[p][3];
+    for (int ch = 0; ch < 3; ++ch)
+      modelVar[ch] += ((c[ch] - bg[ch]) * (c[ch] - bg[ch]) * T * (1 - T) + (1 - T) * q * q / 4) / passes;
+    modelVar[3] += T * (1 - T) / passes;
+  }
+  for (auto& v : modelVar) v /= pixels.size();
+
+  const char* names[4] = {"R", "G", "B", "A"};
+  for (int ch = 0; ch < 4; ++ch) {
+    const MeanSe s = ResidualStats(img, expected, pixels, ch);
+    const double seModel = std::sqrt(modelVar[ch] / pixels.size());
+    // SE from the residual spread; the model SE is a floor for the (near-)opaque cases where the
+    // residual is almost constant, and 1e-6 covers float rounding.
+    const double se = std::max(s.se, seModel) + 1e-6;
+    const double scale = ch < 3 ? std::abs(c[ch] - bg[ch]) : 1.0;
+    RecordProperty(std::string("z_") + names[ch], std::to_string(s.mean / se));
+    EXPECT_LE(std::abs(s.mean), kSigmas * se)
+        << names[ch] << " residual " << Describe(s) << " model se " << seModel << "; expected mean "
+        << ValueStats(img, pixels, ch).mean - s.mean << " rendered " << ValueStats(img, pixels, ch).mean;
+    EXPECT_LT(s.se, 0.01 * scale) << names[ch] << ": SE too large for a meaningful test: " << Describe(s);
+    // Pass independence / Poisson statistics: the residual variance is the binomial one,
+    // (c-bg)^2 T(1-T)/N (a renderer repeating its particles across passes would give N times more,
+    // a position-dependent bias would add to it). Only where the binomial term dominates.
+    if (ch != 1 && ch != 2 && modelVar[ch] * passes > 0.01 * scale * scale) {
+      const double ratio = s.sd * s.sd / modelVar[ch];
+      RecordProperty(std::string("var_ratio_") + names[ch], std::to_string(ratio));
+      EXPECT_GT(ratio, 0.75) << names[ch] << " residual variance / binomial model = " << ratio;
+      EXPECT_LT(ratio, 1.33) << names[ch] << " residual variance / binomial model = " << ratio;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    E2E, HomogeneousSlab,
+    ::testing::Combine(::testing::Bool(), ::testing::Values(0.25, 1.0, 4.0), ::testing::Values(0.1, 0.5, 0.9),
+                       ::testing::Values(CubeSplit::kSixTets, CubeSplit::kHex)),
+    [](const ::testing::TestParamInfo<HomogeneousParam>& info) {
+      std::ostringstream o;
+      o << (std::get<0>(info.param) ? "Parallel" : "Perspective") << "_LoverD"
+        << static_cast<int>(std::get<1>(info.param) * 100) << "pct_Alpha"
+        << static_cast<int>(std::lround(std::get<2>(info.param) * 100)) << "pct_"
+        << SplitName(std::get<3>(info.param));
+      return o.str();
+    });
+
+// ---------------------------------------------------------------------------------------------
+// Linear field through the slab (s = z, varying with depth) with a kinked opacity ramp and a
+// colour varying with s: against a fine 1D integration of the emission-absorption equation.
+using LinearParam = std::tuple<bool /*parallel*/, CubeSplit>;
+class LinearFieldSlab : public ::testing::TestWithParam<LinearParam> {};
+
+TEST_P(LinearFieldSlab, MatchesOneDimensionalIntegral) {
+  const auto [parallel, split] = GetParam();
+  const std::array<double, 3> bg{0.05, 0.1, 0.2};
+  const int passes = 32, seed = 77 + (parallel ? 1 : 0) + 2 * static_cast<int>(split);
+
+  const std::string dir = MakeTempDir("slablin");
+  auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, split);
+  AddLinearPointField(grid, "f", 0.0, {0, 0, 1});  // s = z in [-0.5, 0.5]
+  WriteMesh(grid, dir + "/slab.vtu");
+
+  TfModel tf;
+  tf.points = {0, 0.05, 0.5, 0, 0.5, 0.95, 0.5, 0, 1, 0.2, 0.5, 0};   // kink at x = 0.5
+  tf.rgbPoints = {0, 1, 0, 0, 0.3, 1, 1, 0, 0.5, 0, 1, 0, 1, 0, 0, 1};
+  tf.range = {-0.5, 0.5};
+  tf.unitDistance = 0.75;
+  const CameraModel cam = SlabCamera(parallel);
+  const RunResult r = RenderScene(dir, Scene(tf, cam, bg, passes, seed), "out.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  const Image img = ReadImage(dir + "/out.exr");
+  ASSERT_EQ(img.width, kW);
+  ASSERT_EQ(img.height, kH);
+  ASSERT_EQ(img.channels, 4);
+
+  const std::vector<int> pixels = InteriorPixels(cam, kW, kH, kLo, kHi, kMargin);
+  ASSERT_GE(pixels.size(), static_cast<size_t>(0.8 * kW * kH));
+  auto field = [](const Vec3& x) { return x[2]; };
+
+  // Wrong models the test must be able to tell apart from the right one.
+  const double tau0 = tf.Tau(-0.5), tau1 = tf.Tau(0.0), tau2 = tf.Tau(0.5);
+  auto tauLinear = [&](double s) {  // tau interpolated linearly between the knots' taus
+    return s < 0 ? tau0 + (s + 0.5) / 0.5 * (tau1 - tau0) : tau1 + s / 0.5 * (tau2 - tau1);
+  };
+  TfModel att = tf;
+  att.attenuation = true;  // tau = alpha / d
+
+  const int steps = 4000;
+  std::vector<Rgba> expected(static_cast<size_t>(kW) * kH), wrongLin(expected.size()),
+      wrongAtt(expected.size()), wrongFar(expected.size());
+  for (int p : pixels) {
+    const Ray ray = PixelRay(cam, kW, kH, p % kW, p / kW);
+    double t0, t1;
+    ASSERT_TRUE(IntersectBox(ray, kLo, kHi, t0, t1));
+    expected[p] = ExpectedPixel(ray, t0, t1, field, tf, bg, steps);
+    wrongLin[p] = ExpectedPixel(ray, t0, t1, field, tf, bg, steps, tauLinear);
+    wrongAtt[p] = ExpectedPixel(ray, t0, t1, field, att, bg, steps);
+    // back-to-front mistake (farthest particle instead of nearest): the reversed ray
+    Ray rev{{ray.origin[0] + t1 * ray.dir[0], ray.origin[1] + t1 * ray.dir[1], ray.origin[2] + t1 * ray.dir[2]},
+            {-ray.dir[0], -ray.dir[1], -ray.dir[2]}};
+    wrongFar[p] = ExpectedPixel(rev, 0, t1 - t0, field, tf, bg, steps);
+  }
+
+  const char* names[4] = {"R", "G", "B", "A"};
+  double maxPowerLin = 0, maxPowerAtt = 0, maxPowerFar = 0;
+  for (int ch = 0; ch < 4; ++ch) {
+    const MeanSe s = ResidualStats(img, expected, pixels, ch);
+    const double se = s.se + 1e-6;
+    RecordProperty(std::string("z_") + names[ch], std::to_string(s.mean / se));
+    EXPECT_LE(std::abs(s.mean), kSigmas * se)
+        << names[ch] << " residual " << Describe(s) << "; rendered mean " << ValueStats(img, pixels, ch).mean;
+    EXPECT_LT(s.se, 0.01) << names[ch] << ": SE too large for a meaningful test: " << Describe(s);
+    EXPECT_GT(s.se, 0.0) << names[ch] << ": zero spread: the image is not stochastic?";
+    double dLin = 0, dAtt = 0, dFar = 0;
+    for (int p : pixels) {
+      dLin += wrongLin[p][ch] - expected[p][ch];
+      dAtt += wrongAtt[p][ch] - expected[p][ch];
+      dFar += wrongFar[p][ch] - expected[p][ch];
+    }
+    maxPowerLin = std::max(maxPowerLin, std::abs(dLin / pixels.size()) / se);
+    maxPowerAtt = std::max(maxPowerAtt, std::abs(dAtt / pixels.size()) / se);
+    maxPowerFar = std::max(maxPowerFar, std::abs(dFar / pixels.size()) / se);
+  }
+  // The test's power: each wrong model is at least 6 SE away in some channel.
+  EXPECT_GT(maxPowerLin, 2 * kSigmas) << "cannot distinguish tau interpolated linearly between knots";
+  EXPECT_GT(maxPowerAtt, 2 * kSigmas) << "cannot distinguish attenuation semantics";
+  EXPECT_GT(maxPowerFar, 2 * kSigmas) << "cannot distinguish farthest-particle compositing";
+}
+
+INSTANTIATE_TEST_SUITE_P(E2E, LinearFieldSlab,
+                         ::testing::Combine(::testing::Bool(),
+                                            ::testing::Values(CubeSplit::kSixTets, CubeSplit::kHex)),
+                         [](const ::testing::TestParamInfo<LinearParam>& info) {
+                           return std::string(std::get<0>(info.param) ? "Parallel_" : "Perspective_") +
+                                  SplitName(std::get<1>(info.param));
+                         });
+
+// Attenuation semantics on a homogeneous slab: tau = alpha / d.
+TEST(AttenuationSlab, HomogeneousMatchesAnalytic) {
+  const std::array<double, 3> c{0.2, 0.8, 0.6}, bg{0.0, 0.0, 0.0};
+  const int passes = 16;
+  const std::string dir = MakeTempDir("slabatt");
+  auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, CubeSplit::kSixTets);
+  AddLinearPointField(grid, "f", 1.0, {0, 0, 0});
+  WriteMesh(grid, dir + "/slab.vtu");
+  TfModel tf = TfModel::Constant(c, 0.9, 1.0, {0.0, 2.0});
+  tf.attenuation = true;
+  const CameraModel cam = SlabCamera(true);
+  const RunResult r = RenderScene(dir, Scene(tf, cam, bg, passes, 5), "out.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  const Image img = ReadImage(dir + "/out.exr");
+  ASSERT_EQ(img.channels, 4);
+  const std::vector<int> pixels = InteriorPixels(cam, kW, kH, kLo, kHi, kMargin);
+  std::vector<Rgba> expected(static_cast<size_t>(kW) * kH), wrong(expected.size());
+  for (int p : pixels) {
+    expected[p] = HomogeneousPixel(0.9 / 1.0, kL, c, bg);
+    wrong[p] = HomogeneousPixel(-std::log1p(-0.9) / 1.0, kL, c, bg);
+  }
+  const MeanSe s = ResidualStats(img, expected, pixels, 3);
+  EXPECT_LE(std::abs(s.mean), kSigmas * (s.se + 1e-6)) << "A residual " << Describe(s);
+  EXPECT_GT(std::abs(wrong[pixels[0]][3] - expected[pixels[0]][3]), 10 * (s.se + 1e-6));
+  for (int ch = 0; ch < 3; ++ch) {
+    const MeanSe sc = ResidualStats(img, expected, pixels, ch);
+    EXPECT_LE(std::abs(sc.mean), kSigmas * (sc.se + 1e-6)) << "channel " << ch << " " << Describe(sc);
+  }
+}
+
+}  // namespace
+}  // namespace pbvr::test
