@@ -39,7 +39,8 @@ struct StageClock {
 };
 
 uint32_t PassesPerBatch(const Scene& s) {
-  const double perPass = double(s.width) * s.height * sizeof(uint64_t);
+  const int l = s.render.subpixelLevel;
+  const double perPass = double(s.width) * s.height * l * l * sizeof(uint64_t);
   const double budget = s.render.batchMemoryMB * 1024.0 * 1024.0;
   return uint32_t(std::clamp(budget / perPass, 1.0, double(s.render.passes)));
 }
@@ -58,6 +59,25 @@ uint64_t SumOverRanks(uint64_t v, MPI_Comm comm) {
   uint64_t s;
   MPI_Allreduce(&v, &s, 1, MPI_UINT64_T, MPI_SUM, comm);
   return s;
+}
+
+// Algorithm 1's last step: each pixel is the mean of its level x level sub-pixels.
+AveragedImage AverageSubpixels(const AveragedImage& fine, int level) {
+  AveragedImage img;
+  img.width = fine.width / level;
+  img.height = fine.height / level;
+  img.rgba.assign(size_t(img.width) * img.height * 4, 0.0f);
+  const double norm = 1.0 / (level * level);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < 4; ++c) {
+        double sum = 0;
+        for (int dy = 0; dy < level; ++dy)
+          for (int dx = 0; dx < level; ++dx)
+            sum += fine.rgba[4 * (size_t(y * level + dy) * fine.width + size_t(x * level + dx)) + c];
+        img.rgba[4 * (size_t(y) * img.width + x) + c] = float(sum * norm);
+      }
+  return img;
 }
 
 void Progress(bool on, int done, int total) {
@@ -83,24 +103,25 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   device::ViewParams view{};
   std::optional<ClDevice> cl;
   std::optional<ParticleRenderer> renderer;
+  const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
   RunAgreed(comm, [&] {
     tf.emplace(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1]);
     cells = PrepareCells(mesh, *tf, scene.render.count == CountMode::kRounding);
     CameraSpec camera = scene.camera ? *scene.camera : FitCamera(mesh.bounds);
-    view = MakeViewParams(camera, scene.width, scene.height, mesh.origin);
+    view = MakeViewParams(camera, fineW, fineH, mesh.origin);
     cl.emplace(OpenClDevice());
     renderer.emplace(*cl, mesh, *tf, cells);
   });
   auto compositor = opt.compositor == "reduce"
-                        ? MakeReduceToRootCompositor(comm, scene.width, scene.height, scene.background)
-                        : MakeReduceScatterCompositor(comm, scene.width, scene.height, scene.background);
+                        ? MakeReduceToRootCompositor(comm, fineW, fineH, scene.background)
+                        : MakeReduceScatterCompositor(comm, fineW, fineH, scene.background);
   clock.Lap("setup");
 
   const int total = scene.render.passes;
   const uint32_t batch = PassesPerBatch(scene);
   const bool progress = opt.progress && rank == 0;
   GenerateStats gen;
-  FragmentBatch local{scene.width, scene.height, 0, {}};
+  FragmentBatch local{fineW, fineH, 0, {}};
   for (int done = 0; done < total;) {
     const uint32_t n = std::min<uint32_t>(batch, uint32_t(total - done));
     RunAgreed(comm, [&] {
@@ -114,6 +135,7 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
     Progress(progress, done, total);
   }
   std::optional<AveragedImage> image = compositor->Finish();
+  if (image && level > 1) *image = AverageSubpixels(*image, level);
   clock.Lap("gather");
   RunAgreed(comm, [&] { if (rank == 0) WriteImage(*image, opt.output); });
   clock.Lap("write");
@@ -124,7 +146,7 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   const uint64_t candidates = SumOverRanks(gen.candidates, comm);
   const uint64_t culledTf = SumOverRanks(uint64_t(cells.culledByTransferFunction), comm);
   const uint64_t degenerate = SumOverRanks(uint64_t(cells.degenerate), comm);
-  const uint64_t outside = SumOverRanks(gen.cellVisitsOutsideView, comm);
+  const uint64_t outside = SumOverRanks(gen.cellsOutsideView, comm);
   const uint64_t cellsTotal = SumOverRanks(uint64_t(mesh.CellCount()), comm);
   const CompositeStats& cs = compositor->Stats();
   const uint64_t bytes = SumOverRanks(cs.bytesSent, comm);
@@ -143,7 +165,7 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   nlohmann::json t = {{"ranks", size}, {"passes", total}, {"width", scene.width}, {"height", scene.height},
                       {"device", cl->description}, {"compositor", opt.compositor}, {"stages_seconds", stages}, {"cells", cellsTotal},
                       {"cells_culled_transfer_function", culledTf}, {"cells_degenerate", degenerate},
-                      {"cell_visits_outside_view", outside}, {"candidates", candidates},
+                      {"cells_outside_view", outside}, {"candidates", candidates},
                       {"particles", particles}, {"bytes_sent", bytes}};
   std::ofstream(opt.timingsPath) << t.dump(2) << "\n";
 }

@@ -11,6 +11,7 @@
 
 #include "mpi/CollectiveErrors.h"
 #include "mpi/RenderJob.h"
+#include "compositor/ImageCompare.h"
 #include "node/DemoScene.h"
 #include "node/Error.h"
 #include "node/MeshReader.h"
@@ -82,6 +83,13 @@ int Run(int argc, char** argv) {
   infoCmd->add_option("mesh", infoMesh, "mesh file")->required();
   auto* demoCmd = app.add_subcommand("demo", "render the built-in procedural demo");
   AddRenderFlags(demoCmd, demo, false);
+  std::string cmpA, cmpB, cmpDiff;
+  double cmpScale = 10.0;
+  auto* compareCmd = app.add_subcommand("compare", "image error of eq. 17 (0-255 scale), PSNR, max error");
+  compareCmd->add_option("a", cmpA, "image A")->required();
+  compareCmd->add_option("b", cmpB, "image B")->required();
+  compareCmd->add_option("--diff", cmpDiff, "write |A-B| x scale to this image");
+  compareCmd->add_option("--diff-scale", cmpScale, "scale of the difference image (default 10)");
   std::string parseError;
   try {
     app.parse(argc, argv);
@@ -96,6 +104,14 @@ int Run(int argc, char** argv) {
     int rank;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     if (rank == 0) std::cout << text;
+    return kExitOk;
+  }
+  if (compareCmd->parsed()) {
+    ImageError e;
+    RunAgreed(MPI_COMM_WORLD, [&] { e = CompareImages(cmpA, cmpB, cmpDiff, cmpScale); });
+    int rank;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    if (rank == 0) std::printf("E %.6f PSNR %.3f max %.3f pixels %ld\n", e.e17, e.psnr, e.maxError, e.pixels);
     return kExitOk;
   }
   if (demoCmd->parsed()) {

@@ -18,10 +18,21 @@
 namespace pbvr {
 namespace {
 
-// A breakpoint counts as a seam (its curves on the faces split the cross-axis Gauss pieces) when
-// |step| + |slope change| * (cell field range) > kSeamStrength * (max tau~ over the cell range).
-// Weaker ones (the -ln(1 - alpha) refinement) are still integrated exactly along the lines.
-constexpr double kSeamStrength = 0.01;
+// Breakpoints that become seams (their curves on the faces split the cross-axis Gauss pieces):
+// steps, and kinks where the slopes since the last seam would spread by more than a factor
+// 1 + kSeamSlopeSpread or change sign, so that between seams tau~ stays within ~1% of linear. The
+// other kinks (mostly the -ln(1 - alpha) refinement) are still integrated exactly along the lines.
+// Seams whose step + slope change * (cell field range) is below kSeamFloor * (max tau~ over the
+// range) are dropped, and so are seams closer than kSeamMerge * (cell field range) to the last.
+#ifndef PBVR_SEAM_SPREAD
+#define PBVR_SEAM_SPREAD 0.05
+#endif
+#ifndef PBVR_SEAM_MERGE
+#define PBVR_SEAM_MERGE 1e-3
+#endif
+constexpr double kSeamSlopeSpread = PBVR_SEAM_SPREAD;
+constexpr double kSeamFloor = 1e-4;
+constexpr double kSeamMerge = PBVR_SEAM_MERGE;
 
 // tau~ in double over the float tables: the kernels' breakpoints and values, clamped outside.
 class TauCurve {
@@ -30,6 +41,7 @@ class TauCurve {
       : xs_(t.tauS.data()), ys_(t.tauV.data()), n_(static_cast<int>(t.tauS.size())) {}
   int Size() const { return n_; }
   double X(int i) const { return xs_[i]; }
+  const float* Xs() const { return xs_; }
   double Y(int i) const { return ys_[i]; }
   // The linear piece j holding t: -1 below xs[0], n-1 from xs[n-1] on, else xs[j] <= t < xs[j+1].
   int Piece(double t) const {
@@ -157,26 +169,107 @@ std::array<double, 3> Lagrange3(double x) {
   return {2.0 * (x - 0.5) * (x - 1.0), -4.0 * x * (x - 1.0), 2.0 * x * (x - 0.5)};
 }
 
-// Roots of d0 + d1 u + d2 u^2 strictly inside (0, 1), appended to cuts.
-void QuadraticRoots(double d0, double d1, double d2, std::vector<double>& cuts) {
+// Roots of d0 + d1 u + d2 u^2 strictly inside (0, 1) into roots[0..1]; returns their number.
+int QuadraticRoots(double d0, double d1, double d2, double roots[2]) {
+  int n = 0;
+  auto add = [&](double u) { if (u > 0.0 && u < 1.0) roots[n++] = u; };
   double scale = std::fabs(d0) + std::fabs(d1) + std::fabs(d2);
-  if (!(scale > 0.0)) return;
-  auto add = [&](double u) { if (u > 0.0 && u < 1.0) cuts.push_back(u); };
+  if (!(scale > 0.0)) return 0;
   if (std::fabs(d2) <= 1e-12 * scale) {
     if (d1 != 0.0) add(-d0 / d1);
-    return;
+    return n;
   }
   double disc = d1 * d1 - 4.0 * d2 * d0;
-  if (disc < 0.0) return;
+  if (disc < 0.0) return 0;
   double qq = -0.5 * (d1 + std::copysign(std::sqrt(disc), d1));
   add(qq / d2);
   if (qq != 0.0) add(d0 / qq);
+  return n;
 }
+
+// tau~ over a cell's field range [lo, hi] for line integrals. A line crossing many breakpoints uses
+// prefix moments of tau~ (t - lo)^j (O(log K) instead of O(K)); with rounding error ~ eps (range /
+// line range)^3, so only for lines spanning >= 1/64 of the range.
+class RangeTau {
+ public:
+  RangeTau(const TauCurve& tau, double lo, double hi) : tau_(tau), lo_(lo), width_(hi - lo) {
+    k0_ = tau.Piece(lo) + 1;
+    k1_ = tau.Piece(std::nextafter(hi, -INFINITY)) + 1;  // breakpoints [k0_, k1_) lie in (lo, hi)
+    if (k1_ - k0_ <= kDirectMax) return;
+    moments_.resize(k1_ - k0_);
+    moments_[0] = {0.0, 0.0, 0.0};
+    for (int k = k0_ + 1; k < k1_; ++k) {
+      double c = tau.X(k - 1), e = tau.X(k);
+      std::array<double, 3>& m = moments_[k - k0_];
+      m = moments_[k - 1 - k0_];
+      for (int j = 0; j < 3; ++j) m[j] += Simpson(k - 1, c, e, lo, j == 0, j == 1, j == 2);
+    }
+  }
+
+  // integral over u in [u0, u1] of tau~(A + B u) |d0 + d1 u + d2 u^2|, the quadratic of one sign.
+  double Line(double A, double B, double u0, double u1, double d0, double d1, double d2) const {
+    auto D = [&](double u) { return std::fabs(d0 + u * (d1 + u * d2)); };
+    double sl = std::min(A + B * u0, A + B * u1), sh = std::max(A + B * u0, A + B * u1);
+    const float* xs = &tau_.Xs()[0];
+    int ka = static_cast<int>(std::upper_bound(xs + k0_, xs + k1_, sl, Less) - xs);
+    int kb = static_cast<int>(std::lower_bound(xs + ka, xs + k1_, sh, LessF) - xs);  // inside: [ka, kb)
+    if (ka == kb) return Gauss2(ka - 1, A, B, u0, u1, D);
+    if (kb - ka > kDirectMax && !moments_.empty() && 64.0 * (sh - sl) >= width_)
+      return Moments(ka, kb, B, u0, u1, d0, d1, d2, sl, sh);
+    double sum = 0.0, uPrev = B > 0 ? u0 : u1;  // walk the s-pieces upwards
+    for (int k = ka; k <= kb; ++k) {
+      double uNext = k < kb ? (tau_.X(k) - A) / B : (B > 0 ? u1 : u0);
+      sum += Gauss2(k - 1, A, B, std::min(uPrev, uNext), std::max(uPrev, uNext), D);
+      uPrev = uNext;
+    }
+    return sum;
+  }
+
+ private:
+  static constexpr int kDirectMax = 8;
+  static bool Less(double a, float x) { return a < x; }
+  static bool LessF(float x, double a) { return x < a; }
+
+  // 2-point Gauss in u on piece j: exact for tau~ linear times the quadratic.
+  template <class F>
+  double Gauss2(int j, double A, double B, double u0, double u1, const F& D) const {
+    double w = u1 - u0;
+    if (!(w > 0.0)) return 0.0;
+    double ua = u0 + kG2 * w, ub = u1 - kG2 * w;
+    return 0.5 * w * (tau_.Eval(j, A + B * ua) * D(ua) + tau_.Eval(j, A + B * ub) * D(ub));
+  }
+
+  // Simpson on piece j over [c, e] of tau~(t) (c0 + c1 (t - a) + c2 (t - a)^2): exact (cubic).
+  double Simpson(int j, double c, double e, double a, double c0, double c1, double c2) const {
+    auto f = [&](double t) { double x = t - a; return tau_.Eval(j, t) * (c0 + x * (c1 + x * c2)); };
+    return (e - c) / 6.0 * (f(c) + 4.0 * f(0.5 * (c + e)) + f(e));
+  }
+
+  // The line in s = A + B u: du = ds / |B| and D(u) = D(ua) + D'(ua) (s - sl) / B + d2 (s - sl)^2 / B^2.
+  double Moments(int ka, int kb, double B, double u0, double u1, double d0, double d1,
+                 double d2, double sl, double sh) const {
+    double ua = B > 0 ? u0 : u1;
+    double c0 = d0 + ua * (d1 + ua * d2), c1 = (d1 + 2.0 * d2 * ua) / B, c2 = d2 / (B * B);
+    double dl = sl - lo_;  // the same polynomial in (s - lo)
+    double e0 = c0 - c1 * dl + c2 * dl * dl, e1 = c1 - 2.0 * c2 * dl, e2 = c2;
+    const std::array<double, 3>& m0 = moments_[ka - k0_];
+    const std::array<double, 3>& m1 = moments_[kb - 1 - k0_];
+    double mid = e0 * (m1[0] - m0[0]) + e1 * (m1[1] - m0[1]) + e2 * (m1[2] - m0[2]);
+    double sum = Simpson(ka - 1, sl, tau_.X(ka), sl, c0, c1, c2) + mid +
+                 Simpson(kb - 1, tau_.X(kb - 1), sh, sl, c0, c1, c2);
+    return std::fabs(sum) / std::fabs(B);
+  }
+
+  const TauCurve& tau_;
+  double lo_, width_;
+  int k0_, k1_;
+  std::vector<std::array<double, 3>> moments_;  // [k - k0_][j]: integral from X(k0_) to X(k) of tau~ (t - lo)^j
+};
 
 // Lines along one reference axis u (the one with most field variation); p, q are the other two.
 class LineRule {
  public:
-  LineRule(const TauCurve& tau, const Hex& h) : tau_(tau) {
+  LineRule(const RangeTau& range, const Hex& h) : range_(range) {
     int axis = MainAxis(h);
     for (int iu = 0; iu < 3; ++iu)
       for (int ip = 0; ip < 3; ++ip)
@@ -251,8 +344,7 @@ class LineRule {
     if ((a - P) * (b - P) < 0.0) cuts.push_back((P - a) / (b - a));
   }
 
-  // integral over u in [0, 1] of tau~(A + B u) |D(u)| at (p, q): split at the breakpoints and the
-  // roots of det J; 2-point Gauss is exact on each piece (linear times quadratic).
+  // integral over u in [0, 1] of tau~(A + B u) |D(u)| at (p, q), split at the roots of det J.
   double Line(double p, double q) const {
     auto lp = Lagrange3(p), lq = Lagrange3(q);
     double D[3];
@@ -264,48 +356,45 @@ class LineRule {
     double d0 = D[0], d1 = -3.0 * D[0] + 4.0 * D[1] - D[2], d2 = 2.0 * D[0] - 4.0 * D[1] + 2.0 * D[2];
     double A = (1 - p) * Lerp(f_[0][0][0], f_[0][0][1], q) + p * Lerp(f_[0][1][0], f_[0][1][1], q);
     double A1 = (1 - p) * Lerp(f_[1][0][0], f_[1][0][1], q) + p * Lerp(f_[1][1][0], f_[1][1][1], q);
-    double B = A1 - A;
-
-    static thread_local std::vector<double> cuts;
-    cuts.assign({0.0});
-    QuadraticRoots(d0, d1, d2, cuts);
-    bool roots = cuts.size() > 1;
-    if (B != 0.0) {
-      double lo = std::min(A, A1), hi = std::max(A, A1);
-      size_t first = cuts.size();
-      for (int k = tau_.Piece(lo) + 1; k < tau_.Size() && tau_.X(k) < hi; ++k)
-        cuts.push_back((tau_.X(k) - A) / B);
-      if (B < 0.0) std::reverse(cuts.begin() + first, cuts.end());
-    }
-    if (roots) std::sort(cuts.begin(), cuts.end());
-    cuts.push_back(1.0);
-
+    double cuts[4] = {0.0};
+    int n = 1 + QuadraticRoots(d0, d1, d2, cuts + 1);
+    if (n == 3 && cuts[1] > cuts[2]) std::swap(cuts[1], cuts[2]);
+    cuts[n++] = 1.0;
     double sum = 0.0;
-    for (size_t i = 0; i + 1 < cuts.size(); ++i) {
-      double c = cuts[i], w = cuts[i + 1] - c;
-      if (!(w > 0.0)) continue;
-      int piece = tau_.Piece(A + B * (c + 0.5 * w));
-      for (double g : {kG2, 1.0 - kG2}) {
-        double u = c + g * w;
-        sum += 0.5 * w * tau_.Eval(piece, A + B * u) * std::fabs(d0 + u * (d1 + u * d2));
-      }
-    }
+    for (int i = 0; i + 1 < n; ++i) sum += range_.Line(A, A1 - A, cuts[i], cuts[i + 1], d0, d1, d2);
     return sum;
   }
 
-  const TauCurve& tau_;
+  const RangeTau& range_;
   double c_[3][3][3];  // signed det J at (u, p, q) in {0, 1/2, 1}^3; det J is triquadratic
   double f_[2][2][2];  // corner field [u][p][q]
 };
 
-// Breakpoint positions strictly inside (lo, hi) strong enough to be seams.
+// Whether the signed slopes in [mMin, mMax] stay within one sign and a factor 1 + spread.
+bool NearlyLinear(double mMin, double mMax) {
+  if (mMin == 0.0 && mMax == 0.0) return true;
+  if (mMin > 0.0) return mMax <= (1.0 + kSeamSlopeSpread) * mMin;
+  if (mMax < 0.0) return -mMin <= (1.0 + kSeamSlopeSpread) * -mMax;
+  return false;
+}
+
+// Positions of the seam breakpoints strictly inside (lo, hi), ascending.
 std::vector<double> Seams(const TauCurve& tau, double lo, double hi, double maxTau) {
   std::vector<double> seams;
-  for (int i = tau.Piece(lo) + 1; i < tau.Size() && tau.X(i) < hi;) {
+  int i = tau.Piece(lo) + 1;
+  double mMin = tau.Slope(i - 1), mMax = mMin;  // slopes since the last seam
+  while (i < tau.Size() && tau.X(i) < hi) {
     int last = i;
     while (last + 1 < tau.Size() && tau.X(last + 1) == tau.X(i)) ++last;
-    double strength = std::fabs(tau.Y(last) - tau.Y(i)) + std::fabs(tau.Slope(last) - tau.Slope(i - 1)) * (hi - lo);
-    if (strength > kSeamStrength * maxTau) seams.push_back(tau.X(i));
+    double step = std::fabs(tau.Y(last) - tau.Y(i)), mL = tau.Slope(i - 1), mR = tau.Slope(last);
+    if (step == 0.0 && NearlyLinear(std::min(mMin, mR), std::max(mMax, mR))) {
+      mMin = std::min(mMin, mR);
+      mMax = std::max(mMax, mR);
+    } else {
+      bool apart = seams.empty() || tau.X(i) - seams.back() > kSeamMerge * (hi - lo);
+      if (apart && step + std::fabs(mR - mL) * (hi - lo) > kSeamFloor * maxTau) seams.push_back(tau.X(i));
+      mMin = mMax = mR;
+    }
     i = last + 1;
   }
   return seams;
@@ -318,7 +407,8 @@ double IntegrateHex(const TransferFunction& tf, const Hex& h) {
   if (!breakpointInside) return GaussHex(tau, h);
   double maxTau = tf.MaxTau(h.lo, h.hi);
   if (!(maxTau > 0.0)) return 0.0;
-  return LineRule(tau, h).Integrate(Seams(tau, h.lo, h.hi, maxTau));
+  RangeTau range(tau, h.lo, h.hi);
+  return LineRule(range, h).Integrate(Seams(tau, h.lo, h.hi, maxTau));
 }
 
 }  // namespace

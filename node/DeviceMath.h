@@ -17,6 +17,7 @@ using std::lgamma;
 using std::log;
 using std::sqrt;
 #include "node/kernels/CellShape.h"
+#include "node/kernels/CellView.h"
 #include "node/kernels/FragmentPack.h"
 #include "node/kernels/PoissonSample.h"
 #include "node/kernels/Random.h"

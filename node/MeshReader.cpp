@@ -6,15 +6,16 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <iterator>
 #include <limits>
-#include <fstream>
 #include <sstream>
 #include <type_traits>
 
@@ -644,18 +645,25 @@ Loaded Load(const std::string& path, const ArrayChoice& choice, QuietVtk& quiet)
 // ---------------------------------------------------------------------------------------------
 // Raw array access.
 
-// All values of `a` (tuple-major) as doubles; fast paths for float and double storage.
-std::vector<double> ToDoubles(vtkDataArray* a) {
+// Appends all values of `a` (tuple-major) to `out` as doubles; fast paths for float and double.
+void AppendDoubles(vtkDataArray* a, std::vector<double>& out) {
   const int nc = a->GetNumberOfComponents();
   const int64_t n = a->GetNumberOfTuples() * nc;
-  std::vector<double> out(n);
+  const size_t start = out.size();
   if (auto* f = vtkFloatArray::FastDownCast(a)) {
-    std::copy(f->GetPointer(0), f->GetPointer(0) + n, out.begin());
+    out.insert(out.end(), f->GetPointer(0), f->GetPointer(0) + n);
   } else if (auto* d = vtkDoubleArray::FastDownCast(a)) {
-    std::copy(d->GetPointer(0), d->GetPointer(0) + n, out.begin());
+    out.insert(out.end(), d->GetPointer(0), d->GetPointer(0) + n);
   } else {
-    for (int64_t t = 0; t < a->GetNumberOfTuples(); ++t) a->GetTuple(t, out.data() + t * nc);
+    out.resize(start + n);
+    for (int64_t t = 0; t < a->GetNumberOfTuples(); ++t) a->GetTuple(t, out.data() + start + t * nc);
   }
+}
+
+std::vector<double> ToDoubles(vtkDataArray* a) {
+  std::vector<double> out;
+  out.reserve(a->GetNumberOfTuples() * a->GetNumberOfComponents());
+  AppendDoubles(a, out);
   return out;
 }
 
@@ -789,18 +797,23 @@ const HexLattice& TriQuadraticHexLattice() {
   return lattice;
 }
 
-// Number of nodes of each supported VTK cell type; 0 for unsupported types.
-int SupportedNodeCount(int type) {
+// What one input cell of a VTK type becomes: its node count (0: unsupported type), and the
+// output cells, connectivity ids and new points it yields.
+struct CellShape {
+  int nodes = 0, cells = 0, ids = 0, newPoints = 0;
+};
+
+CellShape ShapeOf(int type) {
   switch (type) {
-    case VTK_TETRA: return 4;
-    case VTK_HEXAHEDRON: return 8;
-    case VTK_VOXEL: return 8;
-    case VTK_WEDGE: return 6;
-    case VTK_PYRAMID: return 5;
-    case VTK_QUADRATIC_TETRA: return 10;
-    case VTK_QUADRATIC_HEXAHEDRON: return 20;
-    case VTK_TRIQUADRATIC_HEXAHEDRON: return 27;
-    default: return 0;
+    case VTK_TETRA: return {4, 1, 4, 0};
+    case VTK_HEXAHEDRON: return {8, 1, 8, 0};
+    case VTK_VOXEL: return {8, 1, 8, 0};
+    case VTK_WEDGE: return {6, 1, 6, 0};
+    case VTK_PYRAMID: return {5, 1, 8, 0};
+    case VTK_QUADRATIC_TETRA: return {10, 8, 32, 0};
+    case VTK_QUADRATIC_HEXAHEDRON: return {20, 8, 64, 7};
+    case VTK_TRIQUADRATIC_HEXAHEDRON: return {27, 8, 64, 0};
+    default: return {};
   }
 }
 
@@ -812,6 +825,7 @@ class MeshBuilder {
  public:
   MeshBuilder(std::string path, FieldRequest field) : path_(std::move(path)), field_(std::move(field)) {}
 
+  void Reserve(const std::vector<vtkUnstructuredGrid*>& grids);
   void Append(vtkUnstructuredGrid* grid, const std::string& where);
   MeshPartition Finish();
 
@@ -838,6 +852,29 @@ class MeshBuilder {
   std::vector<double> raw_;     // its field tuples (point or cell)
 };
 
+// Sizes every output array once (growing them cell by cell costs more than the conversion).
+void MeshBuilder::Reserve(const std::vector<vtkUnstructuredGrid*>& grids) {
+  size_t cells = 0, ids = 0, points = 0;
+  for (vtkUnstructuredGrid* g : grids) {
+    points += g->GetNumberOfPoints();
+    vtkUnsignedCharArray* types = g->GetCellTypesArray();
+    if (!types || types->GetNumberOfTuples() != g->GetNumberOfCells()) continue;  // Append reports it
+    for (vtkIdType c = 0; c < types->GetNumberOfTuples(); ++c) {
+      const CellShape shape = ShapeOf(types->GetValue(c));
+      cells += shape.cells;
+      ids += shape.ids;
+      points += shape.newPoints;
+    }
+  }
+  mesh_.kinds.reserve(cells);
+  mesh_.offsets.reserve(cells + 1);
+  mesh_.globalCellIds.reserve(cells);
+  mesh_.connectivity.reserve(ids);
+  xyz_.reserve(3 * points);
+  used_.reserve(points);
+  value_.reserve(std::max(cells, points));
+}
+
 void MeshBuilder::Append(vtkUnstructuredGrid* grid, const std::string& where) {
   where_ = path_ + ": " + where;
   CheckCellArrays(where_, grid);
@@ -847,10 +884,7 @@ void MeshBuilder::Append(vtkUnstructuredGrid* grid, const std::string& where) {
   if (xyz_.size() / 3 + nPts > std::numeric_limits<int32_t>::max())
     throw DataError(where_ + "too many points for 32-bit connectivity");
   base_ = static_cast<int64_t>(xyz_.size() / 3);
-  if (nPts > 0) {
-    const std::vector<double> pts = ToDoubles(grid->GetPoints()->GetData());
-    xyz_.insert(xyz_.end(), pts.begin(), pts.end());
-  }
+  if (nPts > 0) AppendDoubles(grid->GetPoints()->GetData(), xyz_);
   used_.resize(base_ + nPts, 0);
   if (!cellField_)
     for (int64_t p = 0; p < nPts; ++p) value_.push_back(pick_(&raw_[p * nComp_], nComp_));
@@ -879,7 +913,8 @@ void MeshBuilder::BindField(vtkUnstructuredGrid* grid) {
   bound_ = true;
   nComp_ = a->GetNumberOfComponents();
   pick_ = ParseComponent(field_, nComp_);
-  raw_ = ToDoubles(a);
+  raw_.clear();
+  AppendDoubles(a, raw_);
 }
 
 void MeshBuilder::AppendCells(vtkUnstructuredGrid* grid) {
@@ -889,13 +924,11 @@ void MeshBuilder::AppendCells(vtkUnstructuredGrid* grid) {
   const uint8_t* ghosts = nullptr;
   if (auto* g = vtkUnsignedCharArray::SafeDownCast(grid->GetCellData()->GetArray(vtkDataSetAttributes::GhostArrayName())))
     ghosts = g->GetPointer(0);
-  mesh_.kinds.reserve(mesh_.kinds.size() + n);
-  mesh_.offsets.reserve(mesh_.offsets.size() + n);
   VisitCellArrays(grid->GetCells(), [&](const auto* off, const auto* conn) {
     int32_t ids[27];
     for (int64_t c = 0; c < n; ++c) {
       if (ghosts && (ghosts[c] & vtkDataSetAttributes::DUPLICATECELL)) continue;
-      const int expected = SupportedNodeCount(types[c]);
+      const int expected = ShapeOf(types[c]).nodes;
       if (expected == 0) {
         ++mesh_.skippedCellTypes[CellTypeName(types[c])];
         continue;
@@ -1161,6 +1194,7 @@ MeshPartition ReadMesh(const std::string& path, const FieldRequest& field) {
   QuietVtk quiet;
   const Loaded m = Load(path, ArrayChoice{false, field.name}, quiet);
   MeshBuilder builder(path, field);
+  builder.Reserve(m.grids);
   for (size_t i = 0; i < m.grids.size(); ++i) builder.Append(m.grids[i], BlockLabel(m, i));
   return builder.Finish();
 }

@@ -1,5 +1,7 @@
 #include "node/ParticleRenderer.h"
 
+#include <cstring>
+
 namespace pbvr {
 namespace {
 
@@ -15,7 +17,7 @@ cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v) {
 
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                                    const CellSetup& cells)
-    : cl_(cl), kernel_(cl.program, "GenerateProject") {
+    : cl_(cl), mesh_(mesh), cells_(cells), kernel_(cl.program, "GenerateProject") {
   auto& ctx = cl_.context;
   points_ = ReadOnly(ctx, mesh.points);
   scalars_ = ReadOnly(ctx, mesh.scalars);
@@ -23,7 +25,6 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   conn_ = ReadOnly(ctx, mesh.connectivity);
   kinds_ = ReadOnly(ctx, mesh.kinds);
   globalIds_ = ReadOnly(ctx, mesh.globalCellIds);
-  cellList_ = ReadOnly(ctx, cells.visible);
   majorant_ = ReadOnly(ctx, cells.majorant);
   integral_ = ReadOnly(ctx, cells.tauIntegral.empty() ? cells.majorant : cells.tauIntegral);
   const TransferTables& t = tf.Tables();
@@ -34,9 +35,20 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   nTau_ = static_cast<int>(t.tauS.size());
   nCol_ = static_cast<int>(t.colS.size());
   cellScalars_ = mesh.cellScalars ? 1 : 0;
-  visibleCount_ = static_cast<uint32_t>(cells.visible.size());
   view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
   stats_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, 3 * sizeof(uint64_t));
+}
+
+void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode) {
+  if (plannedMode_ == int(mode) && std::memcmp(&plannedView_, &view, sizeof view) == 0) return;
+  WorkPlan plan = PlanWork(mesh_, cells_, view, mode);
+  workCount_ = uint32_t(plan.cell.size());
+  outsideView_ = plan.cellsOutsideView;
+  workCell_ = ReadOnly(cl_.context, plan.cell);
+  workFirst_ = ReadOnly(cl_.context, plan.first);
+  workLast_ = ReadOnly(cl_.context, plan.last);
+  plannedView_ = view;
+  plannedMode_ = int(mode);
 }
 
 void ParticleRenderer::RenderPasses(const device::ViewParams& view, const RenderSpec& spec,
@@ -49,16 +61,18 @@ void ParticleRenderer::RenderPasses(const device::ViewParams& view, const Render
     zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE, bytes);
     zbufBytes_ = bytes;
   }
+  Plan(view, spec.count);
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
   q.enqueueFillBuffer(stats_, static_cast<cl_ulong>(0), 0, 3 * sizeof(uint64_t));
-  if (visibleCount_ > 0) {
+  if (workCount_ > 0) {
     int a = 0;
     for (cl::Buffer* b : {&points_, &scalars_}) kernel_.setArg(a++, *b);
     kernel_.setArg(a++, cellScalars_);
-    for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &cellList_}) kernel_.setArg(a++, *b);
-    kernel_.setArg(a++, visibleCount_);
+    for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &workCell_, &workFirst_, &workLast_})
+      kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, workCount_);
     for (cl::Buffer* b : {&majorant_, &integral_, &tauS_, &tauV_}) kernel_.setArg(a++, *b);
     kernel_.setArg(a++, nTau_);
     for (cl::Buffer* b : {&colS_, &colRGB_}) kernel_.setArg(a++, *b);
@@ -71,7 +85,7 @@ void ParticleRenderer::RenderPasses(const device::ViewParams& view, const Render
     kernel_.setArg(a++, spec.hardCore ? 1 : 0);
     kernel_.setArg(a++, zbuf_);
     kernel_.setArg(a++, stats_);
-    q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(RoundUpToGroup(visibleCount_)),
+    q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(RoundUpToGroup(workCount_)),
                            cl::NDRange(kWorkGroupSize));
   }
   uint64_t s[3];
@@ -79,7 +93,7 @@ void ParticleRenderer::RenderPasses(const device::ViewParams& view, const Render
   q.enqueueReadBuffer(zbuf_, CL_TRUE, 0, bytes, fragments.data());
   stats.candidates += s[0];
   stats.particles += s[1];
-  stats.cellVisitsOutsideView += s[2];
+  stats.cellsOutsideView = outsideView_;
 }
 
 }  // namespace pbvr

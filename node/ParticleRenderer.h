@@ -10,13 +10,14 @@
 #include "node/MeshPartition.h"
 #include "node/Scene.h"
 #include "node/TransferFunction.h"
+#include "node/WorkPlan.h"
 
 namespace pbvr {
 
 struct GenerateStats {
   uint64_t candidates = 0;   // particles drawn before thinning / rejection attempts
   uint64_t particles = 0;    // particles written to a z-buffer
-  uint64_t cellVisitsOutsideView = 0;
+  uint64_t cellsOutsideView = 0;   // of the last plan (per frame, not per pass)
 };
 
 class ParticleRenderer {
@@ -30,12 +31,20 @@ class ParticleRenderer {
                     uint32_t count, std::vector<uint64_t>& fragments, GenerateStats& stats);
 
  private:
+  void Plan(const device::ViewParams& view, CountMode mode);
+
   ClDevice& cl_;
+  const MeshPartition& mesh_;
+  const CellSetup& cells_;
+  device::ViewParams plannedView_{};
+  int plannedMode_ = -1;
+  uint32_t workCount_ = 0;
+  uint64_t outsideView_ = 0;
+  cl::Buffer workCell_, workFirst_, workLast_;
   cl::Kernel kernel_;
-  cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, cellList_, majorant_, integral_;
+  cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_;
   cl::Buffer tauS_, tauV_, colS_, colRGB_, view_, stats_, zbuf_;
   size_t zbufBytes_ = 0;
-  uint32_t visibleCount_ = 0;
   int nTau_ = 0, nCol_ = 0, cellScalars_ = 0;
 };
 

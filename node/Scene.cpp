@@ -81,7 +81,11 @@ CameraSpec ParseCamera(const json& j, const std::string& origin) {
 }
 
 void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
-  CheckKeys(j, {"passes", "seed", "count", "hard_core", "batch_memory_mb"}, origin, "render");
+  CheckKeys(j, {"passes", "seed", "count", "hard_core", "batch_memory_mb", "subpixel_level"}, origin, "render");
+  if (j.contains("subpixel_level")) {
+    r.subpixelLevel = PositiveInt(j["subpixel_level"], origin, "render.subpixel_level");
+    if (r.subpixelLevel > 16) Fail(origin, "render.subpixel_level", "must lie in [1, 16]");
+  }
   if (j.contains("passes")) r.passes = PositiveInt(j["passes"], origin, "render.passes");
   if (j.contains("seed")) {
     if (!j["seed"].is_number_unsigned() || j["seed"].get<uint64_t>() > 0xFFFFFFFFull)

@@ -1,10 +1,14 @@
 // Small generated meshes for the tests: box meshes split into VTK cells, and their writers.
 #include "tests/TestMeshes.h"
 
+#include <fcntl.h>
 #include <stdlib.h>
+#include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <stdexcept>
 #include <vector>
 
@@ -179,6 +183,22 @@ void WriteLegacy(vtkUnstructuredGrid* grid, const std::string& path) {
   if (!w->Write()) throw std::runtime_error("cannot write " + path);
 }
 
+// Runs `write` with file descriptor 2 on /dev/null: the Exodus C library prints warnings such as
+// "no global variables specified" straight to stderr.
+bool WithoutStderr(const std::function<bool()>& write) {
+  std::fflush(stderr);
+  const int saved = dup(2), null = open("/dev/null", O_WRONLY);
+  if (saved >= 0 && null >= 0) dup2(null, 2);
+  const bool ok = write();
+  std::fflush(stderr);
+  if (saved >= 0) {
+    dup2(saved, 2);
+    close(saved);
+  }
+  if (null >= 0) close(null);
+  return ok;
+}
+
 // vtkExodusIIWriter needs an ObjectId cell array (the block id); it writes one block per cell type.
 void WriteExodus(vtkUnstructuredGrid* grid, const std::string& path) {
   vtkNew<vtkUnstructuredGrid> copy;
@@ -194,7 +214,7 @@ void WriteExodus(vtkUnstructuredGrid* grid, const std::string& path) {
   w->SetInputData(copy);
   w->SetFileName(path.c_str());
   w->WriteAllTimeStepsOff();
-  if (!w->Write()) throw std::runtime_error("cannot write " + path);
+  if (!WithoutStderr([&] { return w->Write() != 0; })) throw std::runtime_error("cannot write " + path);
 }
 
 // Cells [from, to) of `grid` with only the points they use, as vtkExtractCells would cut them

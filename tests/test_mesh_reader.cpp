@@ -165,7 +165,7 @@ MeshPartition ReadQuiet(const std::string& path, const FieldRequest& f) {
 // ---------------------------------------------------------------------------------------------
 // Generated meshes are valid VTK cells (guards the test generator itself).
 
-TEST(TestMeshes, BoxMeshesAreValidVtkCells) {
+TEST(MeshReaderTestMeshes, BoxMeshesAreValidVtkCells) {
   for (CubeSplit split : {CubeSplit::kHex, CubeSplit::kFiveTets, CubeSplit::kSixTets, CubeSplit::kTwoWedges,
                           CubeSplit::kSixPyramids}) {
     auto grid = test::MakeBoxMesh(Box{{0, 0, 0}, {2, 1, 1}}, 2, 2, 2, split);
@@ -194,9 +194,9 @@ const std::vector<SplitCase> kSplits = {{CubeSplit::kHex, kHexahedron, 1},
                                         {CubeSplit::kTwoWedges, kWedge, 2},
                                         {CubeSplit::kSixPyramids, kHexahedron, 6}};
 
-class RoundTrip : public ::testing::TestWithParam<std::string> {};
+class MeshReaderRoundTrip : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(RoundTrip, EverySplitKeepsCellsVolumeAndField) {
+TEST_P(MeshReaderRoundTrip, EverySplitKeepsCellsVolumeAndField) {
   const std::string ext = GetParam();
   const std::string dir = TempDir();
   const Box box{{-1, 2, 10}, {2, 3, 12}};
@@ -230,7 +230,7 @@ TEST_P(RoundTrip, EverySplitKeepsCellsVolumeAndField) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Formats, RoundTrip, ::testing::Values(".vtu", ".vtk", ".exo", ".pvtu"),
+INSTANTIATE_TEST_SUITE_P(MeshFormats, MeshReaderRoundTrip, ::testing::Values(".vtu", ".vtk", ".exo", ".pvtu"),
                          [](const auto& info) { return info.param.substr(1); });
 
 TEST(MeshReader, CellDataRoundTripsInEveryFormat) {
@@ -278,7 +278,7 @@ TEST(MeshReader, OnlyTheRequestedArrayIsNeeded) {
 
 const std::vector<Vec3> kUnitHex = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
 
-TEST(CellMapping, VoxelBecomesHexInVtkHexOrder) {
+TEST(MeshReaderCells, VoxelBecomesHexInVtkHexOrder) {
   // Voxel order: x fastest, then y, then z.
   const std::vector<Vec3> pts = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}, {1, 1, 1}};
   auto grid = MakeGrid(pts, {{VTK_VOXEL, {0, 1, 2, 3, 4, 5, 6, 7}}});
@@ -293,7 +293,7 @@ TEST(CellMapping, VoxelBecomesHexInVtkHexOrder) {
   EXPECT_NEAR(CellVolume(m, 0), 1, 1e-6);
 }
 
-TEST(CellMapping, PyramidBecomesHexWithCollapsedTop) {
+TEST(MeshReaderCells, PyramidBecomesHexWithCollapsedTop) {
   const std::vector<Vec3> pts = {{0, 0, 0}, {2, 0, 0}, {2, 2, 0}, {0, 2, 0}, {1, 1, 3}};
   auto grid = MakeGrid(pts, {{VTK_PYRAMID, {0, 1, 2, 3, 4}}});
   AddPointField(grid, "f", [](const Vec3& x) { return x[2]; });
@@ -304,7 +304,7 @@ TEST(CellMapping, PyramidBecomesHexWithCollapsedTop) {
   EXPECT_NEAR(CellVolume(m, 0), 4.0 * 3 / 3, 1e-5);
 }
 
-TEST(CellMapping, WedgeKeepsVtkOrder) {
+TEST(MeshReaderCells, WedgeKeepsVtkOrder) {
   const std::vector<Vec3> pts = {{0, 0, 0}, {0, 1, 0}, {1, 0, 0}, {0, 0, 1}, {0, 1, 1}, {1, 0, 1}};
   auto grid = MakeGrid(pts, {{VTK_WEDGE, {0, 1, 2, 3, 4, 5}}});
   AddPointField(grid, "f", [](const Vec3& x) { return x[1]; });
@@ -324,7 +324,7 @@ vtkSmartPointer<vtkUnstructuredGrid> QuadraticTet() {
   return MakeGrid(p, {{VTK_QUADRATIC_TETRA, {0, 1, 2, 3, 4, 5, 6, 7, 8, 9}}});
 }
 
-TEST(CellMapping, QuadraticTetBecomesEightTetsPreservingVolume) {
+TEST(MeshReaderCells, QuadraticTetBecomesEightTetsPreservingVolume) {
   auto grid = QuadraticTet();
   AddPointField(grid, "f", [](const Vec3& x) { return 2 * x[0] - x[2]; });
   AddCellField(grid, "c", {42});
@@ -367,7 +367,7 @@ vtkSmartPointer<vtkUnstructuredGrid> QuadraticHex(int type) {
 
 double Quadratic(const Vec3& x) { return x[0] * x[0] - 2 * x[1] * x[2] + x[2]; }
 
-TEST(CellMapping, QuadraticHexBecomesEightHexesWithSerendipityPoints) {
+TEST(MeshReaderCells, QuadraticHexBecomesEightHexesWithSerendipityPoints) {
   auto grid = QuadraticHex(VTK_QUADRATIC_HEXAHEDRON);
   AddPointField(grid, "q", Quadratic);
   AddCellField(grid, "c", {-3});
@@ -390,7 +390,7 @@ TEST(CellMapping, QuadraticHexBecomesEightHexesWithSerendipityPoints) {
   EXPECT_EQ(cells.scalars, std::vector<float>(8, -3.0f));
 }
 
-TEST(CellMapping, TriQuadraticHexBecomesEightHexesOfItsOwnNodes) {
+TEST(MeshReaderCells, TriQuadraticHexBecomesEightHexesOfItsOwnNodes) {
   auto grid = QuadraticHex(VTK_TRIQUADRATIC_HEXAHEDRON);
   AddPointField(grid, "q", Quadratic);
   const MeshPartition m = ReadMesh(WriteTo(grid, TempDir(), "hex27.vtu"), {"q", ""});
@@ -405,7 +405,7 @@ TEST(CellMapping, TriQuadraticHexBecomesEightHexesOfItsOwnNodes) {
   EXPECT_EQ(m.connectivity[6], 26);  // ... and ends at the body centre
 }
 
-TEST(CellMapping, DegenerateAndInvertedCellsAreKept) {
+TEST(MeshReaderCells, DegenerateAndInvertedCellsAreKept) {
   const std::vector<Vec3> pts = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 0}};
   // inverted tet, a flat (zero-volume) tet, a tet with a repeated node
   auto grid = MakeGrid(pts, {{VTK_TETRA, {0, 2, 1, 3}}, {VTK_TETRA, {0, 1, 2, 4}}, {VTK_TETRA, {0, 0, 1, 3}}});
@@ -417,7 +417,7 @@ TEST(CellMapping, DegenerateAndInvertedCellsAreKept) {
   EXPECT_EQ(m.connectivity[8], m.connectivity[9]);
 }
 
-TEST(CellMapping, UnsupportedTypesAreSkippedCountedAndWarnedOnce) {
+TEST(MeshReaderCells, UnsupportedTypesAreSkippedCountedAndWarnedOnce) {
   const std::vector<Vec3> pts = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
   auto grid = MakeGrid(pts, {{VTK_TRIANGLE, {0, 1, 2}},
                              {VTK_TETRA, {0, 1, 2, 3}},
@@ -440,7 +440,7 @@ TEST(CellMapping, UnsupportedTypesAreSkippedCountedAndWarnedOnce) {
   EXPECT_EQ(c.scalarRange[1], 2);
 }
 
-TEST(CellMapping, SupportedFilesPrintNothing) {
+TEST(MeshReaderCells, SupportedFilesPrintNothing) {
   auto grid = test::MakeBoxMesh(Box{}, 1, 1, 1, CubeSplit::kHex);
   test::AddLinearPointField(grid, "f", 0, {1, 1, 1});
   const std::string path = WriteTo(grid, TempDir(), "m.vtu");
@@ -449,7 +449,7 @@ TEST(CellMapping, SupportedFilesPrintNothing) {
   EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
 }
 
-TEST(CellMapping, DuplicateGhostCellsAreSkipped) {
+TEST(MeshReaderCells, DuplicateGhostCellsAreSkipped) {
   auto grid = test::MakeBoxMesh(Box{}, 3, 1, 1, CubeSplit::kHex);
   test::AddLinearPointField(grid, "f", 0, {1, 0, 0});
   vtkNew<vtkUnsignedCharArray> ghosts;
@@ -464,7 +464,7 @@ TEST(CellMapping, DuplicateGhostCellsAreSkipped) {
   EXPECT_EQ(m.globalCellIds, (std::vector<uint64_t>{0, 1}));
 }
 
-TEST(CellMapping, UnusedPointsDoNotWidenBoundsOrRange) {
+TEST(MeshReaderCells, UnusedPointsDoNotWidenBoundsOrRange) {
   const std::vector<Vec3> pts = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {50, 50, 50}};
   auto grid = MakeGrid(pts, {{VTK_TETRA, {0, 1, 2, 3}}, {VTK_VERTEX, {4}}});
   AddPointField(grid, "f", [](const Vec3& x) { return x[0] + x[1]; });
@@ -477,7 +477,7 @@ TEST(CellMapping, UnusedPointsDoNotWidenBoundsOrRange) {
 // ---------------------------------------------------------------------------------------------
 // Components.
 
-class Components : public ::testing::Test {
+class MeshReaderVector : public ::testing::Test {
  protected:
   void SetUp() override {
     auto grid = test::MakeBoxMesh(Box{}, 2, 1, 1, CubeSplit::kFiveTets);
@@ -495,7 +495,7 @@ class Components : public ::testing::Test {
   std::string path_;
 };
 
-TEST_F(Components, MagnitudeIsTheEuclideanNorm) {
+TEST_F(MeshReaderVector, MagnitudeIsTheEuclideanNorm) {
   const MeshPartition m = ReadMesh(path_, {"V", "magnitude"});
   for (int64_t p = 0; p < m.PointCount(); ++p) {
     const Vec3 x = World(m, p);
@@ -505,19 +505,19 @@ TEST_F(Components, MagnitudeIsTheEuclideanNorm) {
   EXPECT_NEAR(m.scalarRange[1], std::sqrt(9 + 16 + 1), 1e-5);
 }
 
-TEST_F(Components, IndexSelectsOneComponent) {
+TEST_F(MeshReaderVector, IndexSelectsOneComponent) {
   const MeshPartition m = ReadMesh(path_, {"V", "1"});
   ExpectLinearField(m, 0, {0, 4, 0});
   const MeshPartition z = ReadMesh(path_, {"V", "2"});
   EXPECT_EQ(z.scalarRange, (std::array<double, 2>{-1, -1}));
 }
 
-TEST_F(Components, VectorWithoutComponentIsAUsageError) {
+TEST_F(MeshReaderVector, VectorWithoutComponentIsAUsageError) {
   ExpectThrows<UsageError>([&] { ReadMesh(path_, {"V", ""}); },
                            {"component: field 'V' has 3 components; use \"magnitude\" or 0..2"});
 }
 
-TEST_F(Components, BadComponentIsAUsageError) {
+TEST_F(MeshReaderVector, BadComponentIsAUsageError) {
   for (const std::string c : {"3", "-1", "x", "1.5", "99999999999"})
     ExpectThrows<UsageError>([&] { ReadMesh(path_, {"V", c}); }, {"component", "'" + c + "'", "field 'V'"});
 }
@@ -550,13 +550,13 @@ std::string ReadBytes(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-TEST(BadInput, MissingFile) {
+TEST(MeshReaderBadInput, MissingFile) {
   const std::string path = TempDir() + "/nope.vtu";
   ExpectQuietDataError([&] { ReadMesh(path, {"f", ""}); }, {path + ": cannot open: No such file or directory"});
   ExpectQuietDataError([&] { DescribeMesh(path); }, {path + ": cannot open: No such file or directory"});
 }
 
-TEST(BadInput, MissingFileInEveryFormat) {
+TEST(MeshReaderBadInput, MissingFileInEveryFormat) {
   const std::string dir = TempDir();
   for (const std::string ext : {".pvtu", ".vtk", ".exo", ".e", ".ex2"}) {
     const std::string path = dir + "/nope" + ext;
@@ -564,18 +564,18 @@ TEST(BadInput, MissingFileInEveryFormat) {
   }
 }
 
-TEST(BadInput, UnknownExtension) {
+TEST(MeshReaderBadInput, UnknownExtension) {
   const std::string path = WriteBytes(TempDir() + "/mesh.stl", "solid x\n");
   ExpectQuietDataError([&] { ReadMesh(path, {"f", ""}); }, {path, "unknown mesh format", ".stl"});
 }
 
-TEST(BadInput, DirectoryInsteadOfFile) {
+TEST(MeshReaderBadInput, DirectoryInsteadOfFile) {
   const std::string dir = TempDir() + "/d.vtu";
   std::filesystem::create_directory(dir);
   ExpectQuietDataError([&] { ReadMesh(dir, {"f", ""}); }, {dir + ": cannot open: Is a directory"});
 }
 
-TEST(BadInput, GarbageInEveryFormat) {
+TEST(MeshReaderBadInput, GarbageInEveryFormat) {
   const std::string dir = TempDir();
   std::mt19937 rng(7);
   std::string garbage(4096, '\0');
@@ -612,9 +612,9 @@ std::string WriteVariant(vtkUnstructuredGrid* grid, const std::string& dir, cons
 }
 
 // Cutting a valid file anywhere must give a DataError, never a crash or a partial mesh.
-class Truncated : public ::testing::TestWithParam<std::string> {};
+class MeshReaderTruncated : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(Truncated, AnyCutIsADataError) {
+TEST_P(MeshReaderTruncated, AnyCutIsADataError) {
   const std::string dir = TempDir();
   auto grid = test::MakeBoxMesh(Box{}, 4, 4, 4, CubeSplit::kSixTets);
   test::AddLinearPointField(grid, "f", 0, {1, 2, 3});
@@ -633,7 +633,7 @@ TEST_P(Truncated, AnyCutIsADataError) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Formats, Truncated,
+INSTANTIATE_TEST_SUITE_P(MeshFormats, MeshReaderTruncated,
                          ::testing::Values(".vtu", ".vtk", ".exo", "-ascii.vtk", "-ascii.vtu", "-base64.vtu"),
                          [](const auto& info) {
                            std::string name = info.param;
@@ -642,7 +642,7 @@ INSTANTIATE_TEST_SUITE_P(Formats, Truncated,
                            return name;
                          });
 
-TEST(BadInput, TruncatedPieceOfPvtu) {
+TEST(MeshReaderBadInput, TruncatedPieceOfPvtu) {
   const std::string dir = TempDir();
   auto grid = test::MakeBoxMesh(Box{}, 2, 2, 2, CubeSplit::kHex);
   test::AddLinearPointField(grid, "f", 0, {1, 0, 0});
@@ -652,7 +652,7 @@ TEST(BadInput, TruncatedPieceOfPvtu) {
   ExpectQuietDataError([&] { ReadMesh(dir + "/p.pvtu", {"f", ""}); }, {dir + "/p_1.vtu: truncated"});
 }
 
-TEST(BadInput, MissingPieceOfPvtu) {
+TEST(MeshReaderBadInput, MissingPieceOfPvtu) {
   const std::string dir = TempDir();
   auto grid = test::MakeBoxMesh(Box{}, 2, 2, 2, CubeSplit::kHex);
   test::AddLinearPointField(grid, "f", 0, {1, 0, 0});
@@ -661,7 +661,7 @@ TEST(BadInput, MissingPieceOfPvtu) {
   ExpectQuietDataError([&] { ReadMesh(dir + "/p.pvtu", {"f", ""}); }, {dir + "/p_1.vtu: cannot open: No such file or directory"});
 }
 
-TEST(BadInput, MissingArrayListsTheArrays) {
+TEST(MeshReaderBadInput, MissingArrayListsTheArrays) {
   const std::string dir = TempDir();
   auto grid = test::MakeBoxMesh(Box{}, 1, 1, 1, CubeSplit::kHex);
   test::AddLinearPointField(grid, "T", 0, {1, 0, 0});
@@ -674,7 +674,7 @@ TEST(BadInput, MissingArrayListsTheArrays) {
   ExpectThrows<DataError>([&] { ReadMesh(vtu, {"Nope", ""}); }, {vtu + ": no point or cell array 'Nope' (arrays: T, P)"});
 }
 
-TEST(BadInput, OutOfRangeConnectivity) {
+TEST(MeshReaderBadInput, OutOfRangeConnectivity) {
   const std::string dir = TempDir();
   std::vector<Vec3> pts(kUnitHex.begin(), kUnitHex.end());
   for (const std::string ext : {".vtu", ".vtk"}) {
@@ -689,7 +689,7 @@ TEST(BadInput, OutOfRangeConnectivity) {
   }
 }
 
-TEST(BadInput, OutOfRangeConnectivityInHandEditedAsciiXml) {
+TEST(MeshReaderBadInput, OutOfRangeConnectivityInHandEditedAsciiXml) {
   const std::string dir = TempDir();
   auto grid = MakeGrid({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, {{VTK_TETRA, {0, 1, 2, 3}}});
   AddPointField(grid, "f", [](const Vec3& x) { return x[0]; });
@@ -707,14 +707,14 @@ TEST(BadInput, OutOfRangeConnectivityInHandEditedAsciiXml) {
   ExpectQuietDataError([&] { ReadMesh(path, {"f", ""}); }, {path + ": cell 0: point id 12 out of range [0, 4)"});
 }
 
-TEST(BadInput, WrongNodeCountForType) {
+TEST(MeshReaderBadInput, WrongNodeCountForType) {
   auto grid = MakeGrid({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 1}}, {{VTK_TETRA, {0, 1, 2, 3, 4}}});
   AddPointField(grid, "f", [](const Vec3& x) { return x[0]; });
   const std::string path = WriteTo(grid, TempDir(), "m.vtu");
   ExpectQuietDataError([&] { ReadMesh(path, {"f", ""}); }, {path + ": cell 0: vtkTetra with 5 points, expected 4"});
 }
 
-TEST(BadInput, NonFiniteFieldNamesThePoint) {
+TEST(MeshReaderBadInput, NonFiniteFieldNamesThePoint) {
   const std::string dir = TempDir();
   for (double bad : {kNaN, std::numeric_limits<double>::infinity()}) {
     auto grid = test::MakeBoxMesh(Box{}, 1, 1, 1, CubeSplit::kHex);
@@ -727,14 +727,14 @@ TEST(BadInput, NonFiniteFieldNamesThePoint) {
   }
 }
 
-TEST(BadInput, NonFiniteCellFieldNamesTheCell) {
+TEST(MeshReaderBadInput, NonFiniteCellFieldNamesTheCell) {
   auto grid = test::MakeBoxMesh(Box{}, 3, 1, 1, CubeSplit::kHex);
   AddCellField(grid, "P", {1, 2, kNaN});
   const std::string path = WriteTo(grid, TempDir(), "m.vtu");
   ExpectQuietDataError([&] { ReadMesh(path, {"P", ""}); }, {path + ": cell 2: non-finite value nan in cell array 'P'"});
 }
 
-TEST(BadInput, NonFiniteMagnitudeIsAnError) {
+TEST(MeshReaderBadInput, NonFiniteMagnitudeIsAnError) {
   auto grid = test::MakeBoxMesh(Box{}, 1, 1, 1, CubeSplit::kHex);
   vtkNew<vtkDoubleArray> v;
   v->SetName("V");
@@ -746,7 +746,7 @@ TEST(BadInput, NonFiniteMagnitudeIsAnError) {
   EXPECT_EQ(ReadMesh(path, {"V", "0"}).scalarRange[0], 1);  // component 0 is finite everywhere
 }
 
-TEST(BadInput, NonFiniteCoordinateOfAUsedPoint) {
+TEST(MeshReaderBadInput, NonFiniteCoordinateOfAUsedPoint) {
   std::vector<Vec3> pts = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {kNaN, 0, 0}};
   auto used = MakeGrid(pts, {{VTK_TETRA, {0, 1, 2, 4}}});
   AddPointField(used, "f", [](const Vec3&) { return 1.0; });
@@ -760,7 +760,7 @@ TEST(BadInput, NonFiniteCoordinateOfAUsedPoint) {
   for (float x : m.points) EXPECT_TRUE(std::isfinite(x));
 }
 
-TEST(BadInput, NoSupportedCells) {
+TEST(MeshReaderBadInput, NoSupportedCells) {
   auto grid = MakeGrid({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{VTK_TRIANGLE, {0, 1, 2}}});
   AddPointField(grid, "f", [](const Vec3&) { return 1.0; });
   const std::string path = WriteTo(grid, TempDir(), "tri.vtu");
@@ -770,7 +770,7 @@ TEST(BadInput, NoSupportedCells) {
 // ---------------------------------------------------------------------------------------------
 // DescribeMesh.
 
-TEST(DescribeMesh, SummarisesCellsPointsBoundsAndArrays) {
+TEST(MeshReaderDescribe, SummarisesCellsPointsBoundsAndArrays) {
   auto grid = test::MakeBoxMesh(Box{{0, 0, 0}, {2, 1, 1}}, 2, 1, 1, CubeSplit::kTwoWedges);
   test::AddLinearPointField(grid, "T", 1, {1, 0, 0});
   vtkNew<vtkFloatArray> v;
@@ -792,7 +792,7 @@ TEST(DescribeMesh, SummarisesCellsPointsBoundsAndArrays) {
     EXPECT_NE(s.find(line), std::string::npos) << s << "\nlacks: " << line;
 }
 
-TEST(DescribeMesh, ExodusBlocksAreSummed) {
+TEST(MeshReaderDescribe, ExodusBlocksAreSummed) {
   // Two cell types -> two Exodus blocks.
   auto grid = MakeGrid({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 1}, {2, 0, 0}, {2, 1, 0}},
                        {{VTK_TETRA, {0, 1, 2, 3}}, {VTK_TETRA, {1, 2, 3, 4}}, {VTK_PYRAMID, {1, 5, 6, 2, 4}}});
@@ -818,7 +818,7 @@ std::string SharedFile(const std::string& rel) {
   return "";
 }
 
-TEST(SharedData, LoxPostTet) {
+TEST(MeshReaderSharedData, LoxPostTet) {
   const std::string path = SharedFile("lox_post/lox_post_tet.vtu");
   if (path.empty()) GTEST_SKIP() << "shared data absent";
   const auto t0 = std::chrono::steady_clock::now();
@@ -837,7 +837,7 @@ TEST(SharedData, LoxPostTet) {
   EXPECT_FALSE(m.cellScalars);
 }
 
-TEST(SharedData, BluntfinHex) {
+TEST(MeshReaderSharedData, BluntfinHex) {
   const std::string path = SharedFile("bluntfin/bluntfin_hex.vtu");
   if (path.empty()) GTEST_SKIP() << "shared data absent";
   const MeshPartition m = ReadMesh(path, {"Density", ""});
@@ -854,7 +854,7 @@ TEST(SharedData, BluntfinHex) {
   EXPECT_NEAR(mom.scalarRange[1], 1.5029, 1e-4);
 }
 
-TEST(SharedData, FeaBracketQuadraticTetsWithCellData) {
+TEST(MeshReaderSharedData, FeaBracketQuadraticTetsWithCellData) {
   const std::string path = SharedFile("fea_bracket/fea_bracket_tet10.vtu");
   if (path.empty()) GTEST_SKIP() << "shared data absent";
   const MeshPartition m = ReadMesh(path, {"Equivalent (von-Mises) Stress (psi)", ""});
@@ -866,7 +866,23 @@ TEST(SharedData, FeaBracketQuadraticTetsWithCellData) {
   EXPECT_NEAR(TotalVolume(m), 7.4137, 0.05);  // linear tet4 volume; curved edges change it slightly
 }
 
-TEST(SharedData, DescribeLoxPost) {
+TEST(MeshReaderSharedData, DiskOutRefExodus) {
+  const std::string path = SharedFile("disk_out_ref/original/disk_out_ref.ex2");
+  if (path.empty()) GTEST_SKIP() << "shared data absent";
+  const MeshPartition m = ReadMesh(path, {"V", "magnitude"});
+  ExpectConsistent(m);
+  EXPECT_EQ(CountKind(m, kHexahedron), 7472);
+  EXPECT_NEAR(m.scalarRange[0], 0, 1e-6);
+  EXPECT_NEAR(m.scalarRange[1], 22.4188, 1e-4);
+  const std::array<double, 6> b = {-5.75, 5.75, -5.75, 5.75, -10, 10.16};
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(m.bounds[i], b[i], 1e-4) << i;
+  // A copy cut short must be refused (netCDF would return fill values for the missing part).
+  const std::string bytes = ReadBytes(path);
+  const std::string cut = WriteBytes(TempDir() + "/cut.ex2", bytes.substr(0, bytes.size() * 3 / 4));
+  ExpectQuietDataError([&] { ReadMesh(cut, {"V", "magnitude"}); }, {cut + ": truncated"});
+}
+
+TEST(MeshReaderSharedData, DescribeLoxPost) {
   const std::string path = SharedFile("lox_post/lox_post_tet.vtu");
   if (path.empty()) GTEST_SKIP() << "shared data absent";
   const std::string s = DescribeMesh(path);

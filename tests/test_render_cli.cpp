@@ -63,8 +63,10 @@ TEST(CliDeterminism, SameSeedByteIdenticalAcrossThreadCounts) {
     ASSERT_EQ(r2.exitCode, 0) << r2.command << "\n" << r2.err;
     const std::string ba = ReadBytes(a), bb = ReadBytes(b);
     EXPECT_FALSE(ba.empty());
+    const bool samePixels = MaxAbsDiff(ReadImage(a), ReadImage(b)) == 0.0;
+    EXPECT_TRUE(samePixels) << ext << " pixels differ between POCL_MAX_PTHREAD_COUNT=1 and =2";
     EXPECT_TRUE(ba == bb) << ext << " files differ between POCL_MAX_PTHREAD_COUNT=1 and =2 (" << a << ", " << b
-                          << ")";
+                          << ")" << (samePixels ? ": pixels are equal, so metadata (a timestamp?) differs" : "");
   }
   // a different seed gives a different image
   RunResult r3 = RunPbvr({"render", sc, "-o", dir + "/s2.exr", "--seed", "43"});

@@ -19,6 +19,7 @@ struct RealCase {
   std::string component;  // "" = none
   double unitDistance;
   double minCoverage;     // fraction of pixels with A > 0
+  friend void PrintTo(const RealCase& c, std::ostream* os) { *os << c.name; }
 };
 
 class RealData : public ::testing::TestWithParam<RealCase> {};

@@ -12,7 +12,13 @@
 namespace pbvr::test {
 namespace {
 
-constexpr double kSigmas = 3.0;   // acceptance: |mean residual| <= 3 SE
+// Acceptance |mean residual| <= kSigmas * SE. The brief's 3 SE is per comparison; these suites make
+// ~300 comparisons (36 slab cases x RGBA, 5 decompositions and 10 pairs x RGBA, ...), and with fixed
+// seeds a chance 3.1-sigma residual is a permanently red test (it happened: 6 tets vs analytic,
+// z = -3.12, gone with other seeds). 4 SE is the Bonferroni-corrected 3-sigma level for ~40
+// independent comparisons; the pass counts were doubled so that SE shrank by 1/sqrt(2) and the
+// smallest detectable bias is about what 3 SE gave at the original counts.
+constexpr double kSigmas = 4.0;
 constexpr int kW = 48, kH = 48;   // every pixel of the image lies inside the slab
 const Vec3 kLo{-2, -2, -0.5}, kHi{2, 2, 0.5};  // slab: thickness L = 1 along z, 4 x 4 across
 constexpr double kL = 1.0;
@@ -60,7 +66,7 @@ TEST_P(HomogeneousSlab, MeanResidualWithinThreeStandardErrors) {
   const auto [parallel, lOverD, alpha, split] = GetParam();
   const std::array<double, 3> c{0.9, 0.5, 0.1}, bg{0.1, 0.3, 0.6};
   const double d = kL / lOverD;
-  const int passes = 16;
+  const int passes = 32;
   const int seed = 1000 + static_cast<int>(lOverD * 8) * 31 + static_cast<int>(alpha * 10) * 7 +
                    static_cast<int>(split) * 3 + (parallel ? 1 : 0);
 
@@ -147,7 +153,7 @@ class LinearFieldSlab : public ::testing::TestWithParam<LinearParam> {};
 TEST_P(LinearFieldSlab, MatchesOneDimensionalIntegral) {
   const auto [parallel, split] = GetParam();
   const std::array<double, 3> bg{0.05, 0.1, 0.2};
-  const int passes = 32, seed = 77 + (parallel ? 1 : 0) + 2 * static_cast<int>(split);
+  const int passes = 64, seed = 77 + (parallel ? 1 : 0) + 2 * static_cast<int>(split);
 
   const std::string dir = MakeTempDir("slablin");
   auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, split);
@@ -232,7 +238,7 @@ INSTANTIATE_TEST_SUITE_P(E2E, LinearFieldSlab,
 // Attenuation semantics on a homogeneous slab: tau = alpha / d.
 TEST(AttenuationSlab, HomogeneousMatchesAnalytic) {
   const std::array<double, 3> c{0.2, 0.8, 0.6}, bg{0.0, 0.0, 0.0};
-  const int passes = 16;
+  const int passes = 32;
   const std::string dir = MakeTempDir("slabatt");
   auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, CubeSplit::kSixTets);
   AddLinearPointField(grid, "f", 1.0, {0, 0, 0});

@@ -1,7 +1,9 @@
 // Cell-by-cell particle generation and projection (Algorithm 3, streaming mode), several passes per
-// visit. One work item per visible cell; particles are never stored: each goes straight to the
+// visit. A work item is a cell and a range [j0, j1) of its candidate indices (the host splits big
+// cells so work is balanced per particle); particles are never stored: each goes straight to the
 // pass's z-buffer with a 64-bit atomic min.
 #include "CellShape.h"
+#include "CellView.h"
 #include "FragmentPack.h"
 #include "PoissonSample.h"
 #include "Random.h"
@@ -37,27 +39,6 @@ inline void LoadCell(__global const float* points, __global const float* scalars
   }
   cd->tauConst = cellScalars ? PiecewiseLinear(t.tauS, t.tauV, t.nTau, 1, 0, scalars[c]) : -1.0f;
   cd->tetDetJ = cd->kind == PBVR_KIND_TETRA ? TetraAbsDetJ(cd->v) : 0.0f;
-}
-
-// Bound of the perspective weight over the cell (the cell lies in its vertices' convex hull) and a
-// conservative screen-space cull. Returns 0 when the cell cannot reach the image.
-inline int CellViewBound(__constant const ViewParams* vp, const CellData* cd, float* wMax) {
-  float zMin = INFINITY, rMax = 0.0f, x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
-  int behind = 0;
-  for (int i = 0; i < cd->n; ++i) {
-    Projection p = ProjectPoint(vp, &cd->v[3 * i]);
-    float d[3] = {cd->v[3 * i] - vp->eye[0], cd->v[3 * i + 1] - vp->eye[1], cd->v[3 * i + 2] - vp->eye[2]};
-    zMin = fmin(zMin, p.depth);
-    rMax = fmax(rMax, sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
-    behind += p.valid ? 0 : 1;
-    x0 = fmin(x0, p.sx); x1 = fmax(x1, p.sx); y0 = fmin(y0, p.sy); y1 = fmax(y1, p.sy);
-  }
-  if (!vp->perspective) { *wMax = 1.0f; return !(x1 < 0.0f || y1 < 0.0f || x0 > vp->width || y0 > vp->height); }
-  if (behind == cd->n) return 0;
-  float z = fmax(zMin, vp->nearZ);
-  *wMax = rMax / (z * z * z);
-  if (behind > 0) return 1;
-  return !(x1 < 0.0f || y1 < 0.0f || x0 > vp->width || y0 > vp->height);
 }
 
 // A uniform reference point -> world position, field value, |det J|.
@@ -97,13 +78,13 @@ inline float TauAt(const CellData* cd, Tables t, float s) {
 
 // Thinning: candidates ~ Poisson(majorant), each kept with probability rho|J| / majorant.
 inline uint PoissonPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
-                        float majorant, float wMax, uint seed, uint pass, int hardCore, __global ulong* zbuf,
-                        uint* kept) {
+                        float majorant, float wMax, uint seed, uint pass, uint j0, uint j1, int hardCore,
+                        __global ulong* zbuf, uint* kept) {
   float k2 = vp->pixelScale * vp->pixelScale;
   RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
-  uint m = SamplePoisson((double)k2 * (double)wMax * (double)majorant, &rc);
+  uint m = min(SamplePoisson((double)k2 * (double)wMax * (double)majorant, &rc), j1);
   float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
-  for (uint j = 0; j < m; ++j) {
+  for (uint j = j0; j < m; ++j) {
     RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
     float x[3], s, detJ;
     SampleCell(cd, &rng, x, &s, &detJ);
@@ -113,21 +94,21 @@ inline uint PoissonPass(__constant const ViewParams* vp, Tables t, const CellDat
     if (!p.valid || RngUniform(&rng) * bound * wMax >= tw * detJ) continue;
     *kept += Splat(vp, t, p, s, &rng, zbuf);
   }
-  return m;
+  return m > j0 ? m - j0 : 0u;
 }
 
 // The paper's scheme: n = eq. 9 rounding of the expected count, positions by rejection against the
 // cell's bound of tau|J|, then perspective thinning.
 inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
-                         float majorant, float integral, float wMax, uint seed, uint pass, int hardCore,
-                         __global ulong* zbuf, uint* kept) {
+                         float majorant, float integral, float wMax, uint seed, uint pass, uint j0,
+                         uint j1, int hardCore, __global ulong* zbuf, uint* kept) {
   float k2 = vp->pixelScale * vp->pixelScale;
   float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
   RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
   float expected = k2 * wMax * integral;
-  uint n = (uint)floor(expected + RngUniform(&rc) - 0x1.0p-25f);  // eq. 9
+  uint n = min((uint)floor(expected + RngUniform(&rc) - 0x1.0p-25f), j1);  // eq. 9
   uint tries = 0;
-  for (uint j = 0; j < n; ++j) {
+  for (uint j = j0; j < n; ++j) {
     RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
     float x[3], s, detJ;
     int ok = 0;
@@ -148,30 +129,32 @@ inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellDa
 __kernel void GenerateProject(
     __global const float* points, __global const float* scalars, int cellScalars,
     __global const long* offsets, __global const int* conn, __global const uchar* kinds,
-    __global const ulong* globalIds, __global const uint* cellList, uint nList,
+    __global const ulong* globalIds, __global const uint* workCell, __global const uint* workFirst,
+    __global const uint* workLast, uint nWork,
     __global const float* majorant, __global const float* tauIntegral,
     __global const float* tauS, __global const float* tauV, int nTau,
     __global const float* colS, __global const float* colRGB, int nCol,
     __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, int countMode,
     int hardCore, __global ulong* zbuf, __global ulong* stats) {
   uint i = get_global_id(0);
-  if (i >= nList) return;
-  uint c = cellList[i];
+  if (i >= nWork) return;
+  uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
   Tables t = {tauS, tauV, nTau, colS, colRGB, nCol};
   CellData cd;
   LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
   float wMax;
-  if (!CellViewBound(vp, &cd, &wMax)) { atom_inc(&stats[2]); return; }
+  if (!CellViewBound(vp, cd.v, cd.n, &wMax)) return;  // the host's plan skips these already
   ulong gid = globalIds[c];
   long pixels = (long)vp->width * vp->height;
   uint candidates = 0, kept = 0;
   for (uint q = 0; q < passCount; ++q) {
     __global ulong* zb = zbuf + (long)q * pixels;
     if (countMode == PBVR_COUNT_POISSON)
-      candidates += PoissonPass(vp, t, &cd, gid, majorant[c], wMax, seed, firstPass + q, hardCore, zb, &kept);
+      candidates += PoissonPass(vp, t, &cd, gid, majorant[c], wMax, seed, firstPass + q, j0, j1, hardCore, zb,
+                                &kept);
     else
       candidates += RoundingPass(vp, t, &cd, gid, majorant[c], tauIntegral[c], wMax, seed, firstPass + q,
-                                 hardCore, zb, &kept);
+                                 j0, j1, hardCore, zb, &kept);
   }
   atom_add(&stats[0], (ulong)candidates);
   atom_add(&stats[1], (ulong)kept);

@@ -1,0 +1,26 @@
+// Balances particle work: each visible, in-view cell becomes one or more work items, each a range of
+// at most kCandidatesPerItem of its candidate indices (sized from the expected count plus a tail
+// margin; the last range is open so no candidate is lost). Cells outside the view are dropped here.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "node/CellSetup.h"
+#include "node/DeviceMath.h"
+#include "node/MeshPartition.h"
+#include "node/Scene.h"
+
+namespace pbvr {
+
+constexpr uint32_t kCandidatesPerItem = 256;
+
+struct WorkPlan {
+  std::vector<uint32_t> cell, first, last;  // one entry per work item
+  uint64_t cellsOutsideView = 0;
+  double expectedCandidatesPerPass = 0;
+};
+
+WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
+                  CountMode mode);
+
+}  // namespace pbvr
