@@ -43,6 +43,7 @@ void WriteImage(const AveragedImage& img, const std::string& path) {
     ok = OIIO::ImageBuf(spec, px.data()).write(path);
   } else if (ext == ".exr") {
     spec = OIIO::ImageSpec(img.width, img.height, 4, OIIO::TypeDesc::FLOAT);
+    spec.attribute("DateTime", "");   // no timestamp: the same render gives the same bytes
     std::vector<float> px = img.rgba;
     ok = OIIO::ImageBuf(spec, px.data()).write(path, OIIO::TypeDesc::FLOAT);
   } else {

@@ -9,12 +9,15 @@
 #include <map>
 
 #include <nlohmann/json.hpp>
+#include <vtkCellTypes.h>
 
 #include "compositor/Compositor.h"
 #include "compositor/ImageWriter.h"
 #include "mpi/CollectiveErrors.h"
 #include "node/Camera.h"
 #include "node/CellSetup.h"
+#include "node/Error.h"
+#include "node/MeshReader.h"
 #include "node/ClDevice.h"
 #include "node/ParticleRenderer.h"
 #include "node/TransferFunction.h"
@@ -80,6 +83,61 @@ AveragedImage AverageSubpixels(const AveragedImage& fine, int level) {
   return img;
 }
 
+// What the ranks agree on after reading: bounds, field range, cell count; one origin for all ranks
+// so that float coordinates, hence images, do not depend on the rank count.
+struct GlobalMesh {
+  std::array<double, 6> bounds;
+  std::array<double, 2> scalarRange;
+  uint64_t cells = 0;
+};
+
+void WarnSkippedCells(const MeshPartition& mesh, const std::string& path, MPI_Comm comm) {
+  std::vector<int64_t> byType(256, 0), total(256, 0);
+  for (int t = 0; t < 256; ++t) {
+    const char* name = vtkCellTypes::GetClassNameFromTypeId(t);
+    auto it = name ? mesh.skippedCellTypes.find(name) : mesh.skippedCellTypes.end();
+    if (it != mesh.skippedCellTypes.end()) byType[t] = it->second;
+  }
+  MPI_Reduce(byType.data(), total.data(), 256, MPI_INT64_T, MPI_SUM, 0, comm);
+  int rank;
+  MPI_Comm_rank(comm, &rank);
+  int64_t sum = 0;
+  std::string detail;
+  for (int t = 0; t < 256; ++t)
+    if (total[t] > 0) {
+      sum += total[t];
+      detail += (detail.empty() ? "" : ", ") + std::string(vtkCellTypes::GetClassNameFromTypeId(t)) + " " +
+                std::to_string(total[t]);
+    }
+  if (rank == 0 && sum > 0)
+    std::fprintf(stderr, "warning: %s: skipped %lld cells of unsupported types (%s)\n", path.c_str(),
+                 (long long)sum, detail.c_str());
+}
+
+GlobalMesh AgreeOnGlobalMesh(MeshPartition& mesh, const std::string& path, MPI_Comm comm) {
+  int size;
+  MPI_Comm_size(comm, &size);
+  GlobalMesh g;
+  double lo[4] = {-mesh.bounds[0], -mesh.bounds[2], -mesh.bounds[4], -mesh.scalarRange[0]};
+  double hi[4] = {mesh.bounds[1], mesh.bounds[3], mesh.bounds[5], mesh.scalarRange[1]};
+  if (mesh.CellCount() == 0) std::fill(lo, lo + 4, -INFINITY), std::fill(hi, hi + 4, -INFINITY);
+  MPI_Allreduce(MPI_IN_PLACE, lo, 4, MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(MPI_IN_PLACE, hi, 4, MPI_DOUBLE, MPI_MAX, comm);
+  g.bounds = {-lo[0], hi[0], -lo[1], hi[1], -lo[2], hi[2]};
+  g.scalarRange = {-lo[3], hi[3]};
+  g.cells = SumOverRanks(uint64_t(mesh.CellCount()), comm);
+  RunAgreed(comm, [&] {
+    if (g.cells == 0) throw DataError(path + ": no cells of a supported type");
+  });
+  if (size > 1) WarnSkippedCells(mesh, path, comm);
+  if (!mesh.worldPoints.empty() || mesh.points.empty()) {
+    SetOrigin(mesh, {0.5 * (g.bounds[0] + g.bounds[1]), 0.5 * (g.bounds[2] + g.bounds[3]),
+                     0.5 * (g.bounds[4] + g.bounds[5])});
+    std::vector<double>().swap(mesh.worldPoints);
+  }
+  return g;
+}
+
 void Progress(bool on, int done, int total) {
   if (!on) return;
   std::fprintf(stderr, "\rpbvr: passes %d/%d", done, total);
@@ -94,8 +152,13 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   int rank;
   MPI_Comm_rank(comm, &rank);
   StageClock clock;
+  int size;
+  MPI_Comm_size(comm, &size);
   MeshPartition mesh;
-  RunAgreed(comm, [&] { mesh = meshIn ? std::move(*meshIn) : ReadMesh(scene.meshPath, scene.field); });
+  RunAgreed(comm, [&] {
+    mesh = meshIn ? KeepCellRange(*meshIn, rank, size) : ReadMesh(scene.meshPath, scene.field, rank, size);
+  });
+  GlobalMesh global = AgreeOnGlobalMesh(mesh, scene.meshPath, comm);
   clock.Lap("read");
 
   std::optional<TransferFunction> tf;
@@ -105,9 +168,9 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   std::optional<ParticleRenderer> renderer;
   const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
   RunAgreed(comm, [&] {
-    tf.emplace(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1]);
+    tf.emplace(scene.transferFunction, global.scalarRange[0], global.scalarRange[1]);
     cells = PrepareCells(mesh, *tf, scene.render.count == CountMode::kRounding);
-    CameraSpec camera = scene.camera ? *scene.camera : FitCamera(mesh.bounds);
+    CameraSpec camera = scene.camera ? *scene.camera : FitCamera(global.bounds);
     view = MakeViewParams(camera, fineW, fineH, mesh.origin);
     cl.emplace(OpenClDevice());
     renderer.emplace(*cl, mesh, *tf, cells);
@@ -147,7 +210,7 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   const uint64_t culledTf = SumOverRanks(uint64_t(cells.culledByTransferFunction), comm);
   const uint64_t degenerate = SumOverRanks(uint64_t(cells.degenerate), comm);
   const uint64_t outside = SumOverRanks(gen.cellsOutsideView, comm);
-  const uint64_t cellsTotal = SumOverRanks(uint64_t(mesh.CellCount()), comm);
+  const uint64_t cellsTotal = global.cells;
   const CompositeStats& cs = compositor->Stats();
   const uint64_t bytes = SumOverRanks(cs.bytesSent, comm);
   stages["composite"] = MinMeanMax(cs.compositeSeconds, comm);
@@ -160,8 +223,6 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
                (unsigned long long)culledTf, (unsigned long long)outside, (unsigned long long)particles, gp,
                gp > 0 ? particles / gp * 1e-6 : 0.0);
   if (opt.timingsPath.empty()) return;
-  int size;
-  MPI_Comm_size(comm, &size);
   nlohmann::json t = {{"ranks", size}, {"passes", total}, {"width", scene.width}, {"height", scene.height},
                       {"device", cl->description}, {"compositor", opt.compositor}, {"stages_seconds", stages}, {"cells", cellsTotal},
                       {"cells_culled_transfer_function", culledTf}, {"cells_degenerate", degenerate},

@@ -29,15 +29,15 @@ std::string OneLine(std::string s) {
 
 struct RenderArgs {
   std::string scene, output, timings, size;
-  int passes = 0;
+  int passes = -1;  // -1: not given
   int64_t seed = -1;
   int64_t firstPass = 0;
   bool progress = false;
 };
 
 void ApplyOverrides(const RenderArgs& a, Scene& s) {
-  if (a.passes != 0) {
-    if (a.passes < 0) throw UsageError("--passes: must be > 0");
+  if (a.passes != -1) {
+    if (a.passes <= 0) throw UsageError("--passes: must be > 0 (got " + std::to_string(a.passes) + ")");
     s.render.passes = a.passes;
   }
   if (a.seed >= 0) s.render.seed = uint32_t(a.seed);
@@ -72,6 +72,14 @@ void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
   cmd->add_flag("--progress", a.progress, "print passes done/total on stderr");
 }
 
+bool HasSubcommand(CLI::App& app, const std::string& name) {
+  try {
+    return app.get_subcommand(name) != nullptr;
+  } catch (const CLI::OptionNotFound&) {
+    return false;
+  }
+}
+
 int Run(int argc, char** argv) {
   CLI::App app{"pbvr: sort-free particle-based volume rendering of unstructured meshes"};
   app.require_subcommand(1);
@@ -91,7 +99,9 @@ int Run(int argc, char** argv) {
   compareCmd->add_option("--diff", cmpDiff, "write |A-B| x scale to this image");
   compareCmd->add_option("--diff-scale", cmpScale, "scale of the difference image (default 10)");
   std::string parseError;
-  try {
+  if (argc > 1 && argv[1][0] != '-' && !HasSubcommand(app, argv[1]))
+    parseError = std::string("unknown subcommand '") + argv[1] + "' (see pbvr --help)";
+  else try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help

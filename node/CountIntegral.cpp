@@ -18,21 +18,25 @@
 namespace pbvr {
 namespace {
 
-// Breakpoints that become seams (their curves on the faces split the cross-axis Gauss pieces):
-// steps, and kinks where the slopes since the last seam would spread by more than a factor
-// 1 + kSeamSlopeSpread or change sign, so that between seams tau~ stays within ~1% of linear. The
-// other kinks (mostly the -ln(1 - alpha) refinement) are still integrated exactly along the lines.
-// Seams whose step + slope change * (cell field range) is below kSeamFloor * (max tau~ over the
-// range) are dropped, and so are seams closer than kSeamMerge * (cell field range) to the last.
-#ifndef PBVR_SEAM_SPREAD
-#define PBVR_SEAM_SPREAD 0.05
-#endif
-#ifndef PBVR_SEAM_MERGE
-#define PBVR_SEAM_MERGE 1e-3
-#endif
-constexpr double kSeamSlopeSpread = PBVR_SEAM_SPREAD;
+// Breakpoints of tau~ inside a hex's field range are either seams (steps and strong kinks, mostly
+// the user's knots): their curves on the line-end faces split the cross-axis Gauss pieces; or mild
+// kinks (one-signed slope change below kMildKink of the slopes, like the -ln(1 - alpha) refinement,
+// whose ratio is <= 1 + sqrt(8e-4 * 13.8) = 1.105), integrated exactly along the lines only. The
+// cross-axis error from mild kinks falls as 1/Q^3 with Q x Q panels; Q follows from their total
+// slope change (see CrossPanels). Seams whose step + slope change * (field range) is below
+// kSeamFloor * (max tau~ over the range) are dropped, and so are seams closer than kSeamMerge *
+// (field range) to the previous one (their curves nearly coincide: e.g. the alpha clamp by a knot
+// at alpha = 1).
+constexpr double kMildKink = 0.15;
 constexpr double kSeamFloor = 1e-4;
-constexpr double kSeamMerge = PBVR_SEAM_MERGE;
+constexpr double kSeamMerge = 1e-4;
+#ifndef PBVR_MILD_ERROR
+#define PBVR_MILD_ERROR 1.0
+#endif
+constexpr double kMildError = PBVR_MILD_ERROR;  // relative cross-axis error of mild kinks with Q = 1, per unit
+                                   // of (their slope change * field range / max tau~)
+constexpr double kCrossTolerance = 1e-6;
+constexpr int kMaxPanels = 8;
 
 // tau~ in double over the float tables: the kernels' breakpoints and values, clamped outside.
 class TauCurve {
@@ -287,9 +291,10 @@ class LineRule {
         }
   }
 
-  // The integral over the cube; `seams` are the strong breakpoints (ascending).
-  double Integrate(const std::vector<double>& seams) const {
-    std::vector<double> qc{0.0, 1.0};
+  // The integral over the cube: panels x panels cross-axis panels, split further where the seams
+  // (ascending breakpoints) meet the line-end faces u = 0, 1.
+  double Integrate(const std::vector<double>& seams, int panels) const {
+    std::vector<double> qc = Uniform(panels);
     for (double P : seams)
       for (int iu = 0; iu < 2; ++iu)
         for (int ip = 0; ip < 2; ++ip) Crossing(f_[iu][ip][0], f_[iu][ip][1], P, qc);
@@ -301,7 +306,7 @@ class LineRule {
       if (!(dq > 0.0)) continue;
       for (int g = 0; g < 3; ++g) {
         double q = q0 + kG3[g] * dq;
-        pc.assign({0.0, 1.0});
+        pc = Uniform(panels);
         for (double P : seams)
           for (int iu = 0; iu < 2; ++iu)
             Crossing(Lerp(f_[iu][0][0], f_[iu][0][1], q), Lerp(f_[iu][1][0], f_[iu][1][1], q), P, pc);
@@ -317,8 +322,22 @@ class LineRule {
     return sum;
   }
 
+  // The range of the field on the line-end faces u = 0 and u = 1 (bilinear: corner values).
+  std::array<double, 2> FaceRange() const {
+    double lo = INFINITY, hi = -INFINITY;
+    for (int iu = 0; iu < 2; ++iu)
+      for (int ip = 0; ip < 2; ++ip)
+        for (int iq = 0; iq < 2; ++iq) { lo = std::min(lo, f_[iu][ip][iq]); hi = std::max(hi, f_[iu][ip][iq]); }
+    return {lo, hi};
+  }
+
  private:
   static double Lerp(double a, double b, double t) { return a + (b - a) * t; }
+  static std::vector<double> Uniform(int n) {
+    std::vector<double> c(n + 1);
+    for (int i = 0; i <= n; ++i) c[i] = static_cast<double>(i) / n;
+    return c;
+  }
 
   // The axis whose four edges change the field most.
   static int MainAxis(const Hex& h) {
@@ -370,34 +389,38 @@ class LineRule {
   double f_[2][2][2];  // corner field [u][p][q]
 };
 
-// Whether the signed slopes in [mMin, mMax] stay within one sign and a factor 1 + spread.
-bool NearlyLinear(double mMin, double mMax) {
-  if (mMin == 0.0 && mMax == 0.0) return true;
-  if (mMin > 0.0) return mMax <= (1.0 + kSeamSlopeSpread) * mMin;
-  if (mMax < 0.0) return -mMin <= (1.0 + kSeamSlopeSpread) * -mMax;
-  return false;
-}
-
-// Positions of the seam breakpoints strictly inside (lo, hi), ascending.
-std::vector<double> Seams(const TauCurve& tau, double lo, double hi, double maxTau) {
+// The seams of tau~ inside (lo, hi) (ascending) and the mild kinks' total slope change.
+struct Breakpoints {
   std::vector<double> seams;
-  int i = tau.Piece(lo) + 1;
-  double mMin = tau.Slope(i - 1), mMax = mMin;  // slopes since the last seam
-  while (i < tau.Size() && tau.X(i) < hi) {
+  double mildKink = 0.0;
+};
+
+Breakpoints Classify(const TauCurve& tau, double lo, double hi, double maxTau) {
+  Breakpoints b;
+  for (int i = tau.Piece(lo) + 1; i < tau.Size() && tau.X(i) < hi;) {
     int last = i;
     while (last + 1 < tau.Size() && tau.X(last + 1) == tau.X(i)) ++last;
     double step = std::fabs(tau.Y(last) - tau.Y(i)), mL = tau.Slope(i - 1), mR = tau.Slope(last);
-    if (step == 0.0 && NearlyLinear(std::min(mMin, mR), std::max(mMax, mR))) {
-      mMin = std::min(mMin, mR);
-      mMax = std::max(mMax, mR);
+    double kink = std::fabs(mR - mL);
+    if (step == 0.0 && mL * mR > 0.0 && kink <= kMildKink * std::max(std::fabs(mL), std::fabs(mR))) {
+      b.mildKink += kink;
     } else {
-      bool apart = seams.empty() || tau.X(i) - seams.back() > kSeamMerge * (hi - lo);
-      if (apart && step + std::fabs(mR - mL) * (hi - lo) > kSeamFloor * maxTau) seams.push_back(tau.X(i));
-      mMin = mMax = mR;
+      bool apart = b.seams.empty() || tau.X(i) - b.seams.back() > kSeamMerge * (hi - lo);
+      if (apart && step + kink * (hi - lo) > kSeamFloor * maxTau) b.seams.push_back(tau.X(i));
     }
     i = last + 1;
   }
-  return seams;
+  return b;
+}
+
+// Panels per cross axis so that the mild kinks' error estimate drops below kCrossTolerance.
+int CrossPanels(const Breakpoints& b, double range, double maxTau) {
+#ifdef PBVR_FORCE_Q
+  return PBVR_FORCE_Q;
+#endif
+  double error = kMildError * b.mildKink * range / maxTau;
+  if (!(error > kCrossTolerance)) return 1;
+  return std::min(kMaxPanels, static_cast<int>(std::ceil(std::cbrt(error / kCrossTolerance))));
 }
 
 double IntegrateHex(const TransferFunction& tf, const Hex& h) {
@@ -408,7 +431,9 @@ double IntegrateHex(const TransferFunction& tf, const Hex& h) {
   double maxTau = tf.MaxTau(h.lo, h.hi);
   if (!(maxTau > 0.0)) return 0.0;
   RangeTau range(tau, h.lo, h.hi);
-  return LineRule(range, h).Integrate(Seams(tau, h.lo, h.hi, maxTau));
+  LineRule rule(range, h);
+  Breakpoints b = Classify(tau, h.lo, h.hi, maxTau);
+  return rule.Integrate(b.seams, CrossPanels(b, h.hi - h.lo, maxTau));
 }
 
 }  // namespace

@@ -10,6 +10,7 @@ namespace pbvr {
 
 // Kernel cell kinds. A pyramid is stored as a hexahedron whose top four nodes are the apex
 // (VTK's pyramid shape functions are exactly those of such a collapsed hex).
+// Orientation is free: kernels use |det J| (a valid VTK wedge has det J < 0 in its shape functions).
 enum CellKind : uint8_t { kTetra = 0, kHexahedron = 1, kWedge = 2 };
 
 constexpr int NodesOf(uint8_t kind) { return kind == kTetra ? 4 : kind == kWedge ? 6 : 8; }
@@ -17,6 +18,7 @@ constexpr int NodesOf(uint8_t kind) { return kind == kTetra ? 4 : kind == kWedge
 struct MeshPartition {
   std::array<double, 3> origin{0, 0, 0};   // points are stored relative to this (partition centre)
   std::vector<float> points;               // 3 floats per point, relative to origin
+  std::vector<double> worldPoints;         // the same in world coordinates (kept for SetOrigin)
   std::vector<int64_t> offsets{0};         // nCells + 1, into connectivity
   std::vector<int32_t> connectivity;       // VTK node order per kind
   std::vector<uint8_t> kinds;              // CellKind per cell

@@ -501,6 +501,9 @@ struct ArrayChoice {
   std::string name;
 };
 
+// The cell array that carries global cell ids, when a file has one (pbvr partition writes it).
+const char* const kGlobalIdsName = "GlobalCellIds";
+
 // What a reader produced: the data object (owner) and its unstructured-grid leaves.
 struct Loaded {
   vtkSmartPointer<vtkDataObject> data;
@@ -556,6 +559,7 @@ void SelectXmlArrays(const std::string& path, vtkDataArraySelection* pointSel,
   if (inPoints) pointSel->EnableArray(name.c_str());
   else cellSel->EnableArray(name.c_str());
   if (hasGhosts) cellSel->EnableArray(vtkDataSetAttributes::GhostArrayName());
+  if (cellSel->ArrayExists(kGlobalIdsName)) cellSel->EnableArray(kGlobalIdsName);
 }
 
 template <typename Reader>
@@ -826,12 +830,16 @@ class MeshBuilder {
   MeshBuilder(std::string path, FieldRequest field) : path_(std::move(path)), field_(std::move(field)) {}
 
   void Reserve(const std::vector<vtkUnstructuredGrid*>& grids);
-  void Append(vtkUnstructuredGrid* grid, const std::string& where);
-  MeshPartition Finish();
+  // Converts the grid's cells [first, last); their global ids are idBase + index (or the grid's
+  // GlobalCellIds array). Children of a subdivided cell get the child index in the top byte.
+  void Append(vtkUnstructuredGrid* grid, const std::string& where, int64_t first, int64_t last,
+              uint64_t idBase);
+  MeshPartition Finish(bool allowEmpty);
 
  private:
   void BindField(vtkUnstructuredGrid* grid);
-  void AppendCells(vtkUnstructuredGrid* grid);
+  void AppendCells(vtkUnstructuredGrid* grid, int64_t first, int64_t last);
+  void CompactPoints();
   void CheckUsedPoints(int64_t nPts);
   void Convert(int type, const int32_t* ids, int64_t cell);
   void Emit(CellKind kind, std::initializer_list<int32_t> nodes, int64_t cell);
@@ -850,6 +858,9 @@ class MeshBuilder {
   int nComp_ = 1;
   ComponentPick pick_;
   std::vector<double> raw_;     // its field tuples (point or cell)
+  vtkDataArray* globalIds_ = nullptr;
+  uint64_t idBase_ = 0, currentId_ = 0;
+  uint64_t children_ = 0;       // cells emitted for the current input cell
 };
 
 // Sizes every output array once (growing them cell by cell costs more than the conversion).
@@ -875,7 +886,8 @@ void MeshBuilder::Reserve(const std::vector<vtkUnstructuredGrid*>& grids) {
   value_.reserve(std::max(cells, points));
 }
 
-void MeshBuilder::Append(vtkUnstructuredGrid* grid, const std::string& where) {
+void MeshBuilder::Append(vtkUnstructuredGrid* grid, const std::string& where, int64_t first, int64_t last,
+                         uint64_t idBase) {
   where_ = path_ + ": " + where;
   CheckCellArrays(where_, grid);
   CheckArraySizes(where_, grid);
@@ -888,7 +900,11 @@ void MeshBuilder::Append(vtkUnstructuredGrid* grid, const std::string& where) {
   used_.resize(base_ + nPts, 0);
   if (!cellField_)
     for (int64_t p = 0; p < nPts; ++p) value_.push_back(pick_(&raw_[p * nComp_], nComp_));
-  AppendCells(grid);
+  idBase_ = idBase;
+  globalIds_ = grid->GetCellData()->GetArray(kGlobalIdsName);
+  if (globalIds_ && (globalIds_->GetNumberOfComponents() != 1 || globalIds_->GetNumberOfTuples() != grid->GetNumberOfCells()))
+    throw DataError(where_ + "cell array '" + kGlobalIdsName + "' must have one value per cell");
+  AppendCells(grid, first, last);
   CheckUsedPoints(nPts);
 }
 
@@ -917,16 +933,16 @@ void MeshBuilder::BindField(vtkUnstructuredGrid* grid) {
   AppendDoubles(a, raw_);
 }
 
-void MeshBuilder::AppendCells(vtkUnstructuredGrid* grid) {
+void MeshBuilder::AppendCells(vtkUnstructuredGrid* grid, int64_t first, int64_t last) {
   const int64_t n = grid->GetNumberOfCells(), nPts = grid->GetNumberOfPoints();
-  if (n == 0) return;
+  if (n == 0 || first >= last) return;
   const uint8_t* types = grid->GetCellTypesArray()->GetPointer(0);
   const uint8_t* ghosts = nullptr;
   if (auto* g = vtkUnsignedCharArray::SafeDownCast(grid->GetCellData()->GetArray(vtkDataSetAttributes::GhostArrayName())))
     ghosts = g->GetPointer(0);
   VisitCellArrays(grid->GetCells(), [&](const auto* off, const auto* conn) {
     int32_t ids[27];
-    for (int64_t c = 0; c < n; ++c) {
+    for (int64_t c = first; c < last; ++c) {
       if (ghosts && (ghosts[c] & vtkDataSetAttributes::DUPLICATECELL)) continue;
       const int expected = ShapeOf(types[c]).nodes;
       if (expected == 0) {
@@ -950,6 +966,8 @@ void MeshBuilder::AppendCells(vtkUnstructuredGrid* grid) {
           throw DataError(where_ + "cell " + std::to_string(c) + ": non-finite value " + FormatValue(v) +
                           " in cell array '" + field_.name + "'");
       }
+      currentId_ = globalIds_ ? uint64_t(globalIds_->GetComponent(c, 0)) : idBase_ + uint64_t(c);
+      children_ = 0;
       Convert(types[c], ids, c);
     }
   });
@@ -1032,9 +1050,29 @@ void MeshBuilder::Emit(CellKind kind, std::initializer_list<int32_t> nodes, int6
   for (int32_t id : nodes) used_[id] = 1;
   mesh_.connectivity.insert(mesh_.connectivity.end(), nodes);
   mesh_.offsets.push_back(static_cast<int64_t>(mesh_.connectivity.size()));
-  mesh_.globalCellIds.push_back(mesh_.kinds.size());
+  mesh_.globalCellIds.push_back(currentId_ | (children_ << 56));
+  ++children_;
   mesh_.kinds.push_back(kind);
   if (cellField_) value_.push_back(pick_(&raw_[cell * nComp_], nComp_));
+}
+
+// Drops points no kept cell uses (a rank keeping part of a file holds only its own points).
+void MeshBuilder::CompactPoints() {
+  const int64_t n = static_cast<int64_t>(used_.size());
+  std::vector<int32_t> remap(n, -1);
+  int32_t next = 0;
+  for (int64_t p = 0; p < n; ++p)
+    if (used_[p]) {
+      remap[p] = next;
+      for (int d = 0; d < 3; ++d) xyz_[3 * size_t(next) + d] = xyz_[3 * p + d];
+      if (!cellField_) value_[next] = value_[p];
+      ++next;
+    }
+  if (next == n) return;
+  xyz_.resize(3 * size_t(next));
+  if (!cellField_) value_.resize(next);
+  used_.assign(next, 1);
+  for (int32_t& id : mesh_.connectivity) id = remap[id];
 }
 
 std::string SkippedSummary(const std::map<std::string, int64_t>& skipped, int64_t* total) {
@@ -1049,13 +1087,14 @@ std::string SkippedSummary(const std::map<std::string, int64_t>& skipped, int64_
   return s;
 }
 
-MeshPartition MeshBuilder::Finish() {
+MeshPartition MeshBuilder::Finish(bool allowEmpty) {
   int64_t skipped = 0;
   const std::string skippedText = SkippedSummary(mesh_.skippedCellTypes, &skipped);
-  if (mesh_.kinds.empty())
+  if (mesh_.kinds.empty() && !allowEmpty)
     throw DataError(path_ + ": no cells of a supported type" + (skipped ? " (skipped " + skippedText + ")" : ""));
-  if (skipped)
+  if (skipped && !allowEmpty)
     std::cerr << "warning: " << path_ << ": skipped " << skipped << " cells of unsupported types (" << skippedText << ")\n";
+  CompactPoints();
   const int64_t nPts = static_cast<int64_t>(used_.size());
   std::array<double, 6> b{std::numeric_limits<double>::max(), std::numeric_limits<double>::lowest(),
                           std::numeric_limits<double>::max(), std::numeric_limits<double>::lowest(),
@@ -1068,12 +1107,11 @@ MeshPartition MeshBuilder::Finish() {
     }
   }
   mesh_.bounds = b;
-  for (int d = 0; d < 3; ++d) mesh_.origin[d] = 0.5 * (b[2 * d] + b[2 * d + 1]);
-  mesh_.points.resize(3 * nPts);
-  for (int64_t i = 0; i < 3 * nPts; ++i) {
-    const double x = xyz_[i] - mesh_.origin[i % 3];
-    mesh_.points[i] = std::isfinite(x) ? static_cast<float>(x) : 0.0f;  // unused non-finite points
-  }
+  std::array<double, 3> centre{0, 0, 0};
+  if (!mesh_.kinds.empty())
+    for (int d = 0; d < 3; ++d) centre[d] = 0.5 * (b[2 * d] + b[2 * d + 1]);
+  mesh_.worldPoints = std::move(xyz_);
+  SetOrigin(mesh_, centre);
   double lo = std::numeric_limits<double>::max(), hi = std::numeric_limits<double>::lowest();
   mesh_.scalars.resize(value_.size());
   for (size_t i = 0; i < value_.size(); ++i) {
@@ -1188,15 +1226,86 @@ std::string BlockLabel(const Loaded& m, size_t i) {
   return m.grids.size() > 1 ? "block " + std::to_string(i) + ": " : "";
 }
 
+// Cells in file order ([0, total) over all pieces or blocks); rank r of n keeps [total*r/n, total*(r+1)/n).
+struct CellRange {
+  int64_t first = 0, last = 0;
+  static CellRange Of(int64_t total, int rank, int ranks) {
+    return {total * rank / ranks, total * (rank + 1) / ranks};
+  }
+};
+
+// A .vtu's cell count from its <Piece NumberOfCells="..."> headers, without reading its data.
+int64_t PieceCellCount(const std::string& piece) {
+  CheckXmlTail(piece);
+  std::string head = ReadRange(piece, 0, size_t(std::min<uintmax_t>(FileSize(piece), 1 << 20)));
+  head = head.substr(0, head.find("<AppendedData"));
+  int64_t cells = 0;
+  bool found = false;
+  const std::string key = "NumberOfCells=\"";
+  for (size_t at = head.find(key); at != std::string::npos; at = head.find(key, at)) {
+    at += key.size();
+    cells += std::strtoll(head.c_str() + at, nullptr, 10);
+    found = true;
+  }
+  if (!found) throw DataError(piece + ": no <Piece NumberOfCells=...> header (not a .vtu piece?)");
+  return cells;
+}
+
+// .pvtu: reads only the pieces that overlap this rank's cell range.
+void AppendPvtuRange(const std::string& path, int rank, int ranks, const ArrayChoice& choice, QuietVtk& quiet,
+                     MeshBuilder& builder) {
+  CheckXmlTail(path);
+  const std::vector<std::string> pieces = PvtuPieces(path);
+  if (pieces.empty()) throw DataError(path + ": no <Piece Source=...> entries");
+  std::vector<int64_t> start{0};
+  for (const std::string& piece : pieces) start.push_back(start.back() + PieceCellCount(piece));
+  const CellRange mine = CellRange::Of(start.back(), rank, ranks);
+  for (size_t i = 0; i < pieces.size(); ++i) {
+    const int64_t first = std::max(mine.first, start[i]), last = std::min(mine.last, start[i + 1]);
+    if (first >= last) continue;
+    const Loaded m = ReadXml<vtkXMLUnstructuredGridReader>(pieces[i], choice, quiet);
+    builder.Reserve(m.grids);
+    builder.Append(m.grids[0], "piece " + std::to_string(i) + ": ", first - start[i], last - start[i], uint64_t(start[i]));
+  }
+}
+
+// One file (possibly several blocks): every rank reads it and keeps its range.
+void AppendFileRange(const std::string& path, int rank, int ranks, const ArrayChoice& choice, QuietVtk& quiet,
+                     MeshBuilder& builder) {
+  const Loaded m = Load(path, choice, quiet);
+  std::vector<int64_t> start{0};
+  for (vtkUnstructuredGrid* g : m.grids) start.push_back(start.back() + g->GetNumberOfCells());
+  const CellRange mine = CellRange::Of(start.back(), rank, ranks);
+  builder.Reserve(m.grids);
+  for (size_t i = 0; i < m.grids.size(); ++i) {
+    const int64_t first = std::max(mine.first, start[i]), last = std::min(mine.last, start[i + 1]);
+    builder.Append(m.grids[i], BlockLabel(m, i), std::max<int64_t>(first - start[i], 0),
+                   std::max<int64_t>(last - start[i], 0), uint64_t(start[i]));
+  }
+}
+
 }  // namespace
 
-MeshPartition ReadMesh(const std::string& path, const FieldRequest& field) {
+void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin) {
+  mesh.origin = origin;
+  mesh.points.resize(mesh.worldPoints.size());
+  for (size_t i = 0; i < mesh.worldPoints.size(); ++i) {
+    const double x = mesh.worldPoints[i] - origin[i % 3];
+    mesh.points[i] = std::isfinite(x) ? static_cast<float>(x) : 0.0f;
+  }
+}
+
+MeshPartition ReadMesh(const std::string& path, const FieldRequest& field, int rank, int ranks) {
   QuietVtk quiet;
-  const Loaded m = Load(path, ArrayChoice{false, field.name}, quiet);
+  const ArrayChoice choice{false, field.name};
   MeshBuilder builder(path, field);
-  builder.Reserve(m.grids);
-  for (size_t i = 0; i < m.grids.size(); ++i) builder.Append(m.grids[i], BlockLabel(m, i));
-  return builder.Finish();
+  if (FormatOf(path) == Format::kPvtu) {
+    CheckReadable(path);
+    AppendPvtuRange(path, rank, ranks, choice, quiet, builder);
+  } else {
+    AppendFileRange(path, rank, ranks, choice, quiet, builder);
+  }
+  return builder.Finish(ranks > 1);
 }
 
 std::string DescribeMesh(const std::string& path) {

@@ -16,9 +16,24 @@ struct FieldRequest {
 // Reads `path` (.vtu .pvtu .vtk .e .exo .ex2) keeping only the requested array.
 // Cells of unsupported types are skipped and counted in skippedCellTypes.
 // Quadratic tetra/hexahedra are subdivided into linear children (see docs/scene.md).
+// Points no kept cell uses are dropped.
 // Throws DataError (naming file, array, cell or point) on any defect: missing/unreadable/truncated
 // file, missing array, bad component, NaN/Inf in coordinates or field, out-of-range connectivity.
-MeshPartition ReadMesh(const std::string& path, const FieldRequest& field);
+//
+// Partitions: the cells of all pieces (.pvtu, in piece order) or blocks form one global index space;
+// rank r of `ranks` keeps cells [total*r/ranks, total*(r+1)/ranks) and reads only the .pvtu pieces
+// overlapping that range (a single file is read whole by every rank, then cut). Global cell ids are
+// that index (or the file's GlobalCellIds cell array); children of subdivided cells add their child
+// index in the top byte. With ranks > 1 an empty range is not an error and nothing is printed.
+// Not thread-safe (it swaps VTK's process-wide output window while reading).
+MeshPartition ReadMesh(const std::string& path, const FieldRequest& field, int rank = 0, int ranks = 1);
+
+// Rank r's cell range of an in-memory mesh (as ReadMesh cuts files); points are kept whole.
+MeshPartition KeepCellRange(const MeshPartition& mesh, int rank, int ranks);
+
+// Re-expresses the float points relative to `origin` from mesh.worldPoints (ranks share one origin
+// so that images do not depend on the rank count).
+void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin);
 
 // Summary for `pbvr info`: cells by type, points, arrays (association, components, range), bounds.
 std::string DescribeMesh(const std::string& path);

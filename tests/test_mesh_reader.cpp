@@ -86,8 +86,11 @@ void ExpectConsistent(const MeshPartition& m) {
   ASSERT_EQ(m.offsets.back(), static_cast<int64_t>(m.connectivity.size()));
   for (int64_t c = 0; c < m.CellCount(); ++c) {
     ASSERT_EQ(m.offsets[c + 1] - m.offsets[c], NodesOf(m.kinds[c])) << "cell " << c;
-    ASSERT_EQ(m.globalCellIds[c], static_cast<uint64_t>(c));
   }
+  // Global ids are unique (file-order index; children of subdivided cells in the top byte).
+  std::vector<uint64_t> ids = m.globalCellIds;
+  std::sort(ids.begin(), ids.end());
+  ASSERT_EQ(std::adjacent_find(ids.begin(), ids.end()), ids.end()) << "duplicate global cell id";
   for (int32_t id : m.connectivity) ASSERT_TRUE(id >= 0 && id < m.PointCount());
   ASSERT_EQ(static_cast<int64_t>(m.scalars.size()), m.cellScalars ? m.CellCount() : m.PointCount());
 }
@@ -461,7 +464,7 @@ TEST(MeshReaderCells, DuplicateGhostCellsAreSkipped) {
   EXPECT_EQ(m.CellCount(), 2);
   EXPECT_TRUE(m.skippedCellTypes.empty());
   EXPECT_NEAR(TotalVolume(m), 2.0 / 3, 1e-6);
-  EXPECT_EQ(m.globalCellIds, (std::vector<uint64_t>{0, 1}));
+  EXPECT_EQ(m.globalCellIds, (std::vector<uint64_t>{0, 2}));  // file order: the ghost keeps its id
 }
 
 TEST(MeshReaderCells, UnusedPointsDoNotWidenBoundsOrRange) {

@@ -1,0 +1,42 @@
+#include "mpi/RaycastJob.h"
+
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
+#include "compositor/ImageWriter.h"
+#include "node/Camera.h"
+#include "node/MeshReader.h"
+#include "node/RayCaster.h"
+#include "node/TransferFunction.h"
+
+namespace pbvr {
+namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+void RunRaycast(const Scene& scene, const std::string& output, int raysPerPixelSide, int threads) {
+  const double start = Now();
+  const MeshPartition mesh = ReadMesh(scene.meshPath, scene.field);
+  const TransferFunction tf(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1]);
+  const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(mesh.bounds);
+  const device::ViewParams view = MakeViewParams(camera, scene.width, scene.height, mesh.origin);
+  if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  const double setup = Now();
+  RayCastStats stats;
+  const AveragedImage image = RayCast(mesh, tf, view, scene.background, raysPerPixelSide, threads, &stats);
+  const double cast = Now();
+  WriteImage(image, output);
+  std::fprintf(stderr,
+               "pbvr raycast: %s %dx%d, %d ray(s) per pixel, %d threads, %lld cells (%lld degenerate, %lld curved), "
+               "read+setup %.3f s, ray cast %.3f s (%.2f M rays/s)\n",
+               output.c_str(), scene.width, scene.height, raysPerPixelSide * raysPerPixelSide, threads,
+               (long long)stats.cells, (long long)stats.degenerateCells, (long long)stats.curvedCells, setup - start,
+               cast - setup, cast > setup ? stats.rays / (cast - setup) * 1e-6 : 0.0);
+}
+
+}  // namespace pbvr
