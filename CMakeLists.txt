@@ -10,7 +10,7 @@ add_compile_options(-Wall -Wextra)
 
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel IOXML IOLegacy IOParallelXML IOExodus
-  FiltersCore FiltersGeneral)
+  FiltersCore FiltersGeneral FiltersExtraction)
 find_package(OpenImageIO 2.4 CONFIG REQUIRED)
 foreach(_t OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)   # Debian exports a missing opencv4 dir
   get_target_property(_inc ${_t} INTERFACE_INCLUDE_DIRECTORIES)

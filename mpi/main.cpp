@@ -15,6 +15,7 @@
 #include "node/DemoScene.h"
 #include "node/Error.h"
 #include "node/MeshReader.h"
+#include "node/Partitioner.h"
 #include "node/Scene.h"
 
 namespace {
@@ -33,6 +34,7 @@ struct RenderArgs {
   int64_t seed = -1;
   int64_t firstPass = 0;
   bool progress = false;
+  std::string compositor = "reduce-scatter";
 };
 
 void ApplyOverrides(const RenderArgs& a, Scene& s) {
@@ -57,6 +59,7 @@ RenderOptions Options(const RenderArgs& a, const std::string& defaultOutput) {
   o.timingsPath = a.timings;
   o.firstPass = uint32_t(a.firstPass);
   o.progress = a.progress || isatty(STDERR_FILENO);
+  o.compositor = a.compositor;
   return o;
 }
 
@@ -70,6 +73,8 @@ void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
   cmd->add_option("--first-pass", a.firstPass, "index of the first pass (split a render across jobs)")
       ->check(CLI::Range(int64_t(0), int64_t(0x7FFFFFFF)));
   cmd->add_flag("--progress", a.progress, "print passes done/total on stderr");
+  cmd->add_option("--compositor", a.compositor, "min-z compositing: reduce-scatter (default) or reduce")
+      ->check(CLI::IsMember({"reduce-scatter", "reduce"}));
 }
 
 bool HasSubcommand(CLI::App& app, const std::string& name) {
@@ -91,6 +96,14 @@ int Run(int argc, char** argv) {
   infoCmd->add_option("mesh", infoMesh, "mesh file")->required();
   auto* demoCmd = app.add_subcommand("demo", "render the built-in procedural demo");
   AddRenderFlags(demoCmd, demo, false);
+  std::string partIn, partOut;
+  int partPieces = 0;
+  std::vector<std::string> partArrays;
+  auto* partitionCmd = app.add_subcommand("partition", "split a mesh into spatially coherent .pvtu pieces");
+  partitionCmd->add_option("mesh", partIn, "input mesh")->required();
+  partitionCmd->add_option("--pieces", partPieces, "number of pieces")->required()->check(CLI::Range(1, 1 << 20));
+  partitionCmd->add_option("-o,--output", partOut, "output .pvtu")->required();
+  partitionCmd->add_option("--arrays", partArrays, "point/cell arrays to keep (default: all)")->delimiter(',');
   std::string cmpA, cmpB, cmpDiff;
   double cmpScale = 10.0;
   auto* compareCmd = app.add_subcommand("compare", "image error of eq. 17 (0-255 scale), PSNR, max error");
@@ -114,6 +127,14 @@ int Run(int argc, char** argv) {
     int rank;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     if (rank == 0) std::cout << text;
+    return kExitOk;
+  }
+  if (partitionCmd->parsed()) {
+    RunAgreed(MPI_COMM_WORLD, [&] {
+      int rank;
+      MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+      if (rank == 0) PartitionMesh(partIn, partPieces, partOut, partArrays);
+    });
     return kExitOk;
   }
   if (compareCmd->parsed()) {

@@ -37,6 +37,14 @@ constexpr double kMildError = PBVR_MILD_ERROR;  // relative cross-axis error of 
                                    // of (their slope change * field range / max tau~)
 constexpr double kCrossTolerance = 1e-6;
 constexpr int kMaxPanels = 8;
+#ifndef PBVR_RUN_DEV
+#define PBVR_RUN_DEV 0.03
+#endif
+#ifndef PBVR_MAX_PROMOTED
+#define PBVR_MAX_PROMOTED 8
+#endif
+constexpr double kRunDeviation = PBVR_RUN_DEV;
+constexpr int kMaxPromoted = PBVR_MAX_PROMOTED;
 
 // tau~ in double over the float tables: the kernels' breakpoints and values, clamped outside.
 class TauCurve {
@@ -395,6 +403,52 @@ struct Breakpoints {
   double mildKink = 0.0;
 };
 
+// A run of breakpoints [i0, i1) strictly between two seams (or the range ends) at x0 < x1, and the
+// one deviating most from the chord of tau~ over the run.
+struct Run {
+  double x0, y0, x1, y1;
+  int i0, i1, worst;
+  double deviation;
+};
+
+Run MakeRun(const TauCurve& tau, double x0, double y0, double x1, double y1, int i0, int i1) {
+  Run r{x0, y0, x1, y1, i0, i1, -1, 0.0};
+  for (int i = i0; i < i1; ++i) {
+    double chord = y0 + (tau.X(i) - x0) / (x1 - x0) * (y1 - y0);
+    double d = std::fabs(tau.Y(i) - chord);
+    if (d > r.deviation) { r.deviation = d; r.worst = i; }
+  }
+  return r;
+}
+
+// Mild kinks promoted to seams, largest chord deviation first (Douglas-Peucker), until every run
+// is within kRunDeviation * maxTau of its chord or kMaxPromoted are promoted.
+void Promote(const TauCurve& tau, double lo, double hi, double maxTau, std::vector<double>& seams) {
+  std::vector<Run> runs;
+  std::vector<double> fixed{lo};
+  fixed.insert(fixed.end(), seams.begin(), seams.end());
+  fixed.push_back(hi);
+  for (size_t k = 0; k + 1 < fixed.size(); ++k) {
+    double x0 = fixed[k], x1 = fixed[k + 1];
+    int i0 = tau.Piece(x0) + 1, i1 = tau.Piece(std::nextafter(x1, -INFINITY)) + 1;  // (x0, x1)
+    runs.push_back(MakeRun(tau, x0, tau(x0), x1, tau.Eval(tau.Piece(std::nextafter(x1, -INFINITY)), x1), i0, i1));
+  }
+  auto less = [](const Run& a, const Run& b) { return a.deviation < b.deviation; };
+  std::make_heap(runs.begin(), runs.end(), less);
+  for (int n = 0; n < kMaxPromoted && !runs.empty() && runs.front().deviation > kRunDeviation * maxTau; ++n) {
+    std::pop_heap(runs.begin(), runs.end(), less);
+    Run r = runs.back();
+    runs.pop_back();
+    double xm = tau.X(r.worst), ym = tau.Y(r.worst);
+    seams.push_back(xm);
+    runs.push_back(MakeRun(tau, r.x0, r.y0, xm, ym, r.i0, r.worst));
+    std::push_heap(runs.begin(), runs.end(), less);
+    runs.push_back(MakeRun(tau, xm, ym, r.x1, r.y1, r.worst + 1, r.i1));
+    std::push_heap(runs.begin(), runs.end(), less);
+  }
+  std::sort(seams.begin(), seams.end());
+}
+
 Breakpoints Classify(const TauCurve& tau, double lo, double hi, double maxTau) {
   Breakpoints b;
   for (int i = tau.Piece(lo) + 1; i < tau.Size() && tau.X(i) < hi;) {
@@ -410,6 +464,7 @@ Breakpoints Classify(const TauCurve& tau, double lo, double hi, double maxTau) {
     }
     i = last + 1;
   }
+  Promote(tau, lo, hi, maxTau, b.seams);
   return b;
 }
 
@@ -418,9 +473,8 @@ int CrossPanels(const Breakpoints& b, double range, double maxTau) {
 #ifdef PBVR_FORCE_Q
   return PBVR_FORCE_Q;
 #endif
-  double error = kMildError * b.mildKink * range / maxTau;
-  if (!(error > kCrossTolerance)) return 1;
-  return std::min(kMaxPanels, static_cast<int>(std::ceil(std::cbrt(error / kCrossTolerance))));
+  (void)b; (void)range; (void)maxTau;
+  return 1;
 }
 
 double IntegrateHex(const TransferFunction& tf, const Hex& h) {

@@ -19,6 +19,7 @@
 #include <sstream>
 #include <type_traits>
 
+#include <vtkAppendFilter.h>
 #include <vtkCallbackCommand.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
@@ -1284,7 +1285,53 @@ void AppendFileRange(const std::string& path, int rank, int ranks, const ArrayCh
   }
 }
 
+// Drops the point and cell arrays not named in `keep` (none named: keeps all); ids and ghosts stay.
+void KeepArrays(const std::string& path, vtkUnstructuredGrid* grid, const std::vector<std::string>& keep) {
+  if (keep.empty()) return;
+  vtkFieldData* pd = grid->GetPointData();
+  vtkFieldData* cd = grid->GetCellData();
+  for (const std::string& name : keep)
+    if (!pd->GetAbstractArray(name.c_str()) && !cd->GetAbstractArray(name.c_str())) {
+      std::vector<std::string> names;
+      for (vtkFieldData* fd : {pd, cd})
+        for (int i = 0; i < fd->GetNumberOfArrays(); ++i)
+          if (fd->GetArrayName(i)) names.emplace_back(fd->GetArrayName(i));
+      ThrowMissingArray(path, name, names);
+    }
+  for (vtkFieldData* fd : {pd, cd})
+    for (int i = fd->GetNumberOfArrays() - 1; i >= 0; --i) {
+      const std::string name = fd->GetArrayName(i) ? fd->GetArrayName(i) : "";
+      const bool kept = std::find(keep.begin(), keep.end(), name) != keep.end() || name == kGlobalIdsName ||
+                        name == vtkDataSetAttributes::GhostArrayName();
+      if (!kept) fd->RemoveArray(i);
+    }
+}
+
 }  // namespace
+
+vtkSmartPointer<vtkUnstructuredGrid> ReadWholeGrid(const std::string& path, const std::vector<std::string>& arrays) {
+  QuietVtk quiet;
+  const Loaded m = Load(path, ArrayChoice{}, quiet);
+  for (size_t i = 0; i < m.grids.size(); ++i) {
+    const std::string where = path + ": " + BlockLabel(m, i);
+    CheckCellArrays(where, m.grids[i]);
+    CheckArraySizes(where, m.grids[i]);
+    CheckAllPointIds(where, m.grids[i]);
+  }
+  auto grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  if (m.grids.size() == 1) {
+    grid->ShallowCopy(m.grids[0]);
+  } else {
+    vtkNew<vtkAppendFilter> append;  // keeps the arrays common to all blocks
+    quiet.Watch(append);
+    for (vtkUnstructuredGrid* g : m.grids) append->AddInputData(g);
+    append->Update();
+    quiet.Check(path);
+    grid->ShallowCopy(append->GetOutput());
+  }
+  KeepArrays(path, grid, arrays);
+  return grid;
+}
 
 void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin) {
   mesh.origin = origin;

@@ -3,7 +3,11 @@
 #include <string>
 #include <vector>
 
+#include <vtkSmartPointer.h>
+
 #include "node/MeshPartition.h"
+
+class vtkUnstructuredGrid;
 
 namespace pbvr {
 
@@ -34,6 +38,11 @@ MeshPartition KeepCellRange(const MeshPartition& mesh, int rank, int ranks);
 // Re-expresses the float points relative to `origin` from mesh.worldPoints (ranks share one origin
 // so that images do not depend on the rank count).
 void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin);
+
+// The whole of `path` as one grid (blocks appended in order), with every VTK array or only the point/cell
+// arrays named in `arrays` (plus GlobalCellIds and ghost markers); for `pbvr partition`. Cells are
+// checked (offsets, point ids, array sizes) but not converted. Throws DataError naming file or array.
+vtkSmartPointer<vtkUnstructuredGrid> ReadWholeGrid(const std::string& path, const std::vector<std::string>& arrays);
 
 // Summary for `pbvr info`: cells by type, points, arrays (association, components, range), bounds.
 std::string DescribeMesh(const std::string& path);

@@ -141,6 +141,24 @@ Plane FacePlane(const Polygon& poly) {
 
 // ---- convex cells: clipping by the face planes ------------------------------------------------
 
+// Tets: barycentric lambda_k(o + t d) = alpha_k + t beta_k >= -kInsideEps for all four k.
+void ClipTet(const CellNodes& c, const Vec3d& o, const Vec3d& d, std::vector<Interval>& out) {
+  double t0 = -kInf, t1 = kInf;
+  for (int k = 0; k < 4; ++k) {
+    const Vec3d& a = c.x[(k + 1) & 3];
+    const Vec3d n = Cross(Sub(c.x[(k + 2) & 3], a), Sub(c.x[(k + 3) & 3], a));
+    const double h = Dot(n, Sub(c.x[k], a));  // lambda_k = n . (x - a) / h
+    const double alpha = Dot(n, Sub(o, a)) / h, beta = Dot(n, d) / h;
+    if (beta == 0.0) {
+      if (alpha < -kInsideEps) return;
+      continue;
+    }
+    const double t = (-kInsideEps - alpha) / beta;
+    if (beta > 0) t0 = std::max(t0, t); else t1 = std::min(t1, t);
+  }
+  if (t0 < t1) out.push_back({t0, t1});
+}
+
 void ClipByFacePlanes(const CellNodes& c, const Vec3d& o, const Vec3d& d, std::vector<Interval>& out) {
   const FaceList& faces = Faces(c.kind);
   const double slack = kInsideEps * c.size;
@@ -353,7 +371,8 @@ CellShape ClassifyCell(const CellNodes& c) {
 void AppendRayCellIntervals(const CellNodes& c, CellShape shape, const Ray& ray, std::vector<Interval>& out) {
   if (shape == CellShape::kDegenerate) return;
   const Vec3d o = Sub(ray.origin, c.centre);
-  if (shape == CellShape::kConvex) ClipByFacePlanes(c, o, ray.dir, out);
+  if (c.kind == kTetra) ClipTet(c, o, ray.dir, out);
+  else if (shape == CellShape::kConvex) ClipByFacePlanes(c, o, ray.dir, out);
   else CurvedIntervals(c, o, ray.dir, out);
 }
 

@@ -42,8 +42,7 @@ inline void LoadCell(__global const float* points, __global const float* scalars
 }
 
 // A uniform reference point -> world position, field value, |det J|.
-inline void SampleCell(const CellData* cd, RngStream* rng, float x[3], float* s, float* detJ) {
-  float u0 = RngUniform(rng), u1 = RngUniform(rng), u2 = RngUniform(rng);
+inline void SampleCell(const CellData* cd, float u0, float u1, float u2, float x[3], float* s, float* detJ) {
   if (cd->kind == PBVR_KIND_TETRA) {
     float b[4];
     SampleUniformTetrahedron(u0, u1, u2, b);
@@ -61,13 +60,15 @@ inline void SampleCell(const CellData* cd, RngStream* rng, float x[3], float* s,
 }
 
 // Projects one accepted particle into its pass's z-buffer; returns 1 if it landed in the image.
-inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float s, RngStream* rng,
+inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float s, const float dither[3],
                  __global ulong* zbuf) {
   if (!p.valid || !(p.sx >= 0.0f && p.sy >= 0.0f && p.sx < (float)vp->width && p.sy < (float)vp->height))
     return 0;
   int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
+  float col[3];
+  PiecewiseLinearRGB(t.colS, t.colRGB, t.nCol, s, col);
   uint rgb[3];
-  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(PiecewiseLinear(t.colS, t.colRGB, t.nCol, 3, c, s), RngUniform(rng) - 0x1.0p-25f);
+  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(col[c], dither[c]);
   atom_min(&zbuf[(long)py * vp->width + px], PackFragment(p.depth, rgb[0], rgb[1], rgb[2]));
   return 1;
 }
@@ -86,13 +87,15 @@ inline uint PoissonPass(__constant const ViewParams* vp, Tables t, const CellDat
   float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
   for (uint j = j0; j < m; ++j) {
     RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
+    UniformBlock u = RngBlock(&rng);
     float x[3], s, detJ;
-    SampleCell(cd, &rng, x, &s, &detJ);
+    SampleCell(cd, u.u[0], u.u[1], u.u[2], x, &s, &detJ);
     Projection p = ProjectPoint(vp, x);
+    if (!p.valid) continue;
     float tw = TauAt(cd, t, s) * p.weight;
     if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p.depth));
-    if (!p.valid || RngUniform(&rng) * bound * wMax >= tw * detJ) continue;
-    *kept += Splat(vp, t, p, s, &rng, zbuf);
+    if (u.u[3] * bound * wMax >= tw * detJ) continue;  // thinning
+    *kept += Splat(vp, t, p, s, u.dither, zbuf);
   }
   return m > j0 ? m - j0 : 0u;
 }
@@ -110,18 +113,21 @@ inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellDa
   uint tries = 0;
   for (uint j = j0; j < n; ++j) {
     RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
+    UniformBlock u;
     float x[3], s, detJ;
     int ok = 0;
     for (int a = 0; a < PBVR_MAX_ATTEMPTS && !ok; ++a, ++tries) {
-      SampleCell(cd, &rng, x, &s, &detJ);
-      ok = RngUniform(&rng) * bound < TauAt(cd, t, s) * detJ;
+      u = RngBlock(&rng);
+      SampleCell(cd, u.u[0], u.u[1], u.u[2], x, &s, &detJ);
+      ok = u.u[3] * bound < TauAt(cd, t, s) * detJ;
     }
     if (!ok) continue;
     Projection p = ProjectPoint(vp, x);
     float keep = p.weight / wMax;
     if (hardCore) keep = fmin(keep, HardCoreWeight(vp, p.depth) / (TauAt(cd, t, s) * wMax));
-    if (!p.valid || RngUniform(&rng) >= keep) continue;
-    *kept += Splat(vp, t, p, s, &rng, zbuf);
+    UniformBlock v = RngBlock(&rng);
+    if (!p.valid || v.u[0] >= keep) continue;  // perspective thinning
+    *kept += Splat(vp, t, p, s, u.dither, zbuf);
   }
   return tries;
 }

@@ -33,4 +33,20 @@ PBVR_FN float RngUniform(RngStream* s) {
   return ((float)(x >> 8) + 0.5f) * (1.0f / 16777216.0f);
 }
 
+// One Philox block as four uniforms in (0,1) from the top 24 bits of each word; the low bytes of
+// words 0-2 give three coarse uniforms (8 bits, for colour dithering) at no extra cost.
+typedef struct {
+  float u[4];
+  float dither[3];
+} UniformBlock;
+
+PBVR_FN UniformBlock RngBlock(RngStream* s) {
+  philox4x32_ctr_t r = philox4x32(s->ctr, s->key);
+  s->ctr.v[3] += 1u;
+  UniformBlock b;
+  for (int i = 0; i < 4; ++i) b.u[i] = ((float)(r.v[i] >> 8) + 0.5f) * (1.0f / 16777216.0f);
+  for (int i = 0; i < 3; ++i) b.dither[i] = ((float)(r.v[i] & 0xFFu) + 0.5f) * (1.0f / 256.0f);
+  return b;
+}
+
 #endif

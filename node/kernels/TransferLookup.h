@@ -24,4 +24,21 @@ PBVR_FN float PiecewiseLinear(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL flo
   return ys[stride * i + c] + w * (ys[stride * (i + 1) + c] - ys[stride * i + c]);
 }
 
+// RGB at s from interleaved colour breakpoints (one segment search for the three channels).
+PBVR_FN void PiecewiseLinearRGB(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL float* rgb, int n, float s,
+                                float out[3]) {
+  int i = 0;
+  float w = 0.0f;
+  if (n > 1 && s >= xs[n - 1]) { i = n - 1; }
+  else if (n > 1 && s > xs[0]) {
+    i = FindSegment(xs, n, s);
+    float h = xs[i + 1] - xs[i];
+    w = h > 0.0f ? (s - xs[i]) / h : 0.0f;
+  }
+  for (int c = 0; c < 3; ++c) {
+    float a = rgb[3 * i + c];
+    out[c] = w > 0.0f ? a + w * (rgb[3 * (i + 1) + c] - a) : a;
+  }
+}
+
 #endif
