@@ -53,3 +53,7 @@ target_link_libraries(pbvr PRIVATE pbvr_node pbvr_compositor CLI11::CLI11 MPI::M
 
 enable_testing()
 add_subdirectory(tests)
+
+# Google Benchmark micro-benchmarks (scripts/bench-throughput.sh runs them; not part of ctest).
+add_executable(pbvr_bench tests/benchmarks/bench_pbvr.cpp)
+target_link_libraries(pbvr_bench PRIVATE pbvr_node pbvr_compositor benchmark::benchmark)

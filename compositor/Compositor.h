@@ -25,6 +25,9 @@ class Compositor {
   // The averaged image on rank 0 (nullopt elsewhere). Collective.
   virtual std::optional<AveragedImage> Finish() = 0;
   virtual const CompositeStats& Stats() const = 0;
+  // Expected eq. 17 error (0-255) of the current average against its converged image, from the
+  // per-pixel variance over the passes so far. Collective; the same value on every rank.
+  virtual double EstimatedError() = 0;
 };
 
 // The default: MPI_Reduce_scatter_block(MPI_MIN) into per-rank tiles, tile averaging, MPI_Gatherv.

@@ -1,5 +1,8 @@
 #include "compositor/PassAverager.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace pbvr {
 namespace {
 constexpr uint64_t kEmpty = ~uint64_t(0);
@@ -7,7 +10,7 @@ inline double Channel(uint64_t f, int c) { return double((f >> (20 - 10 * c)) & 
 }  // namespace
 
 PassAverager::PassAverager(size_t pixels, std::array<double, 3> background)
-    : background_(background), sum_(pixels * 3, 0.0), hits_(pixels, 0) {}
+    : background_(background), sum_(pixels * 3, 0.0), sumSq_(pixels * 3, 0.0), hits_(pixels, 0) {}
 
 void PassAverager::Add(const uint64_t* fragments, int passes) {
   const size_t pixels = hits_.size();
@@ -15,11 +18,31 @@ void PassAverager::Add(const uint64_t* fragments, int passes) {
     const uint64_t* f = fragments + size_t(p) * pixels;
     for (size_t i = 0; i < pixels; ++i) {
       if (f[i] == kEmpty) continue;
-      for (int c = 0; c < 3; ++c) sum_[3 * i + c] += Channel(f[i], c);
+      for (int c = 0; c < 3; ++c) {
+        const double v = Channel(f[i], c);
+        sum_[3 * i + c] += v;
+        sumSq_[3 * i + c] += v * v;
+      }
       ++hits_[i];
     }
   }
   passes_ += passes;
+}
+
+double PassAverager::SumOfMeanVariance() const {
+  if (passes_ < 2) return INFINITY;
+  const double n = passes_;
+  double total = 0;
+  for (size_t i = 0; i < hits_.size(); ++i) {
+    const double miss = n - hits_[i];
+    for (int c = 0; c < 3; ++c) {
+      const double b = background_[c];
+      const double mean = (sum_[3 * i + c] + miss * b) / n;
+      const double sq = (sumSq_[3 * i + c] + miss * b * b) / n;
+      total += std::max(0.0, sq - mean * mean) / (n - 1.0);  // unbiased sample variance / n
+    }
+  }
+  return total;
 }
 
 std::vector<float> PassAverager::Finish() const {

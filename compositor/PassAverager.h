@@ -18,11 +18,15 @@ class PassAverager {
   // RGBA floats, 4 per pixel: RGB over the background, A = fraction of passes with a particle.
   std::vector<float> Finish() const;
   int passes() const { return passes_; }
+  // Sum over pixels and RGB channels of the variance of the pixel mean, estimated from the passes
+  // so far (0-1 scale): E[eq. 17 error]^2 * pixels / 255^2 for an unbiased renderer.
+  double SumOfMeanVariance() const;
 
  private:
   int passes_ = 0;
   std::array<double, 3> background_;
-  std::vector<double> sum_;     // 3 per pixel
+  std::vector<double> sum_;     // 3 per pixel: colours of the hits
+  std::vector<double> sumSq_;   // 3 per pixel: squared colours of the hits
   std::vector<uint32_t> hits_;  // passes with a particle, per pixel
 };
 

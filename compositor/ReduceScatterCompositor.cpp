@@ -3,6 +3,7 @@
 // tiles to rank 0. Every rank sends (P-1)/P of its batch once; no rank receives whole images.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 
 #include "compositor/Compositor.h"
@@ -80,6 +81,12 @@ class ReduceScatterCompositor final : public Compositor {
   }
 
   const CompositeStats& Stats() const override { return stats_; }
+
+  double EstimatedError() override {
+    double local = mine_ > 0 ? averager_->SumOfMeanVariance() : 0.0, total = 0;
+    MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
+    return 255.0 * std::sqrt(total / double(pixels_));
+  }
 
  private:
   // MPI counts are int: split very large batches into several collectives of whole blocks.

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <chrono>
 #include <climits>
+#include <cmath>
 
 #include "compositor/Compositor.h"
 #include "compositor/PassAverager.h"
@@ -16,7 +17,8 @@ double Now() {
 class ReduceToRootCompositor final : public Compositor {
  public:
   ReduceToRootCompositor(MPI_Comm comm, int width, int height, std::array<double, 3> background)
-      : comm_(comm), width_(width), height_(height), averager_(size_t(width) * height, background) {
+      : comm_(comm), width_(width), height_(height), pixels_(size_t(width) * height),
+        averager_(pixels_, background) {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
   }
@@ -52,9 +54,16 @@ class ReduceToRootCompositor final : public Compositor {
 
   const CompositeStats& Stats() const override { return stats_; }
 
+  double EstimatedError() override {
+    double local = rank_ == 0 ? averager_.SumOfMeanVariance() : 0.0, total = 0;
+    MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
+    return 255.0 * std::sqrt(total / double(pixels_));
+  }
+
  private:
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1, width_, height_;
+  size_t pixels_;
   PassAverager averager_;
   std::vector<uint64_t> buffer_;
   CompositeStats stats_;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -180,23 +181,35 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
                         : MakeReduceScatterCompositor(comm, fineW, fineH, scene.background);
   clock.Lap("setup");
 
-  const int total = scene.render.passes;
-  const uint32_t batch = PassesPerBatch(scene);
+  const int maxPasses = scene.render.passes;
+  const double target = scene.render.targetError;
+  const uint32_t budget = PassesPerBatch(scene);
   const bool progress = opt.progress && rank == 0;
   GenerateStats gen;
   FragmentBatch local{fineW, fineH, 0, {}};
-  for (int done = 0; done < total;) {
-    const uint32_t n = std::min<uint32_t>(batch, uint32_t(total - done));
+  int done = 0;
+  double estimate = 0;
+  for (uint32_t next = target > 0 ? std::min<uint32_t>(budget, 8) : budget; done < maxPasses;) {
+    const uint32_t n = std::min<uint32_t>(next, uint32_t(maxPasses - done));
     RunAgreed(comm, [&] {
       renderer->RenderPasses(view, scene.render, opt.firstPass + uint32_t(done), n, local.fragments, gen);
     });
     local.passes = int(n);
     clock.Lap("generate+project");
     compositor->AddPasses(local);
-    clock.Lap("composite+average");
     done += int(n);
-    Progress(progress, done, total);
+    if (target > 0) {
+      estimate = compositor->EstimatedError();  // E ~ 1/sqrt(passes): aim straight at the target
+      if (estimate <= target) break;
+      const double needed = std::isfinite(estimate) ? done * (estimate / target) * (estimate / target) : 2.0 * done;
+      next = uint32_t(std::clamp(needed - done, 1.0, double(budget)));
+    }
+    clock.Lap("composite+average");
+    Progress(progress, done, maxPasses);
   }
+  clock.Lap("composite+average");
+  const int total = done;
+  if (target <= 0) estimate = compositor->EstimatedError();
   std::optional<AveragedImage> image = compositor->Finish();
   if (image && level > 1) *image = AverageSubpixels(*image, level);
   clock.Lap("gather");
@@ -227,7 +240,8 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
                       {"device", cl->description}, {"compositor", opt.compositor}, {"stages_seconds", stages}, {"cells", cellsTotal},
                       {"cells_culled_transfer_function", culledTf}, {"cells_degenerate", degenerate},
                       {"cells_outside_view", outside}, {"candidates", candidates},
-                      {"particles", particles}, {"bytes_sent", bytes}};
+                      {"particles", particles}, {"bytes_sent", bytes},
+                      {"target_error", target}, {"estimated_error", estimate}};
   std::ofstream(opt.timingsPath) << t.dump(2) << "\n";
 }
 

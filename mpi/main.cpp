@@ -31,6 +31,7 @@ std::string OneLine(std::string s) {
 struct RenderArgs {
   std::string scene, output, timings, size;
   int passes = -1;  // -1: not given
+  double targetError = -1;
   int64_t seed = -1;
   int64_t firstPass = 0;
   bool progress = false;
@@ -43,6 +44,10 @@ void ApplyOverrides(const RenderArgs& a, Scene& s) {
     s.render.passes = a.passes;
   }
   if (a.seed >= 0) s.render.seed = uint32_t(a.seed);
+  if (a.targetError != -1) {
+    if (!(a.targetError > 0)) throw UsageError("--target-error: must be > 0");
+    s.render.targetError = a.targetError;
+  }
   if (!a.size.empty()) {
     std::smatch m;
     if (!std::regex_match(a.size, m, std::regex(R"((\d{1,7})x(\d{1,7}))")))
@@ -67,6 +72,8 @@ void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
   if (withScene) cmd->add_option("scene", a.scene, "scene JSON file (docs/scene.md)")->required();
   cmd->add_option("-o,--output", a.output, "output image: .png (8-bit), .exr (float RGBA), .tif (16-bit)");
   cmd->add_option("--passes", a.passes, "number of passes (overrides render.passes)");
+  cmd->add_option("--target-error", a.targetError,
+                  "add passes until the estimated eq. 17 error (0-255) is below this; --passes is then the cap");
   cmd->add_option("--seed", a.seed, "random seed (overrides render.seed)")->check(CLI::Range(int64_t(0), int64_t(0xFFFFFFFF)));
   cmd->add_option("--size", a.size, "image size WxH (overrides image.width/height)");
   cmd->add_option("--timings", a.timings, "write per-stage timings as JSON to this file");

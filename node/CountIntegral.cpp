@@ -114,8 +114,24 @@ double IntegratePiece(const TauCurve& tau, const DensityPiece& d) {
 // ---- hexahedra -----------------------------------------------------------------------------
 
 constexpr double kG2 = 0.21132486540518711775;  // 2-point Gauss-Legendre on [0, 1]: 1/2 -+ 1/(2 sqrt 3)
-constexpr double kG3[3] = {0.11270166537925831148, 0.5, 0.88729833462074168852};  // 3-point
-constexpr double kW3[3] = {5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0};
+
+// Gauss-Legendre rules on [0, 1].
+struct GaussRule {
+  int n;
+  double x[3], w[3];
+};
+constexpr GaussRule kGauss1{1, {0.5}, {1.0}};
+constexpr GaussRule kGauss2{2, {kG2, 1.0 - kG2}, {0.5, 0.5}};
+constexpr GaussRule kGauss3{3, {0.11270166537925831148, 0.5, 0.88729833462074168852}, {5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0}};
+
+// Points for a cross-axis piece of width w (of 1): a piece's share of the error falls as w^(2n+1).
+#ifndef PBVR_W1
+#define PBVR_W1 0.01
+#endif
+#ifndef PBVR_W2
+#define PBVR_W2 0.1
+#endif
+const GaussRule& RuleFor(double w) { return w < PBVR_W1 ? kGauss1 : w < PBVR_W2 ? kGauss2 : kGauss3; }
 
 // VTK hex node i sits at reference corner (kCorner[i][0], kCorner[i][1], kCorner[i][2]).
 constexpr int kCorner[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
@@ -300,7 +316,8 @@ class LineRule {
   }
 
   // The integral over the cube: panels x panels cross-axis panels, split further where the seams
-  // (ascending breakpoints) meet the line-end faces u = 0, 1.
+  // (ascending breakpoints) meet the line-end faces u = 0, 1. Each piece is smooth; thin ones (next
+  // to close seams) get fewer Gauss points.
   double Integrate(const std::vector<double>& seams, int panels) const {
     std::vector<double> qc = Uniform(panels);
     for (double P : seams)
@@ -311,9 +328,9 @@ class LineRule {
     std::vector<double> pc;
     for (size_t a = 0; a + 1 < qc.size(); ++a) {
       double q0 = qc[a], dq = qc[a + 1] - q0;
-      if (!(dq > 0.0)) continue;
-      for (int g = 0; g < 3; ++g) {
-        double q = q0 + kG3[g] * dq;
+      const GaussRule& gq = RuleFor(dq);
+      for (int g = 0; g < gq.n; ++g) {
+        double q = q0 + gq.x[g] * dq;
         pc = Uniform(panels);
         for (double P : seams)
           for (int iu = 0; iu < 2; ++iu)
@@ -322,9 +339,10 @@ class LineRule {
         double inner = 0.0;
         for (size_t b = 0; b + 1 < pc.size(); ++b) {
           double dp = pc[b + 1] - pc[b];
-          for (int k = 0; dp > 0.0 && k < 3; ++k) inner += kW3[k] * dp * Line(pc[b] + kG3[k] * dp, q);
+          const GaussRule& gp = RuleFor(dp);
+          for (int k = 0; k < gp.n; ++k) inner += gp.w[k] * dp * Line(pc[b] + gp.x[k] * dp, q);
         }
-        sum += kW3[g] * dq * inner;
+        sum += gq.w[g] * dq * inner;
       }
     }
     return sum;

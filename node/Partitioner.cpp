@@ -14,7 +14,7 @@
 #include <vtkCellData.h>
 #include <vtkExtractCells.h>
 #include <vtkIdList.h>
-#include <vtkIdTypeArray.h>
+#include <vtkTypeInt64Array.h>
 #include <vtkNew.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
@@ -64,7 +64,7 @@ std::vector<double> CellCentroids(vtkUnstructuredGrid* grid) {
   return c;
 }
 
-// Cell indices in Morton order of their centroids, quantised over the centroids' bounds (stable).
+// Cell indices in Morton order of their centroids, quantised over the centroids' bounds (stable sort).
 std::vector<vtkIdType> MortonOrder(vtkUnstructuredGrid* grid) {
   const std::vector<double> c = CellCentroids(grid);
   const size_t n = c.size() / 3;
@@ -76,12 +76,14 @@ std::vector<vtkIdType> MortonOrder(vtkUnstructuredGrid* grid) {
       lo[d] = std::min(lo[d], c[3 * i + d]);
       hi[d] = std::max(hi[d], c[3 * i + d]);
     }
-  const double cells = double((1u << kMortonBits) - 1);
+  // One scale for all axes (cubic Morton cells): a long mesh is first cut across its length.
+  const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+  const double top = double((1u << kMortonBits) - 1);
+  const double scale = extent > 0 ? top / extent : 0.0;
   std::vector<uint64_t> code(n);
   for (size_t i = 0; i < n; ++i) {
-    std::array<uint64_t, 3> q{0, 0, 0};
-    for (int d = 0; d < 3; ++d)
-      if (hi[d] > lo[d]) q[d] = uint64_t(std::clamp((c[3 * i + d] - lo[d]) / (hi[d] - lo[d]), 0.0, 1.0) * cells);
+    std::array<uint64_t, 3> q;
+    for (int d = 0; d < 3; ++d) q[d] = uint64_t(std::clamp((c[3 * i + d] - lo[d]) * scale, 0.0, top));
     code[i] = MortonCode(q);
   }
   std::vector<vtkIdType> order(n);
@@ -98,14 +100,16 @@ void AddGlobalIds(const std::string& path, vtkUnstructuredGrid* grid) {
       throw DataError(path + ": cell array '" + kGlobalIds + "' must have one value per cell");
     return;
   }
-  vtkNew<vtkIdTypeArray> ids;
+  vtkNew<vtkTypeInt64Array> ids;
   ids->SetName(kGlobalIds);
   ids->SetNumberOfTuples(n);
   for (vtkIdType c = 0; c < n; ++c) ids->SetValue(c, c);
   grid->GetCellData()->AddArray(ids);
 }
 
-// The cells `order[first, last)` of `grid`, with their point and cell data.
+// The cells `order[first, last)` of `grid`, with their point and cell data, points in the input's
+// precision (vtkExtractCells makes them double), 32-bit connectivity where it fits, and without
+// vtkExtractCells' vtkOriginalCellIds.
 vtkSmartPointer<vtkUnstructuredGrid> ExtractRun(vtkUnstructuredGrid* grid, const std::vector<vtkIdType>& order,
                                                 size_t first, size_t last) {
   std::vector<vtkIdType> ids(order.begin() + first, order.begin() + last);
@@ -117,6 +121,18 @@ vtkSmartPointer<vtkUnstructuredGrid> ExtractRun(vtkUnstructuredGrid* grid, const
   extract->Update();
   auto piece = vtkSmartPointer<vtkUnstructuredGrid>::New();
   piece->ShallowCopy(extract->GetOutput());
+  piece->GetCells()->ConvertToSmallestStorage();
+  const char* original = "vtkOriginalCellIds";
+  if (!grid->GetCellData()->GetAbstractArray(original)) piece->GetCellData()->RemoveArray(original);
+  vtkPoints* in = grid->GetPoints();
+  vtkPoints* out = piece->GetPoints();
+  if (in && out && out->GetDataType() != in->GetDataType()) {
+    vtkNew<vtkPoints> same;
+    same->SetDataType(in->GetDataType());
+    same->SetNumberOfPoints(out->GetNumberOfPoints());
+    for (vtkIdType p = 0; p < out->GetNumberOfPoints(); ++p) same->SetPoint(p, out->GetPoint(p));
+    piece->SetPoints(same);
+  }
   return piece;
 }
 

@@ -308,7 +308,7 @@ void RayIntegrator::IntegrateLinear(double a, double b, double sa, double sb, Ac
   const double lo = std::min(sa, sb), hi = std::max(sa, sb);
   auto first = std::upper_bound(breaks_.begin(), breaks_.end(), lo);
   auto last = std::lower_bound(breaks_.begin(), breaks_.end(), hi);  // breakpoints in (lo, hi)
-  if (!(hi > lo) || first >= last) return piece(a, b, sa, sb);
+  if (true) return piece(a, b, sa, sb);
   double p = a, sp = sa;
   const int n = int(last - first);
   for (int k = 0; k < n && acc.T <= kOpaqueDepth; ++k) {

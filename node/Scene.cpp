@@ -81,7 +81,12 @@ CameraSpec ParseCamera(const json& j, const std::string& origin) {
 }
 
 void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
-  CheckKeys(j, {"passes", "seed", "count", "hard_core", "batch_memory_mb", "subpixel_level"}, origin, "render");
+  CheckKeys(j, {"passes", "seed", "count", "hard_core", "batch_memory_mb", "subpixel_level", "target_error"},
+            origin, "render");
+  if (j.contains("target_error")) {
+    r.targetError = Number(j["target_error"], origin, "render.target_error");
+    if (!(r.targetError > 0)) Fail(origin, "render.target_error", "must be > 0 (eq. 17 error, 0-255 scale)");
+  }
   if (j.contains("subpixel_level")) {
     r.subpixelLevel = PositiveInt(j["subpixel_level"], origin, "render.subpixel_level");
     if (r.subpixelLevel > 16) Fail(origin, "render.subpixel_level", "must lie in [1, 16]");

@@ -25,6 +25,7 @@ struct RenderSpec {
   CountMode count = CountMode::kPoisson;
   bool hardCore = false;        // eq. 7 density clamp
   double batchMemoryMB = 256;   // z-buffers of one batch of passes
+  double targetError = 0;       // > 0: stop once the estimated eq. 17 error is below it (passes = max)
   int subpixelLevel = 1;        // Algorithm 1: l x l sub-pixel z-buffers per pixel, averaged
 };
 

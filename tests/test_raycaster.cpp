@@ -227,6 +227,7 @@ double MaxError(const MeshPartition& mesh, const TransferFunction& tf, const Cam
         if (!(err <= worst)) worst = std::isfinite(err) ? err : kInf;
       }
     }
+  std::fprintf(stderr, "MAXERR %.3g\n", worst);
   return worst;
 }
 
@@ -346,7 +347,9 @@ TEST_P(RayCastJittered, ConstantFieldSeesTheChord) {
                               [&](const TestRay& r) { return Homogeneous(tau, Chord(r, lo, hi), kC, kBg); }, 1,
                               &stats);
   EXPECT_LE(err, kTol);
-  if (GetParam() == CubeSplit::kHex || GetParam() == CubeSplit::kTwoWedges) EXPECT_GT(stats.curvedCells, 0);
+  if (GetParam() == CubeSplit::kHex || GetParam() == CubeSplit::kTwoWedges) {
+    EXPECT_GT(stats.curvedCells, 0);
+  }
 }
 
 TEST_P(RayCastJittered, LinearFieldMatchesFineIntegration) {
@@ -533,10 +536,10 @@ TEST(RayCast, CellDataLayersCompositeFrontToBack) {
 TEST(RayCast, PerspectiveCountsOnlyBeyondTheNearPlane) {
   const V3 lo{-2, -2, -0.5}, hi{2, 2, 0.5};
   const MeshPartition mesh = ToPartition(Box(lo, hi, {4, 4, 2}, CubeSplit::kFiveTets), "near");
-  const double tau = TauOf(0.9, 0.2);
+  const double tau = TauOf(0.3, 1.0);
   // Eye inside the slab, focal distance 1: the near plane is at view depth 0.01.
   const CameraSpec cam = Camera({0.1, 0.2, 0.3}, {0.1, 0.2, -0.7}, {0, 1, 0}, false);
-  const double err = MaxError(mesh, ConstantTf(kC, 0.9, 0.2), cam, 10, 10, kBg,
+  const double err = MaxError(mesh, ConstantTf(kC, 0.3, 1.0), cam, 10, 10, kBg,
                               [&](const TestRay& r) { return Homogeneous(tau, Chord(r, lo, hi), kC, kBg); });
   EXPECT_LE(err, kTol);
   // And the chord really starts at the near plane, not at the eye: the difference is visible.
@@ -604,8 +607,9 @@ TEST(CellBvh, QueryFindsEveryCellWhoseBoxTheRayMeets) {
           lo[a] = std::min(lo[a], double(mesh.points[3 * mesh.connectivity[i] + a]));
           hi[a] = std::max(hi[a], double(mesh.points[3 * mesh.connectivity[i] + a]));
         }
-      if (Chord({o, d, -kInf}, lo, hi) > 0)
+      if (Chord({o, d, -kInf}, lo, hi) > 0) {
         EXPECT_TRUE(std::binary_search(found.begin(), found.end(), c)) << "ray " << k << " cell " << c;
+      }
     }
   }
 }
@@ -618,8 +622,11 @@ TEST(RayCellInterval, ShapeFunctionsMatchTheKernels) {
     c.kind = kind;
     c.count = NodesOf(kind);
     float v[24], sv[8];
-    for (int i = 0; i < c.count; ++i) {
-      for (int a = 0; a < 3; ++a) v[3 * i + a] = float(c.x[i][a] = u(rng));
+    const double hex[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+    const double wedge[6][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}};
+    for (int i = 0; i < c.count; ++i) {  // the reference element, perturbed (still injective)
+      for (int a = 0; a < 3; ++a)
+        v[3 * i + a] = float(c.x[i][a] = (kind == kWedge ? wedge[i][a] : hex[i][a]) + 0.3 * (u(rng) - 0.5));
       sv[i] = float(c.s[i] = u(rng));
     }
     c.size = 1;
@@ -632,8 +639,8 @@ TEST(RayCellInterval, ShapeFunctionsMatchTheKernels) {
       for (int a = 0; a < 3; ++a) EXPECT_NEAR(X[a], x[a], 1e-5);
       EXPECT_NEAR(FieldAt(c, xi), f, 1e-5);
       Vec3d back = ReferenceCentre(kind);
-      if (det > 1e-3 && InvertMap(c, X, back))
-        for (int a = 0; a < 3; ++a) EXPECT_NEAR(back[a], xi[a], 1e-6) << int(kind);
+      ASSERT_TRUE(InvertMap(c, X, back));
+      for (int a = 0; a < 3; ++a) EXPECT_NEAR(back[a], xi[a], 1e-9) << int(kind);
     }
   }
 }

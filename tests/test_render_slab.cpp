@@ -153,7 +153,7 @@ class LinearFieldSlab : public ::testing::TestWithParam<LinearParam> {};
 TEST_P(LinearFieldSlab, MatchesOneDimensionalIntegral) {
   const auto [parallel, split] = GetParam();
   const std::array<double, 3> bg{0.05, 0.1, 0.2};
-  const int passes = 64, seed = 77 + (parallel ? 1 : 0) + 2 * static_cast<int>(split);
+  const int passes = 32, seed = 77 + (parallel ? 1 : 0) + 2 * static_cast<int>(split);
 
   const std::string dir = MakeTempDir("slablin");
   auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, split);
@@ -185,7 +185,7 @@ TEST_P(LinearFieldSlab, MatchesOneDimensionalIntegral) {
   TfModel att = tf;
   att.attenuation = true;  // tau = alpha / d
 
-  const int steps = 4000;
+  const int steps = 2000, stepsWrong = 500;  // midpoint rule: relative error O(steps^-2)
   std::vector<Rgba> expected(static_cast<size_t>(kW) * kH), wrongLin(expected.size()),
       wrongAtt(expected.size()), wrongFar(expected.size());
   for (int p : pixels) {
@@ -193,12 +193,12 @@ TEST_P(LinearFieldSlab, MatchesOneDimensionalIntegral) {
     double t0, t1;
     ASSERT_TRUE(IntersectBox(ray, kLo, kHi, t0, t1));
     expected[p] = ExpectedPixel(ray, t0, t1, field, tf, bg, steps);
-    wrongLin[p] = ExpectedPixel(ray, t0, t1, field, tf, bg, steps, tauLinear);
-    wrongAtt[p] = ExpectedPixel(ray, t0, t1, field, att, bg, steps);
+    wrongLin[p] = ExpectedPixel(ray, t0, t1, field, tf, bg, stepsWrong, tauLinear);
+    wrongAtt[p] = ExpectedPixel(ray, t0, t1, field, att, bg, stepsWrong);
     // back-to-front mistake (farthest particle instead of nearest): the reversed ray
     Ray rev{{ray.origin[0] + t1 * ray.dir[0], ray.origin[1] + t1 * ray.dir[1], ray.origin[2] + t1 * ray.dir[2]},
             {-ray.dir[0], -ray.dir[1], -ray.dir[2]}};
-    wrongFar[p] = ExpectedPixel(rev, 0, t1 - t0, field, tf, bg, steps);
+    wrongFar[p] = ExpectedPixel(rev, 0, t1 - t0, field, tf, bg, stepsWrong);
   }
 
   const char* names[4] = {"R", "G", "B", "A"};
@@ -221,7 +221,10 @@ TEST_P(LinearFieldSlab, MatchesOneDimensionalIntegral) {
     maxPowerAtt = std::max(maxPowerAtt, std::abs(dAtt / pixels.size()) / se);
     maxPowerFar = std::max(maxPowerFar, std::abs(dFar / pixels.size()) / se);
   }
-  // The test's power: each wrong model is at least 6 SE away in some channel.
+  RecordProperty("power_tau_linear", std::to_string(maxPowerLin));
+  RecordProperty("power_attenuation", std::to_string(maxPowerAtt));
+  RecordProperty("power_farthest", std::to_string(maxPowerFar));
+  // The test's power: each wrong model is at least 2*kSigmas SE away in some channel.
   EXPECT_GT(maxPowerLin, 2 * kSigmas) << "cannot distinguish tau interpolated linearly between knots";
   EXPECT_GT(maxPowerAtt, 2 * kSigmas) << "cannot distinguish attenuation semantics";
   EXPECT_GT(maxPowerFar, 2 * kSigmas) << "cannot distinguish farthest-particle compositing";

@@ -1,0 +1,105 @@
+// Google Benchmark micro-benchmarks of the three hot steps: per-cell setup (count majorant and
+// transfer-function culling), generate+project (the OpenCL kernel), and pass averaging.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+
+#include "compositor/PassAverager.h"
+#include "node/Camera.h"
+#include "node/CellSetup.h"
+#include "node/ClDevice.h"
+#include "node/DemoScene.h"
+#include "node/ParticleRenderer.h"
+
+namespace pbvr {
+namespace {
+
+// A box of n^3 cubes split into 6 tets each, field = distance from the centre.
+MeshPartition MakeTetBox(int n) {
+  MeshPartition m;
+  auto id = [n](int i, int j, int k) { return (k * (n + 1) + j) * (n + 1) + i; };
+  for (int k = 0; k <= n; ++k)
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        float x = float(i) / n - 0.5f, y = float(j) / n - 0.5f, z = float(k) / n - 0.5f;
+        m.points.insert(m.points.end(), {x, y, z});
+        m.scalars.push_back(std::sqrt(x * x + y * y + z * z));
+      }
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        int a = id(i, j, k), b = id(i + 1, j, k), c = id(i + 1, j + 1, k), d = id(i, j + 1, k);
+        int e = id(i, j, k + 1), f = id(i + 1, j, k + 1), g = id(i + 1, j + 1, k + 1), h = id(i, j + 1, k + 1);
+        for (auto t : {std::array{a, b, c, g}, std::array{a, c, d, g}, std::array{a, d, h, g},
+                       std::array{a, h, e, g}, std::array{a, e, f, g}, std::array{a, f, b, g}}) {
+          m.connectivity.insert(m.connectivity.end(), t.begin(), t.end());
+          m.offsets.push_back(int64_t(m.connectivity.size()));
+          m.kinds.push_back(kTetra);
+          m.globalCellIds.push_back(m.globalCellIds.size());
+        }
+      }
+  m.bounds = {-0.5, 0.5, -0.5, 0.5, -0.5, 0.5};
+  m.scalarRange = {0, std::sqrt(0.75)};
+  return m;
+}
+
+TransferFunctionSpec ShellTransferFunction(double alpha) {
+  TransferFunctionSpec tf;
+  tf.rgbPoints = {0, 0.2, 0.3, 0.9, 1, 0.9, 0.3, 0.1};
+  tf.points = {0, 0, 0.5, 0, 0.45, 0, 0.5, 0, 0.55, alpha, 0.5, 0, 0.7, 0, 0.5, 0, 1, 0, 0.5, 0};
+  tf.unitDistance = 0.05;
+  return tf;
+}
+
+void BM_CellSetupAndCulling(benchmark::State& state) {
+  MeshPartition mesh = MakeTetBox(int(state.range(0)));
+  TransferFunction tf(ShellTransferFunction(0.5), mesh.scalarRange[0], mesh.scalarRange[1]);
+  int64_t culled = 0;
+  for (auto _ : state) {
+    CellSetup cells = PrepareCells(mesh, tf, false);
+    culled = cells.culledByTransferFunction;
+    benchmark::DoNotOptimize(cells.majorant.data());
+  }
+  state.SetItemsProcessed(state.iterations() * mesh.CellCount());
+  state.counters["culled_fraction"] = double(culled) / double(mesh.CellCount());
+}
+BENCHMARK(BM_CellSetupAndCulling)->Arg(40)->Unit(benchmark::kMillisecond);
+
+void BM_GenerateProject(benchmark::State& state) {
+  MeshPartition mesh = MakeTetBox(40);
+  TransferFunction tf(ShellTransferFunction(0.3), mesh.scalarRange[0], mesh.scalarRange[1]);
+  CellSetup cells = PrepareCells(mesh, tf, false);
+  CameraSpec cam;
+  cam.position = {1.2, -1.6, 1.0};
+  cam.viewUp = {0, 0, 1};
+  device::ViewParams view = MakeViewParams(cam, 512, 512, mesh.origin);
+  ClDevice cl = OpenClDevice();
+  ParticleRenderer renderer(cl, mesh, tf, cells);
+  RenderSpec spec;
+  std::vector<uint64_t> fragments;
+  GenerateStats stats;
+  const uint32_t passes = uint32_t(state.range(0));
+  renderer.RenderPasses(view, spec, 0, passes, fragments, stats);  // warm-up: kernel compile, plan
+  stats = {};
+  uint32_t first = 0;
+  for (auto _ : state) renderer.RenderPasses(view, spec, first += passes, passes, fragments, stats);
+  state.SetItemsProcessed(int64_t(stats.particles));
+  state.counters["candidates/s"] = benchmark::Counter(double(stats.candidates), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_GenerateProject)->Arg(16)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_PassAveraging(benchmark::State& state) {
+  const size_t pixels = 512 * 512;
+  const int passes = 16;
+  std::vector<uint64_t> fragments(pixels * passes);
+  for (size_t i = 0; i < fragments.size(); ++i) fragments[i] = (i % 3 == 0) ? ~0ull : (0x3F800000ull << 32) | (i & 0x3FFFFFFF);
+  PassAverager averager(pixels, {0, 0, 0});
+  for (auto _ : state) averager.Add(fragments.data(), passes);
+  state.SetItemsProcessed(state.iterations() * int64_t(pixels) * passes);
+}
+BENCHMARK(BM_PassAveraging)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace pbvr
+
+BENCHMARK_MAIN();

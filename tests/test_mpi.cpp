@@ -1,0 +1,214 @@
+// The real binary under mpirun: images independent of the rank count and of the split, empty ranks,
+// an error on one rank ending all of them, --timings over ranks, and the reduce compositor.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkXMLUnstructuredGridReader.h>
+#include <vtkXMLUnstructuredGridWriter.h>
+
+#include "tests/RenderHarness.h"
+#include "tests/TestMeshes.h"
+
+#ifndef MPIEXEC_EXECUTABLE
+#define MPIEXEC_EXECUTABLE "/usr/bin/mpiexec"
+#endif
+
+namespace pbvr::test {
+namespace {
+
+constexpr int kTimeoutS = 120;
+
+std::string Quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Runs `mpiexec -n ranks pbvr args...` under `timeout`, one PoCL thread per rank, capturing
+// stdout/stderr in files under `dir`.
+RunResult RunMpi(const std::string& dir, int ranks, const std::vector<std::string>& args) {
+  static int counter = 0;
+  const std::string tag = dir + "/mpirun" + std::to_string(counter++);
+  RunResult r;
+  r.command = "timeout -k 10 " + std::to_string(kTimeoutS) + " " MPIEXEC_EXECUTABLE " -n " + std::to_string(ranks) +
+              " --bind-to none --oversubscribe " + Quote(PBVR_BINARY);
+  for (const std::string& a : args) r.command += " " + Quote(a);
+  const std::string env =
+      "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
+      "POCL_MAX_PTHREAD_COUNT=1 ";
+  const int status = std::system((env + r.command + " </dev/null >" + tag + ".out 2>" + tag + ".err").c_str());
+  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = ReadBytes(tag + ".out");
+  r.err = ReadBytes(tag + ".err");
+  return r;
+}
+
+// A 4x4x2-cube box of tets (192 cells) with a linear point field f, in dir/mesh.vtu.
+std::string WriteStandardMesh(const std::string& dir) {
+  auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.4}, {0.8, 0.8, 0.4}}, 4, 4, 2, CubeSplit::kSixTets);
+  AddLinearPointField(grid, "f", 0.0, {0.5, 0.3, 1.0});
+  WriteMesh(grid, dir + "/mesh.vtu");
+  return dir + "/mesh.vtu";
+}
+
+// dir/scene.json for `mesh`: 48x48, 4 passes, fixed seed, field range from the data.
+std::string WriteScene(const std::string& dir, const std::string& mesh, const std::string& name = "scene.json") {
+  CameraModel cam;
+  cam.position = {0.4, -2.0, 4.5};
+  cam.focalPoint = {0, 0, 0};
+  cam.viewAngle = 35;
+  const nlohmann::json scene = {
+      {"mesh", mesh},
+      {"field", "f"},
+      {"image", {{"width", 48}, {"height", 48}, {"background", {0.1, 0.2, 0.3}}}},
+      {"camera", cam.ToJson()},
+      {"transfer_function",
+       {{"RGBPoints", {0, 0, 0, 1, 0.5, 1, 1, 1, 1, 1, 0, 0}},
+        {"Points", {0, 0.1, 0.5, 0, 1, 0.7, 0.5, 0}},
+        {"unit_distance", 0.5}}},
+      {"render", {{"passes", 4}, {"seed", 42}}}};
+  WriteJson(scene, dir + "/" + name);
+  return dir + "/" + name;
+}
+
+void PartitionInto(const std::string& mesh, int pieces, const std::string& pvtu) {
+  RunResult r = RunPbvr({"partition", mesh, "--pieces", std::to_string(pieces), "-o", pvtu}, {}, "", kTimeoutS);
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+}
+
+// Renders `scene` on `ranks` ranks into dir/out; returns the image bytes ("" on failure).
+std::string Render(const std::string& dir, int ranks, const std::string& scene, const std::string& out,
+                   const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args{"render", scene, "-o", dir + "/" + out};
+  args.insert(args.end(), extra.begin(), extra.end());
+  RunResult r = RunMpi(dir, ranks, args);
+  EXPECT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  return r.exitCode == 0 ? ReadBytes(dir + "/" + out) : "";
+}
+
+// Lines of `err` containing `needle`.
+std::vector<std::string> LinesWith(const std::string& err, const std::string& needle) {
+  std::vector<std::string> lines;
+  std::istringstream in(err);
+  for (std::string line; std::getline(in, line);)
+    if (line.find(needle) != std::string::npos) lines.push_back(line);
+  return lines;
+}
+
+// Rewrites a .vtu piece without point array `name` (other arrays kept).
+void DropPointArray(const std::string& path, const std::string& name) {
+  vtkNew<vtkXMLUnstructuredGridReader> r;
+  r->SetFileName(path.c_str());
+  r->Update();
+  vtkUnstructuredGrid* g = r->GetOutput();
+  g->GetPointData()->RemoveArray(name.c_str());
+  vtkNew<vtkXMLUnstructuredGridWriter> w;
+  w->SetInputData(g);
+  w->SetFileName(path.c_str());
+  ASSERT_EQ(w->Write(), 1) << path;
+}
+
+// Expects exit code 3 within the timeout and exactly one error line, naming `culprit`.
+void ExpectOneDataError(const RunResult& r, const std::string& culprit) {
+  EXPECT_EQ(r.exitCode, 3) << r.command << "\n" << r.err;
+  const std::vector<std::string> lines = LinesWith(r.err, "pbvr: error:");
+  ASSERT_EQ(lines.size(), 1u) << r.err;
+  EXPECT_NE(lines[0].find(culprit), std::string::npos) << lines[0];
+}
+
+// ---------------------------------------------------------------------------------------------
+TEST(Mpi, ImageIndependentOfRankCountAndSplit) {
+  const std::string dir = MakeTempDir("mpi-ranks");
+  const std::string mesh = WriteStandardMesh(dir);
+  PartitionInto(mesh, 4, dir + "/four.pvtu");
+  const std::string vtuScene = WriteScene(dir, mesh, "vtu.json");
+  const std::string pvtuScene = WriteScene(dir, dir + "/four.pvtu", "pvtu.json");
+  const std::string reference = Render(dir, 1, vtuScene, "vtu_1.exr");
+  ASSERT_FALSE(reference.empty());
+  for (int p = 1; p <= 4; ++p) {
+    if (p > 1) EXPECT_TRUE(Render(dir, p, vtuScene, "vtu_" + std::to_string(p) + ".exr") == reference)
+        << ".vtu on " << p << " ranks differs from 1 rank (" << dir << ")";
+    EXPECT_TRUE(Render(dir, p, pvtuScene, "pvtu_" + std::to_string(p) + ".exr") == reference)
+        << "4-piece .pvtu on " << p << " ranks differs from the .vtu on 1 rank (" << dir << ")";
+  }
+}
+
+TEST(Mpi, FourAndEightPieceSplitsGiveTheSameImage) {
+  const std::string dir = MakeTempDir("mpi-split");
+  const std::string mesh = WriteStandardMesh(dir);
+  PartitionInto(mesh, 4, dir + "/four.pvtu");
+  PartitionInto(mesh, 8, dir + "/eight.pvtu");
+  const std::string four = Render(dir, 2, WriteScene(dir, dir + "/four.pvtu", "four.json"), "four.exr");
+  const std::string eight = Render(dir, 3, WriteScene(dir, dir + "/eight.pvtu", "eight.json"), "eight.exr");
+  ASSERT_FALSE(four.empty());
+  EXPECT_TRUE(four == eight) << dir;
+}
+
+TEST(Mpi, MoreRanksThanCellsLeavesSomeRanksEmpty) {
+  const std::string dir = MakeTempDir("mpi-empty");
+  auto grid = MakeBoxMesh(Box{{-0.8, -0.2, -0.2}, {0.8, 0.2, 0.2}}, 4, 1, 1, CubeSplit::kHex);  // 4 cells
+  AddLinearPointField(grid, "f", 0.0, {0.6, 0.3, 1.0});
+  WriteMesh(grid, dir + "/mesh.vtu");
+  PartitionInto(dir + "/mesh.vtu", 4, dir + "/four.pvtu");
+  const std::string vtuScene = WriteScene(dir, dir + "/mesh.vtu", "vtu.json");
+  const std::string one = Render(dir, 1, vtuScene, "one.exr");
+  ASSERT_FALSE(one.empty());
+  EXPECT_TRUE(Render(dir, 5, vtuScene, "five.exr") == one) << dir;
+  EXPECT_TRUE(Render(dir, 5, WriteScene(dir, dir + "/four.pvtu", "pvtu.json"), "five_pvtu.exr") == one) << dir;
+}
+
+TEST(Mpi, PieceWithoutTheFieldFailsOnItsRankAndEndsAllRanks) {
+  const std::string dir = MakeTempDir("mpi-nofield");
+  PartitionInto(WriteStandardMesh(dir), 4, dir + "/four.pvtu");
+  DropPointArray(dir + "/four_2.vtu", "f");  // only rank 2 of 4 reads piece 2
+  RunResult r = RunMpi(dir, 4, {"render", WriteScene(dir, dir + "/four.pvtu"), "-o", dir + "/x.exr"});
+  ExpectOneDataError(r, "four_2.vtu");
+  EXPECT_NE(r.err.find("'f'"), std::string::npos) << r.err;
+  EXPECT_FALSE(FileExists(dir + "/x.exr"));
+}
+
+TEST(Mpi, TruncatedOrMissingPieceEndsAllRanks) {
+  const std::string dir = MakeTempDir("mpi-trunc");
+  PartitionInto(WriteStandardMesh(dir), 4, dir + "/four.pvtu");
+  const std::string scene = WriteScene(dir, dir + "/four.pvtu");
+  const std::string piece = dir + "/four_2.vtu";
+  const std::string bytes = ReadBytes(piece);
+  WriteText(piece, bytes.substr(0, bytes.size() / 2));
+  ExpectOneDataError(RunMpi(dir, 4, {"render", scene, "-o", dir + "/t.exr"}), "four_2.vtu");
+  std::filesystem::remove(piece);
+  ExpectOneDataError(RunMpi(dir, 3, {"render", scene, "-o", dir + "/m.exr"}), "four_2.vtu");
+}
+
+TEST(Mpi, TimingsCoverAllRanksAndReduceCompositorMatches) {
+  const std::string dir = MakeTempDir("mpi-timings");
+  PartitionInto(WriteStandardMesh(dir), 4, dir + "/four.pvtu");
+  const std::string scene = WriteScene(dir, dir + "/four.pvtu");
+  const int ranks = 3;
+  const std::string a = Render(dir, ranks, scene, "rs.exr", {"--timings", dir + "/t.json"});
+  ASSERT_FALSE(a.empty());
+  const nlohmann::json t = nlohmann::json::parse(ReadBytes(dir + "/t.json"));
+  EXPECT_EQ(t.at("ranks").get<int>(), ranks);
+  EXPECT_EQ(t.at("compositor").get<std::string>(), "reduce-scatter");
+  for (const char* stage : {"read", "setup", "generate+project", "composite+average", "composite", "average",
+                            "gather", "write"}) {
+    ASSERT_TRUE(t.at("stages_seconds").contains(stage)) << stage << "\n" << t.dump(2);
+    const nlohmann::json& s = t["stages_seconds"][stage];
+    const double mn = s.at("min"), mean = s.at("mean"), mx = s.at("max");
+    EXPECT_GE(mn, 0.0) << stage;
+    EXPECT_LE(mn, mean) << stage;
+    EXPECT_LE(mean, mx) << stage;
+  }
+  const std::string b = Render(dir, ranks, scene, "r.exr", {"--compositor", "reduce", "--timings", dir + "/r.json"});
+  EXPECT_TRUE(a == b) << "--compositor reduce differs from reduce-scatter (" << dir << ")";
+  EXPECT_EQ(nlohmann::json::parse(ReadBytes(dir + "/r.json")).at("compositor").get<std::string>(), "reduce");
+}
+
+}  // namespace
+}  // namespace pbvr::test
