@@ -32,7 +32,7 @@ class ReduceScatterCompositor final : public Compositor {
     const double t0 = Now();
     const size_t passes = size_t(local.passes);
     if (size_ == 1) {  // one rank owns the whole image: nothing to merge
-      averager_->Add(local.fragments.data(), local.passes);
+      averager_->Add(local.fragments, local.passes);
       stats_.averageSeconds += Now() - t0;
       return;
     }

@@ -25,13 +25,13 @@ class ReduceToRootCompositor final : public Compositor {
 
   void AddPasses(const FragmentBatch& local) override {
     double t0 = Now();
-    const uint64_t* merged = local.fragments.data();
+    const uint64_t* merged = local.fragments;
     if (size_ > 1) {
-      if (rank_ == 0) buffer_.resize(local.fragments.size());
-      const size_t n = local.fragments.size();
+      const size_t n = local.size();
+      if (rank_ == 0) buffer_.resize(n);
       for (size_t off = 0; off < n; off += size_t(INT_MAX)) {
         int chunk = int(std::min(n - off, size_t(INT_MAX)));
-        MPI_Reduce(local.fragments.data() + off, rank_ == 0 ? buffer_.data() + off : nullptr, chunk,
+        MPI_Reduce(local.fragments + off, rank_ == 0 ? buffer_.data() + off : nullptr, chunk,
                    MPI_UINT64_T, MPI_MIN, 0, comm_);
       }
       if (rank_ != 0) stats_.bytesSent += n * sizeof(uint64_t);

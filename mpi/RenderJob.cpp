@@ -186,13 +186,13 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   const uint32_t budget = PassesPerBatch(scene);
   const bool progress = opt.progress && rank == 0;
   GenerateStats gen;
-  FragmentBatch local{fineW, fineH, 0, {}};
+  FragmentBatch local{fineW, fineH, 0, nullptr};
   int done = 0;
   double estimate = 0;
   for (uint32_t next = target > 0 ? std::min<uint32_t>(budget, 8) : budget; done < maxPasses;) {
     const uint32_t n = std::min<uint32_t>(next, uint32_t(maxPasses - done));
     RunAgreed(comm, [&] {
-      renderer->RenderPasses(view, scene.render, opt.firstPass + uint32_t(done), n, local.fragments, gen);
+      local.fragments = renderer->RenderPasses(view, scene.render, opt.firstPass + uint32_t(done), n, gen);
     });
     local.passes = int(n);
     clock.Lap("generate+project");

@@ -51,14 +51,22 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode) {
   plannedMode_ = int(mode);
 }
 
-void ParticleRenderer::RenderPasses(const device::ViewParams& view, const RenderSpec& spec,
-                                    uint32_t firstPass, uint32_t count, std::vector<uint64_t>& fragments,
-                                    GenerateStats& stats) {
+ParticleRenderer::~ParticleRenderer() { Unmap(); }
+
+void ParticleRenderer::Unmap() {
+  if (!mapped_) return;
+  cl_.queue.enqueueUnmapMemObject(zbuf_, mapped_);
+  cl_.queue.finish();
+  mapped_ = nullptr;
+}
+
+const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, const RenderSpec& spec,
+                                               uint32_t firstPass, uint32_t count, GenerateStats& stats) {
+  Unmap();
   const size_t pixels = static_cast<size_t>(view.width) * view.height;
   const size_t bytes = pixels * count * sizeof(uint64_t);
-  fragments.resize(pixels * count);
   if (bytes > zbufBytes_) {
-    zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE, bytes);
+    zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes);
     zbufBytes_ = bytes;
   }
   Plan(view, spec.count);
@@ -90,10 +98,11 @@ void ParticleRenderer::RenderPasses(const device::ViewParams& view, const Render
   }
   uint64_t s[3];
   q.enqueueReadBuffer(stats_, CL_FALSE, 0, sizeof s, s);
-  q.enqueueReadBuffer(zbuf_, CL_TRUE, 0, bytes, fragments.data());
+  mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ, 0, bytes);
   stats.candidates += s[0];
   stats.particles += s[1];
   stats.cellsOutsideView = outsideView_;
+  return static_cast<const uint64_t*>(mapped_);
 }
 
 }  // namespace pbvr

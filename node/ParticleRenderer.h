@@ -25,10 +25,12 @@ class ParticleRenderer {
   ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                    const CellSetup& cells);
 
-  // Renders passes [firstPass, firstPass + count) into `fragments` (count * W * H, pass-major,
-  // row 0 = top; PBVR_EMPTY_FRAGMENT where no particle).
-  void RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
-                    uint32_t count, std::vector<uint64_t>& fragments, GenerateStats& stats);
+  ~ParticleRenderer();
+  // Renders passes [firstPass, firstPass + count): count * W * H fragments, pass-major, row 0 = top,
+  // PBVR_EMPTY_FRAGMENT where no particle. The memory is the mapped device buffer (zero-copy on
+  // CPU devices), valid until the next call.
+  const uint64_t* RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
+                               uint32_t count, GenerateStats& stats);
 
  private:
   void Plan(const device::ViewParams& view, CountMode mode);
@@ -45,6 +47,8 @@ class ParticleRenderer {
   cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_;
   cl::Buffer tauS_, tauV_, colS_, colRGB_, view_, stats_, zbuf_;
   size_t zbufBytes_ = 0;
+  void* mapped_ = nullptr;
+  void Unmap();
   int nTau_ = 0, nCol_ = 0, cellScalars_ = 0;
 };
 

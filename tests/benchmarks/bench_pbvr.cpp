@@ -76,13 +76,12 @@ void BM_GenerateProject(benchmark::State& state) {
   ClDevice cl = OpenClDevice();
   ParticleRenderer renderer(cl, mesh, tf, cells);
   RenderSpec spec;
-  std::vector<uint64_t> fragments;
   GenerateStats stats;
   const uint32_t passes = uint32_t(state.range(0));
-  renderer.RenderPasses(view, spec, 0, passes, fragments, stats);  // warm-up: kernel compile, plan
+  renderer.RenderPasses(view, spec, 0, passes, stats);  // warm-up: kernel compile, plan
   stats = {};
   uint32_t first = 0;
-  for (auto _ : state) renderer.RenderPasses(view, spec, first += passes, passes, fragments, stats);
+  for (auto _ : state) benchmark::DoNotOptimize(renderer.RenderPasses(view, spec, first += passes, passes, stats));
   state.SetItemsProcessed(int64_t(stats.particles));
   state.counters["candidates/s"] = benchmark::Counter(double(stats.candidates), benchmark::Counter::kIsRate);
 }
