@@ -33,10 +33,10 @@ void RunRaycast(const Scene& scene, const std::string& output, int raysPerPixelS
   WriteImage(image, output);
   std::fprintf(stderr,
                "pbvr raycast: %s %dx%d, %d ray(s) per pixel, %d threads, %lld cells (%lld degenerate, %lld curved), "
-               "read+setup %.3f s, ray cast %.3f s (%.2f M rays/s)\n",
+               "read %.3f s, ray cast %.3f s (%.1f k rays/s)\n",
                output.c_str(), scene.width, scene.height, raysPerPixelSide * raysPerPixelSide, threads,
                (long long)stats.cells, (long long)stats.degenerateCells, (long long)stats.curvedCells, setup - start,
-               cast - setup, cast > setup ? stats.rays / (cast - setup) * 1e-6 : 0.0);
+               cast - setup, cast > setup ? stats.rays / (cast - setup) * 1e-3 : 0.0);
 }
 
 }  // namespace pbvr

@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "mpi/CollectiveErrors.h"
+#include "mpi/RaycastJob.h"
 #include "mpi/RenderJob.h"
 #include "compositor/ImageCompare.h"
 #include "node/DemoScene.h"
@@ -32,6 +33,7 @@ struct RenderArgs {
   std::string scene, output, timings, size;
   int passes = -1;  // -1: not given
   double targetError = -1;
+  int subpixelLevel = 0;
   int64_t seed = -1;
   int64_t firstPass = 0;
   bool progress = false;
@@ -44,6 +46,7 @@ void ApplyOverrides(const RenderArgs& a, Scene& s) {
     s.render.passes = a.passes;
   }
   if (a.seed >= 0) s.render.seed = uint32_t(a.seed);
+  if (a.subpixelLevel != 0) s.render.subpixelLevel = a.subpixelLevel;
   if (a.targetError != -1) {
     if (!(a.targetError > 0)) throw UsageError("--target-error: must be > 0");
     s.render.targetError = a.targetError;
@@ -72,6 +75,8 @@ void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
   if (withScene) cmd->add_option("scene", a.scene, "scene JSON file (docs/scene.md)")->required();
   cmd->add_option("-o,--output", a.output, "output image: .png (8-bit), .exr (float RGBA), .tif (16-bit)");
   cmd->add_option("--passes", a.passes, "number of passes (overrides render.passes)");
+  cmd->add_option("--subpixel-level", a.subpixelLevel, "Algorithm 1: l x l sub-pixels per pixel (default 1)")
+      ->check(CLI::Range(1, 16));
   cmd->add_option("--target-error", a.targetError,
                   "add passes until the estimated eq. 17 error (0-255) is below this; --passes is then the cap");
   cmd->add_option("--seed", a.seed, "random seed (overrides render.seed)")->check(CLI::Range(int64_t(0), int64_t(0xFFFFFFFF)));
@@ -103,6 +108,15 @@ int Run(int argc, char** argv) {
   infoCmd->add_option("mesh", infoMesh, "mesh file")->required();
   auto* demoCmd = app.add_subcommand("demo", "render the built-in procedural demo");
   AddRenderFlags(demoCmd, demo, false);
+  std::string rcScene, rcOut, rcSize;
+  int rcRays = 1, rcThreads = 0;
+  auto* raycastCmd = app.add_subcommand("raycast", "reference image by exact CPU ray casting of the same model");
+  raycastCmd->add_option("scene", rcScene, "scene JSON file")->required();
+  raycastCmd->add_option("-o,--output", rcOut, "output image (.exr recommended)");
+  raycastCmd->add_option("--rays-per-pixel", rcRays, "N: N x N stratified rays per pixel (box filter)")
+      ->check(CLI::Range(1, 16));
+  raycastCmd->add_option("--threads", rcThreads, "threads (default: all cores)");
+  raycastCmd->add_option("--size", rcSize, "image size WxH (overrides image.width/height)");
   std::string partIn, partOut;
   int partPieces = 0;
   std::vector<std::string> partArrays;
@@ -134,6 +148,20 @@ int Run(int argc, char** argv) {
     int rank;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     if (rank == 0) std::cout << text;
+    return kExitOk;
+  }
+  if (raycastCmd->parsed()) {
+    Scene s;
+    RunAgreed(MPI_COMM_WORLD, [&] {
+      s = LoadScene(rcScene);
+      RenderArgs a;
+      a.size = rcSize;
+      ApplyOverrides(a, s);
+      int rank;
+      MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+      const std::string out = rcOut.empty() ? std::filesystem::path(rcScene).stem().string() + "_ref.exr" : rcOut;
+      if (rank == 0) RunRaycast(s, out, rcRays, rcThreads);
+    });
     return kExitOk;
   }
   if (partitionCmd->parsed()) {

@@ -1,5 +1,5 @@
 // Binned-SAH build (16 bins on the widest centroid axis, median split past depth 64) and a
-// stack traversal collecting every leaf item whose padded box meets the ray.
+// stack traversal collecting the items of every leaf whose box meets the ray.
 #include "node/CellBvh.h"
 
 #include <algorithm>
@@ -156,14 +156,14 @@ void CellBvh::Query(const std::array<double, 3>& o, const std::array<double, 3>&
                     std::vector<int64_t>& cells) const {
   if (nodes_.empty()) return;
   const double inv[3] = {1.0 / d[0], 1.0 / d[1], 1.0 / d[2]};
-  auto hits = [&](const Node& n) {
+  auto hits = [&](const float* lo, const float* hi) {
     double t0 = tMin, t1 = tMax;
     for (int a = 0; a < 3; ++a) {
       if (d[a] == 0.0) {
-        if (o[a] < n.lo[a] || o[a] > n.hi[a]) return false;
+        if (o[a] < lo[a] || o[a] > hi[a]) return false;
         continue;
       }
-      double ta = (n.lo[a] - o[a]) * inv[a], tb = (n.hi[a] - o[a]) * inv[a];
+      double ta = (lo[a] - o[a]) * inv[a], tb = (hi[a] - o[a]) * inv[a];
       if (ta > tb) std::swap(ta, tb);
       t0 = std::max(t0, ta);
       t1 = std::min(t1, tb);
@@ -175,7 +175,7 @@ void CellBvh::Query(const std::array<double, 3>& o, const std::array<double, 3>&
   stack[top++] = 0;
   while (top > 0) {
     const Node& n = nodes_[stack[--top]];
-    if (!hits(n)) continue;
+    if (!hits(n.lo, n.hi)) continue;
     if (n.count > 0) {
       cells.insert(cells.end(), items_.begin() + n.first, items_.begin() + n.first + n.count);
       continue;

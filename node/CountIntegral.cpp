@@ -37,13 +37,13 @@ constexpr double kMildError = PBVR_MILD_ERROR;  // relative cross-axis error of 
                                    // of (their slope change * field range / max tau~)
 constexpr double kCrossTolerance = 1e-6;
 constexpr int kMaxPanels = 8;
-#ifndef PBVR_RUN_DEV
-#define PBVR_RUN_DEV 0.03
+#ifndef PBVR_RUN_TOL
+#define PBVR_RUN_TOL 1e-4
 #endif
 #ifndef PBVR_MAX_PROMOTED
 #define PBVR_MAX_PROMOTED 8
 #endif
-constexpr double kRunDeviation = PBVR_RUN_DEV;
+constexpr double kRunTolerance = PBVR_RUN_TOL;
 constexpr int kMaxPromoted = PBVR_MAX_PROMOTED;
 
 // tau~ in double over the float tables: the kernels' breakpoints and values, clamped outside.
@@ -319,28 +319,27 @@ class LineRule {
   // (ascending breakpoints) meet the line-end faces u = 0, 1. Each piece is smooth; thin ones (next
   // to close seams) get fewer Gauss points.
   double Integrate(const std::vector<double>& seams, int panels) const {
-    std::vector<double> qc = Uniform(panels);
+    static thread_local std::vector<double> qc, pc;
+    Uniform(panels, qc);
     for (double P : seams)
       for (int iu = 0; iu < 2; ++iu)
         for (int ip = 0; ip < 2; ++ip) Crossing(f_[iu][ip][0], f_[iu][ip][1], P, qc);
     std::sort(qc.begin(), qc.end());
     double sum = 0.0;
-    std::vector<double> pc;
     for (size_t a = 0; a + 1 < qc.size(); ++a) {
       double q0 = qc[a], dq = qc[a + 1] - q0;
       const GaussRule& gq = RuleFor(dq);
       for (int g = 0; g < gq.n; ++g) {
-        double q = q0 + gq.x[g] * dq;
-        pc = Uniform(panels);
+        Slice sl = MakeSlice(q0 + gq.x[g] * dq);
+        Uniform(panels, pc);
         for (double P : seams)
-          for (int iu = 0; iu < 2; ++iu)
-            Crossing(Lerp(f_[iu][0][0], f_[iu][0][1], q), Lerp(f_[iu][1][0], f_[iu][1][1], q), P, pc);
+          for (int iu = 0; iu < 2; ++iu) Crossing(sl.e[iu][0], sl.e[iu][1], P, pc);
         std::sort(pc.begin(), pc.end());
         double inner = 0.0;
         for (size_t b = 0; b + 1 < pc.size(); ++b) {
           double dp = pc[b + 1] - pc[b];
           const GaussRule& gp = RuleFor(dp);
-          for (int k = 0; k < gp.n; ++k) inner += gp.w[k] * dp * Line(pc[b] + gp.x[k] * dp, q);
+          for (int k = 0; k < gp.n; ++k) inner += gp.w[k] * dp * Line(sl, pc[b] + gp.x[k] * dp);
         }
         sum += gq.w[g] * dq * inner;
       }
@@ -348,21 +347,11 @@ class LineRule {
     return sum;
   }
 
-  // The range of the field on the line-end faces u = 0 and u = 1 (bilinear: corner values).
-  std::array<double, 2> FaceRange() const {
-    double lo = INFINITY, hi = -INFINITY;
-    for (int iu = 0; iu < 2; ++iu)
-      for (int ip = 0; ip < 2; ++ip)
-        for (int iq = 0; iq < 2; ++iq) { lo = std::min(lo, f_[iu][ip][iq]); hi = std::max(hi, f_[iu][ip][iq]); }
-    return {lo, hi};
-  }
-
  private:
   static double Lerp(double a, double b, double t) { return a + (b - a) * t; }
-  static std::vector<double> Uniform(int n) {
-    std::vector<double> c(n + 1);
+  static void Uniform(int n, std::vector<double>& c) {
+    c.resize(n + 1);
     for (int i = 0; i <= n; ++i) c[i] = static_cast<double>(i) / n;
-    return c;
   }
 
   // The axis whose four edges change the field most.
@@ -389,18 +378,30 @@ class LineRule {
     if ((a - P) * (b - P) < 0.0) cuts.push_back((P - a) / (b - a));
   }
 
-  // integral over u in [0, 1] of tau~(A + B u) |D(u)| at (p, q), split at the roots of det J.
-  double Line(double p, double q) const {
-    auto lp = Lagrange3(p), lq = Lagrange3(q);
-    double D[3];
-    for (int iu = 0; iu < 3; ++iu) {
-      D[iu] = 0.0;
+  // The plane q = const: det J at nodes (u, p) in {0, 1/2, 1}^2 and the field's face lines
+  // e[u][p] at p = 0, 1.
+  struct Slice {
+    double c[3][3], e[2][2];
+  };
+
+  Slice MakeSlice(double q) const {
+    Slice sl;
+    auto lq = Lagrange3(q);
+    for (int iu = 0; iu < 3; ++iu)
       for (int ip = 0; ip < 3; ++ip)
-        for (int iq = 0; iq < 3; ++iq) D[iu] += c_[iu][ip][iq] * lp[ip] * lq[iq];
-    }
+        sl.c[iu][ip] = c_[iu][ip][0] * lq[0] + c_[iu][ip][1] * lq[1] + c_[iu][ip][2] * lq[2];
+    for (int iu = 0; iu < 2; ++iu)
+      for (int ip = 0; ip < 2; ++ip) sl.e[iu][ip] = Lerp(f_[iu][ip][0], f_[iu][ip][1], q);
+    return sl;
+  }
+
+  // integral over u in [0, 1] of tau~(A + B u) |D(u)| at p in the slice, split at the roots of det J.
+  double Line(const Slice& sl, double p) const {
+    auto lp = Lagrange3(p);
+    double D[3];
+    for (int iu = 0; iu < 3; ++iu) D[iu] = sl.c[iu][0] * lp[0] + sl.c[iu][1] * lp[1] + sl.c[iu][2] * lp[2];
     double d0 = D[0], d1 = -3.0 * D[0] + 4.0 * D[1] - D[2], d2 = 2.0 * D[0] - 4.0 * D[1] + 2.0 * D[2];
-    double A = (1 - p) * Lerp(f_[0][0][0], f_[0][0][1], q) + p * Lerp(f_[0][1][0], f_[0][1][1], q);
-    double A1 = (1 - p) * Lerp(f_[1][0][0], f_[1][0][1], q) + p * Lerp(f_[1][1][0], f_[1][1][1], q);
+    double A = Lerp(sl.e[0][0], sl.e[0][1], p), A1 = Lerp(sl.e[1][0], sl.e[1][1], p);
     double cuts[4] = {0.0};
     int n = 1 + QuadraticRoots(d0, d1, d2, cuts + 1);
     if (n == 3 && cuts[1] > cuts[2]) std::swap(cuts[1], cuts[2]);
@@ -421,39 +422,63 @@ struct Breakpoints {
   double mildKink = 0.0;
 };
 
-// A run of breakpoints [i0, i1) strictly between two seams (or the range ends) at x0 < x1, and the
-// one deviating most from the chord of tau~ over the run.
+// A run of mild breakpoints [i0, i1) strictly between two seams (or the range ends) at x0 < x1,
+// with tau~'s right limit y0 at x0 and left limit y1 at x1.
 struct Run {
   double x0, y0, x1, y1;
-  int i0, i1, worst;
-  double deviation;
+  int i0, i1;
+  int worst = -1;        // the breakpoint farthest from the cubic fit
+  double error = 0.0;    // area between tau~ and the cubic fit
 };
 
-Run MakeRun(const TauCurve& tau, double x0, double y0, double x1, double y1, int i0, int i1) {
-  Run r{x0, y0, x1, y1, i0, i1, -1, 0.0};
-  for (int i = i0; i < i1; ++i) {
-    double chord = y0 + (tau.X(i) - x0) / (x1 - x0) * (y1 - y0);
-    double d = std::fabs(tau.Y(i) - chord);
-    if (d > r.deviation) { r.deviation = d; r.worst = i; }
+// The cross-axis Gauss rules are exact where tau~ is cubic over a piece, so a run's error scales
+// with how far tau~ departs from a cubic: the one through the run's ends and thirds.
+void FitCubic(const TauCurve& tau, Run& r) {
+  double w = r.x1 - r.x0, xs[4] = {r.x0, r.x0 + w / 3.0, r.x0 + 2.0 * w / 3.0, r.x1};
+  double ys[4] = {r.y0, tau(xs[1]), tau(xs[2]), r.y1};
+  auto cubic = [&](double x) {
+    double sum = 0.0;
+    for (int a = 0; a < 4; ++a) {
+      double l = ys[a];
+      for (int b = 0; b < 4; ++b) if (b != a) l *= (x - xs[b]) / (xs[a] - xs[b]);
+      sum += l;
+    }
+    return sum;
+  };
+  double xPrev = r.x0, dPrev = 0.0, maxDev = 0.0;
+  r.error = 0.0;
+  for (int i = r.i0; i <= r.i1; ++i) {
+    double x = i < r.i1 ? tau.X(i) : r.x1, d = i < r.i1 ? std::fabs(tau.Y(i) - cubic(x)) : 0.0;
+    r.error += 0.5 * (d + dPrev) * (x - xPrev);
+    if (d > maxDev) { maxDev = d; r.worst = i; }
+    xPrev = x;
+    dPrev = d;
   }
+}
+
+Run MakeRun(const TauCurve& tau, double x0, double y0, double x1, double y1, int i0, int i1) {
+  Run r{x0, y0, x1, y1, i0, i1};
+  if (i1 > i0) FitCubic(tau, r);
   return r;
 }
 
-// Mild kinks promoted to seams, largest chord deviation first (Douglas-Peucker), until every run
-// is within kRunDeviation * maxTau of its chord or kMaxPromoted are promoted.
-void Promote(const TauCurve& tau, double lo, double hi, double maxTau, std::vector<double>& seams) {
+// Mild kinks promoted to seams where tau~ is farthest from cubic, in order of the runs' error
+// (area off the cubic relative to the range's mean tau~ times its width), until every run is below
+// kRunTolerance or kMaxPromoted are promoted.
+void Promote(const TauCurve& tau, double lo, double hi, double meanTau, std::vector<double>& seams) {
   std::vector<Run> runs;
   std::vector<double> fixed{lo};
   fixed.insert(fixed.end(), seams.begin(), seams.end());
   fixed.push_back(hi);
   for (size_t k = 0; k + 1 < fixed.size(); ++k) {
-    double x0 = fixed[k], x1 = fixed[k + 1];
-    int i0 = tau.Piece(x0) + 1, i1 = tau.Piece(std::nextafter(x1, -INFINITY)) + 1;  // (x0, x1)
-    runs.push_back(MakeRun(tau, x0, tau(x0), x1, tau.Eval(tau.Piece(std::nextafter(x1, -INFINITY)), x1), i0, i1));
+    double x0 = fixed[k], x1 = fixed[k + 1], below = std::nextafter(x1, -INFINITY);
+    int i0 = tau.Piece(x0) + 1, i1 = tau.Piece(below) + 1;  // breakpoints in (x0, x1)
+    runs.push_back(MakeRun(tau, x0, tau(x0), x1, tau.Eval(tau.Piece(below), x1), i0, i1));
   }
-  auto less = [](const Run& a, const Run& b) { return a.deviation < b.deviation; };
+  auto less = [](const Run& a, const Run& b) { return a.error < b.error; };
   std::make_heap(runs.begin(), runs.end(), less);
-  for (int n = 0; n < kMaxPromoted && !runs.empty() && runs.front().deviation > kRunDeviation * maxTau; ++n) {
+  double limit = kRunTolerance * meanTau * (hi - lo);
+  for (int n = 0; n < kMaxPromoted && !runs.empty() && runs.front().error > limit; ++n) {
     std::pop_heap(runs.begin(), runs.end(), less);
     Run r = runs.back();
     runs.pop_back();
@@ -465,6 +490,19 @@ void Promote(const TauCurve& tau, double lo, double hi, double maxTau, std::vect
     std::push_heap(runs.begin(), runs.end(), less);
   }
   std::sort(seams.begin(), seams.end());
+}
+
+// Mean of tau~ over [lo, hi] (trapezoids between breakpoints: exact).
+double MeanTau(const TauCurve& tau, double lo, double hi) {
+  double sum = 0.0, x = lo, y = tau(lo);
+  for (int i = tau.Piece(lo) + 1; i < tau.Size() && tau.X(i) < hi; ++i) {
+    double yl = tau.Eval(i - 1, tau.X(i));  // left limit
+    sum += 0.5 * (y + yl) * (tau.X(i) - x);
+    x = tau.X(i);
+    y = tau.Y(i);
+  }
+  sum += 0.5 * (y + tau.Eval(tau.Piece(std::nextafter(hi, -INFINITY)), hi)) * (hi - x);
+  return sum / (hi - lo);
 }
 
 Breakpoints Classify(const TauCurve& tau, double lo, double hi, double maxTau) {
@@ -482,7 +520,7 @@ Breakpoints Classify(const TauCurve& tau, double lo, double hi, double maxTau) {
     }
     i = last + 1;
   }
-  Promote(tau, lo, hi, maxTau, b.seams);
+  Promote(tau, lo, hi, MeanTau(tau, lo, hi), b.seams);
   return b;
 }
 

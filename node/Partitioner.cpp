@@ -12,6 +12,7 @@
 #include <vtkCallbackCommand.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
+#include <vtkExecutive.h>
 #include <vtkExtractCells.h>
 #include <vtkIdList.h>
 #include <vtkTypeInt64Array.h>
@@ -163,6 +164,7 @@ void WriteVtu(vtkUnstructuredGrid* piece, const std::string& path) {
   vtkNew<vtkXMLUnstructuredGridWriter> writer;
   VtkErrorCatcher errors;
   errors.Watch(writer);
+  errors.Watch(writer->GetExecutive());  // its "returned failure" report would reach stderr
   writer->SetInputData(piece);
   writer->SetFileName(path.c_str());
   writer->SetDataModeToAppended();
@@ -243,6 +245,7 @@ std::filesystem::path PrepareOutput(const std::string& outputPvtu) {
   std::error_code ec;
   if (!dir.empty()) std::filesystem::create_directories(dir, ec);
   if (ec) throw DataError(dir.string() + ": cannot create directory: " + ec.message());
+  if (std::filesystem::is_directory(index, ec)) throw DataError(outputPvtu + ": cannot write: it is a directory");
   return index;
 }
 

@@ -68,7 +68,7 @@ void MapAndJacobian(const CellNodes& c, const Vec3d& xi, Vec3d& X, Vec3d J[3]) {
 Vec3d Solve(const Vec3d J[3], const Vec3d& f) {
   const double det = Det(J[0], J[1], J[2]);
   const double scale = Dot(J[0], J[0]) + Dot(J[1], J[1]) + Dot(J[2], J[2]);
-  if (std::fabs(det) > 1e-12 * std::pow(scale, 1.5)) {
+  if (std::fabs(det) > 1e-12 * scale * std::sqrt(scale)) {
     const double inv = 1.0 / det;
     return {Det(f, J[1], J[2]) * inv, Det(J[0], f, J[2]) * inv, Det(J[0], J[1], f) * inv};
   }
@@ -91,12 +91,11 @@ struct FaceList {
   int size[6];
   int node[6][4];
 };
-constexpr FaceList kTetFaces{4, {3, 3, 3, 3}, {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}}};
 constexpr FaceList kWedgeFaces{5, {3, 3, 4, 4, 4}, {{0, 1, 2}, {3, 5, 4}, {0, 3, 4, 1}, {1, 4, 5, 2}, {2, 5, 3, 0}}};
 constexpr FaceList kHexFaces{
     6, {4, 4, 4, 4, 4, 4}, {{0, 4, 7, 3}, {1, 2, 6, 5}, {0, 1, 5, 4}, {3, 7, 6, 2}, {0, 3, 2, 1}, {4, 5, 6, 7}}};
 
-const FaceList& Faces(uint8_t kind) { return kind == kTetra ? kTetFaces : kind == kWedge ? kWedgeFaces : kHexFaces; }
+const FaceList& Faces(uint8_t kind) { return kind == kWedge ? kWedgeFaces : kHexFaces; }  // hexes, wedges
 
 constexpr int kWedgeEdges[9][2] = {{0, 1}, {1, 2}, {2, 0}, {3, 4}, {4, 5}, {5, 3}, {0, 3}, {1, 4}, {2, 5}};
 constexpr int kHexEdges[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
@@ -159,6 +158,7 @@ void ClipTet(const CellNodes& c, const Vec3d& o, const Vec3d& d, std::vector<Int
   if (t0 < t1) out.push_back({t0, t1});
 }
 
+// Hexes, wedges, pyramids with planar faces: n . (x - p) <= slack for every face plane.
 void ClipByFacePlanes(const CellNodes& c, const Vec3d& o, const Vec3d& d, std::vector<Interval>& out) {
   const FaceList& faces = Faces(c.kind);
   const double slack = kInsideEps * c.size;

@@ -30,7 +30,7 @@ constexpr double kRelTol = 1e-7;
 constexpr double kAbsTol = 1e-14;
 constexpr int kMaxDepth = 30;
 constexpr double kOpaqueDepth = 27.631021115928547;  // ln(1e12)
-constexpr int kProbes = 8;                           // field samples per curved cell to find breakpoints
+constexpr int kProbes = 4;                           // field probes per hex/wedge piece, for breakpoints
 
 // ---- piecewise-linear tables (node/kernels/TransferLookup.h semantics, in double) -------------
 
@@ -173,6 +173,37 @@ void Adaptive(F& f, double a, double b, int depth, Accum& acc) {
   Adaptive(f, mid, b, depth + 1, acc);
 }
 
+// Linear tau (ta -> tb) and colour (ca -> cb) over [a, b]: the optical depth is exact (quadratic),
+// the emission adaptive G7/K15 sharing the K15 node values.
+void AdaptiveLinear(double a, double b, double ta, double tb, const Rgb& ca, const Rgb& cb, int depth, Accum& acc) {
+  if (acc.T > kOpaqueDepth) return;
+  const GaussKronrod& R = Rule();
+  const double half = 0.5 * (b - a);
+  double w[15];
+  Rgb c[15];
+  for (int i = 0; i < 15; ++i) {
+    const double u = 0.5 * (1 + R.x[i]);  // fraction of the way from a to b
+    const double tau = ta + u * (tb - ta), phi = (b - a) * u * (ta + 0.5 * u * (tb - ta));
+    w[i] = tau * std::exp(-phi);
+    for (int k = 0; k < 3; ++k) c[i][k] = ca[k] + u * (cb[k] - ca[k]);
+  }
+  Rgb EK{0, 0, 0}, EG{0, 0, 0};
+  for (int i = 0; i < 15; ++i)
+    for (int k = 0; k < 3; ++k) EK[k] += R.wk[i] * w[i] * c[i][k];
+  for (int g = 0; g < 7; ++g)
+    for (int k = 0; k < 3; ++k) EG[k] += R.wg[g] * w[2 * g + 1] * c[2 * g + 1][k];
+  bool ok = true;
+  for (int k = 0; k < 3; ++k) ok = ok && Agree(EK[k], EG[k]);
+  if (ok || depth >= kMaxDepth) {
+    acc.Add(half * (ta + tb), {half * EK[0], half * EK[1], half * EK[2]});
+    return;
+  }
+  const double tm = 0.5 * (ta + tb);
+  const Rgb cm{0.5 * (ca[0] + cb[0]), 0.5 * (ca[1] + cb[1]), 0.5 * (ca[2] + cb[2])};
+  AdaptiveLinear(a, a + half, ta, tm, ca, cm, depth + 1, acc);
+  AdaptiveLinear(a + half, b, tm, tb, cm, cb, depth + 1, acc);
+}
+
 // Illinois (modified regula falsi) root of g on [t0, t1], g(t0) and g(t1) of opposite signs.
 template <class G>
 double Root(G& g, double t0, double g0, double t1, double g1, double tol) {
@@ -297,18 +328,12 @@ void RayIntegrator::IntegrateLinear(double a, double b, double sa, double sb, Ac
       const double depth = tp * (q - p), opacity = -std::expm1(-depth);
       return acc.Add(depth, {cp[0] * opacity, cp[1] * opacity, cp[2] * opacity});
     }
-    const double inv = 1.0 / (q - p);
-    auto lerp = [&](double t, double& tau, Rgb& col) {
-      const double w = (t - p) * inv;
-      tau = tp + w * (tq - tp);
-      for (int k = 0; k < 3; ++k) col[k] = cp[k] + w * (cq[k] - cp[k]);
-    };
-    Adaptive(lerp, p, q, 0, acc);
+    AdaptiveLinear(p, q, tp, tq, cp, cq, 0, acc);
   };
   const double lo = std::min(sa, sb), hi = std::max(sa, sb);
   auto first = std::upper_bound(breaks_.begin(), breaks_.end(), lo);
   auto last = std::lower_bound(breaks_.begin(), breaks_.end(), hi);  // breakpoints in (lo, hi)
-  if (true) return piece(a, b, sa, sb);
+  if (!(hi > lo) || first >= last) return piece(a, b, sa, sb);
   double p = a, sp = sa;
   const int n = int(last - first);
   for (int k = 0; k < n && acc.T <= kOpaqueDepth; ++k) {
@@ -333,7 +358,7 @@ void RayIntegrator::IntegrateCurved(const CellNodes& c, const Vec3d& o, const Ve
   }
   thread_local std::vector<double> cuts;
   cuts.assign(1, a);
-  const double tol = 1e-13 * (b - a);
+  const double tol = 1e-10 * (b - a);  // a kink that close to a cut costs nothing measurable
   for (int k = 0; k < kProbes; ++k) {
     const double lo = std::min(ss[k], ss[k + 1]), hi = std::max(ss[k], ss[k + 1]);
     auto first = std::upper_bound(breaks_.begin(), breaks_.end(), lo);

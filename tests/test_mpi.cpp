@@ -37,9 +37,11 @@ RunResult RunMpi(const std::string& dir, int ranks, const std::vector<std::strin
   static int counter = 0;
   const std::string tag = dir + "/mpirun" + std::to_string(counter++);
   RunResult r;
-  r.command = "timeout -k 10 " + std::to_string(kTimeoutS) + " " MPIEXEC_EXECUTABLE " -n " + std::to_string(ranks) +
-              " --bind-to none --oversubscribe " + Quote(PBVR_BINARY);
-  for (const std::string& a : args) r.command += " " + Quote(a);
+  std::ostringstream cmd;  // (not "literal" + std::string: GCC 12 warns falsely, -Wrestrict)
+  cmd << "timeout -k 10 " << kTimeoutS << " " << MPIEXEC_EXECUTABLE << " -n " << ranks
+      << " --bind-to none --oversubscribe " << Quote(PBVR_BINARY);
+  for (const std::string& a : args) cmd << " " << Quote(a);
+  r.command = cmd.str();
   const std::string env =
       "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
       "POCL_MAX_PTHREAD_COUNT=1 ";
@@ -133,8 +135,10 @@ TEST(Mpi, ImageIndependentOfRankCountAndSplit) {
   const std::string reference = Render(dir, 1, vtuScene, "vtu_1.exr");
   ASSERT_FALSE(reference.empty());
   for (int p = 1; p <= 4; ++p) {
-    if (p > 1) EXPECT_TRUE(Render(dir, p, vtuScene, "vtu_" + std::to_string(p) + ".exr") == reference)
-        << ".vtu on " << p << " ranks differs from 1 rank (" << dir << ")";
+    if (p > 1) {
+      EXPECT_TRUE(Render(dir, p, vtuScene, "vtu_" + std::to_string(p) + ".exr") == reference)
+          << ".vtu on " << p << " ranks differs from 1 rank (" << dir << ")";
+    }
     EXPECT_TRUE(Render(dir, p, pvtuScene, "pvtu_" + std::to_string(p) + ".exr") == reference)
         << "4-piece .pvtu on " << p << " ranks differs from the .vtu on 1 rank (" << dir << ")";
   }

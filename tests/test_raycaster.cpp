@@ -227,7 +227,6 @@ double MaxError(const MeshPartition& mesh, const TransferFunction& tf, const Cam
         if (!(err <= worst)) worst = std::isfinite(err) ? err : kInf;
       }
     }
-  std::fprintf(stderr, "MAXERR %.3g\n", worst);
   return worst;
 }
 
@@ -546,6 +545,18 @@ TEST(RayCast, PerspectiveCountsOnlyBeyondTheNearPlane) {
   const TestRay centre = PixelRay(cam, 10, 10, 5, 5);
   EXPECT_GT(std::fabs(Homogeneous(tau, Chord(centre, lo, hi), kC, kBg)[0] -
                       Homogeneous(tau, Chord(centre, lo, hi) + 0.01, kC, kBg)[0]), 10 * kTol);
+}
+
+TEST(RayCast, ParallelCountsTheWholeLine) {
+  // Eye inside the slab: PBVR keeps particles behind the eye in parallel projection, so does the
+  // reference (L = the full thickness, not the part in front).
+  const V3 lo{-2, -2, -0.5}, hi{2, 2, 0.5};
+  const MeshPartition mesh = ToPartition(Box(lo, hi, {4, 4, 2}, CubeSplit::kSixTets), "parallel-inside");
+  const double tau = TauOf(0.3, 1.0);
+  const CameraSpec cam = Camera({0.1, 0.2, 0.2}, {0.1, 0.2, -0.8}, {0, 1, 0}, true, 1.0);
+  const double err = MaxError(mesh, ConstantTf(kC, 0.3, 1.0), cam, 10, 10, kBg,
+                              [&](const TestRay&) { return Homogeneous(tau, 1.0, kC, kBg); });
+  EXPECT_LE(err, kTol);
 }
 
 TEST(RayCast, StratifiedRaysAverageThePixelFootprint) {

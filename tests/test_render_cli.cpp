@@ -256,6 +256,18 @@ TEST_F(CliErrors, MeshFileCutInsideAppendedData) {
   ExpectError(Render(scene_), 3, {"cut2.vtu"});
 }
 
+TEST_F(CliErrors, MeshFileWithHoleInAppendedData) {  // ends with </VTKFile>, but the data are short
+  const std::string bytes = ReadBytes(dir_ + "/mesh.vtu");
+  const size_t app = bytes.find("<AppendedData");
+  ASSERT_NE(app, std::string::npos) << "WriteMesh no longer writes appended data";
+  const size_t begin = bytes.find('_', app) + 1, end = bytes.rfind("</AppendedData>");
+  ASSERT_GT(end, begin + 400);
+  const size_t mid = (begin + end) / 2;
+  WriteText(dir_ + "/hole.vtu", bytes.substr(0, mid) + bytes.substr(mid + 200));
+  scene_["mesh"] = "hole.vtu";
+  ExpectError(Render(scene_), 3, {"hole.vtu"});
+}
+
 TEST_F(CliErrors, GarbageMeshFile) {
   std::string junk = "this is not a mesh\n";
   for (int k = 0; k < 4000; ++k) junk.push_back(static_cast<char>((k * 7919 + 13) & 0xff));

@@ -62,7 +62,7 @@ using HomogeneousParam = std::tuple<bool /*parallel*/, double /*L/d*/, double /*
 
 class HomogeneousSlab : public ::testing::TestWithParam<HomogeneousParam> {};
 
-TEST_P(HomogeneousSlab, MeanResidualWithinThreeStandardErrors) {
+TEST_P(HomogeneousSlab, MeanResidualMatchesAnalytic) {
   const auto [parallel, lOverD, alpha, split] = GetParam();
   const std::array<double, 3> c{0.9, 0.5, 0.1}, bg{0.1, 0.3, 0.6};
   const double d = kL / lOverD;

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Accuracy against ray casting (issue 4; the paper's Figs. 5-7): for each scene, E of eq. 17 against
+# `pbvr raycast` and seconds per frame, for pixel superimposing with L passes and for sub-pixel
+# processing at levels 1-7 -> CSV + log-log plot of E against time.
+# Usage: scripts/bench-accuracy.sh [SCENE...]   env: SIZE (256), RAYS (1), OUT (bench-accuracy), LS
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+SIZE=${SIZE:-256}; RAYS=${RAYS:-1}; OUT=${OUT:-bench-accuracy}
+LS=${LS:-"1 4 9 16 25 36 49 64 100 144 256 1024"}
+mkdir -p "$OUT"
+[ -x build/pbvr ] || { bash scripts/setup.sh; cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build build -j"$(nproc)" >/dev/null; }
+[ -f scenes/generated_blobs.vtu ] || /usr/bin/python3 scripts/make-test-mesh.py scenes/generated_blobs.vtu
+if [ $# -eq 0 ]; then
+  set -- scenes/generated_blobs.json
+  for s in lox_post_tet bluntfin_tet combustor_hex svfsi_pipe_flow_tet; do
+    [ -f "../shared/data/README.md" ] && set -- "$@" "scenes/$s.json"
+  done
+fi
+export POCL_MAX_PTHREAD_COUNT=${POCL_MAX_PTHREAD_COUNT:-$(nproc)}
+csv="$OUT/accuracy.csv"
+echo "scene,method,passes,level,seconds,E,PSNR" > "$csv"
+frame_seconds() {  # seconds of one frame without the file read
+  /usr/bin/python3 -c 'import json,sys; s=json.load(open(sys.argv[1]))["stages_seconds"]; print(sum(v["max"] for k,v in s.items() if k in ("setup","generate+project","composite+average","gather","write")))' "$1"
+}
+for scene in "$@"; do
+  name=$(basename "$scene" .json)
+  ref="$OUT/${name}_ref.exr"
+  build/pbvr raycast "$scene" -o "$ref" --size "${SIZE}x${SIZE}" --rays-per-pixel "$RAYS" 2> "$OUT/${name}_raycast.log"
+  cat "$OUT/${name}_raycast.log" >&2
+  run() {  # method passes level
+    local img="$OUT/${name}_$1_$2_$3.exr" t="$OUT/${name}_$1_$2_$3.json"
+    build/pbvr render "$scene" -o "$img" --size "${SIZE}x${SIZE}" --passes "$2" --timings "$t" \
+      ${4:+--subpixel-level "$3"} 2>/dev/null
+    read -r _ e _ psnr _ < <(build/pbvr compare "$img" "$ref")
+    echo "$name,$1,$2,$3,$(frame_seconds "$t"),$e,$psnr" | tee -a "$csv"
+  }
+  for L in $LS; do run superimpose "$L" 1; done
+  for l in 1 2 3 4 5 6 7; do run subpixel 1 "$l" sub; done
+done
+/usr/bin/python3 scripts/plot-accuracy.py "$csv" "$OUT/accuracy.png"
+echo "wrote $csv and $OUT/accuracy.png"
