@@ -2,7 +2,9 @@
 #include <mpi.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <regex>
@@ -211,10 +213,24 @@ int Fail(int code, const std::string& what, bool agreed) {
   return code;
 }
 
+// PoCL's worker threads per rank default to cores / ranks on this node (an explicit
+// POCL_MAX_PTHREAD_COUNT wins). Must run before the first OpenCL call.
+void DefaultPoclThreads() {
+  if (std::getenv("POCL_MAX_PTHREAD_COUNT")) return;
+  MPI_Comm node;
+  MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node);
+  int local = 1;
+  MPI_Comm_size(node, &local);
+  MPI_Comm_free(&node);
+  const long cores = sysconf(_SC_NPROCESSORS_ONLN);
+  setenv("POCL_MAX_PTHREAD_COUNT", std::to_string(std::max(1L, cores / std::max(1, local))).c_str(), 0);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
+  DefaultPoclThreads();
   int code;
   try {
     code = Run(argc, argv);

@@ -6,8 +6,8 @@
 // faces and edges, or inclusive slack) only the first cell's counts. Each cell's piece is split where
 // s crosses a table breakpoint, so every sub-piece has smooth tau(t), c(t): linear in a tet (s is
 // linear), the trilinear/wedge interpolant found by Newton inversion in hexes and wedges. Sub-pieces
-// are integrated by adaptive Gauss-Kronrod (G7/K15), the optical depth to each node from the degree-14
-// interpolant of tau; a sub-interval is accepted when G7 and K15 agree on both the optical depth and
+// are integrated by adaptive Gauss-Kronrod (G7/K15), the optical depth to each node exact in tets
+// (tau linear) and from the degree-14 interpolant of tau in hexes and wedges; a sub-interval is accepted when G7 and K15 agree on both the optical depth and
 // each emission channel to 1e-7 relative (1e-14 absolute), else halved (at most 30 levels). A ray stops
 // once its optical depth exceeds ln(1e12) (transmittance < 1e-12).
 #pragma once
