@@ -215,22 +215,32 @@ int QuadraticRoots(double d0, double d1, double d2, double roots[2]) {
   return n;
 }
 
-// tau~ over a cell's field range [lo, hi] for line integrals. A line crossing many breakpoints uses
-// prefix moments of tau~ (t - lo)^j (O(log K) instead of O(K)); with rounding error ~ eps (range /
-// line range)^3, so only for lines spanning >= 1/64 of the range.
+// tau~ over a cell's field range [lo, hi] for line integrals, as local pieces in double. Local
+// breakpoint i is the i-th inside (lo, hi); local piece i ends at it (piece K ends at hi). A line
+// crossing many breakpoints uses prefix moments of tau~ (t - lo)^j (O(log K) instead of O(K)),
+// whose rounding error grows as eps (range / line range)^3: only for lines spanning >= 1/64 of it.
 class RangeTau {
  public:
-  RangeTau(const TauCurve& tau, double lo, double hi) : tau_(tau), lo_(lo), width_(hi - lo) {
-    k0_ = tau.Piece(lo) + 1;
-    k1_ = tau.Piece(std::nextafter(hi, -INFINITY)) + 1;  // breakpoints [k0_, k1_) lie in (lo, hi)
-    if (k1_ - k0_ <= kDirectMax) return;
-    moments_.resize(k1_ - k0_);
+  RangeTau(const TauCurve& tau, double lo, double hi) : lo_(lo), width_(hi - lo) {
+    int k0 = tau.Piece(lo) + 1, k1 = tau.Piece(std::nextafter(hi, -INFINITY)) + 1;
+    k_ = k1 - k0;
+    x_.resize(k_);
+    base_.resize(k_ + 1);
+    value_.resize(k_ + 1);
+    slope_.resize(k_ + 1);
+    for (int i = 0; i <= k_; ++i) {
+      int j = k0 - 1 + i;  // global piece
+      base_[i] = i == 0 ? lo : tau.X(j);
+      value_[i] = tau.Eval(j, base_[i]);
+      slope_[i] = tau.Slope(j);
+      if (i < k_) x_[i] = tau.X(k0 + i);
+    }
+    if (k_ <= kDirectMax) return;
+    moments_.resize(k_);
     moments_[0] = {0.0, 0.0, 0.0};
-    for (int k = k0_ + 1; k < k1_; ++k) {
-      double c = tau.X(k - 1), e = tau.X(k);
-      std::array<double, 3>& m = moments_[k - k0_];
-      m = moments_[k - 1 - k0_];
-      for (int j = 0; j < 3; ++j) m[j] += Simpson(k - 1, c, e, lo, j == 0, j == 1, j == 2);
+    for (int i = 1; i < k_; ++i) {
+      moments_[i] = moments_[i - 1];
+      for (int j = 0; j < 3; ++j) moments_[i][j] += Simpson(i, x_[i - 1], x_[i], lo, j == 0, j == 1, j == 2);
     }
   }
 
@@ -238,16 +248,15 @@ class RangeTau {
   double Line(double A, double B, double u0, double u1, double d0, double d1, double d2) const {
     auto D = [&](double u) { return std::fabs(d0 + u * (d1 + u * d2)); };
     double sl = std::min(A + B * u0, A + B * u1), sh = std::max(A + B * u0, A + B * u1);
-    const float* xs = &tau_.Xs()[0];
-    int ka = static_cast<int>(std::upper_bound(xs + k0_, xs + k1_, sl, Less) - xs);
-    int kb = static_cast<int>(std::lower_bound(xs + ka, xs + k1_, sh, LessF) - xs);  // inside: [ka, kb)
-    if (ka == kb) return Gauss2(ka - 1, A, B, u0, u1, D);
+    int ka = static_cast<int>(std::upper_bound(x_.begin(), x_.end(), sl) - x_.begin());
+    int kb = static_cast<int>(std::lower_bound(x_.begin() + ka, x_.end(), sh) - x_.begin());  // inside: [ka, kb)
+    if (ka == kb) return Gauss2(ka, A, B, u0, u1, D);
     if (kb - ka > kDirectMax && !moments_.empty() && 64.0 * (sh - sl) >= width_)
       return Moments(ka, kb, B, u0, u1, d0, d1, d2, sl, sh);
-    double sum = 0.0, uPrev = B > 0 ? u0 : u1;  // walk the s-pieces upwards
+    double sum = 0.0, uPrev = B > 0 ? u0 : u1;  // walk the pieces upwards in s
     for (int k = ka; k <= kb; ++k) {
-      double uNext = k < kb ? (tau_.X(k) - A) / B : (B > 0 ? u1 : u0);
-      sum += Gauss2(k - 1, A, B, std::min(uPrev, uNext), std::max(uPrev, uNext), D);
+      double uNext = k < kb ? (x_[k] - A) / B : (B > 0 ? u1 : u0);
+      sum += Gauss2(k, A, B, std::min(uPrev, uNext), std::max(uPrev, uNext), D);
       uPrev = uNext;
     }
     return sum;
@@ -255,43 +264,43 @@ class RangeTau {
 
  private:
   static constexpr int kDirectMax = 8;
-  static bool Less(double a, float x) { return a < x; }
-  static bool LessF(float x, double a) { return x < a; }
 
-  // 2-point Gauss in u on piece j: exact for tau~ linear times the quadratic.
+  double Eval(int i, double t) const { return value_[i] + slope_[i] * (t - base_[i]); }
+
+  // 2-point Gauss in u on local piece i: exact for tau~ linear times the quadratic.
   template <class F>
-  double Gauss2(int j, double A, double B, double u0, double u1, const F& D) const {
+  double Gauss2(int i, double A, double B, double u0, double u1, const F& D) const {
     double w = u1 - u0;
     if (!(w > 0.0)) return 0.0;
     double ua = u0 + kG2 * w, ub = u1 - kG2 * w;
-    return 0.5 * w * (tau_.Eval(j, A + B * ua) * D(ua) + tau_.Eval(j, A + B * ub) * D(ub));
+    return 0.5 * w * (Eval(i, A + B * ua) * D(ua) + Eval(i, A + B * ub) * D(ub));
   }
 
-  // Simpson on piece j over [c, e] of tau~(t) (c0 + c1 (t - a) + c2 (t - a)^2): exact (cubic).
-  double Simpson(int j, double c, double e, double a, double c0, double c1, double c2) const {
-    auto f = [&](double t) { double x = t - a; return tau_.Eval(j, t) * (c0 + x * (c1 + x * c2)); };
+  // Simpson on local piece i over [c, e] of tau~(t) (c0 + c1 (t - a) + c2 (t - a)^2): exact (cubic).
+  double Simpson(int i, double c, double e, double a, double c0, double c1, double c2) const {
+    auto f = [&](double t) { double x = t - a; return Eval(i, t) * (c0 + x * (c1 + x * c2)); };
     return (e - c) / 6.0 * (f(c) + 4.0 * f(0.5 * (c + e)) + f(e));
   }
 
   // The line in s = A + B u: du = ds / |B| and D(u) = D(ua) + D'(ua) (s - sl) / B + d2 (s - sl)^2 / B^2.
-  double Moments(int ka, int kb, double B, double u0, double u1, double d0, double d1,
-                 double d2, double sl, double sh) const {
+  double Moments(int ka, int kb, double B, double u0, double u1, double d0, double d1, double d2,
+                 double sl, double sh) const {
     double ua = B > 0 ? u0 : u1;
     double c0 = d0 + ua * (d1 + ua * d2), c1 = (d1 + 2.0 * d2 * ua) / B, c2 = d2 / (B * B);
     double dl = sl - lo_;  // the same polynomial in (s - lo)
     double e0 = c0 - c1 * dl + c2 * dl * dl, e1 = c1 - 2.0 * c2 * dl, e2 = c2;
-    const std::array<double, 3>& m0 = moments_[ka - k0_];
-    const std::array<double, 3>& m1 = moments_[kb - 1 - k0_];
+    const std::array<double, 3>& m0 = moments_[ka];
+    const std::array<double, 3>& m1 = moments_[kb - 1];
     double mid = e0 * (m1[0] - m0[0]) + e1 * (m1[1] - m0[1]) + e2 * (m1[2] - m0[2]);
-    double sum = Simpson(ka - 1, sl, tau_.X(ka), sl, c0, c1, c2) + mid +
-                 Simpson(kb - 1, tau_.X(kb - 1), sh, sl, c0, c1, c2);
+    double sum = Simpson(ka, sl, x_[ka], sl, c0, c1, c2) + mid + Simpson(kb, x_[kb - 1], sh, sl, c0, c1, c2);
     return std::fabs(sum) / std::fabs(B);
   }
 
-  const TauCurve& tau_;
   double lo_, width_;
-  int k0_, k1_;
-  std::vector<std::array<double, 3>> moments_;  // [k - k0_][j]: integral from X(k0_) to X(k) of tau~ (t - lo)^j
+  int k_;                                       // breakpoints inside (lo, hi)
+  std::vector<double> x_;                       // [k_] their positions
+  std::vector<double> base_, value_, slope_;    // [k_ + 1] pieces: tau~ = value + slope (t - base)
+  std::vector<std::array<double, 3>> moments_;  // [k_][j]: integral from x_[0] to x_[i] of tau~ (t - lo)^j
 };
 
 // Lines along one reference axis u (the one with most field variation); p, q are the other two.

@@ -5,7 +5,8 @@ target_link_libraries(pbvr_tests PRIVATE pbvr_node pbvr_compositor GTest::gtest_
 target_compile_definitions(pbvr_tests PRIVATE
   PBVR_BINARY="$<TARGET_FILE:pbvr>"
   PBVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  PBVR_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared")
+  PBVR_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
+  MPIEXEC_EXECUTABLE="${MPIEXEC_EXECUTABLE}")
 add_dependencies(pbvr_tests pbvr)
 include(GoogleTest)
 gtest_discover_tests(pbvr_tests DISCOVERY_TIMEOUT 60

@@ -69,7 +69,9 @@ inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float 
   PiecewiseLinearRGB(t.colS, t.colRGB, t.nCol, s, col);
   uint rgb[3];
   for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(col[c], dither[c]);
-  atom_min(&zbuf[(long)py * vp->width + px], PackFragment(p.depth, rgb[0], rgb[1], rgb[2]));
+  __global ulong* cell = &zbuf[(long)py * vp->width + px];
+  ulong f = PackFragment(p.depth, rgb[0], rgb[1], rgb[2]);
+  if (f < *cell) atom_min(cell, f);  // values only decrease: a plain read skips most lost z-tests
   return 1;
 }
 
