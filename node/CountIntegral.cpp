@@ -306,8 +306,7 @@ class RangeTau {
 // Lines along one reference axis u (the one with most field variation); p, q are the other two.
 class LineRule {
  public:
-  LineRule(const RangeTau& range, const Hex& h) : range_(range) {
-    int axis = MainAxis(h);
+  LineRule(const RangeTau& range, const Hex& h, int axis) : range_(range) {
     for (int iu = 0; iu < 3; ++iu)
       for (int ip = 0; ip < 3; ++ip)
         for (int iq = 0; iq < 3; ++iq) {
@@ -361,18 +360,6 @@ class LineRule {
   static void Uniform(int n, std::vector<double>& c) {
     c.resize(n + 1);
     for (int i = 0; i <= n; ++i) c[i] = static_cast<double>(i) / n;
-  }
-
-  // The axis whose four edges change the field most.
-  static int MainAxis(const Hex& h) {
-    double var[3] = {0, 0, 0};
-    for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b) {
-        var[0] += std::fabs(h.f[1][a][b] - h.f[0][a][b]);
-        var[1] += std::fabs(h.f[a][1][b] - h.f[a][0][b]);
-        var[2] += std::fabs(h.f[a][b][1] - h.f[a][b][0]);
-      }
-    return var[0] >= var[1] && var[0] >= var[2] ? 0 : var[1] >= var[2] ? 1 : 2;
   }
 
   // (u, p, q) indices -> (r, s, t) indices for the chosen axis.
@@ -542,6 +529,39 @@ int CrossPanels(const Breakpoints& b, double range, double maxTau) {
   return 1;
 }
 
+// The line axis: seams matter only where they meet the two faces across it, so the axis whose
+// end faces hold the fewest seams in their field ranges; ties go to the most field change.
+int LineAxis(const Hex& h, const std::vector<double>& seams) {
+  int best = 0;
+  double bestCost = INFINITY;
+  for (int axis = 0; axis < 3; ++axis) {
+    double change = 0.0;
+    int count = 0;
+    for (int end = 0; end < 2; ++end) {
+      double lo = INFINITY, hi = -INFINITY;
+      for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b) {
+          int i[3] = {a, b, b};
+          i[axis] = end;
+          i[(axis + 1) % 3] = a;
+          i[(axis + 2) % 3] = b;
+          double f = h.f[i[0]][i[1]][i[2]];
+          lo = std::min(lo, f);
+          hi = std::max(hi, f);
+          if (end == 1) {
+            int j[3] = {i[0], i[1], i[2]};
+            j[axis] = 0;
+            change += std::fabs(f - h.f[j[0]][j[1]][j[2]]);
+          }
+        }
+      for (double P : seams) count += P > lo && P < hi;
+    }
+    double cost = count - 1e-3 * change / (h.hi - h.lo + 1e-300);  // change / range <= 4
+    if (cost < bestCost) { bestCost = cost; best = axis; }
+  }
+  return best;
+}
+
 double IntegrateHex(const TransferFunction& tf, const Hex& h) {
   TauCurve tau(tf.Tables());
   int first = tau.Piece(h.lo) + 1;  // first breakpoint > lo
@@ -549,9 +569,9 @@ double IntegrateHex(const TransferFunction& tf, const Hex& h) {
   if (!breakpointInside) return GaussHex(tau, h);
   double maxTau = tf.MaxTau(h.lo, h.hi);
   if (!(maxTau > 0.0)) return 0.0;
-  RangeTau range(tau, h.lo, h.hi);
-  LineRule rule(range, h);
   Breakpoints b = Classify(tau, h.lo, h.hi, maxTau);
+  RangeTau range(tau, h.lo, h.hi);
+  LineRule rule(range, h, LineAxis(h, b.seams));
   return rule.Integrate(b.seams, CrossPanels(b, h.hi - h.lo, maxTau));
 }
 

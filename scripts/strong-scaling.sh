@@ -44,7 +44,7 @@ tmp=$(mktemp -d /tmp/strong-scaling.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 
 if [[ $(id -u) -eq 0 ]]; then
-  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_mpi_yield_when_idle=1
 fi
 
 # The scene with "mesh" replaced by the absolute path of MESH.
