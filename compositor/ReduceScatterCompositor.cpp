@@ -37,7 +37,8 @@ class ReduceScatterCompositor final : public Compositor {
       return;
     }
     // Pack [rank][pass][tile pixel]; the padding past the image stays empty.
-    send_.assign(size_t(size_) * passes * tile_, ~uint64_t(0));
+    const size_t total = size_t(size_) * passes * tile_;
+    if (send_.size() != total || pixels_ != tile_ * size_t(size_)) send_.assign(total, ~uint64_t(0));
     for (int r = 0; r < size_; ++r) {
       const size_t first = std::min(pixels_, tile_ * size_t(r)), n = std::min(pixels_, first + tile_) - first;
       for (size_t p = 0; p < passes; ++p)
@@ -92,6 +93,10 @@ class ReduceScatterCompositor final : public Compositor {
   // MPI counts are int: split very large batches into several collectives of whole blocks.
   void ReduceScatter(size_t block) {
     const size_t maxBlock = size_t(1) << 28;
+    if (block <= maxBlock) {
+      MPI_Reduce_scatter_block(send_.data(), recv_.data(), int(block), MPI_UINT64_T, MPI_MIN, comm_);
+      return;
+    }
     for (size_t off = 0; off < block; off += maxBlock) {
       const size_t n = std::min(maxBlock, block - off);
       std::vector<uint64_t> part(n * size_t(size_));
