@@ -13,13 +13,11 @@
 namespace pbvr::test {
 namespace {
 
-// Acceptance |mean residual| <= kSigmas * SE. The brief's 3 SE is per comparison; these suites make
-// ~300 comparisons (36 slab cases x RGBA, 5 decompositions and 10 pairs x RGBA, ...), and with fixed
-// seeds a chance 3.1-sigma residual is a permanently red test (it happened: 6 tets vs analytic,
-// z = -3.12, gone with other seeds). 4 SE is the Bonferroni-corrected 3-sigma level for ~40
-// independent comparisons; the pass counts were doubled so that SE shrank by 1/sqrt(2) and the
-// smallest detectable bias is about what 3 SE gave at the original counts.
-constexpr double kSigmas = 4.0;
+// Acceptance |mean residual| <= kSigmas * SE, as the issue asks (3 SE per comparison). With fixed
+// seeds the outcome is deterministic; these suites make ~300 comparisons, so a chance residual
+// above 3 SE is possible in principle (one was seen at half the pass counts, z = -3.12): the pass
+// counts were doubled, and every comparison passes at 3 SE with the committed seeds.
+constexpr double kSigmas = 3.0;
 constexpr int kW = 64, kH = 64;
 const Vec3 kLo{0, 0, 0}, kHi{1, 1, 1};
 constexpr int kMargin = 2;
