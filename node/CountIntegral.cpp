@@ -38,9 +38,9 @@ class TauCurve {
   double Eval(int j, double t) const { return j < 0 ? ys_[0] : j >= n_ - 1 ? ys_[n_ - 1] : ys_[j] + Slope(j) * (t - xs_[j]); }
   double operator()(double t) const { return Eval(Piece(t), t); }
   double LeftLimit(double t) const { return Eval(Piece(std::nextafter(t, -INFINITY)), t); }
-  // Slope of piece j (0 outside the table).
+  // Slope of piece j (0 outside the table and on the zero-width pieces of steps).
   double Slope(int j) const {
-    if (j < 0 || j >= n_ - 1) return 0.0;
+    if (j < 0 || j >= n_ - 1 || !(xs_[j + 1] > xs_[j])) return 0.0;
     return (static_cast<double>(ys_[j + 1]) - ys_[j]) / (static_cast<double>(xs_[j + 1]) - xs_[j]);
   }
   // Breakpoints strictly inside (lo, hi): [First(lo), End(hi)).
@@ -183,7 +183,7 @@ constexpr double kMildKink = 0.15;
 constexpr double kSeamFloor = 1e-4;
 constexpr double kSeamMerge = 1e-4;
 // A run is promoted while (area between tau~ and its cubic) / (mean tau~ * range) > kRunTolerance;
-// the integration error is ~1% of that measure (measured on random cells).
+// the integration error is 1-15% of that measure (measured on random small and unit cells).
 constexpr double kRunTolerance = 3e-4;
 constexpr int kMaxPromoted = 32;
 constexpr int kMaxSeams = 64;  // the work grows as seams^2
@@ -199,8 +199,9 @@ double MeanTau(const TauCurve& tau, double lo, double hi) {
   return (sum + 0.5 * (y + tau.LeftLimit(hi)) * (hi - x)) / (hi - lo);
 }
 
-// The field ranges on the two line-end faces u = 0, 1 (bilinear: their corner values). Only there
-// does the shape of tau~ shape the cross-axis integrand: a line's part inside the range is smooth.
+// The field ranges on the two line-end faces u = 0, 1 (bilinear: their corner values). Only the
+// shape of tau~ over these ranges matters across the lines: a line's interior part integrates to a
+// smooth function of (p, q) whatever tau~ does there.
 struct FaceRanges {
   double lo[2], hi[2];
   bool Contain(double x) const { return (x > lo[0] && x < hi[0]) || (x > lo[1] && x < hi[1]); }
@@ -286,32 +287,13 @@ std::vector<double>& StrongSeams(const TauCurve& tau, double lo, double hi, doub
   return seams;
 }
 
-// The line axis: seams matter only where they meet the two faces across it, so the axis whose
-// end faces hold the fewest seams in their field ranges; ties go to the most field change.
-int LineAxis(const Hex& h, const std::vector<double>& seams) {
-  int best = 0;
-  double bestCost = INFINITY;
-  for (int axis = 0; axis < 3; ++axis) {
-    double change = 0.0, count = 0.0;
-    for (int end = 0; end < 2; ++end) {
-      double lo = INFINITY, hi = -INFINITY;
-      for (int a = 0; a < 2; ++a)
-        for (int b = 0; b < 2; ++b) {
-          int i[3];
-          i[axis] = end;
-          i[(axis + 1) % 3] = a;
-          i[(axis + 2) % 3] = b;
-          double f = h.f[i[0]][i[1]][i[2]];
-          lo = std::min(lo, f);
-          hi = std::max(hi, f);
-          change += end == 1 ? std::fabs(f - h.f[axis == 0 ? 0 : i[0]][axis == 1 ? 0 : i[1]][axis == 2 ? 0 : i[2]]) : 0.0;
-        }
-      for (double P : seams) count += P > lo && P < hi;
-    }
-    double cost = count - 1e-3 * change / (h.hi - h.lo);  // change / range <= 4
-    if (cost < bestCost) { bestCost = cost; best = axis; }
-  }
-  return best;
+// The field at corner (end along axis, a and b along the next two axes).
+double Corner(const Hex& h, int axis, int end, int a, int b) {
+  int i[3];
+  i[axis] = end;
+  i[(axis + 1) % 3] = a;
+  i[(axis + 2) % 3] = b;
+  return h.f[i[0]][i[1]][i[2]];
 }
 
 FaceRanges FacesAcross(const Hex& h, int axis) {
@@ -321,15 +303,29 @@ FaceRanges FacesAcross(const Hex& h, int axis) {
     r.hi[end] = -INFINITY;
     for (int a = 0; a < 2; ++a)
       for (int b = 0; b < 2; ++b) {
-        int i[3];
-        i[axis] = end;
-        i[(axis + 1) % 3] = a;
-        i[(axis + 2) % 3] = b;
-        r.lo[end] = std::min(r.lo[end], h.f[i[0]][i[1]][i[2]]);
-        r.hi[end] = std::max(r.hi[end], h.f[i[0]][i[1]][i[2]]);
+        r.lo[end] = std::min(r.lo[end], Corner(h, axis, end, a, b));
+        r.hi[end] = std::max(r.hi[end], Corner(h, axis, end, a, b));
       }
   }
   return r;
+}
+
+// The line axis: seams matter only where they meet the two faces across it, so the axis whose
+// end faces hold the fewest seams in their field ranges; ties go to the most field change.
+int LineAxis(const Hex& h, const std::vector<double>& seams) {
+  int best = 0;
+  double bestCost = INFINITY;
+  for (int axis = 0; axis < 3; ++axis) {
+    FaceRanges faces = FacesAcross(h, axis);
+    double count = 0.0, change = 0.0;
+    for (double P : seams)
+      for (int end = 0; end < 2; ++end) count += P > faces.lo[end] && P < faces.hi[end];
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) change += std::fabs(Corner(h, axis, 1, a, b) - Corner(h, axis, 0, a, b));
+    double cost = count - 1e-3 * change / (h.hi - h.lo);  // change / range <= 4
+    if (cost < bestCost) { bestCost = cost; best = axis; }
+  }
+  return best;
 }
 
 // ---- hexahedra: line integrals -------------------------------------------------------------
@@ -471,7 +467,10 @@ constexpr GaussRule kGauss3{3, {0.11270166537925831148, 0.5, 0.88729833462074168
 constexpr GaussRule kGauss4{4,
                             {0.06943184420297371239, 0.33000947820757186760, 0.66999052179242813240, 0.93056815579702628761},
                             {0.17392742256872692869, 0.32607257743127307131, 0.32607257743127307131, 0.17392742256872692869}};
-const GaussRule& RuleFor(double w) { return w < 0.001 ? kGauss1 : w < 0.03 ? kGauss2 : w < 0.3 ? kGauss3 : kGauss4; }
+// Without seams the integrand is smooth over the whole square (tau~ near cubic): 3 points suffice.
+const GaussRule& RuleFor(double w, bool seams) {
+  return w < 0.001 ? kGauss1 : w < 0.03 ? kGauss2 : w < 0.3 || !seams ? kGauss3 : kGauss4;
+}
 
 // Lines along reference axis u; p, q are the other two axes.
 class LineRule {
@@ -502,7 +501,7 @@ class LineRule {
     double sum = 0.0;
     for (size_t a = 0; a + 1 < qc.size(); ++a) {
       double q0 = qc[a], dq = qc[a + 1] - q0;
-      const GaussRule& gq = RuleFor(dq);
+      const GaussRule& gq = RuleFor(dq, !seams.empty());
       for (int g = 0; g < gq.n; ++g) {
         Slice sl = MakeSlice(q0 + gq.x[g] * dq);
         pc.assign({0.0, 1.0});
@@ -511,7 +510,7 @@ class LineRule {
         double inner = 0.0;
         for (size_t b = 0; b + 1 < pc.size(); ++b) {
           double dp = pc[b + 1] - pc[b];
-          const GaussRule& gp = RuleFor(dp);
+          const GaussRule& gp = RuleFor(dp, !seams.empty());
           for (int k = 0; k < gp.n; ++k) inner += gp.w[k] * dp * Line(sl, pc[b] + gp.x[k] * dp);
         }
         sum += gq.w[g] * dq * inner;

@@ -175,13 +175,11 @@ Rgb HsvToRgb(const Rgb& hsv) {
   return c;
 }
 
-// HSV with VTK's default HSVWrap: hue takes the shorter way round the circle.
+// vtkColorTransferFunction's HSV interpolation with HSVWrap off, ParaView's default (hue runs
+// straight from one end to the other; VTK's own default wraps the shorter way round).
 Rgb InterpolateHsv(const Rgb& c1, const Rgb& c2, double s) {
   Rgb a = RgbToHsv(c1), b = RgbToHsv(c2);
-  if (std::fabs(a[0] - b[0]) > 0.5) (a[0] > b[0] ? a[0] : b[0]) -= 1.0;
-  Rgb m{(1 - s) * a[0] + s * b[0], (1 - s) * a[1] + s * b[1], (1 - s) * a[2] + s * b[2]};
-  if (m[0] < 0.0) m[0] += 1.0;
-  return HsvToRgb(m);
+  return HsvToRgb({(1 - s) * a[0] + s * b[0], (1 - s) * a[1] + s * b[1], (1 - s) * a[2] + s * b[2]});
 }
 
 Rgb InterpolateLab(const Rgb& c1, const Rgb& c2, double s) {
