@@ -7,7 +7,8 @@
 
 namespace pbvr {
 
-// A view of `passes` packed z-buffers (node/kernels/FragmentPack.h), pass-major, row 0 = top.
+// A view of `passes` packed z-buffers (node/kernels/FragmentPack.h), pixel-major: pass p of pixel i
+// is fragments[i * passes + p]; row 0 = top.
 struct FragmentBatch {
   int width = 0, height = 0, passes = 0;
   const uint64_t* fragments = nullptr;  // width * height * passes values

@@ -14,17 +14,24 @@ PassAverager::PassAverager(size_t pixels, std::array<double, 3> background)
 
 void PassAverager::Add(const uint64_t* fragments, int passes) {
   const size_t pixels = hits_.size();
-  for (int p = 0; p < passes; ++p) {
-    const uint64_t* f = fragments + size_t(p) * pixels;
-    for (size_t i = 0; i < pixels; ++i) {
-      if (f[i] == kEmpty) continue;
+  for (size_t i = 0; i < pixels; ++i) {
+    const uint64_t* f = fragments + i * size_t(passes);
+    double s[3] = {0, 0, 0}, q[3] = {0, 0, 0};
+    uint32_t hits = 0;
+    for (int p = 0; p < passes; ++p) {
+      if (f[p] == kEmpty) continue;
       for (int c = 0; c < 3; ++c) {
-        const double v = Channel(f[i], c);
-        sum_[3 * i + c] += v;
-        sumSq_[3 * i + c] += v * v;
+        const double v = Channel(f[p], c);
+        s[c] += v;
+        q[c] += v * v;
       }
-      ++hits_[i];
+      ++hits;
     }
+    for (int c = 0; c < 3; ++c) {
+      sum_[3 * i + c] += s[c];
+      sumSq_[3 * i + c] += q[c];
+    }
+    hits_[i] += hits;
   }
   passes_ += passes;
 }

@@ -1,6 +1,7 @@
-// The default min-z strategy: MPI_Reduce_scatter_block(MPI_MIN) over packed fragments, so each rank
-// receives the merged passes of one image tile, averages them, and MPI_Gatherv brings the averaged
-// tiles to rank 0. Every rank sends (P-1)/P of its batch once; no rank receives whole images.
+// The default min-z strategy: MPI_Reduce_scatter(MPI_MIN) over packed pixel-major fragments, so each
+// rank receives the merged passes of one image tile (a contiguous pixel range), averages them, and
+// MPI_Gatherv brings the averaged tiles to rank 0. Every rank sends (P-1)/P of its batch once; no rank
+// receives whole images.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -36,24 +37,12 @@ class ReduceScatterCompositor final : public Compositor {
       stats_.averageSeconds += Now() - t0;
       return;
     }
-    // Pack [rank][pass][tile pixel]; the padding past the image stays empty.
-    const size_t total = size_t(size_) * passes * tile_;
-    if (send_.size() != total || pixels_ != tile_ * size_t(size_)) send_.assign(total, ~uint64_t(0));
-    for (int r = 0; r < size_; ++r) {
-      const size_t first = std::min(pixels_, tile_ * size_t(r)), n = std::min(pixels_, first + tile_) - first;
-      for (size_t p = 0; p < passes; ++p)
-        std::memcpy(&send_[(size_t(r) * passes + p) * tile_], &local.fragments[p * pixels_ + first],
-                    n * sizeof(uint64_t));
-    }
-    recv_.resize(passes * tile_);
-    ReduceScatter(passes * tile_);
+    // Pixel-major fragments: tile r is one contiguous range, so the batch is sent as it is.
+    recv_.resize(passes * mine_);
+    ReduceScatter(local.fragments, passes);
     const double t1 = Now();
     stats_.compositeSeconds += t1 - t0;
-    stats_.bytesSent += (size_ - 1) * passes * tile_ * sizeof(uint64_t);
-    // Averager wants `mine_` pixels per pass: compact away the padding of the last tile.
-    if (mine_ != tile_)
-      for (size_t p = 1; p < passes; ++p)
-        std::memmove(&recv_[p * mine_], &recv_[p * tile_], mine_ * sizeof(uint64_t));
+    stats_.bytesSent += (pixels_ - mine_) * passes * sizeof(uint64_t);
     averager_->Add(recv_.data(), int(passes));
     stats_.averageSeconds += Now() - t1;
   }
@@ -90,19 +79,28 @@ class ReduceScatterCompositor final : public Compositor {
   }
 
  private:
-  // MPI counts are int: split very large batches into several collectives of whole blocks.
-  void ReduceScatter(size_t block) {
-    const size_t maxBlock = size_t(1) << 28;
-    if (block <= maxBlock) {
-      MPI_Reduce_scatter_block(send_.data(), recv_.data(), int(block), MPI_UINT64_T, MPI_MIN, comm_);
-      return;
-    }
-    for (size_t off = 0; off < block; off += maxBlock) {
-      const size_t n = std::min(maxBlock, block - off);
-      std::vector<uint64_t> part(n * size_t(size_));
-      for (int r = 0; r < size_; ++r)
-        std::memcpy(&part[size_t(r) * n], &send_[size_t(r) * block + off], n * sizeof(uint64_t));
-      MPI_Reduce_scatter_block(part.data(), &recv_[off], int(n), MPI_UINT64_T, MPI_MIN, comm_);
+  size_t TileFirst(int r) const { return std::min(pixels_, tile_ * size_t(r)); }
+  size_t TileSize(int r) const { return std::min(pixels_, TileFirst(r) + tile_) - TileFirst(r); }
+
+  // MPI counts are int: very large batches go as several collectives over slices of every tile.
+  void ReduceScatter(const uint64_t* fragments, size_t passes) {
+    const size_t maxPerRank = size_t(1) << 28;
+    const size_t slice = std::max<size_t>(1, maxPerRank / passes);  // pixels per tile and collective
+    std::vector<int> counts(size_);
+    for (size_t off = 0; off < tile_; off += slice) {
+      const uint64_t* send = fragments;
+      for (int r = 0; r < size_; ++r) counts[r] = int(passes * std::min(slice, TileSize(r) - std::min(TileSize(r), off)));
+      if (off > 0 || slice < tile_) {  // gather this slice of every tile into one buffer
+        part_.resize(passes * size_t(size_) * slice);
+        size_t at = 0;
+        for (int r = 0; r < size_; ++r) {
+          std::memcpy(&part_[at], fragments + (TileFirst(r) + off) * passes, size_t(counts[r]) * sizeof(uint64_t));
+          at += size_t(counts[r]);
+        }
+        send = part_.data();
+      }
+      MPI_Reduce_scatter(send, recv_.data() + std::min(off, mine_) * passes, counts.data(), MPI_UINT64_T, MPI_MIN,
+                         comm_);
     }
   }
 
@@ -110,7 +108,7 @@ class ReduceScatterCompositor final : public Compositor {
   int rank_ = 0, size_ = 1, width_, height_;
   size_t pixels_, tile_ = 0, first_ = 0, mine_ = 0;
   std::unique_ptr<PassAverager> averager_;
-  std::vector<uint64_t> send_, recv_;
+  std::vector<uint64_t> recv_, part_;
   CompositeStats stats_;
 };
 

@@ -59,6 +59,18 @@ nlohmann::json MinMeanMax(double v, MPI_Comm comm) {
   return {{"min", mn}, {"mean", sum / size}, {"max", mx}};
 }
 
+// Subdivided children take bits 40-55 of their parent's global id.
+void CheckIdsLeaveRoomForChildren(const MeshPartition& mesh) {
+  for (uint64_t id : mesh.globalCellIds)
+    if ((id >> 40) & 0xFFFFu)
+      throw DataError("render.subdivide: global cell id " + std::to_string(id) +
+                      " uses bits 40-55, which subdivided children need");
+}
+
+uint64_t CountTetrahedra(const MeshPartition& mesh) {
+  return uint64_t(std::count(mesh.kinds.begin(), mesh.kinds.end(), uint8_t(PBVR_KIND_TETRA)));
+}
+
 uint64_t SumOverRanks(uint64_t v, MPI_Comm comm) {
   uint64_t s;
   MPI_Allreduce(&v, &s, 1, MPI_UINT64_T, MPI_SUM, comm);
@@ -170,6 +182,7 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
   RunAgreed(comm, [&] {
     tf.emplace(scene.transferFunction, global.scalarRange[0], global.scalarRange[1]);
+    if (scene.render.subdivide > 0) CheckIdsLeaveRoomForChildren(mesh);
     cells = PrepareCells(mesh, *tf, scene.render.count == CountMode::kRounding);
     CameraSpec camera = scene.camera ? *scene.camera : FitCamera(global.bounds);
     view = MakeViewParams(camera, fineW, fineH, mesh.origin);
@@ -223,7 +236,9 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   const uint64_t culledTf = SumOverRanks(uint64_t(cells.culledByTransferFunction), comm);
   const uint64_t degenerate = SumOverRanks(uint64_t(cells.degenerate), comm);
   const uint64_t outside = SumOverRanks(gen.cellsOutsideView, comm);
-  const uint64_t cellsTotal = global.cells;
+  const uint64_t tets = SumOverRanks(CountTetrahedra(mesh), comm);
+  const uint64_t cellsTotal = global.cells + tets * ((uint64_t(1) << (3 * scene.render.subdivide)) - 1);
+  const uint64_t childrenCulled = SumOverRanks(gen.childrenCulled, comm);
   const CompositeStats& cs = compositor->Stats();
   const uint64_t bytes = SumOverRanks(cs.bytesSent, comm);
   stages["composite"] = MinMeanMax(cs.compositeSeconds, comm);
@@ -240,6 +255,8 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
                       {"device", cl->description}, {"compositor", opt.compositor}, {"stages_seconds", stages}, {"cells", cellsTotal},
                       {"cells_culled_transfer_function", culledTf}, {"cells_degenerate", degenerate},
                       {"cells_outside_view", outside}, {"candidates", candidates},
+                      {"subdivide", scene.render.subdivide}, {"mesh_cells", global.cells},
+                      {"subdivided_children_culled", childrenCulled},
                       {"particles", particles}, {"bytes_sent", bytes},
                       {"target_error", target}, {"estimated_error", estimate}};
   std::ofstream(opt.timingsPath) << t.dump(2) << "\n";

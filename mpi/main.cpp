@@ -40,6 +40,7 @@ struct RenderArgs {
   int64_t firstPass = 0;
   bool progress = false;
   std::string compositor = "reduce-scatter";
+  std::string passSampling;
 };
 
 void ApplyOverrides(const RenderArgs& a, Scene& s) {
@@ -48,6 +49,8 @@ void ApplyOverrides(const RenderArgs& a, Scene& s) {
     s.render.passes = a.passes;
   }
   if (a.seed >= 0) s.render.seed = uint32_t(a.seed);
+  if (!a.passSampling.empty())
+    s.render.passSampling = a.passSampling == "independent" ? PassSampling::kIndependent : PassSampling::kStratified;
   if (a.subpixelLevel != 0) s.render.subpixelLevel = a.subpixelLevel;
   if (a.targetError != -1) {
     if (!(a.targetError > 0)) throw UsageError("--target-error: must be > 0");
@@ -89,6 +92,8 @@ void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
   cmd->add_flag("--progress", a.progress, "print passes done/total on stderr");
   cmd->add_option("--compositor", a.compositor, "min-z compositing: reduce-scatter (default) or reduce")
       ->check(CLI::IsMember({"reduce-scatter", "reduce"}));
+  cmd->add_option("--pass-sampling", a.passSampling, "stratified (default) or independent (overrides render.pass_sampling)")
+      ->check(CLI::IsMember({"stratified", "independent"}));
 }
 
 bool HasSubcommand(CLI::App& app, const std::string& name) {

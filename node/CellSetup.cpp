@@ -4,6 +4,7 @@
 
 #include "node/CountIntegral.h"
 #include "node/DeviceMath.h"
+#include "node/MortonOrder.h"
 
 namespace pbvr {
 namespace {
@@ -24,6 +25,20 @@ CellVertices Gather(const MeshPartition& mesh, int64_t c) {
     cv.s[i] = mesh.cellScalars ? mesh.scalars[c] : mesh.scalars[p];
   }
   return cv;
+}
+
+void SortAlongMortonCurve(const MeshPartition& mesh, std::vector<uint32_t>& cells) {
+  std::vector<double> centroid(3 * cells.size(), 0.0);
+  for (size_t i = 0; i < cells.size(); ++i) {
+    const int n = NodesOf(mesh.kinds[cells[i]]);
+    const int64_t o = mesh.offsets[cells[i]];
+    for (int k = 0; k < n; ++k)
+      for (int d = 0; d < 3; ++d) centroid[3 * i + d] += mesh.points[3 * size_t(mesh.connectivity[o + k]) + d] / n;
+  }
+  const std::vector<size_t> order = MortonOrder(centroid);
+  std::vector<uint32_t> sorted(cells.size());
+  for (size_t i = 0; i < order.size(); ++i) sorted[i] = cells[order[i]];
+  cells.swap(sorted);
 }
 
 }  // namespace
@@ -47,6 +62,7 @@ CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bo
           tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
     out.visible.push_back(static_cast<uint32_t>(c));
   }
+  SortAlongMortonCurve(mesh, out.visible);
   return out;
 }
 

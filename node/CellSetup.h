@@ -1,6 +1,7 @@
 // Per-cell quantities computed once per mesh and transfer function, valid for every pass and camera:
 // the thinning majorant and transfer-function culling (a cell whose scalar range maps to tau = 0
-// everywhere costs only this range check).
+// everywhere costs only this range check). Visible cells are listed along a Morton curve so that
+// consecutive work items splat into nearby pixels.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -13,7 +14,7 @@ namespace pbvr {
 struct CellSetup {
   std::vector<float> majorant;     // tau_max(cell's scalar range) * |det J| bound * reference volume
   std::vector<float> tauIntegral;  // integral of tau~ dV (filled only when asked: eq. 9 rounding)
-  std::vector<uint32_t> visible;   // cells that can emit particles, ascending
+  std::vector<uint32_t> visible;   // cells that can emit particles, in Morton order of their centroids
   int64_t culledByTransferFunction = 0;
   int64_t degenerate = 0;          // zero-volume cells
 };

@@ -8,6 +8,7 @@
 #include <cstring>
 
 namespace pbvr::device {
+using std::ceil;
 using std::exp;
 using std::fabs;
 using std::floor;
@@ -19,8 +20,10 @@ using std::sqrt;
 #include "node/kernels/CellShape.h"
 #include "node/kernels/CellView.h"
 #include "node/kernels/FragmentPack.h"
+#include "node/kernels/PassSampling.h"
 #include "node/kernels/PoissonSample.h"
 #include "node/kernels/Random.h"
+#include "node/kernels/TetraRefinement.h"
 #include "node/kernels/TransferLookup.h"
 #include "node/kernels/ViewParams.h"
 }  // namespace pbvr::device

@@ -3,6 +3,7 @@
 #include <cstring>
 
 namespace pbvr {
+static_assert(kMaxSubdivide == PBVR_MAX_SUBDIVIDE);
 namespace {
 
 template <typename T>
@@ -30,6 +31,7 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   const TransferTables& t = tf.Tables();
   tauS_ = ReadOnly(ctx, t.tauS);
   tauV_ = ReadOnly(ctx, t.tauV);
+  tauMax_ = ReadOnly(ctx, t.tauMaxSparse);
   colS_ = ReadOnly(ctx, t.colS);
   colRGB_ = ReadOnly(ctx, t.colRGB);
   nTau_ = static_cast<int>(t.tauS.size());
@@ -39,9 +41,10 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   stats_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, 3 * sizeof(uint64_t));
 }
 
-void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode) {
-  if (plannedMode_ == int(mode) && std::memcmp(&plannedView_, &view, sizeof view) == 0) return;
-  WorkPlan plan = PlanWork(mesh_, cells_, view, mode);
+void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int subdivide) {
+  if (plannedMode_ == int(mode) && plannedSubdivide_ == subdivide && std::memcmp(&plannedView_, &view, sizeof view) == 0)
+    return;
+  WorkPlan plan = PlanWork(mesh_, cells_, view, mode, subdivide);
   workCount_ = uint32_t(plan.cell.size());
   outsideView_ = plan.cellsOutsideView;
   workCell_ = ReadOnly(cl_.context, plan.cell);
@@ -49,6 +52,7 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode) {
   workLast_ = ReadOnly(cl_.context, plan.last);
   plannedView_ = view;
   plannedMode_ = int(mode);
+  plannedSubdivide_ = subdivide;
 }
 
 ParticleRenderer::~ParticleRenderer() { Unmap(); }
@@ -66,10 +70,16 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
   const size_t pixels = static_cast<size_t>(view.width) * view.height;
   const size_t bytes = pixels * count * sizeof(uint64_t);
   if (bytes > zbufBytes_) {
-    zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes);
+    zbuf_ = cl::Buffer();
+    if (cl_.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) {  // zero-copy, few TLB misses
+      hostZbuf_ = HugePageBuffer(bytes);
+      zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, bytes, hostZbuf_.data());
+    } else {
+      zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes);
+    }
     zbufBytes_ = bytes;
   }
-  Plan(view, spec.count);
+  Plan(view, spec.count, spec.subdivide);
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
@@ -81,7 +91,7 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
     for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &workCell_, &workFirst_, &workLast_})
       kernel_.setArg(a++, *b);
     kernel_.setArg(a++, workCount_);
-    for (cl::Buffer* b : {&majorant_, &integral_, &tauS_, &tauV_}) kernel_.setArg(a++, *b);
+    for (cl::Buffer* b : {&majorant_, &integral_, &tauS_, &tauV_, &tauMax_}) kernel_.setArg(a++, *b);
     kernel_.setArg(a++, nTau_);
     for (cl::Buffer* b : {&colS_, &colRGB_}) kernel_.setArg(a++, *b);
     kernel_.setArg(a++, nCol_);
@@ -90,7 +100,9 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
     kernel_.setArg(a++, firstPass);
     kernel_.setArg(a++, count);
     kernel_.setArg(a++, static_cast<int>(spec.count));
+    kernel_.setArg(a++, spec.passSampling == PassSampling::kStratified ? 1 : 0);
     kernel_.setArg(a++, spec.hardCore ? 1 : 0);
+    kernel_.setArg(a++, spec.subdivide);
     kernel_.setArg(a++, zbuf_);
     kernel_.setArg(a++, stats_);
     q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(RoundUpToGroup(workCount_)),
@@ -101,6 +113,7 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
   mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ, 0, bytes);
   stats.candidates += s[0];
   stats.particles += s[1];
+  stats.childrenCulled += s[2];
   stats.cellsOutsideView = outsideView_;
   return static_cast<const uint64_t*>(mapped_);
 }

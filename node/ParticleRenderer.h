@@ -6,6 +6,7 @@
 
 #include "node/CellSetup.h"
 #include "node/ClDevice.h"
+#include "node/HugePageBuffer.h"
 #include "node/DeviceMath.h"
 #include "node/MeshPartition.h"
 #include "node/Scene.h"
@@ -18,6 +19,7 @@ struct GenerateStats {
   uint64_t candidates = 0;   // particles drawn before thinning / rejection attempts
   uint64_t particles = 0;    // particles written to a z-buffer
   uint64_t cellsOutsideView = 0;   // of the last plan (per frame, not per pass)
+  uint64_t childrenCulled = 0;     // subdivided children culled by their range or the view, summed over batches
 };
 
 class ParticleRenderer {
@@ -26,26 +28,28 @@ class ParticleRenderer {
                    const CellSetup& cells);
 
   ~ParticleRenderer();
-  // Renders passes [firstPass, firstPass + count): count * W * H fragments, pass-major, row 0 = top,
+  // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
+  // (pass q of pixel i at [i * count + q]), row 0 = top,
   // PBVR_EMPTY_FRAGMENT where no particle. The memory is the mapped device buffer (zero-copy on
   // CPU devices), valid until the next call.
   const uint64_t* RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
                                uint32_t count, GenerateStats& stats);
 
  private:
-  void Plan(const device::ViewParams& view, CountMode mode);
+  void Plan(const device::ViewParams& view, CountMode mode, int subdivide);
 
   ClDevice& cl_;
   const MeshPartition& mesh_;
   const CellSetup& cells_;
   device::ViewParams plannedView_{};
-  int plannedMode_ = -1;
+  int plannedMode_ = -1, plannedSubdivide_ = -1;
   uint32_t workCount_ = 0;
   uint64_t outsideView_ = 0;
   cl::Buffer workCell_, workFirst_, workLast_;
   cl::Kernel kernel_;
+  HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages
   cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_;
-  cl::Buffer tauS_, tauV_, colS_, colRGB_, view_, stats_, zbuf_;
+  cl::Buffer tauS_, tauV_, tauMax_, colS_, colRGB_, view_, stats_, zbuf_;
   size_t zbufBytes_ = 0;
   void* mapped_ = nullptr;
   void Unmap();

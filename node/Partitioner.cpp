@@ -1,6 +1,8 @@
 // `pbvr partition`: Morton-ordered cell runs of one mesh, written as .vtu pieces and a .pvtu index.
 #include "node/Partitioner.h"
 
+#include "node/MortonOrder.h"
+
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -29,23 +31,6 @@ namespace pbvr {
 namespace {
 
 const char* const kGlobalIds = "GlobalCellIds";
-constexpr int kMortonBits = 21;  // per axis: 63-bit codes
-
-// Spreads the low 21 bits of v so that bit i lands on bit 3i.
-uint64_t SpreadBits(uint64_t v) {
-  v &= 0x1FFFFF;
-  v = (v | v << 32) & 0x1F00000000FFFFull;
-  v = (v | v << 16) & 0x1F0000FF0000FFull;
-  v = (v | v << 8) & 0x100F00F00F00F00Full;
-  v = (v | v << 4) & 0x10C30C30C30C30C3ull;
-  v = (v | v << 2) & 0x1249249249249249ull;
-  return v;
-}
-
-uint64_t MortonCode(const std::array<uint64_t, 3>& q) {
-  return SpreadBits(q[0]) | SpreadBits(q[1]) << 1 | SpreadBits(q[2]) << 2;
-}
-
 // The mean of each cell's points (x y z per cell).
 std::vector<double> CellCentroids(vtkUnstructuredGrid* grid) {
   const vtkIdType n = grid->GetNumberOfCells();
@@ -65,32 +50,10 @@ std::vector<double> CellCentroids(vtkUnstructuredGrid* grid) {
   return c;
 }
 
-// Cell indices in Morton order of their centroids, quantised over the centroids' bounds (stable sort).
-std::vector<vtkIdType> MortonOrder(vtkUnstructuredGrid* grid) {
-  const std::vector<double> c = CellCentroids(grid);
-  const size_t n = c.size() / 3;
-  std::array<double, 3> lo, hi;
-  lo.fill(std::numeric_limits<double>::max());
-  hi.fill(std::numeric_limits<double>::lowest());
-  for (size_t i = 0; i < n; ++i)
-    for (int d = 0; d < 3; ++d) {
-      lo[d] = std::min(lo[d], c[3 * i + d]);
-      hi[d] = std::max(hi[d], c[3 * i + d]);
-    }
-  // One scale for all axes (cubic Morton cells): a long mesh is first cut across its length.
-  const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
-  const double top = double((1u << kMortonBits) - 1);
-  const double scale = extent > 0 ? top / extent : 0.0;
-  std::vector<uint64_t> code(n);
-  for (size_t i = 0; i < n; ++i) {
-    std::array<uint64_t, 3> q;
-    for (int d = 0; d < 3; ++d) q[d] = uint64_t(std::clamp((c[3 * i + d] - lo[d]) * scale, 0.0, top));
-    code[i] = MortonCode(q);
-  }
-  std::vector<vtkIdType> order(n);
-  std::iota(order.begin(), order.end(), vtkIdType(0));
-  std::stable_sort(order.begin(), order.end(), [&](vtkIdType a, vtkIdType b) { return code[a] < code[b]; });
-  return order;
+// Cell indices in Morton order of their centroids.
+std::vector<vtkIdType> CellsInMortonOrder(vtkUnstructuredGrid* grid) {
+  const std::vector<size_t> order = MortonOrder(CellCentroids(grid));
+  return std::vector<vtkIdType>(order.begin(), order.end());
 }
 
 // Gives every cell its global id: the input's own GlobalCellIds, else its index in the input.
@@ -262,7 +225,7 @@ void PartitionMesh(const std::string& input, int pieces, const std::string& outp
     throw UsageError("--pieces: " + std::to_string(pieces) + " pieces for " + std::to_string(n) + " cells of " +
                      input + " (at most one piece per cell)");
   AddGlobalIds(input, grid);
-  const std::vector<vtkIdType> order = MortonOrder(grid);
+  const std::vector<vtkIdType> order = CellsInMortonOrder(grid);
   std::vector<std::string> sources;
   vtkSmartPointer<vtkUnstructuredGrid> first;
   for (int p = 0; p < pieces; ++p) {

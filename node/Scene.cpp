@@ -81,7 +81,8 @@ CameraSpec ParseCamera(const json& j, const std::string& origin) {
 }
 
 void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
-  CheckKeys(j, {"passes", "seed", "count", "hard_core", "batch_memory_mb", "subpixel_level", "target_error"},
+  CheckKeys(j, {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb", "subpixel_level",
+                "target_error", "subdivide"},
             origin, "render");
   if (j.contains("target_error")) {
     r.targetError = Number(j["target_error"], origin, "render.target_error");
@@ -90,6 +91,11 @@ void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
   if (j.contains("subpixel_level")) {
     r.subpixelLevel = PositiveInt(j["subpixel_level"], origin, "render.subpixel_level");
     if (r.subpixelLevel > 16) Fail(origin, "render.subpixel_level", "must lie in [1, 16]");
+  }
+  if (j.contains("subdivide")) {
+    if (!j["subdivide"].is_number_unsigned() || j["subdivide"].get<uint64_t>() > uint64_t(kMaxSubdivide))
+      Fail(origin, "render.subdivide", "must be an integer in [0, 5] (levels of 1:8 tet refinement)");
+    r.subdivide = int(j["subdivide"].get<uint64_t>());
   }
   if (j.contains("passes")) r.passes = PositiveInt(j["passes"], origin, "render.passes");
   if (j.contains("seed")) {
@@ -103,10 +109,18 @@ void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
     else if (m == "rounding") r.count = CountMode::kRounding;
     else Fail(origin, "render.count", "must be \"poisson\" or \"rounding\"");
   }
+  if (j.contains("pass_sampling")) {
+    std::string m = j["pass_sampling"].is_string() ? j["pass_sampling"].get<std::string>() : "";
+    if (m == "stratified") r.passSampling = PassSampling::kStratified;
+    else if (m == "independent") r.passSampling = PassSampling::kIndependent;
+    else Fail(origin, "render.pass_sampling", "must be \"stratified\" or \"independent\"");
+  }
   if (j.contains("hard_core")) {
     if (!j["hard_core"].is_boolean()) Fail(origin, "render.hard_core", "must be true or false");
     r.hardCore = j["hard_core"].get<bool>();
   }
+  if (r.subdivide > 0 && r.count != CountMode::kPoisson)
+    Fail(origin, "render.subdivide", "needs render.count \"poisson\" (eq. 9 rounding needs each child's integral)");
   if (j.contains("batch_memory_mb")) {
     r.batchMemoryMB = Number(j["batch_memory_mb"], origin, "render.batch_memory_mb");
     if (!(r.batchMemoryMB >= 1)) Fail(origin, "render.batch_memory_mb", "must be >= 1");

@@ -17,16 +17,21 @@ struct CameraSpec {
   std::optional<double> parallelScale;  // half image height in world units
 };
 
+constexpr int kMaxSubdivide = 5;  // = PBVR_MAX_SUBDIVIDE (node/kernels/TetraRefinement.h)
+
 enum class CountMode { kPoisson = 0, kRounding = 1 };
+enum class PassSampling { kIndependent = 0, kStratified = 1 };
 
 struct RenderSpec {
   int passes = 100;
   uint32_t seed = 1;
   CountMode count = CountMode::kPoisson;
+  PassSampling passSampling = PassSampling::kStratified;  // how counts and positions vary across passes
   bool hardCore = false;        // eq. 7 density clamp
   double batchMemoryMB = 256;   // z-buffers of one batch of passes
   double targetError = 0;       // > 0: stop once the estimated eq. 17 error is below it (passes = max)
   int subpixelLevel = 1;        // Algorithm 1: l x l sub-pixel z-buffers per pixel, averaged
+  int subdivide = 0;            // each tet split into 8^subdivide children while streaming (Table 3)
 };
 
 struct Scene {

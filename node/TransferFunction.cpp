@@ -495,13 +495,14 @@ TransferFunction::TransferFunction(const TransferFunctionSpec& spec, double fiel
     for (double c : col[i].v) tables_.colRGB.push_back(static_cast<float>(c));
   }
 
-  // Sparse table: sparseMax_[k][i] = max tauV[i .. i + 2^k - 1].
-  sparseMax_.push_back(tables_.tauV);
-  for (size_t w = 2; w <= tables_.tauV.size(); w *= 2) {
-    const std::vector<float>& prev = sparseMax_.back();
-    std::vector<float> next(tables_.tauV.size() - w + 1);
-    for (size_t i = 0; i < next.size(); ++i) next[i] = std::max(prev[i], prev[i + w / 2]);
-    sparseMax_.push_back(std::move(next));
+  // Sparse table, n entries per row (the tail of row k past n - 2^k is unused): row k, entry i =
+  // max tauV[i .. i + 2^k - 1].
+  const size_t n = tables_.tauV.size();
+  std::vector<float>& sparse = tables_.tauMaxSparse;
+  sparse = tables_.tauV;
+  for (size_t w = 2, row = 1; w <= n; w *= 2, ++row) {
+    sparse.resize((row + 1) * n, 0.0f);
+    for (size_t i = 0; i + w <= n; ++i) sparse[row * n + i] = std::max(sparse[(row - 1) * n + i], sparse[(row - 1) * n + i + w / 2]);
   }
 }
 
@@ -523,21 +524,12 @@ std::array<double, 3> TransferFunction::Colour(double s) const {
 // Supremum of tau~ over the closed [lo, hi]: the end values and every breakpoint in [lo, hi]; at a
 // step exactly on an end both one-sided values count (conservative for culling). NaN: global max.
 double TransferFunction::MaxTau(double lo, double hi) const {
-  const std::vector<float>& xs = tables_.tauS;
-  size_t i0 = 0, i1 = xs.size();  // breakpoints [i0, i1)
-  double m = 0.0;
-  if (!std::isnan(lo) && !std::isnan(hi)) {
-    if (lo > hi) std::swap(lo, hi);
-    float flo = static_cast<float>(lo), fhi = static_cast<float>(hi);
-    i0 = std::lower_bound(xs.begin(), xs.end(), flo) - xs.begin();
-    i1 = std::upper_bound(xs.begin(), xs.end(), fhi) - xs.begin();
-    m = std::max(Tau(lo), Tau(hi));
-  }
-  if (i0 < i1) {
-    int k = std::bit_width(i1 - i0) - 1;
-    m = std::max<double>(m, std::max(sparseMax_[k][i0], sparseMax_[k][i1 - (size_t{1} << k)]));
-  }
-  return m;
+  const TransferTables& t = tables_;
+  const int n = static_cast<int>(t.tauS.size());
+  if (std::isnan(lo) || std::isnan(hi)) return *std::max_element(t.tauV.begin(), t.tauV.end());
+  if (lo > hi) std::swap(lo, hi);
+  return device::MaxTauOver(t.tauS.data(), t.tauV.data(), t.tauMaxSparse.data(), n, static_cast<float>(lo),
+                            static_cast<float>(hi));
 }
 
 }  // namespace pbvr

@@ -34,6 +34,7 @@ TransferFunctionSpec ParseTransferFunction(const nlohmann::json& tf, const std::
 struct TransferTables {
   std::vector<float> tauS, tauV;   // breakpoints s (ascending) and tau~ (>= 0, finite); clamped outside
   std::vector<float> colS, colRGB; // breakpoints s (ascending) and RGB (3 per point, in [0,1])
+  std::vector<float> tauMaxSparse; // range-max table of tauV: row k holds max tauV[i .. i + 2^k - 1]
 };
 
 class TransferFunction {
@@ -50,7 +51,6 @@ class TransferFunction {
  private:
   TransferTables tables_;
   std::array<double, 2> range_{0, 1};
-  std::vector<std::vector<float>> sparseMax_;  // range-max table over tauV
 };
 
 }  // namespace pbvr

@@ -1,6 +1,7 @@
 // Balances particle work: each visible, in-view cell becomes one or more work items, each a range of
 // at most kCandidatesPerItem of its candidate indices (sized from the expected count plus a tail
 // margin; the last range is open so no candidate is lost). Cells outside the view are dropped here.
+// The plan holds work items, never subdivided children.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -13,6 +14,7 @@
 namespace pbvr {
 
 constexpr uint32_t kCandidatesPerItem = 256;
+constexpr uint32_t kChildrenPerItem = 64;
 
 struct WorkPlan {
   std::vector<uint32_t> cell, first, last;  // one entry per work item
@@ -20,7 +22,9 @@ struct WorkPlan {
   double expectedCandidatesPerPass = 0;
 };
 
+// subdivide > 0: a tet's work items are ranges of its 8^subdivide children instead (at most
+// kChildrenPerItem each, and more when its expected candidates call for it).
 WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
-                  CountMode mode);
+                  CountMode mode, int subdivide);
 
 }  // namespace pbvr

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Accuracy against ray casting (issue 4; the paper's Figs. 5-7): for each scene, E of eq. 17 against
 # `pbvr raycast` and seconds per frame, for pixel superimposing with L passes and for sub-pixel
-# processing at levels 1-7 -> CSV + log-log plot of E against time.
-# Usage: scripts/bench-accuracy.sh [SCENE...]   env: SIZE (256), RAYS (1), OUT (bench-accuracy), LS
+# processing at levels 1-7 -> CSV + log-log plot of E against time. Superimposing runs with
+# stratified passes (the default) and with independent passes, so the variance reduction is judged
+# at equal time. Usage: scripts/bench-accuracy.sh [SCENE...]
+# env: SIZE (256), RAYS (1), OUT (bench-accuracy), LS (pass counts), SUBPIXEL (1: levels 1-7)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 SIZE=${SIZE:-256}; RAYS=${RAYS:-1}; OUT=${OUT:-bench-accuracy}
@@ -27,15 +29,16 @@ for scene in "$@"; do
   ref="$OUT/${name}_ref.exr"
   build/pbvr raycast "$scene" -o "$ref" --size "${SIZE}x${SIZE}" --rays-per-pixel "$RAYS" 2> "$OUT/${name}_raycast.log"
   cat "$OUT/${name}_raycast.log" >&2
-  run() {  # method passes level
+  run() {  # method passes level [pass-sampling]
     local img="$OUT/${name}_$1_$2_$3.exr" t="$OUT/${name}_$1_$2_$3.json"
     build/pbvr render "$scene" -o "$img" --size "${SIZE}x${SIZE}" --passes "$2" --timings "$t" \
-      ${4:+--subpixel-level "$3"} 2>/dev/null
+      --subpixel-level "$3" --pass-sampling "${4:-stratified}" 2>/dev/null
     read -r _ e _ psnr _ < <(build/pbvr compare "$img" "$ref")
     echo "$name,$1,$2,$3,$(frame_seconds "$t"),$e,$psnr" | tee -a "$csv"
   }
   for L in $LS; do run superimpose "$L" 1; done
-  for l in 1 2 3 4 5 6 7; do run subpixel 1 "$l" sub; done
+  for L in $LS; do run superimpose-independent "$L" 1 independent; done
+  if [ "${SUBPIXEL:-1}" = 1 ]; then for l in 1 2 3 4 5 6 7; do run subpixel 1 "$l"; done; fi
 done
 /usr/bin/python3 scripts/plot-accuracy.py "$csv" "$OUT/accuracy.png"
 echo "wrote $csv and $OUT/accuracy.png"

@@ -391,6 +391,21 @@ TEST_F(CliErrors, NonPositivePasses) {
   ExpectError(Render(scene_, {"--passes", "0"}), 2, {"passes"});
 }
 
+TEST_F(CliErrors, BadSubdivideAndPassSampling) {
+  nlohmann::json s = scene_;
+  for (nlohmann::json bad : {nlohmann::json(6), nlohmann::json(-1), nlohmann::json(1.5), nlohmann::json("2")}) {
+    s["render"]["subdivide"] = bad;
+    ExpectError(Render(s), 2, {"render.subdivide"});
+  }
+  s["render"]["subdivide"] = 1;
+  s["render"]["count"] = "rounding";
+  ExpectError(Render(s), 2, {"render.subdivide", "poisson"});
+  s = scene_;
+  s["render"]["pass_sampling"] = "sobol";
+  ExpectError(Render(s), 2, {"render.pass_sampling"});
+  ExpectError(Render(scene_, {"--pass-sampling", "sobol"}), 2, {"pass-sampling"});
+}
+
 TEST_F(CliErrors, ZeroImageSize) {
   nlohmann::json s = scene_;
   s["image"]["width"] = 0;

@@ -56,12 +56,14 @@ std::string SplitName(CubeSplit s) {
 
 // ---------------------------------------------------------------------------------------------
 // Homogeneous slab: constant field, colour c, opacity alpha over unit distance d.
-using HomogeneousParam = std::tuple<bool /*parallel*/, double /*L/d*/, double /*alpha*/, CubeSplit>;
+using HomogeneousParam =
+    std::tuple<bool /*parallel*/, double /*L/d*/, double /*alpha*/, CubeSplit, const char* /*pass sampling*/>;
 
 class HomogeneousSlab : public ::testing::TestWithParam<HomogeneousParam> {};
 
 TEST_P(HomogeneousSlab, MeanResidualMatchesAnalytic) {
-  const auto [parallel, lOverD, alpha, split] = GetParam();
+  const auto [parallel, lOverD, alpha, split, sampling] = GetParam();
+  const bool independent = std::string(sampling) == "independent";
   const std::array<double, 3> c{0.9, 0.5, 0.1}, bg{0.1, 0.3, 0.6};
   const double d = kL / lOverD;
   const int passes = 32;
@@ -75,7 +77,9 @@ TEST_P(HomogeneousSlab, MeanResidualMatchesAnalytic) {
 
   const TfModel tf = TfModel::Constant(c, alpha, d, {0.0, 2.0});
   const CameraModel cam = SlabCamera(parallel);
-  const RunResult r = RenderScene(dir, Scene(tf, cam, bg, passes, seed), "out.exr");
+  nlohmann::json scene = Scene(tf, cam, bg, passes, seed);
+  scene["render"]["pass_sampling"] = sampling;
+  const RunResult r = RenderScene(dir, scene, "out.exr");
   ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
   const Image img = ReadImage(dir + "/out.exr");
   ASSERT_EQ(img.width, kW);
@@ -117,30 +121,41 @@ TEST_P(HomogeneousSlab, MeanResidualMatchesAnalytic) {
         << names[ch] << " residual " << Describe(s) << " model se " << seModel << "; expected mean "
         << ValueStats(img, pixels, ch).mean - s.mean << " rendered " << ValueStats(img, pixels, ch).mean;
     EXPECT_LT(s.se, 0.01 * scale) << names[ch] << ": SE too large for a meaningful test: " << Describe(s);
-    // Pass independence / Poisson statistics: the residual variance is the binomial one,
-    // (c-bg)^2 T(1-T)/N (a renderer repeating its particles across passes would give N times more,
-    // a position-dependent bias would add to it). Only where the binomial term dominates.
+    // Independent passes: the residual variance is the binomial one, (c-bg)^2 T(1-T)/N (a renderer
+    // repeating its particles across passes would give N times more, a position-dependent bias would
+    // add to it). Stratified passes must not do worse. Only where the binomial term dominates.
     if (ch != 1 && ch != 2 && modelVar[ch] * passes > 0.01 * scale * scale) {
       const double ratio = s.sd * s.sd / modelVar[ch];
       RecordProperty(std::string("var_ratio_") + names[ch], std::to_string(ratio));
-      EXPECT_GT(ratio, 0.75) << names[ch] << " residual variance / binomial model = " << ratio;
+      if (independent) {
+        EXPECT_GT(ratio, 0.75) << names[ch] << " residual variance / binomial model = " << ratio;
+      }
       EXPECT_LT(ratio, 1.33) << names[ch] << " residual variance / binomial model = " << ratio;
     }
   }
 }
 
+std::string HomogeneousName(const ::testing::TestParamInfo<HomogeneousParam>& info) {
+  std::ostringstream o;
+  o << (std::get<0>(info.param) ? "Parallel" : "Perspective") << "_LoverD"
+    << static_cast<int>(std::get<1>(info.param) * 100) << "pct_Alpha"
+    << static_cast<int>(std::lround(std::get<2>(info.param) * 100)) << "pct_" << SplitName(std::get<3>(info.param))
+    << "_" << std::get<4>(info.param);
+  return o.str();
+}
+
 INSTANTIATE_TEST_SUITE_P(
     E2E, HomogeneousSlab,
     ::testing::Combine(::testing::Bool(), ::testing::Values(0.25, 1.0, 4.0), ::testing::Values(0.1, 0.5, 0.9),
-                       ::testing::Values(CubeSplit::kSixTets, CubeSplit::kHex)),
-    [](const ::testing::TestParamInfo<HomogeneousParam>& info) {
-      std::ostringstream o;
-      o << (std::get<0>(info.param) ? "Parallel" : "Perspective") << "_LoverD"
-        << static_cast<int>(std::get<1>(info.param) * 100) << "pct_Alpha"
-        << static_cast<int>(std::lround(std::get<2>(info.param) * 100)) << "pct_"
-        << SplitName(std::get<3>(info.param));
-      return o.str();
-    });
+                       ::testing::Values(CubeSplit::kSixTets, CubeSplit::kHex), ::testing::Values("stratified")),
+    HomogeneousName);
+
+// Independent passes: the same model, plus the binomial variance check.
+INSTANTIATE_TEST_SUITE_P(
+    E2EIndependentPasses, HomogeneousSlab,
+    ::testing::Combine(::testing::Bool(), ::testing::Values(0.25, 4.0), ::testing::Values(0.1, 0.9),
+                       ::testing::Values(CubeSplit::kSixTets, CubeSplit::kHex), ::testing::Values("independent")),
+    HomogeneousName);
 
 // ---------------------------------------------------------------------------------------------
 // Linear field through the slab (s = z, varying with depth) with a kinked opacity ramp and a
@@ -263,6 +278,66 @@ TEST(AttenuationSlab, HomogeneousMatchesAnalytic) {
   for (int ch = 0; ch < 3; ++ch) {
     const MeanSe sc = ResidualStats(img, expected, pixels, ch);
     EXPECT_LE(std::abs(sc.mean), kSigmas * (sc.se + 1e-6)) << "channel " << ch << " " << Describe(sc);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// `render.subdivide`: each tet refined into 8^k children while streaming renders the same linear
+// field, and children whose own range maps to tau = 0 (s < -0.25 here) are culled one by one.
+TEST(SubdividedSlab, ChildrenRenderTheSameFieldAndCullByTheirOwnRange) {
+  const std::array<double, 3> bg{0.05, 0.1, 0.2};
+  const int passes = 32, subdivide = 2;
+  const std::string dir = MakeTempDir("slabsub");
+  auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, CubeSplit::kSixTets);
+  AddLinearPointField(grid, "f", 0.0, {0, 0, 1});  // s = z in [-0.5, 0.5]
+  WriteMesh(grid, dir + "/slab.vtu");
+  TfModel tf;
+  tf.points = {0, 0, 0.5, 0, 0.25, 0, 0.5, 0, 0.2501, 0.6, 0.5, 0, 1, 0.3, 0.5, 0};  // tau = 0 below s = -0.25
+  tf.rgbPoints = {0, 1, 0, 0, 0.5, 0, 1, 0, 1, 0, 0, 1};
+  tf.range = {-0.5, 0.5};
+  tf.unitDistance = 0.75;
+  const CameraModel cam = SlabCamera(false);
+  nlohmann::json scene = Scene(tf, cam, bg, passes, 91);
+  scene["render"]["subdivide"] = subdivide;
+  const RunResult r = RenderScene(dir, scene, "out.exr", {"--timings", dir + "/t.json"});
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  const nlohmann::json t = nlohmann::json::parse(ReadBytes(dir + "/t.json"));
+  const uint64_t tets = 4 * 4 * 2 * 6, children = tets << (3 * subdivide);
+  EXPECT_EQ(t["cells"].get<uint64_t>(), children);
+  EXPECT_EQ(t["mesh_cells"].get<uint64_t>(), tets);
+  // Children outside the view are culled too: a transfer function positive everywhere culls only
+  // those; the difference is the children in view lying wholly in the bottom quarter (s < -0.25):
+  // about a quarter (a little more: the perspective view is wider at the far, bottom side).
+  TfModel positive = tf;
+  positive.points = {0, 0.3, 0.5, 0, 1, 0.3, 0.5, 0};
+  nlohmann::json all = scene;
+  all["transfer_function"] = positive.ToJson();
+  const RunResult r2 = RenderScene(dir, all, "all.exr", {"--timings", dir + "/t2.json"});
+  ASSERT_EQ(r2.exitCode, 0) << r2.command << "\n" << r2.err;
+  const uint64_t culled = t["subdivided_children_culled"].get<uint64_t>();
+  const uint64_t outside = nlohmann::json::parse(ReadBytes(dir + "/t2.json"))["subdivided_children_culled"].get<uint64_t>();
+  ASSERT_LT(outside, children);
+  const double fraction = double(culled - outside) / double(children - outside);
+  EXPECT_GT(fraction, 0.125) << culled << " culled, " << outside << " outside the view";
+  EXPECT_LE(fraction, 0.3) << culled << " culled, " << outside << " outside the view";
+
+  const Image img = ReadImage(dir + "/out.exr");
+  const std::vector<int> pixels = InteriorPixels(cam, kW, kH, kLo, kHi, kMargin);
+  ASSERT_GE(pixels.size(), static_cast<size_t>(0.8 * kW * kH));
+  auto field = [](const Vec3& x) { return x[2]; };
+  std::vector<Rgba> expected(static_cast<size_t>(kW) * kH);
+  for (int p : pixels) {
+    const Ray ray = PixelRay(cam, kW, kH, p % kW, p / kW);
+    double t0, t1;
+    ASSERT_TRUE(IntersectBox(ray, kLo, kHi, t0, t1));
+    expected[p] = ExpectedPixel(ray, t0, t1, field, tf, bg, 2000);
+  }
+  const char* names[4] = {"R", "G", "B", "A"};
+  for (int ch = 0; ch < 4; ++ch) {
+    const MeanSe s = ResidualStats(img, expected, pixels, ch);
+    const double se = s.se + 1e-6;
+    EXPECT_LE(std::abs(s.mean), kSigmas * se) << names[ch] << " residual " << Describe(s);
+    EXPECT_LT(s.se, 0.01) << names[ch] << ": SE too large for a meaningful test: " << Describe(s);
   }
 }
 

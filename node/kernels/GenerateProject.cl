@@ -1,12 +1,15 @@
-// Cell-by-cell particle generation and projection (Algorithm 3, streaming mode), several passes per
-// visit. A work item is a cell and a range [j0, j1) of its candidate indices (the host splits big
-// cells so work is balanced per particle); particles are never stored: each goes straight to the
-// pass's z-buffer with a 64-bit atomic min.
+// Cell-by-cell particle generation and projection (Algorithm 3, streaming mode), all passes of a
+// batch per visit, enumerated per block of PBVR_PASS_BLOCK passes in work proportional to the
+// candidates (PassSampling.h). A work item is a cell and a range [j0, j1) of its per-pass candidate
+// indices (the host splits big cells so work is balanced per particle); particles are never stored:
+// each goes straight to its pass's z-buffer with a 64-bit atomic min.
 #include "CellShape.h"
 #include "CellView.h"
 #include "FragmentPack.h"
+#include "PassSampling.h"
 #include "PoissonSample.h"
 #include "Random.h"
+#include "TetraRefinement.h"
 #include "TransferLookup.h"
 #include "ViewParams.h"
 
@@ -22,7 +25,7 @@ typedef struct {
 } CellData;
 
 typedef struct {
-  __global const float* tauS; __global const float* tauV; int nTau;
+  __global const float* tauS; __global const float* tauV; __global const float* tauMax; int nTau;
   __global const float* colS; __global const float* colRGB; int nCol;
 } Tables;
 
@@ -59,9 +62,17 @@ inline void SampleCell(const CellData* cd, float u0, float u1, float u2, float x
   EvalIsoparametric(cd->kind, cd->v, cd->sv, r, t, u2, x, s, detJ);
 }
 
+// Z-buffers are pixel-major: pass q of pixel i is zbuf[i * stride + q], so the passes of one cell's
+// particles share cache lines and pages.
+typedef struct {
+  __global ulong* zbuf;
+  int q;        // pass index within the batch
+  uint stride;  // passes in the batch
+} PassTarget;
+
 // Projects one accepted particle into its pass's z-buffer; returns 1 if it landed in the image.
 inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float s, const float dither[3],
-                 __global ulong* zbuf) {
+                 PassTarget z) {
   if (!p.valid || !(p.sx >= 0.0f && p.sy >= 0.0f && p.sx < (float)vp->width && p.sy < (float)vp->height))
     return 0;
   int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
@@ -69,7 +80,7 @@ inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float 
   PiecewiseLinearRGB(t.colS, t.colRGB, t.nCol, s, col);
   uint rgb[3];
   for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(col[c], dither[c]);
-  __global ulong* cell = &zbuf[(long)py * vp->width + px];
+  __global ulong* cell = &z.zbuf[((long)py * vp->width + px) * z.stride + z.q];
   ulong f = PackFragment(p.depth, rgb[0], rgb[1], rgb[2]);
   if (f < *cell) atom_min(cell, f);  // values only decrease: a plain read skips most lost z-tests
   return 1;
@@ -79,34 +90,109 @@ inline float TauAt(const CellData* cd, Tables t, float s) {
   return cd->tauConst >= 0.0f ? cd->tauConst : PiecewiseLinear(t.tauS, t.tauV, t.nTau, 1, 0, s);
 }
 
-// Thinning: candidates ~ Poisson(majorant), each kept with probability rho|J| / majorant.
-inline uint PoissonPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
-                        float majorant, float wMax, uint seed, uint pass, uint j0, uint j1, int hardCore,
-                        __global ulong* zbuf, uint* kept) {
-  float k2 = vp->pixelScale * vp->pixelScale;
-  RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
-  uint m = min(SamplePoisson((double)k2 * (double)wMax * (double)majorant, &rc), j1);
-  float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
-  for (uint j = j0; j < m; ++j) {
-    RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
-    UniformBlock u = RngBlock(&rng);
-    float x[3], s, detJ;
-    SampleCell(cd, u.u[0], u.u[1], u.u[2], x, &s, &detJ);
-    Projection p = ProjectPoint(vp, x);
-    if (!p.valid) continue;
-    float tw = TauAt(cd, t, s) * p.weight;
-    if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p.depth));
-    if (u.u[3] * bound * wMax >= tw * detJ) continue;  // thinning
-    *kept += Splat(vp, t, p, s, u.dither, zbuf);
+// One candidate of the thinned Poisson process: kept with probability tau*w*|J| / (tau|J|max * wMax).
+inline uint Candidate(__constant const ViewParams* vp, Tables t, const CellData* cd, float wMax, float bound,
+                      int hardCore, UniformBlock u, PassTarget z) {
+  float x[3], s, detJ;
+  SampleCell(cd, u.u[0], u.u[1], u.u[2], x, &s, &detJ);
+  Projection p = ProjectPoint(vp, x);
+  if (!p.valid) return 0u;
+  float tw = TauAt(cd, t, s) * p.weight;
+  if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p.depth));
+  if (u.u[3] * bound * wMax >= tw * detJ) return 0u;  // thinning
+  return (uint)Splat(vp, t, p, s, u.dither, z);
+}
+
+typedef struct {  // one cell's share of a block of passes
+  ulong gid;
+  uint seed, block, w0, w1, j0, j1;  // passes block*B + [w0, w1), candidate indices [j0, j1)
+  float lambda, wMax, bound;         // candidates per pass, perspective bound, tau|J| bound
+  int qoff;                          // pass block*B + g is pass qoff + g of the batch
+  uint stride;                       // passes in the batch
+} CellBlock;
+
+inline PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
+  PassTarget z = {zbuf, b->qoff + g, b->stride};
+  return z;
+}
+
+inline UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
+  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, m, PBVR_TAG_PARTICLE);
+  return RngBlock(&r);
+}
+
+// Means of 10 and more (both schemes): each pass's count by PTRS, independently.
+inline uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                           int hardCore, __global ulong* zbuf, uint* kept) {
+  uint n = 0;
+  for (int g = (int)b->w0; g < (int)b->w1; ++g) {
+    RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
+    uint count = SamplePoisson((double)b->lambda, &rc);
+    for (uint m = b->j0; m < min(count, b->j1); ++m) {
+      *kept += Candidate(vp, t, cd, b->wMax, b->bound, hardCore, IndependentUniforms(b, g, m), PassBuffer(zbuf, b, g));
+      ++n;
+    }
   }
-  return m > j0 ? m - j0 : 0u;
+  return n;
+}
+
+// Stratified counts, mean below 10: candidate m exists in the passes whose grid value exceeds F(m).
+inline uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                            int hardCore, __global ulong* zbuf, uint* kept) {
+  RngStream rs = RngStart(b->seed, b->block, b->gid, 0u, PBVR_TAG_BLOCK_COUNT);
+  float s = RngUniform(&rs);
+  PoissonCdf c = PoissonCdfStart(b->lambda);
+  while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
+  uint n = 0;
+  for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
+    PassRanges r = StratifiedPassesAbove(c.F, s);
+    if (PassRangesEmpty(r)) break;
+    int lo[2] = {r.lo0, r.lo1}, hi[2] = {r.hi0, r.hi1};
+    for (int k = 0; k < 2; ++k)
+      for (int slot = lo[k]; slot < hi[k]; ++slot) {
+        int g = PassSlot(slot);
+        if (g < (int)b->w0 || g >= (int)b->w1) continue;
+        UniformBlock u = IndependentUniforms(b, g, c.m);
+        *kept += Candidate(vp, t, cd, b->wMax, b->bound, hardCore, u, PassBuffer(zbuf, b, g));
+        ++n;
+      }
+  }
+  return n;
+}
+
+// Independent counts, mean below 10: passes with candidates by geometric gaps.
+inline uint IndependentBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                             int hardCore, __global ulong* zbuf, uint* kept) {
+  uint n = 0;
+  for (PassGaps it = PassGapsStart(b->seed, b->block, b->gid, b->lambda); it.g < (int)b->w1;
+       PassGapsNext(&it, it.g + 1)) {
+    if (it.g < (int)b->w0) continue;
+    for (uint m = b->j0; m < min(it.count, b->j1); ++m) {
+      UniformBlock u = IndependentUniforms(b, it.g, m);
+      *kept += Candidate(vp, t, cd, b->wMax, b->bound, hardCore, u, PassBuffer(zbuf, b, it.g));
+      ++n;
+    }
+  }
+  return n;
+}
+
+// Thinning: each pass's candidates ~ Poisson(majorant), each kept with probability rho|J| / majorant.
+inline uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, CellBlock* b,
+                         float majorant, int stratified, int hardCore, __global ulong* zbuf, uint* kept) {
+  double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)b->wMax * (double)majorant;
+  if (!(lambda > 0.0)) return 0u;
+  b->lambda = (float)lambda;
+  b->bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
+  if (lambda >= 10.0) return LargeMeanBlock(vp, t, cd, b, hardCore, zbuf, kept);
+  if (stratified) return StratifiedBlock(vp, t, cd, b, hardCore, zbuf, kept);
+  return IndependentBlock(vp, t, cd, b, hardCore, zbuf, kept);
 }
 
 // The paper's scheme: n = eq. 9 rounding of the expected count, positions by rejection against the
 // cell's bound of tau|J|, then perspective thinning.
 inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
                          float majorant, float integral, float wMax, uint seed, uint pass, uint j0,
-                         uint j1, int hardCore, __global ulong* zbuf, uint* kept) {
+                         uint j1, int hardCore, PassTarget zbuf, uint* kept) {
   float k2 = vp->pixelScale * vp->pixelScale;
   float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
   RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
@@ -134,36 +220,77 @@ inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellDa
   return tries;
 }
 
+// All blocks of passes [firstPass, firstPass + passCount) of one cell (or subdivided child).
+inline void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
+                       float majorant, float tauIntegral, uint seed, uint firstPass, uint passCount, uint j0,
+                       uint j1, int countMode, int stratified, int hardCore, __global ulong* zbuf,
+                       uint* candidates, uint* kept) {
+  uint end = firstPass + passCount;
+  for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
+    uint base = block * PBVR_PASS_BLOCK;
+    CellBlock b = {gid, seed, block, firstPass > base ? firstPass - base : 0u, min(end - base, (uint)PBVR_PASS_BLOCK),
+                   j0, j1, 0.0f, wMax, 0.0f, (int)base - (int)firstPass, passCount};
+    if (countMode == PBVR_COUNT_POISSON) {
+      *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, kept);
+      continue;
+    }
+    for (int g = (int)b.w0; g < (int)b.w1; ++g)
+      *candidates += RoundingPass(vp, t, cd, gid, majorant, tauIntegral, wMax, seed, base + (uint)g, j0, j1,
+                                  hardCore, PassBuffer(zbuf, &b, g), kept);
+  }
+}
+
+// Children [c0, c1) of a tet refined `levels` times, never stored: each is culled by its own scalar
+// range and view bound and then sampled as a cell of its own (global id: child index + 1 in bits 40-55).
+inline uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const CellData* parent, ulong gid,
+                            int levels, uint c0, uint c1, uint seed, uint firstPass, uint passCount,
+                            int stratified, int hardCore, __global ulong* zbuf, uint* candidates, uint* kept) {
+  uint culled = 0;
+  CellData cd = *parent;
+  cd.tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
+  for (uint ch = c0; ch < c1; ++ch) {
+    for (int i = 0; i < 12; ++i) cd.v[i] = parent->v[i];
+    for (int i = 0; i < 4; ++i) cd.sv[i] = parent->sv[i];
+    RefineTetra(ch, levels, cd.v, cd.sv);
+    float lo = fmin(fmin(cd.sv[0], cd.sv[1]), fmin(cd.sv[2], cd.sv[3]));
+    float hi = fmax(fmax(cd.sv[0], cd.sv[1]), fmax(cd.sv[2], cd.sv[3]));
+    float tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOver(t.tauS, t.tauV, t.tauMax, t.nTau, lo, hi);
+    float wMax;
+    if (!(tauMax > 0.0f) || !CellViewBound(vp, cd.v, 4, &wMax)) { ++culled; continue; }
+    float majorant = tauMax * cd.tetDetJ * ReferenceVolume(PBVR_KIND_TETRA);
+    CellPasses(vp, t, &cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, seed, firstPass, passCount, 0u,
+               0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, candidates, kept);
+  }
+  return culled;
+}
+
 __kernel void GenerateProject(
     __global const float* points, __global const float* scalars, int cellScalars,
     __global const long* offsets, __global const int* conn, __global const uchar* kinds,
     __global const ulong* globalIds, __global const uint* workCell, __global const uint* workFirst,
     __global const uint* workLast, uint nWork,
     __global const float* majorant, __global const float* tauIntegral,
-    __global const float* tauS, __global const float* tauV, int nTau,
+    __global const float* tauS, __global const float* tauV, __global const float* tauMax, int nTau,
     __global const float* colS, __global const float* colRGB, int nCol,
     __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, int countMode,
-    int hardCore, __global ulong* zbuf, __global ulong* stats) {
+    int stratified, int hardCore, int subdivide, __global ulong* zbuf, __global ulong* stats) {
   uint i = get_global_id(0);
   if (i >= nWork) return;
   uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
-  Tables t = {tauS, tauV, nTau, colS, colRGB, nCol};
+  Tables t = {tauS, tauV, tauMax, nTau, colS, colRGB, nCol};
   CellData cd;
   LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
   float wMax;
   if (!CellViewBound(vp, cd.v, cd.n, &wMax)) return;  // the host's plan skips these already
   ulong gid = globalIds[c];
-  long pixels = (long)vp->width * vp->height;
-  uint candidates = 0, kept = 0;
-  for (uint q = 0; q < passCount; ++q) {
-    __global ulong* zb = zbuf + (long)q * pixels;
-    if (countMode == PBVR_COUNT_POISSON)
-      candidates += PoissonPass(vp, t, &cd, gid, majorant[c], wMax, seed, firstPass + q, j0, j1, hardCore, zb,
-                                &kept);
-    else
-      candidates += RoundingPass(vp, t, &cd, gid, majorant[c], tauIntegral[c], wMax, seed, firstPass + q,
-                                 j0, j1, hardCore, zb, &kept);
-  }
+  uint candidates = 0, kept = 0, culled = 0;
+  if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
+    culled = SubdividedTetra(vp, t, &cd, gid, subdivide, j0, j1, seed, firstPass, passCount, stratified, hardCore,
+                             zbuf, &candidates, &kept);
+  else
+    CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], seed, firstPass, passCount, j0, j1, countMode,
+               stratified, hardCore, zbuf, &candidates, &kept);
   atom_add(&stats[0], (ulong)candidates);
   atom_add(&stats[1], (ulong)kept);
+  if (culled) atom_add(&stats[2], (ulong)culled);
 }

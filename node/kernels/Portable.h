@@ -7,6 +7,7 @@
 #pragma OPENCL EXTENSION cl_khr_int64_extended_atomics : enable
 #define PBVR_GLOBAL __global
 #define PBVR_CONSTANT __constant
+#define PBVR_TABLE __constant  // a program-scope constant table
 #define PBVR_FN inline
 typedef uint pbvr_u32;
 typedef ulong pbvr_u64;
@@ -17,6 +18,7 @@ typedef uchar pbvr_u8;
 // (node/DeviceMath.h does that).
 #define PBVR_GLOBAL
 #define PBVR_CONSTANT
+#define PBVR_TABLE static const
 #define PBVR_FN inline
 typedef uint32_t pbvr_u32;
 typedef uint64_t pbvr_u64;

@@ -41,4 +41,26 @@ PBVR_FN void PiecewiseLinearRGB(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL f
   }
 }
 
+// First i with xs[i] >= s (upper = 0) or xs[i] > s (upper = 1); n when none.
+PBVR_FN int BreakpointBound(const PBVR_GLOBAL float* xs, int n, float s, int upper) {
+  int lo = 0, hi = n;
+  while (lo < hi) {
+    int mid = (lo + hi) >> 1;
+    if (upper ? xs[mid] <= s : xs[mid] < s) lo = mid + 1; else hi = mid;
+  }
+  return lo;
+}
+
+// Supremum of tau~ over the closed [lo, hi] (lo <= hi): the end values and every breakpoint inside,
+// the latter from a sparse range-max table whose row k (at k * n) holds max tauV[i .. i + 2^k - 1].
+PBVR_FN float MaxTauOver(const PBVR_GLOBAL float* tauS, const PBVR_GLOBAL float* tauV,
+                         const PBVR_GLOBAL float* sparseMax, int n, float lo, float hi) {
+  float m = fmax(PiecewiseLinear(tauS, tauV, n, 1, 0, lo), PiecewiseLinear(tauS, tauV, n, 1, 0, hi));
+  int i0 = BreakpointBound(tauS, n, lo, 0), i1 = BreakpointBound(tauS, n, hi, 1);
+  if (i0 >= i1) return m;
+  int k = 0;
+  while ((2 << k) <= i1 - i0) ++k;
+  return fmax(m, fmax(sparseMax[k * n + i0], sparseMax[k * n + i1 - (1 << k)]));
+}
+
 #endif

@@ -1,0 +1,95 @@
+// Which passes of a block of PBVR_PASS_BLOCK passes give a cell its m-th candidate, in work
+// proportional to the candidates rather than to the passes. Every pass's count is exactly
+// Poisson(lambda) in both schemes, so each pass stays an unbiased PBVR image:
+// - independent: counts of different passes are independent (passes with a candidate form a
+//   Bernoulli process, enumerated by geometric gaps; the count given >= 1 by inversion);
+// - stratified: pass g's count is the Poisson inverse CDF of u_g = frac(s + rev(g)/B) with one
+//   uniform s per cell and block and rev the bit reversal of g, so the counts of the block's first
+//   2^k passes (any k) sit on an evenly spaced grid: stratified across passes (lower variance of
+//   their average). Positions stay independent per pass and candidate: a shared low-discrepancy
+//   sequence across passes would move all of a cell's particles rigidly together, correlating the
+//   passes' coverage.
+#ifndef PBVR_PASS_SAMPLING_H
+#define PBVR_PASS_SAMPLING_H
+#include "Random.h"
+
+#define PBVR_PASS_BLOCK 64  // a power of two
+#define PBVR_PASS_BLOCK_BITS 6
+#define PBVR_TAG_BLOCK_COUNT 3u
+#define PBVR_MAX_SMALL_COUNT 64u  // inversion cap, as in SamplePoissonSmall
+
+// Running Poisson CDF F(m) = P(N <= m) in float (means below 10, as SamplePoissonSmall).
+typedef struct {
+  float lambda, p, F;
+  pbvr_u32 m;
+} PoissonCdf;
+
+PBVR_FN PoissonCdf PoissonCdfStart(float lambda) {
+  PoissonCdf c;
+  c.lambda = lambda; c.p = exp(-lambda); c.F = c.p; c.m = 0u;
+  return c;
+}
+
+PBVR_FN void PoissonCdfAdvance(PoissonCdf* c) {
+  c->m += 1u;
+  c->p *= c->lambda / (float)c->m;
+  c->F += c->p;
+}
+
+// Bit reversal of g in PBVR_PASS_BLOCK_BITS bits: the grid slot of pass g (and the pass of slot r).
+PBVR_FN int PassSlot(int g) {
+  int r = 0;
+  for (int i = 0; i < PBVR_PASS_BLOCK_BITS; ++i) r |= ((g >> i) & 1) << (PBVR_PASS_BLOCK_BITS - 1 - i);
+  return r;
+}
+
+// Stratified: grid slots r in [0, B) with frac(s + r/B) > F, i.e. count > m for F = F(m), in two
+// ranges; slot r belongs to pass PassSlot(r).
+typedef struct {
+  int lo0, hi0, lo1, hi1;
+} PassRanges;
+
+PBVR_FN int PassClamp(float x) { return x <= 0.0f ? 0 : (x >= (float)PBVR_PASS_BLOCK ? PBVR_PASS_BLOCK : (int)x); }
+
+PBVR_FN PassRanges StratifiedPassesAbove(float F, float s) {
+  const float B = (float)PBVR_PASS_BLOCK;
+  PassRanges r;
+  int wrap = PassClamp(ceil(B * (1.0f - s)));  // first g with s + g/B >= 1
+  r.lo0 = PassClamp(floor(B * (F - s)) + 1.0f);
+  r.hi0 = wrap;
+  r.lo1 = PassClamp(floor(B * (1.0f + F - s)) + 1.0f);
+  if (r.lo1 < wrap) r.lo1 = wrap;
+  r.hi1 = PBVR_PASS_BLOCK;
+  return r;
+}
+
+PBVR_FN int PassRangesEmpty(PassRanges r) { return r.lo0 >= r.hi0 && r.lo1 >= r.hi1; }
+
+// Independent: the next pass g (from g0) with count >= 1 and its count; g = PBVR_PASS_BLOCK at the end.
+typedef struct {
+  RngStream rng;
+  float lambda, q0;  // q0 = P(N = 0)
+  int g;
+  pbvr_u32 count;
+} PassGaps;
+
+PBVR_FN void PassGapsNext(PassGaps* it, int g0) {
+  float gap = floor(-log(RngUniform(&it->rng)) / it->lambda);  // zero passes before the next: geometric
+  it->g = gap >= (float)(PBVR_PASS_BLOCK - g0) ? PBVR_PASS_BLOCK : g0 + (int)gap;
+  if (it->g >= PBVR_PASS_BLOCK) return;
+  float u = it->q0 + RngUniform(&it->rng) * (1.0f - it->q0);  // N given N >= 1, by inversion
+  PoissonCdf c = PoissonCdfStart(it->lambda);
+  while (u > c.F && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
+  it->count = c.m > 0u ? c.m : 1u;
+}
+
+PBVR_FN PassGaps PassGapsStart(pbvr_u32 seed, pbvr_u32 block, pbvr_u64 cellId, float lambda) {
+  PassGaps it;
+  it.rng = RngStart(seed, block, cellId, 0u, PBVR_TAG_BLOCK_COUNT);
+  it.lambda = lambda; it.q0 = exp(-lambda);
+  it.count = 0u;
+  PassGapsNext(&it, 0);
+  return it;
+}
+
+#endif
