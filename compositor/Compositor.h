@@ -30,7 +30,7 @@ class Compositor {
   virtual double EstimatedError() = 0;
 };
 
-// The default: MPI_Reduce_scatter_block(MPI_MIN) into per-rank tiles, tile averaging, MPI_Gatherv.
+// The default: a reduce-scatter (direct send, local min) into per-rank tiles, tile averaging, MPI_Gatherv.
 std::unique_ptr<Compositor> MakeReduceScatterCompositor(MPI_Comm comm, int width, int height,
                                                         std::array<double, 3> background);
 

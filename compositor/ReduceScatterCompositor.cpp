@@ -1,13 +1,14 @@
-// The default min-z strategy: MPI_Reduce_scatter(MPI_MIN) over packed pixel-major fragments, so each
-// rank receives the merged passes of one image tile (a contiguous pixel range), averages them, and
-// MPI_Gatherv brings the averaged tiles to rank 0. Every rank sends (P-1)/P of its batch once; no rank
-// receives whole images.
+// The default min-z strategy: a reduce-scatter of packed pixel-major fragments (direct send with
+// MPI_Alltoallv, then a local min), so each rank receives the merged passes of one image tile (a
+// contiguous pixel range), averages them, and MPI_Gatherv brings the averaged tiles to rank 0. Every
+// rank sends (P-1)/P of its batch once; no rank receives whole images.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 
 #include "compositor/Compositor.h"
+#include "compositor/HugePageBuffer.h"
 #include "compositor/PassAverager.h"
 
 namespace pbvr {
@@ -38,12 +39,12 @@ class ReduceScatterCompositor final : public Compositor {
       return;
     }
     // Pixel-major fragments: tile r is one contiguous range, so the batch is sent as it is.
-    recv_.resize(passes * mine_);
+    recv_.Reserve(passes * mine_ * sizeof(uint64_t));
     ReduceScatter(local.fragments, passes);
     const double t1 = Now();
     stats_.compositeSeconds += t1 - t0;
     stats_.bytesSent += (pixels_ - mine_) * passes * sizeof(uint64_t);
-    averager_->Add(recv_.data(), int(passes));
+    averager_->Add(Recv(), int(passes));
     stats_.averageSeconds += Now() - t1;
   }
 
@@ -82,25 +83,30 @@ class ReduceScatterCompositor final : public Compositor {
   size_t TileFirst(int r) const { return std::min(pixels_, tile_ * size_t(r)); }
   size_t TileSize(int r) const { return std::min(pixels_, TileFirst(r) + tile_) - TileFirst(r); }
 
-  // MPI counts are int: very large batches go as several collectives over slices of every tile.
+  // Direct send: every rank sends each owner its tile of every pass (MPI_Alltoallv, counted in
+  // pixels of `passes` fragments), and the owner takes the minimum over the P copies. Open MPI's own
+  // MPI_Reduce_scatter(MPI_MIN) measured 20x slower here (0.7 s vs 0.03 s for 2 x 100 MB).
   void ReduceScatter(const uint64_t* fragments, size_t passes) {
-    const size_t maxPerRank = size_t(1) << 28;
-    const size_t slice = std::max<size_t>(1, maxPerRank / passes);  // pixels per tile and collective
-    std::vector<int> counts(size_);
-    for (size_t off = 0; off < tile_; off += slice) {
-      const uint64_t* send = fragments;
-      for (int r = 0; r < size_; ++r) counts[r] = int(passes * std::min(slice, TileSize(r) - std::min(TileSize(r), off)));
-      if (off > 0 || slice < tile_) {  // gather this slice of every tile into one buffer
-        part_.resize(passes * size_t(size_) * slice);
-        size_t at = 0;
-        for (int r = 0; r < size_; ++r) {
-          std::memcpy(&part_[at], fragments + (TileFirst(r) + off) * passes, size_t(counts[r]) * sizeof(uint64_t));
-          at += size_t(counts[r]);
-        }
-        send = part_.data();
-      }
-      MPI_Reduce_scatter(send, recv_.data() + std::min(off, mine_) * passes, counts.data(), MPI_UINT64_T, MPI_MIN,
-                         comm_);
+    MPI_Datatype pixel;
+    MPI_Type_contiguous(int(passes), MPI_UINT64_T, &pixel);
+    MPI_Type_commit(&pixel);
+    std::vector<int> sendCount(size_), sendAt(size_), recvCount(size_, int(mine_)), recvAt(size_);
+    for (int r = 0; r < size_; ++r) {
+      sendCount[r] = int(TileSize(r));
+      sendAt[r] = int(TileFirst(r));
+      recvAt[r] = int(size_t(r) * mine_);
+    }
+    const size_t m = mine_ * passes;
+    part_.Reserve(size_t(size_) * m * sizeof(uint64_t));
+    uint64_t* part = static_cast<uint64_t*>(part_.data());
+    MPI_Alltoallv(fragments, sendCount.data(), sendAt.data(), pixel, part, recvCount.data(), recvAt.data(), pixel,
+                  comm_);
+    MPI_Type_free(&pixel);
+    uint64_t* merged = Recv();
+    std::copy(part, part + m, merged);
+    for (int r = 1; r < size_; ++r) {
+      const uint64_t* other = part + size_t(r) * m;
+      for (size_t i = 0; i < m; ++i) merged[i] = std::min(merged[i], other[i]);
     }
   }
 
@@ -108,7 +114,8 @@ class ReduceScatterCompositor final : public Compositor {
   int rank_ = 0, size_ = 1, width_, height_;
   size_t pixels_, tile_ = 0, first_ = 0, mine_ = 0;
   std::unique_ptr<PassAverager> averager_;
-  std::vector<uint64_t> recv_, part_;
+  uint64_t* Recv() const { return static_cast<uint64_t*>(recv_.data()); }
+  HugePageBuffer recv_, part_;  // this rank's merged tile; the P copies of it received
   CompositeStats stats_;
 };
 

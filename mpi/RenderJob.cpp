@@ -22,6 +22,7 @@
 #include "node/ClDevice.h"
 #include "node/ParticleRenderer.h"
 #include "node/TransferFunction.h"
+#include "node/WorkBalance.h"
 
 namespace pbvr {
 namespace {
@@ -45,7 +46,7 @@ struct StageClock {
 uint32_t PassesPerBatch(const Scene& s) {
   const int l = s.render.subpixelLevel;
   const double perPass = double(s.width) * s.height * l * l * sizeof(uint64_t);
-  const double budget = s.render.batchMemoryMB * 1024.0 * 1024.0;
+  const double budget = s.render.BatchMemoryMB() * 1024.0 * 1024.0;
   return uint32_t(std::clamp(budget / perPass, 1.0, double(s.render.passes)));
 }
 
@@ -57,6 +58,16 @@ nlohmann::json MinMeanMax(double v, MPI_Comm comm) {
   MPI_Allreduce(&v, &mx, 1, MPI_DOUBLE, MPI_MAX, comm);
   MPI_Allreduce(&v, &sum, 1, MPI_DOUBLE, MPI_SUM, comm);
   return {{"min", mn}, {"mean", sum / size}, {"max", mx}};
+}
+
+// A single file read whole by every rank, cut into ranges of equal estimated work (node/WorkBalance.h).
+MeshPartition ReadBalanced(const Scene& scene, int rank, int size) {
+  MeshPartition whole = ReadMesh(scene.meshPath, scene.field, rank, size, true);
+  if (whole.CellCount() == 0) return whole;
+  const TransferFunction tf(scene.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
+  const auto [first, last] = CellRangeByWork(whole, tf, scene.render.subdivide, rank, size);
+  if (rank != 0) whole.skippedCellTypes.clear();  // counted once, by rank 0
+  return KeepCells(whole, first, last);
 }
 
 // Subdivided children take bits 40-55 of their parent's global id.
@@ -169,7 +180,9 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   MPI_Comm_size(comm, &size);
   MeshPartition mesh;
   RunAgreed(comm, [&] {
-    mesh = meshIn ? KeepCellRange(*meshIn, rank, size) : ReadMesh(scene.meshPath, scene.field, rank, size);
+    if (meshIn) mesh = KeepCellRange(*meshIn, rank, size);
+    else if (size > 1 && !IsPartitionedFile(scene.meshPath)) mesh = ReadBalanced(scene, rank, size);
+    else mesh = ReadMesh(scene.meshPath, scene.field, rank, size);
   });
   GlobalMesh global = AgreeOnGlobalMesh(mesh, scene.meshPath, comm);
   clock.Lap("read");

@@ -5,7 +5,11 @@
 namespace pbvr {
 
 MeshPartition KeepCellRange(const MeshPartition& mesh, int rank, int ranks) {
-  const int64_t n = mesh.CellCount(), first = n * rank / ranks, last = n * (rank + 1) / ranks;
+  const int64_t n = mesh.CellCount();
+  return KeepCells(mesh, n * rank / ranks, n * (rank + 1) / ranks);
+}
+
+MeshPartition KeepCells(const MeshPartition& mesh, int64_t first, int64_t last) {
   MeshPartition out = mesh;
   out.kinds.assign(mesh.kinds.begin() + first, mesh.kinds.begin() + last);
   out.globalCellIds.assign(mesh.globalCellIds.begin() + first, mesh.globalCellIds.begin() + last);

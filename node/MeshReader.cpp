@@ -1342,7 +1342,9 @@ void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin) {
   }
 }
 
-MeshPartition ReadMesh(const std::string& path, const FieldRequest& field, int rank, int ranks) {
+bool IsPartitionedFile(const std::string& path) { return FormatOf(path) == Format::kPvtu; }
+
+MeshPartition ReadMesh(const std::string& path, const FieldRequest& field, int rank, int ranks, bool whole) {
   QuietVtk quiet;
   const ArrayChoice choice{false, field.name};
   MeshBuilder builder(path, field);
@@ -1350,7 +1352,7 @@ MeshPartition ReadMesh(const std::string& path, const FieldRequest& field, int r
     CheckReadable(path);
     AppendPvtuRange(path, rank, ranks, choice, quiet, builder);
   } else {
-    AppendFileRange(path, rank, ranks, choice, quiet, builder);
+    AppendFileRange(path, whole ? 0 : rank, whole ? 1 : ranks, choice, quiet, builder);
   }
   return builder.Finish(ranks > 1);
 }

@@ -30,10 +30,16 @@ struct FieldRequest {
 // that index (or the file's GlobalCellIds cell array); children of subdivided cells add their child
 // index in the top byte. With ranks > 1 an empty range is not an error and nothing is printed.
 // Not thread-safe (it swaps VTK's process-wide output window while reading).
-MeshPartition ReadMesh(const std::string& path, const FieldRequest& field, int rank = 0, int ranks = 1);
+// whole = true: a single file's cells are all kept (the caller cuts, e.g. by work); messages as for
+// rank of ranks. Partitioned files (.pvtu) are always cut by index.
+MeshPartition ReadMesh(const std::string& path, const FieldRequest& field, int rank = 0, int ranks = 1,
+                       bool whole = false);
+bool IsPartitionedFile(const std::string& path);  // .pvtu
 
 // Rank r's cell range of an in-memory mesh (as ReadMesh cuts files); points are kept whole.
 MeshPartition KeepCellRange(const MeshPartition& mesh, int rank, int ranks);
+// Cells [first, last) of an in-memory mesh; points are kept whole.
+MeshPartition KeepCells(const MeshPartition& mesh, int64_t first, int64_t last);
 
 // Re-expresses the float points relative to `origin` from mesh.worldPoints (ranks share one origin
 // so that images do not depend on the rank count).

@@ -6,34 +6,38 @@ namespace pbvr {
 static_assert(kMaxSubdivide == PBVR_MAX_SUBDIVIDE);
 namespace {
 
+// zeroCopy (CPU devices): the kernel reads the host vector in place (it must outlive the buffer);
+// otherwise the data are copied to the device.
 template <typename T>
-cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v) {
+cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v, bool zeroCopy) {
   static const T kDummy{};
   const void* data = v.empty() ? &kDummy : v.data();   // zero-size buffers are invalid in OpenCL
   size_t bytes = v.empty() ? sizeof(T) : v.size() * sizeof(T);
-  return cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, const_cast<void*>(data));
+  return cl::Buffer(ctx, CL_MEM_READ_ONLY | (zeroCopy ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR), bytes,
+                    const_cast<void*>(data));
 }
 
 }  // namespace
 
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                                    const CellSetup& cells)
-    : cl_(cl), mesh_(mesh), cells_(cells), kernel_(cl.program, "GenerateProject") {
+    : cl_(cl), mesh_(mesh), cells_(cells), kernel_(cl.program, "GenerateProject"),
+      cpu_((cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0) {
   auto& ctx = cl_.context;
-  points_ = ReadOnly(ctx, mesh.points);
-  scalars_ = ReadOnly(ctx, mesh.scalars);
-  offsets_ = ReadOnly(ctx, mesh.offsets);
-  conn_ = ReadOnly(ctx, mesh.connectivity);
-  kinds_ = ReadOnly(ctx, mesh.kinds);
-  globalIds_ = ReadOnly(ctx, mesh.globalCellIds);
-  majorant_ = ReadOnly(ctx, cells.majorant);
-  integral_ = ReadOnly(ctx, cells.tauIntegral.empty() ? cells.majorant : cells.tauIntegral);
+  points_ = ReadOnly(ctx, mesh.points, cpu_);
+  scalars_ = ReadOnly(ctx, mesh.scalars, cpu_);
+  offsets_ = ReadOnly(ctx, mesh.offsets, cpu_);
+  conn_ = ReadOnly(ctx, mesh.connectivity, cpu_);
+  kinds_ = ReadOnly(ctx, mesh.kinds, cpu_);
+  globalIds_ = ReadOnly(ctx, mesh.globalCellIds, cpu_);
+  majorant_ = ReadOnly(ctx, cells.majorant, cpu_);
+  integral_ = ReadOnly(ctx, cells.tauIntegral.empty() ? cells.majorant : cells.tauIntegral, cpu_);
   const TransferTables& t = tf.Tables();
-  tauS_ = ReadOnly(ctx, t.tauS);
-  tauV_ = ReadOnly(ctx, t.tauV);
-  tauMax_ = ReadOnly(ctx, t.tauMaxSparse);
-  colS_ = ReadOnly(ctx, t.colS);
-  colRGB_ = ReadOnly(ctx, t.colRGB);
+  tauS_ = ReadOnly(ctx, t.tauS, cpu_);
+  tauV_ = ReadOnly(ctx, t.tauV, cpu_);
+  tauMax_ = ReadOnly(ctx, t.tauMaxSparse, cpu_);
+  colS_ = ReadOnly(ctx, t.colS, cpu_);
+  colRGB_ = ReadOnly(ctx, t.colRGB, cpu_);
   nTau_ = static_cast<int>(t.tauS.size());
   nCol_ = static_cast<int>(t.colS.size());
   cellScalars_ = mesh.cellScalars ? 1 : 0;
@@ -44,12 +48,13 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
 void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int subdivide) {
   if (plannedMode_ == int(mode) && plannedSubdivide_ == subdivide && std::memcmp(&plannedView_, &view, sizeof view) == 0)
     return;
-  WorkPlan plan = PlanWork(mesh_, cells_, view, mode, subdivide);
-  workCount_ = uint32_t(plan.cell.size());
-  outsideView_ = plan.cellsOutsideView;
-  workCell_ = ReadOnly(cl_.context, plan.cell);
-  workFirst_ = ReadOnly(cl_.context, plan.first);
-  workLast_ = ReadOnly(cl_.context, plan.last);
+  workCell_ = workFirst_ = workLast_ = cl::Buffer();  // before the plan they may point into goes
+  plan_ = PlanWork(mesh_, cells_, view, mode, subdivide);
+  workCount_ = uint32_t(plan_.cell.size());
+  outsideView_ = plan_.cellsOutsideView;
+  workCell_ = ReadOnly(cl_.context, plan_.cell, cpu_);
+  workFirst_ = ReadOnly(cl_.context, plan_.first, cpu_);
+  workLast_ = ReadOnly(cl_.context, plan_.last, cpu_);
   plannedView_ = view;
   plannedMode_ = int(mode);
   plannedSubdivide_ = subdivide;
@@ -71,7 +76,7 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
   const size_t bytes = pixels * count * sizeof(uint64_t);
   if (bytes > zbufBytes_) {
     zbuf_ = cl::Buffer();
-    if (cl_.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) {  // zero-copy, few TLB misses
+    if (cpu_) {  // zero-copy, few TLB misses
       hostZbuf_ = HugePageBuffer(bytes);
       zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, bytes, hostZbuf_.data());
     } else {

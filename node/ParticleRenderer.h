@@ -6,7 +6,7 @@
 
 #include "node/CellSetup.h"
 #include "node/ClDevice.h"
-#include "node/HugePageBuffer.h"
+#include "compositor/HugePageBuffer.h"
 #include "node/DeviceMath.h"
 #include "node/MeshPartition.h"
 #include "node/Scene.h"
@@ -19,11 +19,12 @@ struct GenerateStats {
   uint64_t candidates = 0;   // particles drawn before thinning / rejection attempts
   uint64_t particles = 0;    // particles written to a z-buffer
   uint64_t cellsOutsideView = 0;   // of the last plan (per frame, not per pass)
-  uint64_t childrenCulled = 0;     // subdivided children culled by their range or the view, summed over batches
+  uint64_t childrenCulled = 0;     // subdivided children culled by their own scalar range, summed over batches
 };
 
 class ParticleRenderer {
  public:
+  // mesh, tf and cells must outlive the renderer and stay unchanged (CPU devices read them in place).
   ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                    const CellSetup& cells);
 
@@ -44,9 +45,11 @@ class ParticleRenderer {
   device::ViewParams plannedView_{};
   int plannedMode_ = -1, plannedSubdivide_ = -1;
   uint32_t workCount_ = 0;
+  WorkPlan plan_;  // read in place by the kernel on CPU devices
   uint64_t outsideView_ = 0;
   cl::Buffer workCell_, workFirst_, workLast_;
   cl::Kernel kernel_;
+  bool cpu_;  // CPU device: buffers alias host memory (mesh, cells, tables, plan, z-buffers)
   HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages
   cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_;
   cl::Buffer tauS_, tauV_, tauMax_, colS_, colRGB_, view_, stats_, zbuf_;

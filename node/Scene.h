@@ -28,10 +28,13 @@ struct RenderSpec {
   CountMode count = CountMode::kPoisson;
   PassSampling passSampling = PassSampling::kStratified;  // how counts and positions vary across passes
   bool hardCore = false;        // eq. 7 density clamp
-  double batchMemoryMB = 256;   // z-buffers of one batch of passes
+  double batchMemoryMB = 0;     // z-buffers of one batch of passes; 0: BatchMemoryMB()'s default
   double targetError = 0;       // > 0: stop once the estimated eq. 17 error is below it (passes = max)
   int subpixelLevel = 1;        // Algorithm 1: l x l sub-pixel z-buffers per pixel, averaged
   int subdivide = 0;            // each tet split into 8^subdivide children while streaming (Table 3)
+  // Small batches reuse mapped memory; with subdivision every batch re-derives all children, so fewer
+  // and bigger batches win.
+  double BatchMemoryMB() const { return batchMemoryMB > 0 ? batchMemoryMB : subdivide > 0 ? 256 : 32; }
 };
 
 struct Scene {

@@ -305,9 +305,8 @@ TEST(SubdividedSlab, ChildrenRenderTheSameFieldAndCullByTheirOwnRange) {
   const uint64_t tets = 4 * 4 * 2 * 6, children = tets << (3 * subdivide);
   EXPECT_EQ(t["cells"].get<uint64_t>(), children);
   EXPECT_EQ(t["mesh_cells"].get<uint64_t>(), tets);
-  // Children outside the view are culled too: a transfer function positive everywhere culls only
-  // those; the difference is the children in view lying wholly in the bottom quarter (s < -0.25):
-  // about a quarter (a little more: the perspective view is wider at the far, bottom side).
+  // A transfer function positive everywhere culls no child; here the children lying wholly in the
+  // bottom quarter (s < -0.25) go: about a quarter of them (a child straddling s = -0.25 stays).
   TfModel positive = tf;
   positive.points = {0, 0.3, 0.5, 0, 1, 0.3, 0.5, 0};
   nlohmann::json all = scene;
@@ -316,7 +315,7 @@ TEST(SubdividedSlab, ChildrenRenderTheSameFieldAndCullByTheirOwnRange) {
   ASSERT_EQ(r2.exitCode, 0) << r2.command << "\n" << r2.err;
   const uint64_t culled = t["subdivided_children_culled"].get<uint64_t>();
   const uint64_t outside = nlohmann::json::parse(ReadBytes(dir + "/t2.json"))["subdivided_children_culled"].get<uint64_t>();
-  ASSERT_LT(outside, children);
+  EXPECT_EQ(outside, 0u);
   const double fraction = double(culled - outside) / double(children - outside);
   EXPECT_GT(fraction, 0.125) << culled << " culled, " << outside << " outside the view";
   EXPECT_LE(fraction, 0.3) << culled << " culled, " << outside << " outside the view";

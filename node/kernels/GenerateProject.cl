@@ -109,6 +109,7 @@ typedef struct {  // one cell's share of a block of passes
   float lambda, wMax, bound;         // candidates per pass, perspective bound, tau|J| bound
   int qoff;                          // pass block*B + g is pass qoff + g of the batch
   uint stride;                       // passes in the batch
+  float s;                           // >= 0: the stratification uniform, given; else drawn
 } CellBlock;
 
 inline PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
@@ -139,8 +140,11 @@ inline uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const Cell
 // Stratified counts, mean below 10: candidate m exists in the passes whose grid value exceeds F(m).
 inline uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                             int hardCore, __global ulong* zbuf, uint* kept) {
-  RngStream rs = RngStart(b->seed, b->block, b->gid, 0u, PBVR_TAG_BLOCK_COUNT);
-  float s = RngUniform(&rs);
+  float s = b->s;
+  if (s < 0.0f) {
+    RngStream rs = RngStart(b->seed, b->block, b->gid, 0u, PBVR_TAG_BLOCK_COUNT);
+    s = RngUniform(&rs);
+  }
   PoissonCdf c = PoissonCdfStart(b->lambda);
   while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
   uint n = 0;
@@ -221,15 +225,20 @@ inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellDa
 }
 
 // All blocks of passes [firstPass, firstPass + passCount) of one cell (or subdivided child).
+// childU >= 0: the cell's own uniform for stratified counts (subdivided children), else drawn per block.
 inline void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
-                       float majorant, float tauIntegral, uint seed, uint firstPass, uint passCount, uint j0,
+                       float majorant, float tauIntegral, float childU, uint seed, uint firstPass, uint passCount, uint j0,
                        uint j1, int countMode, int stratified, int hardCore, __global ulong* zbuf,
                        uint* candidates, uint* kept) {
   uint end = firstPass + passCount;
   for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
     uint base = block * PBVR_PASS_BLOCK;
     CellBlock b = {gid, seed, block, firstPass > base ? firstPass - base : 0u, min(end - base, (uint)PBVR_PASS_BLOCK),
-                   j0, j1, 0.0f, wMax, 0.0f, (int)base - (int)firstPass, passCount};
+                   j0, j1, 0.0f, wMax, 0.0f, (int)base - (int)firstPass, passCount, -1.0f};
+    if (childU >= 0.0f) {
+      float x = childU + (float)block * 0.61803399f;
+      b.s = x - floor(x);
+    }
     if (countMode == PBVR_COUNT_POISSON) {
       *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, kept);
       continue;
@@ -240,26 +249,35 @@ inline void CellPasses(__constant const ViewParams* vp, Tables t, const CellData
   }
 }
 
-// Children [c0, c1) of a tet refined `levels` times, never stored: each is culled by its own scalar
-// range and view bound and then sampled as a cell of its own (global id: child index + 1 in bits 40-55).
+// Children [c0, c1) of a tet refined `levels` times, never stored, derived depth-first: each is
+// culled by its own scalar range and sampled as a cell of its own (global id: child index + 1 in bits
+// 40-55), under the parent's perspective bound (a child's bound is never larger; thinning keeps the
+// count exact). Stratified counts draw one uniform per child from one Philox block per 4 children,
+// rotated by the golden ratio from block to block of passes.
 inline uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const CellData* parent, ulong gid,
-                            int levels, uint c0, uint c1, uint seed, uint firstPass, uint passCount,
+                            float wMax, int levels, uint c0, uint c1, uint seed, uint firstPass, uint passCount,
                             int stratified, int hardCore, __global ulong* zbuf, uint* candidates, uint* kept) {
   uint culled = 0;
   CellData cd = *parent;
   cd.tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
+  RefinementStack st;
+  RefinementStart(&st, parent->v, parent->sv);
+  UniformBlock quad;
   for (uint ch = c0; ch < c1; ++ch) {
-    for (int i = 0; i < 12; ++i) cd.v[i] = parent->v[i];
-    for (int i = 0; i < 4; ++i) cd.sv[i] = parent->sv[i];
-    RefineTetra(ch, levels, cd.v, cd.sv);
+    RefineTo(&st, ch, levels);
+    for (int i = 0; i < 12; ++i) cd.v[i] = st.v[levels][i];
+    for (int i = 0; i < 4; ++i) cd.sv[i] = st.s[levels][i];
     float lo = fmin(fmin(cd.sv[0], cd.sv[1]), fmin(cd.sv[2], cd.sv[3]));
     float hi = fmax(fmax(cd.sv[0], cd.sv[1]), fmax(cd.sv[2], cd.sv[3]));
     float tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOver(t.tauS, t.tauV, t.tauMax, t.nTau, lo, hi);
-    float wMax;
-    if (!(tauMax > 0.0f) || !CellViewBound(vp, cd.v, 4, &wMax)) { ++culled; continue; }
+    if (!(tauMax > 0.0f)) { ++culled; continue; }
+    if (ch == c0 || (ch & 3u) == 0u) {
+      RngStream r = RngStart(seed, 0u, gid, ch >> 2, PBVR_TAG_CHILD_COUNT);
+      quad = RngBlock(&r);
+    }
     float majorant = tauMax * cd.tetDetJ * ReferenceVolume(PBVR_KIND_TETRA);
-    CellPasses(vp, t, &cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, seed, firstPass, passCount, 0u,
-               0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, candidates, kept);
+    CellPasses(vp, t, &cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], seed, firstPass,
+               passCount, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, candidates, kept);
   }
   return culled;
 }
@@ -285,10 +303,10 @@ __kernel void GenerateProject(
   ulong gid = globalIds[c];
   uint candidates = 0, kept = 0, culled = 0;
   if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
-    culled = SubdividedTetra(vp, t, &cd, gid, subdivide, j0, j1, seed, firstPass, passCount, stratified, hardCore,
-                             zbuf, &candidates, &kept);
+    culled = SubdividedTetra(vp, t, &cd, gid, wMax, subdivide, j0, j1, seed, firstPass, passCount, stratified,
+                             hardCore, zbuf, &candidates, &kept);
   else
-    CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], seed, firstPass, passCount, j0, j1, countMode,
+    CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, j0, j1, countMode,
                stratified, hardCore, zbuf, &candidates, &kept);
   atom_add(&stats[0], (ulong)candidates);
   atom_add(&stats[1], (ulong)kept);

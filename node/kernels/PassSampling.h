@@ -16,6 +16,7 @@
 #define PBVR_PASS_BLOCK 64  // a power of two
 #define PBVR_PASS_BLOCK_BITS 6
 #define PBVR_TAG_BLOCK_COUNT 3u
+#define PBVR_TAG_CHILD_COUNT 4u
 #define PBVR_MAX_SMALL_COUNT 64u  // inversion cap, as in SamplePoissonSmall
 
 // Running Poisson CDF F(m) = P(N <= m) in float (means below 10, as SamplePoissonSmall).

@@ -36,4 +36,35 @@ PBVR_FN void RefineTetra(pbvr_u32 index, int levels, float v[12], float s[4]) {
   for (int l = levels - 1; l >= 0; --l) RefineTetraOnce((int)((index >> (3 * l)) & 7u), v, s);
 }
 
+// Depth-first refinement: the ancestors of the last child are kept, so consecutive children
+// re-derive only the levels whose digits change (about 8/7 refinements per child, not `levels`).
+typedef struct {
+  float v[PBVR_MAX_SUBDIVIDE + 1][12], s[PBVR_MAX_SUBDIVIDE + 1][4];
+  pbvr_u32 index;
+  int valid;
+} RefinementStack;
+
+PBVR_FN void RefinementStart(RefinementStack* st, const float v[12], const float s[4]) {
+  for (int i = 0; i < 12; ++i) st->v[0][i] = v[i];
+  for (int i = 0; i < 4; ++i) st->s[0][i] = s[i];
+  st->index = 0u;
+  st->valid = 0;
+}
+
+PBVR_FN int ChildDigit(pbvr_u32 index, int levels, int l) { return (int)((index >> (3 * (levels - 1 - l))) & 7u); }
+
+// Leaves child `index` of `levels` in st->v[levels], st->s[levels].
+PBVR_FN void RefineTo(RefinementStack* st, pbvr_u32 index, int levels) {
+  int keep = 0;
+  if (st->valid)
+    while (keep < levels && ChildDigit(index, levels, keep) == ChildDigit(st->index, levels, keep)) ++keep;
+  for (int l = keep; l < levels; ++l) {
+    for (int i = 0; i < 12; ++i) st->v[l + 1][i] = st->v[l][i];
+    for (int i = 0; i < 4; ++i) st->s[l + 1][i] = st->s[l][i];
+    RefineTetraOnce(ChildDigit(index, levels, l), st->v[l + 1], st->s[l + 1]);
+  }
+  st->index = index;
+  st->valid = 1;
+}
+
 #endif
