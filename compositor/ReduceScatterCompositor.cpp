@@ -9,6 +9,7 @@
 
 #include "compositor/Compositor.h"
 #include "compositor/HugePageBuffer.h"
+#include "compositor/MinZMerge.h"
 #include "compositor/PassAverager.h"
 
 namespace pbvr {
@@ -102,12 +103,7 @@ class ReduceScatterCompositor final : public Compositor {
     MPI_Alltoallv(fragments, sendCount.data(), sendAt.data(), pixel, part, recvCount.data(), recvAt.data(), pixel,
                   comm_);
     MPI_Type_free(&pixel);
-    uint64_t* merged = Recv();
-    std::copy(part, part + m, merged);
-    for (int r = 1; r < size_; ++r) {
-      const uint64_t* other = part + size_t(r) * m;
-      for (size_t i = 0; i < m; ++i) merged[i] = std::min(merged[i], other[i]);
-    }
+    MergeMinZ(part, size_, m, Recv());
   }
 
   MPI_Comm comm_;

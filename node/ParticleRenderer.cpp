@@ -1,5 +1,6 @@
 #include "node/ParticleRenderer.h"
 
+#include <algorithm>
 #include <cstring>
 
 namespace pbvr {
@@ -21,7 +22,7 @@ cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v, bool zeroCopy) {
 
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                                    const CellSetup& cells)
-    : cl_(cl), mesh_(mesh), cells_(cells), kernel_(cl.program, "GenerateProject"),
+    : cl_(cl), mesh_(mesh), cells_(cells), tables_(tf.Tables()), kernel_(cl.program, "GenerateProject"),
       cpu_((cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0) {
   auto& ctx = cl_.context;
   points_ = ReadOnly(ctx, mesh.points, cpu_);
@@ -38,11 +39,19 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   tauMax_ = ReadOnly(ctx, t.tauMaxSparse, cpu_);
   colS_ = ReadOnly(ctx, t.colS, cpu_);
   colRGB_ = ReadOnly(ctx, t.colRGB, cpu_);
+  tauGrid_ = ReadOnly(ctx, t.tauGrid.cells, cpu_);
+  colGrid_ = ReadOnly(ctx, t.colGrid.cells, cpu_);
   nTau_ = static_cast<int>(t.tauS.size());
   nCol_ = static_cast<int>(t.colS.size());
   cellScalars_ = mesh.cellScalars ? 1 : 0;
   view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
-  stats_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, 3 * sizeof(uint64_t));
+}
+
+void ParticleRenderer::SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g) {
+  kernel_.setArg(a++, cells);
+  kernel_.setArg(a++, static_cast<int>(g.cells.size()));
+  kernel_.setArg(a++, g.lo);
+  kernel_.setArg(a++, g.invH);
 }
 
 void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int subdivide) {
@@ -88,7 +97,14 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
-  q.enqueueFillBuffer(stats_, static_cast<cl_ulong>(0), 0, 3 * sizeof(uint64_t));
+  // Counters: one cache line per work group (no contention between the threads running groups).
+  const size_t groups = RoundUpToGroup(std::max<uint32_t>(workCount_, 1)) / kWorkGroupSize;
+  const size_t statBytes = groups * kStatsPerGroup * sizeof(uint64_t);
+  if (statBytes > statsBytes_) {
+    stats_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE, statBytes);
+    statsBytes_ = statBytes;
+  }
+  q.enqueueFillBuffer(stats_, static_cast<cl_ulong>(0), 0, statBytes);
   if (workCount_ > 0) {
     int a = 0;
     for (cl::Buffer* b : {&points_, &scalars_}) kernel_.setArg(a++, *b);
@@ -98,8 +114,10 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
     kernel_.setArg(a++, workCount_);
     for (cl::Buffer* b : {&majorant_, &integral_, &tauS_, &tauV_, &tauMax_}) kernel_.setArg(a++, *b);
     kernel_.setArg(a++, nTau_);
+    SetGridArgs(a, tauGrid_, tables_.tauGrid);
     for (cl::Buffer* b : {&colS_, &colRGB_}) kernel_.setArg(a++, *b);
     kernel_.setArg(a++, nCol_);
+    SetGridArgs(a, colGrid_, tables_.colGrid);
     kernel_.setArg(a++, view_);
     kernel_.setArg(a++, spec.seed);
     kernel_.setArg(a++, firstPass);
@@ -113,12 +131,14 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
     q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(RoundUpToGroup(workCount_)),
                            cl::NDRange(kWorkGroupSize));
   }
-  uint64_t s[3];
-  q.enqueueReadBuffer(stats_, CL_FALSE, 0, sizeof s, s);
+  std::vector<uint64_t> s(groups * kStatsPerGroup);
+  q.enqueueReadBuffer(stats_, CL_FALSE, 0, statBytes, s.data());
   mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ, 0, bytes);
-  stats.candidates += s[0];
-  stats.particles += s[1];
-  stats.childrenCulled += s[2];
+  for (size_t g = 0; g < groups; ++g) {
+    stats.candidates += s[g * kStatsPerGroup];
+    stats.particles += s[g * kStatsPerGroup + 1];
+    stats.childrenCulled += s[g * kStatsPerGroup + 2];
+  }
   stats.cellsOutsideView = outsideView_;
   return static_cast<const uint64_t*>(mapped_);
 }

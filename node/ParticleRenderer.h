@@ -42,6 +42,7 @@ class ParticleRenderer {
   ClDevice& cl_;
   const MeshPartition& mesh_;
   const CellSetup& cells_;
+  const TransferTables& tables_;
   device::ViewParams plannedView_{};
   int plannedMode_ = -1, plannedSubdivide_ = -1;
   uint32_t workCount_ = 0;
@@ -52,8 +53,10 @@ class ParticleRenderer {
   bool cpu_;  // CPU device: buffers alias host memory (mesh, cells, tables, plan, z-buffers)
   HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages
   cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_;
-  cl::Buffer tauS_, tauV_, tauMax_, colS_, colRGB_, view_, stats_, zbuf_;
-  size_t zbufBytes_ = 0;
+  cl::Buffer tauS_, tauV_, tauMax_, tauGrid_, colS_, colRGB_, colGrid_, view_, stats_, zbuf_;
+  void SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g);
+  size_t zbufBytes_ = 0, statsBytes_ = 0;
+  static constexpr size_t kStatsPerGroup = 8;  // = PBVR_STATS_PER_GROUP: one 64-byte line
   void* mapped_ = nullptr;
   void Unmap();
   int nTau_ = 0, nCol_ = 0, cellScalars_ = 0;

@@ -495,6 +495,9 @@ TransferFunction::TransferFunction(const TransferFunctionSpec& spec, double fiel
     for (double c : col[i].v) tables_.colRGB.push_back(static_cast<float>(c));
   }
 
+  tables_.tauGrid = MakeSegmentGrid(tables_.tauS);
+  tables_.colGrid = MakeSegmentGrid(tables_.colS);
+
   // Sparse table, n entries per row (the tail of row k past n - 2^k is unused): row k, entry i =
   // max tauV[i .. i + 2^k - 1].
   const size_t n = tables_.tauV.size();
@@ -504,6 +507,19 @@ TransferFunction::TransferFunction(const TransferFunctionSpec& spec, double fiel
     sparse.resize((row + 1) * n, 0.0f);
     for (size_t i = 0; i + w <= n; ++i) sparse[row * n + i] = std::max(sparse[(row - 1) * n + i], sparse[(row - 1) * n + i + w / 2]);
   }
+}
+
+SegmentGrid MakeSegmentGrid(const std::vector<float>& xs) {
+  SegmentGrid g;
+  const int n = static_cast<int>(xs.size());
+  const int cells = std::clamp(4 * n, 16, 1 << 16);
+  g.lo = xs.front();
+  const double span = double(xs.back()) - double(xs.front());
+  g.invH = span > 0 ? static_cast<float>(cells / span) : 0.0f;
+  g.cells.resize(size_t(cells));
+  for (int k = 0; k < cells; ++k)
+    g.cells[size_t(k)] = n >= 2 ? device::FindSegment(xs.data(), n, static_cast<float>(g.lo + k * (span / cells))) : 0;
+  return g;
 }
 
 double TransferFunction::Tau(double s) const {

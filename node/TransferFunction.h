@@ -6,6 +6,7 @@
 // tau~ is *the* model: counts, kernels and the reference ray caster all use the same tables.
 #pragma once
 #include <array>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,10 +32,18 @@ struct TransferFunctionSpec {
 TransferFunctionSpec ParseTransferFunction(const nlohmann::json& tf, const std::string& sceneDir);
 
 // The arrays the kernels read (plain structs of arrays, float).
+// A uniform grid over [xs[0], xs[n-1]]: cell k holds the segment index of its left edge.
+struct SegmentGrid {
+  std::vector<int32_t> cells;
+  float lo = 0, invH = 0;
+};
+SegmentGrid MakeSegmentGrid(const std::vector<float>& xs);
+
 struct TransferTables {
   std::vector<float> tauS, tauV;   // breakpoints s (ascending) and tau~ (>= 0, finite); clamped outside
   std::vector<float> colS, colRGB; // breakpoints s (ascending) and RGB (3 per point, in [0,1])
   std::vector<float> tauMaxSparse; // range-max table of tauV: row k holds max tauV[i .. i + 2^k - 1]
+  SegmentGrid tauGrid, colGrid;    // uniform search grids over tauS and colS (device::Breakpoints)
 };
 
 class TransferFunction {

@@ -16,6 +16,7 @@
 #define PBVR_COUNT_POISSON 0
 #define PBVR_COUNT_ROUNDING 1
 #define PBVR_MAX_ATTEMPTS 4096
+#define PBVR_STATS_PER_GROUP 8
 
 typedef struct {
   float v[24], sv[8];
@@ -25,8 +26,8 @@ typedef struct {
 } CellData;
 
 typedef struct {
-  __global const float* tauS; __global const float* tauV; __global const float* tauMax; int nTau;
-  __global const float* colS; __global const float* colRGB; int nCol;
+  Breakpoints tau; __global const float* tauV; __global const float* tauMax;
+  Breakpoints col; __global const float* colRGB;
 } Tables;
 
 inline void LoadCell(__global const float* points, __global const float* scalars, int cellScalars,
@@ -40,7 +41,7 @@ inline void LoadCell(__global const float* points, __global const float* scalars
     cd->v[3 * i] = points[3 * p]; cd->v[3 * i + 1] = points[3 * p + 1]; cd->v[3 * i + 2] = points[3 * p + 2];
     cd->sv[i] = cellScalars ? scalars[c] : scalars[p];
   }
-  cd->tauConst = cellScalars ? PiecewiseLinear(t.tauS, t.tauV, t.nTau, 1, 0, scalars[c]) : -1.0f;
+  cd->tauConst = cellScalars ? PiecewiseLinearAt(t.tau, t.tauV, 1, 0, scalars[c]) : -1.0f;
   cd->tetDetJ = cd->kind == PBVR_KIND_TETRA ? TetraAbsDetJ(cd->v) : 0.0f;
 }
 
@@ -77,7 +78,7 @@ inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float 
     return 0;
   int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
   float col[3];
-  PiecewiseLinearRGB(t.colS, t.colRGB, t.nCol, s, col);
+  PiecewiseLinearRGBAt(t.col, t.colRGB, s, col);
   uint rgb[3];
   for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(col[c], dither[c]);
   __global ulong* cell = &z.zbuf[((long)py * vp->width + px) * z.stride + z.q];
@@ -87,7 +88,7 @@ inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float 
 }
 
 inline float TauAt(const CellData* cd, Tables t, float s) {
-  return cd->tauConst >= 0.0f ? cd->tauConst : PiecewiseLinear(t.tauS, t.tauV, t.nTau, 1, 0, s);
+  return cd->tauConst >= 0.0f ? cd->tauConst : PiecewiseLinearAt(t.tau, t.tauV, 1, 0, s);
 }
 
 // One candidate of the thinned Poisson process: kept with probability tau*w*|J| / (tau|J|max * wMax).
@@ -269,7 +270,7 @@ inline uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const Cel
     for (int i = 0; i < 4; ++i) cd.sv[i] = st.s[levels][i];
     float lo = fmin(fmin(cd.sv[0], cd.sv[1]), fmin(cd.sv[2], cd.sv[3]));
     float hi = fmax(fmax(cd.sv[0], cd.sv[1]), fmax(cd.sv[2], cd.sv[3]));
-    float tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOver(t.tauS, t.tauV, t.tauMax, t.nTau, lo, hi);
+    float tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOverAt(t.tau, t.tauV, t.tauMax, lo, hi);
     if (!(tauMax > 0.0f)) { ++culled; continue; }
     if (ch == c0 || (ch & 3u) == 0u) {
       RngStream r = RngStart(seed, 0u, gid, ch >> 2, PBVR_TAG_CHILD_COUNT);
@@ -289,13 +290,16 @@ __kernel void GenerateProject(
     __global const uint* workLast, uint nWork,
     __global const float* majorant, __global const float* tauIntegral,
     __global const float* tauS, __global const float* tauV, __global const float* tauMax, int nTau,
+    __global const int* tauGrid, int tauCells, float tauLo, float tauInvH,
     __global const float* colS, __global const float* colRGB, int nCol,
+    __global const int* colGrid, int colCells, float colLo, float colInvH,
     __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, int countMode,
     int stratified, int hardCore, int subdivide, __global ulong* zbuf, __global ulong* stats) {
   uint i = get_global_id(0);
   if (i >= nWork) return;
   uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
-  Tables t = {tauS, tauV, tauMax, nTau, colS, colRGB, nCol};
+  Tables t = {{tauS, nTau, tauGrid, tauCells, tauLo, tauInvH}, tauV, tauMax,
+              {colS, nCol, colGrid, colCells, colLo, colInvH}, colRGB};
   CellData cd;
   LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
   float wMax;
@@ -308,7 +312,8 @@ __kernel void GenerateProject(
   else
     CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, j0, j1, countMode,
                stratified, hardCore, zbuf, &candidates, &kept);
-  atom_add(&stats[0], (ulong)candidates);
-  atom_add(&stats[1], (ulong)kept);
-  if (culled) atom_add(&stats[2], (ulong)culled);
+  __global ulong* mine = stats + get_group_id(0) * PBVR_STATS_PER_GROUP;  // a line per group
+  if (candidates) atom_add(&mine[0], (ulong)candidates);
+  if (kept) atom_add(&mine[1], (ulong)kept);
+  if (culled) atom_add(&mine[2], (ulong)culled);
 }

@@ -3,35 +3,71 @@
 #define PBVR_TRANSFER_LOOKUP_H
 #include "Portable.h"
 
+// Breakpoints xs[0..n) (ascending), optionally with a uniform grid over [xs[0], xs[n-1]] whose cell k
+// holds the segment of its left edge: a search then starts there and walks a step or two (exactly the
+// binary search's answer, in O(1) on average). grid == 0: binary search.
+typedef struct {
+  const PBVR_GLOBAL float* xs;
+  int n;
+  const PBVR_GLOBAL int* grid;
+  int cells;
+  float lo, invH;
+} Breakpoints;
+
+PBVR_FN Breakpoints PlainBreakpoints(const PBVR_GLOBAL float* xs, int n) {
+  Breakpoints b;
+  b.xs = xs; b.n = n; b.grid = 0; b.cells = 0; b.lo = 0.0f; b.invH = 0.0f;
+  return b;
+}
+
 // Index i with xs[i] <= s < xs[i+1] (n >= 2, xs ascending); clamped to [0, n-2].
-PBVR_FN int FindSegment(const PBVR_GLOBAL float* xs, int n, float s) {
-  int lo = 0, hi = n - 1;
+PBVR_FN int FindSegmentIn(Breakpoints b, float s) {
+  int i;
+  if (b.grid) {
+    float x = (s - b.lo) * b.invH;
+    if (!(s == s)) return 0;  // NaN: as the binary search
+    int k = x > 0.0f ? (x < (float)(b.cells - 1) ? (int)x : b.cells - 1) : 0;
+    i = b.grid[k];
+    while (i < b.n - 2 && b.xs[i + 1] <= s) ++i;
+    while (i > 0 && b.xs[i] > s) --i;
+    return i;
+  }
+  int lo = 0, hi = b.n - 1;
   while (hi - lo > 1) {
     int mid = (lo + hi) >> 1;
-    if (xs[mid] <= s) lo = mid; else hi = mid;
+    if (b.xs[mid] <= s) lo = mid; else hi = mid;
   }
   return lo;
 }
 
-// y(s) for breakpoints (xs, ys) with stride `stride` and channel offset `c` in ys.
-PBVR_FN float PiecewiseLinear(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL float* ys, int n,
-                              int stride, int c, float s) {
+PBVR_FN int FindSegment(const PBVR_GLOBAL float* xs, int n, float s) { return FindSegmentIn(PlainBreakpoints(xs, n), s); }
+
+// y(s) for breakpoints b and values ys with stride `stride` and channel offset `c`.
+PBVR_FN float PiecewiseLinearAt(Breakpoints b, const PBVR_GLOBAL float* ys, int stride, int c, float s) {
+  const PBVR_GLOBAL float* xs = b.xs;
+  int n = b.n;
   if (n == 1 || s <= xs[0]) return ys[c];
   if (s >= xs[n - 1]) return ys[stride * (n - 1) + c];
-  int i = FindSegment(xs, n, s);
+  int i = FindSegmentIn(b, s);
   float h = xs[i + 1] - xs[i];
   float w = h > 0.0f ? (s - xs[i]) / h : 0.0f;
   return ys[stride * i + c] + w * (ys[stride * (i + 1) + c] - ys[stride * i + c]);
 }
 
+PBVR_FN float PiecewiseLinear(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL float* ys, int n,
+                              int stride, int c, float s) {
+  return PiecewiseLinearAt(PlainBreakpoints(xs, n), ys, stride, c, s);
+}
+
 // RGB at s from interleaved colour breakpoints (one segment search for the three channels).
-PBVR_FN void PiecewiseLinearRGB(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL float* rgb, int n, float s,
-                                float out[3]) {
+PBVR_FN void PiecewiseLinearRGBAt(Breakpoints b, const PBVR_GLOBAL float* rgb, float s, float out[3]) {
+  const PBVR_GLOBAL float* xs = b.xs;
+  int n = b.n;
   int i = 0;
   float w = 0.0f;
   if (n > 1 && s >= xs[n - 1]) { i = n - 1; }
   else if (n > 1 && s > xs[0]) {
-    i = FindSegment(xs, n, s);
+    i = FindSegmentIn(b, s);
     float h = xs[i + 1] - xs[i];
     w = h > 0.0f ? (s - xs[i]) / h : 0.0f;
   }
@@ -41,26 +77,37 @@ PBVR_FN void PiecewiseLinearRGB(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL f
   }
 }
 
+PBVR_FN void PiecewiseLinearRGB(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL float* rgb, int n, float s,
+                                float out[3]) {
+  PiecewiseLinearRGBAt(PlainBreakpoints(xs, n), rgb, s, out);
+}
+
 // First i with xs[i] >= s (upper = 0) or xs[i] > s (upper = 1); n when none.
-PBVR_FN int BreakpointBound(const PBVR_GLOBAL float* xs, int n, float s, int upper) {
-  int lo = 0, hi = n;
-  while (lo < hi) {
-    int mid = (lo + hi) >> 1;
-    if (upper ? xs[mid] <= s : xs[mid] < s) lo = mid + 1; else hi = mid;
-  }
-  return lo;
+PBVR_FN int BreakpointBoundIn(Breakpoints b, float s, int upper) {
+  const PBVR_GLOBAL float* xs = b.xs;
+  if (b.n < 2) return (upper ? xs[0] <= s : xs[0] < s) ? b.n : 0;
+  int i = FindSegmentIn(b, s);  // xs[i] <= s < xs[i+1] where the data allow: the answer is near
+  while (i > 0 && (upper ? xs[i - 1] > s : xs[i - 1] >= s)) --i;
+  while (i < b.n && (upper ? xs[i] <= s : xs[i] < s)) ++i;
+  return i;
 }
 
 // Supremum of tau~ over the closed [lo, hi] (lo <= hi): the end values and every breakpoint inside,
 // the latter from a sparse range-max table whose row k (at k * n) holds max tauV[i .. i + 2^k - 1].
-PBVR_FN float MaxTauOver(const PBVR_GLOBAL float* tauS, const PBVR_GLOBAL float* tauV,
-                         const PBVR_GLOBAL float* sparseMax, int n, float lo, float hi) {
-  float m = fmax(PiecewiseLinear(tauS, tauV, n, 1, 0, lo), PiecewiseLinear(tauS, tauV, n, 1, 0, hi));
-  int i0 = BreakpointBound(tauS, n, lo, 0), i1 = BreakpointBound(tauS, n, hi, 1);
+PBVR_FN float MaxTauOverAt(Breakpoints b, const PBVR_GLOBAL float* tauV, const PBVR_GLOBAL float* sparseMax,
+                           float lo, float hi) {
+  int n = b.n;
+  float m = fmax(PiecewiseLinearAt(b, tauV, 1, 0, lo), PiecewiseLinearAt(b, tauV, 1, 0, hi));
+  int i0 = BreakpointBoundIn(b, lo, 0), i1 = BreakpointBoundIn(b, hi, 1);
   if (i0 >= i1) return m;
   int k = 0;
   while ((2 << k) <= i1 - i0) ++k;
   return fmax(m, fmax(sparseMax[k * n + i0], sparseMax[k * n + i1 - (1 << k)]));
+}
+
+PBVR_FN float MaxTauOver(const PBVR_GLOBAL float* tauS, const PBVR_GLOBAL float* tauV,
+                         const PBVR_GLOBAL float* sparseMax, int n, float lo, float hi) {
+  return MaxTauOverAt(PlainBreakpoints(tauS, n), tauV, sparseMax, lo, hi);
 }
 
 #endif

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "compositor/MinZMerge.h"
 #include "compositor/PassAverager.h"
 #include "node/Camera.h"
 #include "node/CellSetup.h"
@@ -97,6 +98,20 @@ void BM_PassAveraging(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * int64_t(pixels) * passes);
 }
 BENCHMARK(BM_PassAveraging)->Unit(benchmark::kMillisecond);
+
+// The composite's local step: merging the P copies of a 512x512 tile of 16 passes (per rank: 1/P of it).
+void BM_MinZMerge(benchmark::State& state) {
+  const int copies = int(state.range(0));
+  const size_t n = 512 * 512 * 16 / size_t(copies);
+  std::vector<uint64_t> in(n * size_t(copies)), out(n);
+  for (size_t i = 0; i < in.size(); ++i) in[i] = (i * 0x9E3779B97F4A7C15ull) >> 3;
+  for (auto _ : state) {
+    MergeMinZ(in.data(), copies, n, out.data());
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetBytesProcessed(state.iterations() * int64_t(in.size() * sizeof(uint64_t)));
+}
+BENCHMARK(BM_MinZMerge)->Arg(2)->Arg(4)->Arg(16)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace pbvr

@@ -1,0 +1,101 @@
+// Ranks sharing one file split it by estimated work (node/WorkBalance.h), and the transfer tables'
+// search grids give exactly the binary search's answers (node/kernels/TransferLookup.h).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "node/DeviceMath.h"
+#include "node/TransferFunction.h"
+#include "node/WorkBalance.h"
+
+namespace pbvr {
+namespace {
+
+// n tets in a row; cell c has the constant value value(c) at its 4 nodes.
+MeshPartition Tets(int n, double (*value)(int)) {
+  MeshPartition m;
+  m.offsets = {0};
+  for (int c = 0; c < n; ++c) {
+    for (int k = 0; k < 4; ++k) {
+      m.connectivity.push_back(int32_t(m.scalars.size()));
+      m.scalars.push_back(float(value(c)));
+      for (int d = 0; d < 3; ++d) m.points.push_back(float(c + (k == d + 1 ? 1 : 0)));
+    }
+    m.offsets.push_back(int64_t(m.connectivity.size()));
+    m.kinds.push_back(kTetra);
+    m.globalCellIds.push_back(uint64_t(c));
+  }
+  m.scalarRange = {0, 1};
+  return m;
+}
+
+TransferFunction StepAtHalf() {  // tau = 0 below s = 0.5
+  TransferFunctionSpec spec;
+  spec.rgbPoints = {0, 1, 1, 1, 1, 1, 1, 1};
+  spec.points = {0, 0, 0.5, 0, 0.5, 0, 0.5, 0, 0.5001, 0.5, 0.5, 0, 1, 0.5, 0.5, 0};
+  return TransferFunction(spec, 0, 1);
+}
+
+TEST(WorkBalance, RangesTileTheMeshAndBalanceVisibleCells) {
+  const MeshPartition m = Tets(100, [](int c) { return c < 80 ? 0.2 : 0.8; });  // last 20 visible
+  const TransferFunction tf = StepAtHalf();
+  // work: 80 culled * 0.05 + 20 visible = 24; half of it ends after the 8th visible cell
+  auto [a0, a1] = CellRangeByWork(m, tf, 0, 0, 2);
+  auto [b0, b1] = CellRangeByWork(m, tf, 0, 1, 2);
+  EXPECT_EQ(a0, 0);
+  EXPECT_EQ(a1, b0);
+  EXPECT_EQ(b1, 100);
+  EXPECT_NEAR(double(a1), 88.0, 1.0);
+  // subdivided tets weigh 8^k: the culled cells then hardly count
+  auto [s0, s1] = CellRangeByWork(m, tf, 2, 0, 2);
+  EXPECT_NEAR(double(s1), 90.0, 1.0);
+  EXPECT_EQ(s0, 0);
+  // more ranks than cells: empty ranges, still a tiling
+  int64_t next = 0;
+  for (int r = 0; r < 150; ++r) {
+    auto [f, l] = CellRangeByWork(m, tf, 0, r, 150);
+    EXPECT_EQ(f, next);
+    EXPECT_LE(f, l);
+    next = l;
+  }
+  EXPECT_EQ(next, 100);
+}
+
+TEST(SegmentGrid, GridSearchEqualsBinarySearch) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 50; ++trial) {
+    // breakpoints with clusters, steps (repeated x) and a wide span
+    std::vector<float> xs;
+    float x = float(-10 * u(rng));
+    const int n = 2 + int(u(rng) * 300);
+    for (int i = 0; i < n; ++i) {
+      xs.push_back(x);
+      const double r = u(rng);
+      x += r < 0.2 ? 0.0f : r < 0.6 ? float(1e-4 * u(rng)) : float(3 * u(rng));
+    }
+    const SegmentGrid g = MakeSegmentGrid(xs);
+    device::Breakpoints fast{xs.data(), n, g.cells.data(), int(g.cells.size()), g.lo, g.invH};
+    const device::Breakpoints plain = device::PlainBreakpoints(xs.data(), n);
+    std::vector<float> probes = xs;
+    for (int k = 0; k < 2000; ++k) probes.push_back(float(xs.front() - 1 + (xs.back() - xs.front() + 2) * u(rng)));
+    probes.push_back(-INFINITY);
+    probes.push_back(INFINITY);
+    for (float s : probes) {
+      // references: the standard library's bounds on the sorted breakpoints
+      const int64_t up = std::upper_bound(xs.begin(), xs.end(), s) - xs.begin();
+      const int64_t low = std::lower_bound(xs.begin(), xs.end(), s) - xs.begin();
+      const int segment = int(std::clamp<int64_t>(up - 1, 0, n - 2));
+      ASSERT_EQ(device::FindSegmentIn(fast, s), segment) << "n " << n << " s " << s;
+      ASSERT_EQ(device::FindSegmentIn(plain, s), segment) << "n " << n << " s " << s;
+      ASSERT_EQ(device::BreakpointBoundIn(fast, s, 0), low) << "n " << n << " s " << s;
+      ASSERT_EQ(device::BreakpointBoundIn(fast, s, 1), up) << "n " << n << " s " << s;
+    }
+    EXPECT_EQ(device::FindSegmentIn(fast, std::nanf("")), device::FindSegmentIn(plain, std::nanf("")));
+  }
+}
+
+}  // namespace
+}  // namespace pbvr
