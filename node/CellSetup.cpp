@@ -5,6 +5,7 @@
 #include "node/CountIntegral.h"
 #include "node/DeviceMath.h"
 #include "node/MortonOrder.h"
+#include "node/ParallelFor.h"
 
 namespace pbvr {
 namespace {
@@ -48,19 +49,28 @@ CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bo
   const int64_t n = mesh.CellCount();
   out.majorant.assign(n, 0.0f);
   if (withIntegral) out.tauIntegral.assign(n, 0.0f);
+  enum : uint8_t { kVisible, kCulled, kDegenerate };
+  std::vector<uint8_t> state(size_t(n), kCulled);
+  ParallelFor(n, [&](int64_t begin, int64_t end) {
+    for (int64_t c = begin; c < end; ++c) {
+      CellVertices cv = Gather(mesh, c);
+      const float lo = *std::min_element(cv.s, cv.s + cv.n), hi = *std::max_element(cv.s, cv.s + cv.n);
+      const double tauMax = tf.MaxTau(lo, hi);
+      if (!(tauMax > 0)) continue;  // the range check: all a culled cell costs
+      const int kind = mesh.kinds[c];
+      const double jBound = device::CellAbsDetJBound(kind, cv.v);
+      if (!(jBound > 0)) { state[c] = kDegenerate; continue; }
+      out.majorant[c] = static_cast<float>(tauMax * jBound * device::ReferenceVolume(kind));
+      if (withIntegral)
+        out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(
+            tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
+      state[c] = kVisible;
+    }
+  });
   for (int64_t c = 0; c < n; ++c) {
-    CellVertices cv = Gather(mesh, c);
-    const float lo = *std::min_element(cv.s, cv.s + cv.n), hi = *std::max_element(cv.s, cv.s + cv.n);
-    const double tauMax = tf.MaxTau(lo, hi);
-    if (!(tauMax > 0)) { ++out.culledByTransferFunction; continue; }
-    const int kind = mesh.kinds[c];
-    const double jBound = device::CellAbsDetJBound(kind, cv.v);
-    if (!(jBound > 0)) { ++out.degenerate; continue; }
-    out.majorant[c] = static_cast<float>(tauMax * jBound * device::ReferenceVolume(kind));
-    if (withIntegral)
-      out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(
-          tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
-    out.visible.push_back(static_cast<uint32_t>(c));
+    if (state[c] == kVisible) out.visible.push_back(static_cast<uint32_t>(c));
+    out.culledByTransferFunction += state[c] == kCulled;
+    out.degenerate += state[c] == kDegenerate;
   }
   SortAlongMortonCurve(mesh, out.visible);
   return out;

@@ -57,13 +57,14 @@ void ParticleRenderer::SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid&
 void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int subdivide) {
   if (plannedMode_ == int(mode) && plannedSubdivide_ == subdivide && std::memcmp(&plannedView_, &view, sizeof view) == 0)
     return;
-  workCell_ = workFirst_ = workLast_ = cl::Buffer();  // before the plan they may point into goes
+  workCell_ = workFirst_ = workLast_ = workWMax_ = cl::Buffer();  // before the plan they may point into goes
   plan_ = PlanWork(mesh_, cells_, view, mode, subdivide);
   workCount_ = uint32_t(plan_.cell.size());
   outsideView_ = plan_.cellsOutsideView;
   workCell_ = ReadOnly(cl_.context, plan_.cell, cpu_);
   workFirst_ = ReadOnly(cl_.context, plan_.first, cpu_);
   workLast_ = ReadOnly(cl_.context, plan_.last, cpu_);
+  workWMax_ = ReadOnly(cl_.context, plan_.wMax, cpu_);
   plannedView_ = view;
   plannedMode_ = int(mode);
   plannedSubdivide_ = subdivide;
@@ -109,7 +110,7 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
     int a = 0;
     for (cl::Buffer* b : {&points_, &scalars_}) kernel_.setArg(a++, *b);
     kernel_.setArg(a++, cellScalars_);
-    for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &workCell_, &workFirst_, &workLast_})
+    for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &workCell_, &workFirst_, &workLast_, &workWMax_})
       kernel_.setArg(a++, *b);
     kernel_.setArg(a++, workCount_);
     for (cl::Buffer* b : {&majorant_, &integral_, &tauS_, &tauV_, &tauMax_}) kernel_.setArg(a++, *b);

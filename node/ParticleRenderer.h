@@ -48,7 +48,7 @@ class ParticleRenderer {
   uint32_t workCount_ = 0;
   WorkPlan plan_;  // read in place by the kernel on CPU devices
   uint64_t outsideView_ = 0;
-  cl::Buffer workCell_, workFirst_, workLast_;
+  cl::Buffer workCell_, workFirst_, workLast_, workWMax_;
   cl::Kernel kernel_;
   bool cpu_;  // CPU device: buffers alias host memory (mesh, cells, tables, plan, z-buffers)
   HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include "node/ParallelFor.h"
 
 namespace pbvr {
 
@@ -9,14 +12,24 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
                   CountMode mode, int subdivide) {
   WorkPlan plan;
   const double k2 = double(view.pixelScale) * view.pixelScale;
-  for (uint32_t c : cells.visible) {
-    float v[24];
-    const int n = NodesOf(mesh.kinds[c]);
-    const int64_t o = mesh.offsets[c];
-    for (int i = 0; i < n; ++i)
-      for (int k = 0; k < 3; ++k) v[3 * i + k] = mesh.points[3 * size_t(mesh.connectivity[o + i]) + k];
-    float wMax;
-    if (!device::CellViewBound(&view, v, n, &wMax)) { ++plan.cellsOutsideView; continue; }
+  const std::vector<uint32_t>& visible = cells.visible;
+  std::vector<float> bound(visible.size(), -1.0f);  // < 0: outside the view
+  ParallelFor(int64_t(visible.size()), [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const uint32_t c = visible[size_t(i)];
+      float v[24];
+      const int n = NodesOf(mesh.kinds[c]);
+      const int64_t o = mesh.offsets[c];
+      for (int p = 0; p < n; ++p)
+        for (int k = 0; k < 3; ++k) v[3 * p + k] = mesh.points[3 * size_t(mesh.connectivity[o + p]) + k];
+      float wMax;
+      if (device::CellViewBound(&view, v, n, &wMax)) bound[size_t(i)] = wMax;
+    }
+  });
+  for (size_t i = 0; i < visible.size(); ++i) {
+    const uint32_t c = visible[i];
+    const float wMax = bound[i];
+    if (wMax < 0) { ++plan.cellsOutsideView; continue; }
     const double perCell = mode == CountMode::kRounding ? cells.tauIntegral[c] : cells.majorant[c];
     const double expected = k2 * wMax * perCell;
     plan.expectedCandidatesPerPass += expected;
@@ -27,6 +40,7 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
                                                  double(children)));
       for (uint32_t k = 0; k < items; ++k) {
         plan.cell.push_back(c);
+        plan.wMax.push_back(wMax);
         plan.first.push_back(uint32_t(uint64_t(children) * k / items));
         plan.last.push_back(uint32_t(uint64_t(children) * (k + 1) / items));
       }
@@ -36,6 +50,7 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     const uint32_t items = uint32_t(std::min(1.0 + std::floor(covered / kCandidatesPerItem), 1e6));
     for (uint32_t k = 0; k < items; ++k) {
       plan.cell.push_back(c);
+      plan.wMax.push_back(wMax);
       plan.first.push_back(k * kCandidatesPerItem);
       plan.last.push_back(k + 1 == items ? UINT32_MAX : (k + 1) * kCandidatesPerItem);
     }

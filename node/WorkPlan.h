@@ -18,6 +18,7 @@ constexpr uint32_t kChildrenPerItem = 64;
 
 struct WorkPlan {
   std::vector<uint32_t> cell, first, last;  // one entry per work item
+  std::vector<float> wMax;                   // per work item: the cell's perspective weight bound
   uint64_t cellsOutsideView = 0;
   double expectedCandidatesPerPass = 0;
 };

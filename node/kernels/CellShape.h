@@ -12,10 +12,15 @@ PBVR_FN int CellNodeCount(int kind) { return kind == PBVR_KIND_TETRA ? 4 : kind 
 
 // Uniform barycentric coordinates in a tetrahedron from three uniforms (Rocchini-Cignoni folding).
 PBVR_FN void SampleUniformTetrahedron(float s, float t, float u, float b[4]) {
-  if (s + t > 1.0f) { s = 1.0f - s; t = 1.0f - t; }
-  if (t + u > 1.0f) { float tmp = u; u = 1.0f - s - t; t = 1.0f - tmp; }
-  else if (s + t + u > 1.0f) { float tmp = u; u = s + t + u - 1.0f; s = 1.0f - t - tmp; }
-  b[1] = s; b[2] = t; b[3] = u; b[0] = 1.0f - s - t - u;
+  // Folds written as selects (no data-dependent branches: they mispredict half the time).
+  int fold = s + t > 1.0f;
+  s = fold ? 1.0f - s : s;
+  t = fold ? 1.0f - t : t;
+  int second = t + u > 1.0f, third = !second && s + t + u > 1.0f;
+  float u1 = second ? 1.0f - s - t : (third ? s + t + u - 1.0f : u);
+  float t1 = second ? 1.0f - u : t;
+  float s1 = third ? 1.0f - t - u : s;
+  b[1] = s1; b[2] = t1; b[3] = u1; b[0] = 1.0f - s1 - t1 - u1;
 }
 
 // Uniform point (r, s) of the unit right triangle from two uniforms (reflection).

@@ -287,7 +287,7 @@ __kernel void GenerateProject(
     __global const float* points, __global const float* scalars, int cellScalars,
     __global const long* offsets, __global const int* conn, __global const uchar* kinds,
     __global const ulong* globalIds, __global const uint* workCell, __global const uint* workFirst,
-    __global const uint* workLast, uint nWork,
+    __global const uint* workLast, __global const float* workWMax, uint nWork,
     __global const float* majorant, __global const float* tauIntegral,
     __global const float* tauS, __global const float* tauV, __global const float* tauMax, int nTau,
     __global const int* tauGrid, int tauCells, float tauLo, float tauInvH,
@@ -302,8 +302,7 @@ __kernel void GenerateProject(
               {colS, nCol, colGrid, colCells, colLo, colInvH}, colRGB};
   CellData cd;
   LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
-  float wMax;
-  if (!CellViewBound(vp, cd.v, cd.n, &wMax)) return;  // the host's plan skips these already
+  float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
   ulong gid = globalIds[c];
   uint candidates = 0, kept = 0, culled = 0;
   if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
