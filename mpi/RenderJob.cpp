@@ -196,7 +196,7 @@ void RunRender(const Scene& scene, std::optional<MeshPartition> meshIn, const Re
   RunAgreed(comm, [&] {
     tf.emplace(scene.transferFunction, global.scalarRange[0], global.scalarRange[1]);
     if (scene.render.subdivide > 0) CheckIdsLeaveRoomForChildren(mesh);
-    cells = PrepareCells(mesh, *tf, scene.render.count == CountMode::kRounding);
+    cells = PrepareCells(mesh, ComputeCellRanges(mesh), *tf, scene.render.count == CountMode::kRounding);
     CameraSpec camera = scene.camera ? *scene.camera : FitCamera(global.bounds);
     view = MakeViewParams(camera, fineW, fineH, mesh.origin);
     cl.emplace(OpenClDevice());

@@ -45,6 +45,11 @@ void SortAlongMortonCurve(const MeshPartition& mesh, std::vector<uint32_t>& cell
 }  // namespace
 
 CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bool withIntegral) {
+  return PrepareCells(mesh, ComputeCellRanges(mesh), tf, withIntegral);
+}
+
+CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, const TransferFunction& tf,
+                       bool withIntegral) {
   CellSetup out;
   const int64_t n = mesh.CellCount();
   out.majorant.assign(n, 0.0f);
@@ -53,10 +58,11 @@ CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bo
   std::vector<uint8_t> state(size_t(n), kCulled);
   ParallelFor(n, [&](int64_t begin, int64_t end) {
     for (int64_t c = begin; c < end; ++c) {
-      CellVertices cv = Gather(mesh, c);
-      const float lo = *std::min_element(cv.s, cv.s + cv.n), hi = *std::max_element(cv.s, cv.s + cv.n);
+      const float lo = ranges.lo[size_t(c)], hi = ranges.hi[size_t(c)];
+      if (!tf.MayBeVisible(lo, hi)) continue;  // the range check: all a culled cell costs
       const double tauMax = tf.MaxTau(lo, hi);
-      if (!(tauMax > 0)) continue;  // the range check: all a culled cell costs
+      if (!(tauMax > 0)) continue;
+      CellVertices cv = Gather(mesh, c);
       const int kind = mesh.kinds[c];
       const double jBound = device::CellAbsDetJBound(kind, cv.v);
       if (!(jBound > 0)) { state[c] = kDegenerate; continue; }

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "node/CellRanges.h"
 #include "node/MeshPartition.h"
 #include "node/TransferFunction.h"
 
@@ -20,5 +21,8 @@ struct CellSetup {
 };
 
 CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bool withIntegral);
+// The same with the per-cell ranges computed once for this mesh and field (CellRanges.h).
+CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, const TransferFunction& tf,
+                       bool withIntegral);
 
 }  // namespace pbvr

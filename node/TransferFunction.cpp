@@ -495,6 +495,7 @@ TransferFunction::TransferFunction(const TransferFunctionSpec& spec, double fiel
     for (double c : col[i].v) tables_.colRGB.push_back(static_cast<float>(c));
   }
 
+  BuildSupport();
   tables_.tauGrid = MakeSegmentGrid(tables_.tauS);
   tables_.colGrid = MakeSegmentGrid(tables_.colS);
 
@@ -520,6 +521,20 @@ SegmentGrid MakeSegmentGrid(const std::vector<float>& xs) {
   for (int k = 0; k < cells; ++k)
     g.cells[size_t(k)] = n >= 2 ? device::FindSegment(xs.data(), n, static_cast<float>(g.lo + k * (span / cells))) : 0;
   return g;
+}
+
+void TransferFunction::BuildSupport() {
+  const std::vector<float>& xs = tables_.tauS;
+  const std::vector<float>& ys = tables_.tauV;
+  const size_t n = xs.size();
+  auto add = [&](float a, float b) {
+    if (!support_.empty() && a <= support_.back()[1]) support_.back()[1] = std::max(support_.back()[1], b);
+    else support_.push_back({a, b});
+  };
+  if (ys.front() > 0) add(-INFINITY, xs.front());
+  for (size_t i = 0; i + 1 < n; ++i)
+    if (ys[i] > 0 || ys[i + 1] > 0) add(xs[i], xs[i + 1]);
+  if (ys.back() > 0) add(xs.back(), INFINITY);
 }
 
 double TransferFunction::Tau(double s) const {

@@ -54,11 +54,21 @@ class TransferFunction {
   double Tau(double s) const;                        // tau~(s), per world unit
   std::array<double, 3> Colour(double s) const;      // RGB in [0,1]
   double MaxTau(double lo, double hi) const;         // max of tau~ over [lo, hi] (exact, O(log n))
+  // Closed, disjoint, ascending intervals outside which tau~ = 0 (+-inf at a clamped positive end):
+  // a cell whose range meets none of them is invisible (a cheap, conservative range check).
+  const std::vector<std::array<float, 2>>& Support() const { return support_; }
+  bool MayBeVisible(float lo, float hi) const {
+    for (const auto& s : support_)
+      if (lo <= s[1] && hi >= s[0]) return true;
+    return false;
+  }
   const TransferTables& Tables() const { return tables_; }
   std::array<double, 2> Range() const { return range_; }
 
  private:
   TransferTables tables_;
+  std::vector<std::array<float, 2>> support_;
+  void BuildSupport();
   std::array<double, 2> range_{0, 1};
 };
 

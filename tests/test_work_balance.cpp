@@ -97,5 +97,30 @@ TEST(SegmentGrid, GridSearchEqualsBinarySearch) {
   }
 }
 
+// The cheap culling test never culls a range the exact supremum calls visible, and culls ranges
+// that miss the support.
+TEST(TransferSupport, RangeCheckIsConservativeAndTight) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 40; ++trial) {
+    TransferFunctionSpec spec;
+    spec.rgbPoints = {0, 1, 1, 1, 1, 1, 1, 1};
+    for (int k = 0; k <= 8; ++k)  // opacity zero on random stretches, steps included
+      spec.points.insert(spec.points.end(), {k / 8.0, u(rng) < 0.5 ? 0.0 : u(rng), 0.5, 0});
+    const TransferFunction tf(spec, 0, 1);
+    int culledByCheck = 0, culledExactly = 0;
+    for (int k = 0; k < 2000; ++k) {
+      double a = 1.4 * u(rng) - 0.2, b = a + (u(rng) < 0.5 ? 0.0 : 0.3 * u(rng));
+      const bool exact = tf.MaxTau(a, b) > 0, check = tf.MayBeVisible(float(a), float(b));
+      if (exact) {
+        ASSERT_TRUE(check) << "culled a visible range [" << a << ", " << b << "] in trial " << trial;
+      }
+      culledByCheck += !check;
+      culledExactly += !exact;
+    }
+    EXPECT_GE(culledByCheck, culledExactly * 9 / 10) << "the range check culls far less than it could";
+  }
+}
+
 }  // namespace
 }  // namespace pbvr

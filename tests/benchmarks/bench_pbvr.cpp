@@ -8,7 +8,9 @@
 #include "compositor/PassAverager.h"
 #include "node/Camera.h"
 #include "node/CellSetup.h"
+#include "node/CellRanges.h"
 #include "node/ClDevice.h"
+#include "node/ParallelFor.h"
 #include "node/DemoScene.h"
 #include "node/ParticleRenderer.h"
 
@@ -64,7 +66,38 @@ void BM_CellSetupAndCulling(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * mesh.CellCount());
   state.counters["culled_fraction"] = double(culled) / double(mesh.CellCount());
 }
-BENCHMARK(BM_CellSetupAndCulling)->Arg(40)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CellSetupAndCulling)->Arg(40)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Cells the transfer function makes invisible: with the per-cell ranges computed once per mesh and
+// field, each costs one range check against the transfer function's support.
+void BM_TransferFunctionCulling(benchmark::State& state) {
+  MeshPartition mesh = MakeTetBox(int(state.range(0)));
+  TransferFunctionSpec spec = ShellTransferFunction(0.5);
+  spec.points = {0, 0, 0.5, 0, 0.98, 0, 0.5, 0, 0.99, 0.5, 0.5, 0, 1, 0, 0.5, 0};  // only s near the box corners
+  TransferFunction tf(spec, mesh.scalarRange[0], 2.0 * mesh.scalarRange[1]);         // ... beyond the data: all culled
+  const CellRanges ranges = ComputeCellRanges(mesh);
+  int64_t culled = 0;
+  for (auto _ : state) {
+    CellSetup cells = PrepareCells(mesh, ranges, tf, false);
+    culled = cells.culledByTransferFunction;
+    benchmark::DoNotOptimize(cells.visible.data());
+  }
+  state.SetItemsProcessed(state.iterations() * culled);
+  state.counters["threads"] = HostThreads();
+  state.counters["culled_fraction"] = double(culled) / double(mesh.CellCount());
+}
+BENCHMARK(BM_TransferFunctionCulling)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The once-per-mesh-and-field part: each cell's scalar range.
+void BM_CellRanges(benchmark::State& state) {
+  MeshPartition mesh = MakeTetBox(int(state.range(0)));
+  for (auto _ : state) {
+    CellRanges ranges = ComputeCellRanges(mesh);
+    benchmark::DoNotOptimize(ranges.lo.data());
+  }
+  state.SetItemsProcessed(state.iterations() * mesh.CellCount());
+}
+BENCHMARK(BM_CellRanges)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_GenerateProject(benchmark::State& state) {
   MeshPartition mesh = MakeTetBox(40);
