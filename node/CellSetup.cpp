@@ -56,6 +56,7 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
   if (withIntegral) out.tauIntegral.assign(n, 0.0f);
   enum : uint8_t { kVisible, kCulled, kDegenerate };
   std::vector<uint8_t> state(size_t(n), kCulled);
+  out.opaqueRange.assign(size_t(n), 0);
   ParallelFor(n, [&](int64_t begin, int64_t end) {
     for (int64_t c = begin; c < end; ++c) {
       const float lo = ranges.lo[size_t(c)], hi = ranges.hi[size_t(c)];
@@ -70,6 +71,7 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
       if (withIntegral)
         out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(
             tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
+      out.opaqueRange[size_t(c)] = tf.MinTau(lo, hi) > 0 ? 1 : 0;
       state[c] = kVisible;
     }
   });

@@ -16,6 +16,8 @@ struct CellSetup {
   std::vector<float> majorant;     // tau_max(cell's scalar range) * |det J| bound * reference volume
   std::vector<float> tauIntegral;  // integral of tau~ dV (filled only when asked: eq. 9 rounding)
   std::vector<uint32_t> visible;   // cells that can emit particles, in Morton order of their centroids
+  std::vector<uint8_t> opaqueRange; // per cell: 1 if tau~ > 0 on its whole scalar range (no part of it,
+                                    // e.g. a subdivided child, can be culled; tau_max bounds them all)
   int64_t culledByTransferFunction = 0;
   int64_t degenerate = 0;          // zero-volume cells
 };

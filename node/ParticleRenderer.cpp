@@ -33,6 +33,7 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   globalIds_ = ReadOnly(ctx, mesh.globalCellIds, cpu_);
   majorant_ = ReadOnly(ctx, cells.majorant, cpu_);
   integral_ = ReadOnly(ctx, cells.tauIntegral.empty() ? cells.majorant : cells.tauIntegral, cpu_);
+  opaque_ = ReadOnly(ctx, cells.opaqueRange, cpu_);
   const TransferTables& t = tf.Tables();
   tauS_ = ReadOnly(ctx, t.tauS, cpu_);
   tauV_ = ReadOnly(ctx, t.tauV, cpu_);
@@ -113,7 +114,7 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
     for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &workCell_, &workFirst_, &workLast_, &workWMax_})
       kernel_.setArg(a++, *b);
     kernel_.setArg(a++, workCount_);
-    for (cl::Buffer* b : {&majorant_, &integral_, &tauS_, &tauV_, &tauMax_}) kernel_.setArg(a++, *b);
+    for (cl::Buffer* b : {&majorant_, &integral_, &opaque_, &tauS_, &tauV_, &tauMax_}) kernel_.setArg(a++, *b);
     kernel_.setArg(a++, nTau_);
     SetGridArgs(a, tauGrid_, tables_.tauGrid);
     for (cl::Buffer* b : {&colS_, &colRGB_}) kernel_.setArg(a++, *b);

@@ -52,7 +52,7 @@ class ParticleRenderer {
   cl::Kernel kernel_;
   bool cpu_;  // CPU device: buffers alias host memory (mesh, cells, tables, plan, z-buffers)
   HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages
-  cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_;
+  cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_, opaque_;
   cl::Buffer tauS_, tauV_, tauMax_, tauGrid_, colS_, colRGB_, colGrid_, view_, stats_, zbuf_;
   void SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g);
   size_t zbufBytes_ = 0, statsBytes_ = 0;

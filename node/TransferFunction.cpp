@@ -523,6 +523,17 @@ SegmentGrid MakeSegmentGrid(const std::vector<float>& xs) {
   return g;
 }
 
+double TransferFunction::MinTau(double lo, double hi) const {
+  if (std::isnan(lo) || std::isnan(hi)) return *std::min_element(tables_.tauV.begin(), tables_.tauV.end());
+  if (lo > hi) std::swap(lo, hi);
+  const std::vector<float>& xs = tables_.tauS;
+  double m = std::min(Tau(lo), Tau(hi));
+  const auto first = std::lower_bound(xs.begin(), xs.end(), static_cast<float>(lo));
+  const auto last = std::upper_bound(xs.begin(), xs.end(), static_cast<float>(hi));
+  for (auto it = first; it < last; ++it) m = std::min<double>(m, tables_.tauV[size_t(it - xs.begin())]);
+  return m;
+}
+
 void TransferFunction::BuildSupport() {
   const std::vector<float>& xs = tables_.tauS;
   const std::vector<float>& ys = tables_.tauV;

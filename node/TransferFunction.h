@@ -54,6 +54,7 @@ class TransferFunction {
   double Tau(double s) const;                        // tau~(s), per world unit
   std::array<double, 3> Colour(double s) const;      // RGB in [0,1]
   double MaxTau(double lo, double hi) const;         // max of tau~ over [lo, hi] (exact, O(log n))
+  double MinTau(double lo, double hi) const;         // min of tau~ over [lo, hi] (exact)
   // Closed, disjoint, ascending intervals outside which tau~ = 0 (+-inf at a clamped positive end):
   // a cell whose range meets none of them is invisible (a cheap, conservative range check).
   const std::vector<std::array<float, 2>>& Support() const { return support_; }

@@ -1,12 +1,12 @@
 #!/usr/bin/python3
-"""Writes a generated benchmark mesh: a box of 24^3 cubes split into 6 tets each (82,944 tets) with
-point field "f" = two Gaussian blobs. Usage: make-test-mesh.py OUT.vtu"""
+"""Writes a generated benchmark mesh: a box of N^3 cubes split into 6 tets each (N = 24: 82,944 tets)
+with point field "f" = two Gaussian blobs. Usage: make-test-mesh.py OUT.vtu [N]"""
 import math
 import sys
 
 import vtk
 
-n = 24
+n = int(sys.argv[2]) if len(sys.argv) > 2 else 24
 pts = vtk.vtkPoints()
 f = vtk.vtkFloatArray()
 f.SetName("f")

@@ -256,22 +256,33 @@ inline void CellPasses(__constant const ViewParams* vp, Tables t, const CellData
 // count exact). Stratified counts draw one uniform per child from one Philox block per 4 children,
 // rotated by the golden ratio from block to block of passes.
 inline uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const CellData* parent, ulong gid,
-                            float wMax, int levels, uint c0, uint c1, uint seed, uint firstPass, uint passCount,
+                            float wMax, int opaque, int levels, uint c0, uint c1, uint seed, uint firstPass,
+                            uint passCount,
                             int stratified, int hardCore, __global ulong* zbuf, uint* candidates, uint* kept) {
   uint culled = 0;
   CellData cd = *parent;
   cd.tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
   RefinementStack st;
   RefinementStart(&st, parent->v, parent->sv);
+  // tau~ > 0 on the parent's whole range: no child can be culled, and the parent's tau_max bounds
+  // every child's (a looser majorant only means more thinning).
+  float parentLo = fmin(fmin(parent->sv[0], parent->sv[1]), fmin(parent->sv[2], parent->sv[3]));
+  float parentHi = fmax(fmax(parent->sv[0], parent->sv[1]), fmax(parent->sv[2], parent->sv[3]));
+  float parentTauMax = opaque ? (parent->tauConst >= 0.0f ? parent->tauConst
+                                                          : MaxTauOverAt(t.tau, t.tauV, t.tauMax, parentLo, parentHi))
+                              : 0.0f;
   UniformBlock quad;
   for (uint ch = c0; ch < c1; ++ch) {
     RefineTo(&st, ch, levels);
     for (int i = 0; i < 12; ++i) cd.v[i] = st.v[levels][i];
     for (int i = 0; i < 4; ++i) cd.sv[i] = st.s[levels][i];
-    float lo = fmin(fmin(cd.sv[0], cd.sv[1]), fmin(cd.sv[2], cd.sv[3]));
-    float hi = fmax(fmax(cd.sv[0], cd.sv[1]), fmax(cd.sv[2], cd.sv[3]));
-    float tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOverAt(t.tau, t.tauV, t.tauMax, lo, hi);
-    if (!(tauMax > 0.0f)) { ++culled; continue; }
+    float tauMax = parentTauMax;
+    if (!opaque) {
+      float lo = fmin(fmin(cd.sv[0], cd.sv[1]), fmin(cd.sv[2], cd.sv[3]));
+      float hi = fmax(fmax(cd.sv[0], cd.sv[1]), fmax(cd.sv[2], cd.sv[3]));
+      tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOverAt(t.tau, t.tauV, t.tauMax, lo, hi);
+      if (!(tauMax > 0.0f)) { ++culled; continue; }
+    }
     if (ch == c0 || (ch & 3u) == 0u) {
       RngStream r = RngStart(seed, 0u, gid, ch >> 2, PBVR_TAG_CHILD_COUNT);
       quad = RngBlock(&r);
@@ -288,7 +299,7 @@ __kernel void GenerateProject(
     __global const long* offsets, __global const int* conn, __global const uchar* kinds,
     __global const ulong* globalIds, __global const uint* workCell, __global const uint* workFirst,
     __global const uint* workLast, __global const float* workWMax, uint nWork,
-    __global const float* majorant, __global const float* tauIntegral,
+    __global const float* majorant, __global const float* tauIntegral, __global const uchar* opaqueRange,
     __global const float* tauS, __global const float* tauV, __global const float* tauMax, int nTau,
     __global const int* tauGrid, int tauCells, float tauLo, float tauInvH,
     __global const float* colS, __global const float* colRGB, int nCol,
@@ -306,8 +317,8 @@ __kernel void GenerateProject(
   ulong gid = globalIds[c];
   uint candidates = 0, kept = 0, culled = 0;
   if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
-    culled = SubdividedTetra(vp, t, &cd, gid, wMax, subdivide, j0, j1, seed, firstPass, passCount, stratified,
-                             hardCore, zbuf, &candidates, &kept);
+    culled = SubdividedTetra(vp, t, &cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
+                             stratified, hardCore, zbuf, &candidates, &kept);
   else
     CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, j0, j1, countMode,
                stratified, hardCore, zbuf, &candidates, &kept);
