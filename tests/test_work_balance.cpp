@@ -122,5 +122,28 @@ TEST(TransferSupport, RangeCheckIsConservativeAndTight) {
   }
 }
 
+// MinTau (which lets subdivided children share their parent's tau_max) against dense sampling.
+TEST(TransferSupport, MinTauIsTheMinimumOverTheRange) {
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    TransferFunctionSpec spec;
+    spec.rgbPoints = {0, 1, 1, 1, 1, 1, 1, 1};
+    for (int k = 0; k <= 6; ++k) spec.points.insert(spec.points.end(), {k / 6.0, u(rng) < 0.3 ? 0.0 : u(rng), 0.5, 0});
+    const TransferFunction tf(spec, 0, 1);
+    for (int k = 0; k < 200; ++k) {
+      const double a = 1.2 * u(rng) - 0.1, b = a + 0.4 * u(rng);
+      double sampled = INFINITY;
+      for (int i = 0; i <= 4000; ++i) sampled = std::min(sampled, tf.Tau(a + (b - a) * i / 4000.0));
+      for (int i = 0; i <= 6; ++i)
+        if (i / 6.0 >= a && i / 6.0 <= b) sampled = std::min(sampled, tf.Tau(i / 6.0));
+      const double m = tf.MinTau(a, b);
+      EXPECT_LE(m, sampled + 1e-9) << "[" << a << ", " << b << "]";
+      EXPECT_GE(m, sampled - 0.01) << "[" << a << ", " << b << "]";  // sampling misses dips by slope x 1e-4
+      if (m > 0) EXPECT_TRUE(tf.MayBeVisible(float(a), float(b)));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pbvr
