@@ -140,7 +140,9 @@ TEST(TransferSupport, MinTauIsTheMinimumOverTheRange) {
       const double m = tf.MinTau(a, b);
       EXPECT_LE(m, sampled + 1e-9) << "[" << a << ", " << b << "]";
       EXPECT_GE(m, sampled - 0.01) << "[" << a << ", " << b << "]";  // sampling misses dips by slope x 1e-4
-      if (m > 0) EXPECT_TRUE(tf.MayBeVisible(float(a), float(b)));
+      if (m > 0) {
+        EXPECT_TRUE(tf.MayBeVisible(float(a), float(b)));
+      }
     }
   }
 }

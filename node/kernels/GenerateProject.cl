@@ -91,19 +91,6 @@ inline float TauAt(const CellData* cd, Tables t, float s) {
   return cd->tauConst >= 0.0f ? cd->tauConst : PiecewiseLinearAt(t.tau, t.tauV, 1, 0, s);
 }
 
-// One candidate of the thinned Poisson process: kept with probability tau*w*|J| / (tau|J|max * wMax).
-inline uint Candidate(__constant const ViewParams* vp, Tables t, const CellData* cd, float wMax, float bound,
-                      int hardCore, UniformBlock u, PassTarget z) {
-  float x[3], s, detJ;
-  SampleCell(cd, u.u[0], u.u[1], u.u[2], x, &s, &detJ);
-  Projection p = ProjectPoint(vp, x);
-  if (!p.valid) return 0u;
-  float tw = TauAt(cd, t, s) * p.weight;
-  if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p.depth));
-  if (u.u[3] * bound * wMax >= tw * detJ) return 0u;  // thinning
-  return (uint)Splat(vp, t, p, s, u.dither, z);
-}
-
 typedef struct {  // one cell's share of a block of passes
   ulong gid;
   uint seed, block, w0, w1, j0, j1;  // passes block*B + [w0, w1), candidate indices [j0, j1)
@@ -118,6 +105,47 @@ inline PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
   return z;
 }
 
+// Candidates are gathered in small batches and then processed stage by stage (sample, project,
+// thin, splat), so the independent chains of several candidates overlap instead of running one
+// long dependency chain at a time. Same arithmetic, same bytes.
+#define PBVR_CANDIDATE_BATCH 8
+typedef struct {
+  UniformBlock u[PBVR_CANDIDATE_BATCH];
+  int q[PBVR_CANDIDATE_BATCH];  // pass within the batch of passes
+  int n;
+} CandidateBatch;
+
+inline uint FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                            int hardCore, __global ulong* zbuf, CandidateBatch* cb) {
+  float x[PBVR_CANDIDATE_BATCH][3], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
+  Projection p[PBVR_CANDIDATE_BATCH];
+  int keep[PBVR_CANDIDATE_BATCH];
+  int n = cb->n;
+  for (int k = 0; k < n; ++k) SampleCell(cd, cb->u[k].u[0], cb->u[k].u[1], cb->u[k].u[2], x[k], &s[k], &detJ[k]);
+  for (int k = 0; k < n; ++k) p[k] = ProjectPoint(vp, x[k]);
+  for (int k = 0; k < n; ++k) {  // kept with probability tau*w*|J| / (tau|J|max * wMax)
+    float tw = TauAt(cd, t, s[k]) * p[k].weight;
+    if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p[k].depth));
+    keep[k] = p[k].valid && cb->u[k].u[3] * b->bound * b->wMax < tw * detJ[k];  // thinning
+  }
+  uint kept = 0;
+  for (int k = 0; k < n; ++k) {
+    if (!keep[k]) continue;
+    PassTarget z = {zbuf, cb->q[k], b->stride};
+    kept += (uint)Splat(vp, t, p[k], s[k], cb->u[k].dither, z);
+  }
+  cb->n = 0;
+  return kept;
+}
+
+inline void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, UniformBlock u, int g,
+                          uint* kept) {
+  cb->u[cb->n] = u;
+  cb->q[cb->n] = b->qoff + g;
+  if (++cb->n == PBVR_CANDIDATE_BATCH) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb);
+}
+
 inline UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
   RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, m, PBVR_TAG_PARTICLE);
   return RngBlock(&r);
@@ -127,14 +155,17 @@ inline UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
 inline uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                            int hardCore, __global ulong* zbuf, uint* kept) {
   uint n = 0;
+  CandidateBatch cb;
+  cb.n = 0;
   for (int g = (int)b->w0; g < (int)b->w1; ++g) {
     RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
     uint count = SamplePoisson((double)b->lambda, &rc);
     for (uint m = b->j0; m < min(count, b->j1); ++m) {
-      *kept += Candidate(vp, t, cd, b->wMax, b->bound, hardCore, IndependentUniforms(b, g, m), PassBuffer(zbuf, b, g));
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, IndependentUniforms(b, g, m), g, kept);
       ++n;
     }
   }
+  *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
   return n;
 }
 
@@ -149,6 +180,8 @@ inline uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const Cel
   PoissonCdf c = PoissonCdfStart(b->lambda);
   while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
   uint n = 0;
+  CandidateBatch cb;
+  cb.n = 0;
   for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
     PassRanges r = StratifiedPassesAbove(c.F, s);
     if (PassRangesEmpty(r)) break;
@@ -157,11 +190,11 @@ inline uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const Cel
       for (int slot = lo[k]; slot < hi[k]; ++slot) {
         int g = PassSlot(slot);
         if (g < (int)b->w0 || g >= (int)b->w1) continue;
-        UniformBlock u = IndependentUniforms(b, g, c.m);
-        *kept += Candidate(vp, t, cd, b->wMax, b->bound, hardCore, u, PassBuffer(zbuf, b, g));
+        PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, IndependentUniforms(b, g, c.m), g, kept);
         ++n;
       }
   }
+  *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
   return n;
 }
 
@@ -169,15 +202,17 @@ inline uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const Cel
 inline uint IndependentBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                              int hardCore, __global ulong* zbuf, uint* kept) {
   uint n = 0;
+  CandidateBatch cb;
+  cb.n = 0;
   for (PassGaps it = PassGapsStart(b->seed, b->block, b->gid, b->lambda); it.g < (int)b->w1;
        PassGapsNext(&it, it.g + 1)) {
     if (it.g < (int)b->w0) continue;
     for (uint m = b->j0; m < min(it.count, b->j1); ++m) {
-      UniformBlock u = IndependentUniforms(b, it.g, m);
-      *kept += Candidate(vp, t, cd, b->wMax, b->bound, hardCore, u, PassBuffer(zbuf, b, it.g));
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, IndependentUniforms(b, it.g, m), it.g, kept);
       ++n;
     }
   }
+  *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
   return n;
 }
 
