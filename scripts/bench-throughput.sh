@@ -29,5 +29,6 @@ print(f'{sys.argv[2]:<6} {sys.argv[3]:<6} {frame:10.3f} {gen:10.3f} {mx("composi
 PY
   done
 done
-echo "frame_s excludes the file read; Mcells/s counts cell visits (cells x passes) per second of generate+project."
+echo "frame_s excludes the file read; Mcells/s counts cell visits (cells x passes) per second of generate+project;"
+echo "culled cells/s: BM_TransferFunctionCulling below (the range check; threads=1 for per core: POCL_MAX_PTHREAD_COUNT=1)."
 POCL_MAX_PTHREAD_COUNT=$cores build/pbvr_bench --benchmark_min_time=0.5
