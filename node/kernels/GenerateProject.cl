@@ -165,7 +165,7 @@ inline uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const Cell
       ++n;
     }
   }
-  *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
+  if (cb.n > 0) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
   return n;
 }
 
@@ -194,7 +194,7 @@ inline uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const Cel
         ++n;
       }
   }
-  *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
+  if (cb.n > 0) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
   return n;
 }
 
@@ -212,7 +212,7 @@ inline uint IndependentBlock(__constant const ViewParams* vp, Tables t, const Ce
       ++n;
     }
   }
-  *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
+  if (cb.n > 0) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
   return n;
 }
 
