@@ -26,8 +26,7 @@ class ReduceScatterCompositor final : public Compositor {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
     tile_ = (pixels_ + size_t(size_) - 1) / size_t(size_);
-    first_ = std::min(pixels_, tile_ * size_t(rank_));
-    mine_ = std::min(pixels_, first_ + tile_) - first_;
+    mine_ = TileSize(rank_);
     averager_ = std::make_unique<PassAverager>(mine_, background);
   }
 
@@ -108,7 +107,7 @@ class ReduceScatterCompositor final : public Compositor {
 
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1, width_, height_;
-  size_t pixels_, tile_ = 0, first_ = 0, mine_ = 0;
+  size_t pixels_, tile_ = 0, mine_ = 0;
   std::unique_ptr<PassAverager> averager_;
   uint64_t* Recv() const { return static_cast<uint64_t*>(recv_.data()); }
   HugePageBuffer recv_, part_;  // this rank's merged tile; the P copies of it received

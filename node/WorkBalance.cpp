@@ -1,27 +1,22 @@
 #include "node/WorkBalance.h"
 
 #include <algorithm>
-#include <cmath>
 #include <vector>
+
+#include "node/CellRanges.h"
 
 namespace pbvr {
 
 std::pair<int64_t, int64_t> CellRangeByWork(const MeshPartition& whole, const TransferFunction& tf, int subdivide,
                                             int rank, int ranks) {
   const int64_t n = whole.CellCount();
+  const CellRanges ranges = ComputeCellRanges(whole);
   std::vector<double> prefix(size_t(n) + 1, 0.0);
   for (int64_t c = 0; c < n; ++c) {
-    float lo = INFINITY, hi = -INFINITY;
-    if (whole.cellScalars) {
-      lo = hi = whole.scalars[size_t(c)];
-    } else {
-      for (int64_t o = whole.offsets[c]; o < whole.offsets[c + 1]; ++o) {
-        const float s = whole.scalars[size_t(whole.connectivity[o])];
-        lo = std::min(lo, s), hi = std::max(hi, s);
-      }
-    }
+    const float lo = ranges.lo[size_t(c)], hi = ranges.hi[size_t(c)];
     double work = kCulledCellWork;
-    if (tf.MaxTau(lo, hi) > 0) work = whole.kinds[c] == kTetra ? double(int64_t(1) << (3 * subdivide)) : 1.0;
+    if (tf.MayBeVisible(lo, hi) && tf.MaxTau(lo, hi) > 0)
+      work = whole.kinds[c] == kTetra ? double(int64_t(1) << (3 * subdivide)) : 1.0;
     prefix[size_t(c) + 1] = prefix[size_t(c)] + work;
   }
   auto cut = [&](int r) -> int64_t {

@@ -77,11 +77,6 @@ PBVR_FN void PiecewiseLinearRGBAt(Breakpoints b, const PBVR_GLOBAL float* rgb, f
   }
 }
 
-PBVR_FN void PiecewiseLinearRGB(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL float* rgb, int n, float s,
-                                float out[3]) {
-  PiecewiseLinearRGBAt(PlainBreakpoints(xs, n), rgb, s, out);
-}
-
 // First i with xs[i] >= s (upper = 0) or xs[i] > s (upper = 1); n when none.
 PBVR_FN int BreakpointBoundIn(Breakpoints b, float s, int upper) {
   const PBVR_GLOBAL float* xs = b.xs;
