@@ -97,17 +97,24 @@ TEST(SegmentGrid, GridSearchEqualsBinarySearch) {
   }
 }
 
+// White transfer function over [0, 1] with `knots` + 1 opacity points, each zero with probability
+// `zero` (zero stretches, steps included), else uniform.
+TransferFunction RandomTransferFunction(std::mt19937& rng, int knots, double zero) {
+  std::uniform_real_distribution<double> u(0, 1);
+  TransferFunctionSpec spec;
+  spec.rgbPoints = {0, 1, 1, 1, 1, 1, 1, 1};
+  for (int k = 0; k <= knots; ++k)
+    spec.points.insert(spec.points.end(), {double(k) / knots, u(rng) < zero ? 0.0 : u(rng), 0.5, 0});
+  return TransferFunction(spec, 0, 1);
+}
+
 // The cheap culling test never culls a range the exact supremum calls visible, and culls ranges
 // that miss the support.
 TEST(TransferSupport, RangeCheckIsConservativeAndTight) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(0, 1);
   for (int trial = 0; trial < 40; ++trial) {
-    TransferFunctionSpec spec;
-    spec.rgbPoints = {0, 1, 1, 1, 1, 1, 1, 1};
-    for (int k = 0; k <= 8; ++k)  // opacity zero on random stretches, steps included
-      spec.points.insert(spec.points.end(), {k / 8.0, u(rng) < 0.5 ? 0.0 : u(rng), 0.5, 0});
-    const TransferFunction tf(spec, 0, 1);
+    const TransferFunction tf = RandomTransferFunction(rng, 8, 0.5);
     int culledByCheck = 0, culledExactly = 0;
     for (int k = 0; k < 2000; ++k) {
       double a = 1.4 * u(rng) - 0.2, b = a + (u(rng) < 0.5 ? 0.0 : 0.3 * u(rng));
@@ -127,10 +134,7 @@ TEST(TransferSupport, MinTauIsTheMinimumOverTheRange) {
   std::mt19937 rng(12);
   std::uniform_real_distribution<double> u(0, 1);
   for (int trial = 0; trial < 20; ++trial) {
-    TransferFunctionSpec spec;
-    spec.rgbPoints = {0, 1, 1, 1, 1, 1, 1, 1};
-    for (int k = 0; k <= 6; ++k) spec.points.insert(spec.points.end(), {k / 6.0, u(rng) < 0.3 ? 0.0 : u(rng), 0.5, 0});
-    const TransferFunction tf(spec, 0, 1);
+    const TransferFunction tf = RandomTransferFunction(rng, 6, 0.3);
     for (int k = 0; k < 200; ++k) {
       const double a = 1.2 * u(rng) - 0.1, b = a + 0.4 * u(rng);
       double sampled = INFINITY;
