@@ -231,6 +231,18 @@ Image ReadImage(const std::string& path, bool native) {
 }
 
 // ---------------------------------------------------------------------------------------------
+nlohmann::json StandardScene(const std::string& mesh, int width, int height, const CameraModel& cam) {
+  return {{"mesh", mesh},
+          {"field", "f"},
+          {"image", {{"width", width}, {"height", height}, {"background", {0.1, 0.2, 0.3}}}},
+          {"camera", cam.ToJson()},
+          {"transfer_function",
+           {{"RGBPoints", {0, 0, 0, 1, 0.5, 1, 1, 1, 1, 1, 0, 0}},
+            {"Points", {0, 0.1, 0.5, 0, 1, 0.7, 0.5, 0}},
+            {"unit_distance", 0.5}}},
+          {"render", {{"passes", 4}, {"seed", 42}}}};
+}
+
 nlohmann::json CameraModel::ToJson() const {
   return {{"position", position},     {"focal_point", focalPoint},   {"view_up", viewUp},
           {"view_angle", viewAngle},  {"parallel_projection", parallel}, {"parallel_scale", parallelScale}};

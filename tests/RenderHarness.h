@@ -72,6 +72,10 @@ struct Ray {
 };
 
 // The ray through the centre of pixel (i, j) (j = 0 top row) of a W x H image.
+// The suites' standard small scene: `mesh` with field "f", a W x H image on a fixed background, a
+// blue-white-red colour map with moderate opacity (range from the data), 4 passes, seed 42.
+nlohmann::json StandardScene(const std::string& mesh, int width, int height, const CameraModel& cam);
+
 Ray PixelRay(const CameraModel& cam, int W, int H, double i, double j);
 
 // Ray / axis-aligned box intersection: [t0, t1] with t0 >= 0; false when the ray misses.

@@ -66,16 +66,7 @@ std::string WriteScene(const std::string& dir, const std::string& mesh, const st
   cam.position = {0.4, -2.0, 4.5};
   cam.focalPoint = {0, 0, 0};
   cam.viewAngle = 35;
-  const nlohmann::json scene = {
-      {"mesh", mesh},
-      {"field", "f"},
-      {"image", {{"width", 48}, {"height", 48}, {"background", {0.1, 0.2, 0.3}}}},
-      {"camera", cam.ToJson()},
-      {"transfer_function",
-       {{"RGBPoints", {0, 0, 0, 1, 0.5, 1, 1, 1, 1, 1, 0, 0}},
-        {"Points", {0, 0.1, 0.5, 0, 1, 0.7, 0.5, 0}},
-        {"unit_distance", 0.5}}},
-      {"render", {{"passes", 4}, {"seed", 42}}}};
+  const nlohmann::json scene = StandardScene(mesh, 48, 48, cam);
   WriteJson(scene, dir + "/" + name);
   return dir + "/" + name;
 }

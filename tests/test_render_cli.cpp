@@ -31,15 +31,7 @@ std::string MakeStandardDir(const std::string& tag, nlohmann::json& scene) {
   cam.position = {0.3, 0.2, 5};
   cam.focalPoint = {0, 0, 0};
   cam.viewAngle = 30;
-  scene = {{"mesh", "mesh.vtu"},
-           {"field", "f"},
-           {"image", {{"width", kW}, {"height", kH}, {"background", {0.1, 0.2, 0.3}}}},
-           {"camera", cam.ToJson()},
-           {"transfer_function",
-            {{"RGBPoints", {0, 0, 0, 1, 0.5, 1, 1, 1, 1, 1, 0, 0}},
-             {"Points", {0, 0.1, 0.5, 0, 1, 0.7, 0.5, 0}},
-             {"unit_distance", 0.5}}},
-           {"render", {{"passes", 4}, {"seed", 42}}}};
+  scene = StandardScene("mesh.vtu", kW, kH, cam);
   return dir;
 }
 
