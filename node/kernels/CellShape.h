@@ -62,7 +62,7 @@ PBVR_FN void WedgeShape(float r, float s, float t, float N[6], float dN[18]) {
 }
 
 // Maps reference coordinates xi of a hex or wedge to world x (eq. 10), field value and |det J|.
-PBVR_FN void EvalIsoparametric(int kind, const float* v, const float* sv, float r, float s, float t,
+PBVR_NOINLINE void EvalIsoparametric(int kind, const float* v, const float* sv, float r, float s, float t,
                                float x[3], float* value, float* absDetJ) {
   float N[8], dN[24];
   int n = kind == PBVR_KIND_WEDGE ? 6 : 8;

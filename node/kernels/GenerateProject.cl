@@ -30,7 +30,7 @@ typedef struct {
   Breakpoints col; __global const float* colRGB;
 } Tables;
 
-inline void LoadCell(__global const float* points, __global const float* scalars, int cellScalars,
+PBVR_FN void LoadCell(__global const float* points, __global const float* scalars, int cellScalars,
                      __global const long* offsets, __global const int* conn,
                      __global const uchar* kinds, uint c, Tables t, CellData* cd) {
   cd->kind = kinds[c];
@@ -46,7 +46,7 @@ inline void LoadCell(__global const float* points, __global const float* scalars
 }
 
 // A uniform reference point -> world position, field value, |det J|.
-inline void SampleCell(const CellData* cd, float u0, float u1, float u2, float x[3], float* s, float* detJ) {
+PBVR_FN void SampleCell(const CellData* cd, float u0, float u1, float u2, float x[3], float* s, float* detJ) {
   if (cd->kind == PBVR_KIND_TETRA) {
     float b[4];
     SampleUniformTetrahedron(u0, u1, u2, b);
@@ -71,23 +71,37 @@ typedef struct {
   uint stride;  // passes in the batch
 } PassTarget;
 
-// Projects one accepted particle into its pass's z-buffer; returns 1 if it landed in the image.
-inline int Splat(__constant const ViewParams* vp, Tables t, Projection p, float s, const float dither[3],
-                 PassTarget z) {
+// The z-buffer slot of a projected particle, or 0 if it falls outside the image.
+PBVR_FN __global ulong* SplatSlot(__constant const ViewParams* vp, Projection p, PassTarget z) {
   if (!p.valid || !(p.sx >= 0.0f && p.sy >= 0.0f && p.sx < (float)vp->width && p.sy < (float)vp->height))
     return 0;
   int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
+  return &z.zbuf[((long)py * vp->width + px) * z.stride + z.q];
+}
+
+PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dither[3]) {
   float col[3];
   PiecewiseLinearRGBAt(t.col, t.colRGB, s, col);
   uint rgb[3];
   for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(col[c], dither[c]);
-  __global ulong* cell = &z.zbuf[((long)py * vp->width + px) * z.stride + z.q];
-  ulong f = PackFragment(p.depth, rgb[0], rgb[1], rgb[2]);
-  if (f < *cell) atom_min(cell, f);  // values only decrease: a plain read skips most lost z-tests
+  return PackFragment(p.depth, rgb[0], rgb[1], rgb[2]);
+}
+
+// The z-test: values only decrease, so a plain read skips most lost tests before the atomic.
+PBVR_FN void DepthTest(__global ulong* slot, ulong f, ulong seen) {
+  if (f < seen) atom_min(slot, f);
+}
+
+// Projects one accepted particle into its pass's z-buffer; returns 1 if it landed in the image.
+PBVR_FN int Splat(__constant const ViewParams* vp, Tables t, Projection p, float s, const float dither[3],
+                  PassTarget z) {
+  __global ulong* slot = SplatSlot(vp, p, z);
+  if (!slot) return 0;
+  DepthTest(slot, ParticleFragment(t, p, s, dither), *slot);
   return 1;
 }
 
-inline float TauAt(const CellData* cd, Tables t, float s) {
+PBVR_FN float TauAt(const CellData* cd, Tables t, float s) {
   return cd->tauConst >= 0.0f ? cd->tauConst : PiecewiseLinearAt(t.tau, t.tauV, 1, 0, s);
 }
 
@@ -100,7 +114,7 @@ typedef struct {  // one cell's share of a block of passes
   float s;                           // >= 0: the stratification uniform, given; else drawn
 } CellBlock;
 
-inline PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
+PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
   PassTarget z = {zbuf, b->qoff + g, b->stride};
   return z;
 }
@@ -115,7 +129,7 @@ typedef struct {
   int n;
 } CandidateBatch;
 
-inline uint FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+PBVR_NOINLINE uint FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                             int hardCore, __global ulong* zbuf, CandidateBatch* cb) {
   float x[PBVR_CANDIDATE_BATCH][3], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
   Projection p[PBVR_CANDIDATE_BATCH];
@@ -128,17 +142,25 @@ inline uint FlushCandidates(__constant const ViewParams* vp, Tables t, const Cel
     if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p[k].depth));
     keep[k] = p[k].valid && cb->u[k].u[3] * b->bound * b->wMax < tw * detJ[k];  // thinning
   }
+  // Load the z-buffer slots of the batch first: their cache misses overlap instead of queueing.
+  __global ulong* slot[PBVR_CANDIDATE_BATCH];
+  ulong seen[PBVR_CANDIDATE_BATCH];
+  for (int k = 0; k < n; ++k) {
+    PassTarget z = {zbuf, cb->q[k], b->stride};
+    slot[k] = keep[k] ? SplatSlot(vp, p[k], z) : 0;
+    seen[k] = slot[k] ? *slot[k] : 0ul;
+  }
   uint kept = 0;
   for (int k = 0; k < n; ++k) {
-    if (!keep[k]) continue;
-    PassTarget z = {zbuf, cb->q[k], b->stride};
-    kept += (uint)Splat(vp, t, p[k], s[k], cb->u[k].dither, z);
+    if (!slot[k]) continue;
+    DepthTest(slot[k], ParticleFragment(t, p[k], s[k], cb->u[k].dither), seen[k]);
+    ++kept;
   }
   cb->n = 0;
   return kept;
 }
 
-inline void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                           int hardCore, __global ulong* zbuf, CandidateBatch* cb, UniformBlock u, int g,
                           uint* kept) {
   cb->u[cb->n] = u;
@@ -146,13 +168,13 @@ inline void PushCandidate(__constant const ViewParams* vp, Tables t, const CellD
   if (++cb->n == PBVR_CANDIDATE_BATCH) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb);
 }
 
-inline UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
+PBVR_FN UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
   RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, m, PBVR_TAG_PARTICLE);
   return RngBlock(&r);
 }
 
 // Means of 10 and more (both schemes): each pass's count by PTRS, independently.
-inline uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                            int hardCore, __global ulong* zbuf, uint* kept) {
   uint n = 0;
   CandidateBatch cb;
@@ -170,7 +192,7 @@ inline uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const Cell
 }
 
 // Stratified counts, mean below 10: candidate m exists in the passes whose grid value exceeds F(m).
-inline uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                             int hardCore, __global ulong* zbuf, uint* kept) {
   float s = b->s;
   if (s < 0.0f) {
@@ -199,7 +221,7 @@ inline uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const Cel
 }
 
 // Independent counts, mean below 10: passes with candidates by geometric gaps.
-inline uint IndependentBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                              int hardCore, __global ulong* zbuf, uint* kept) {
   uint n = 0;
   CandidateBatch cb;
@@ -217,7 +239,7 @@ inline uint IndependentBlock(__constant const ViewParams* vp, Tables t, const Ce
 }
 
 // Thinning: each pass's candidates ~ Poisson(majorant), each kept with probability rho|J| / majorant.
-inline uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, CellBlock* b,
+PBVR_FN uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, CellBlock* b,
                          float majorant, int stratified, int hardCore, __global ulong* zbuf, uint* kept) {
   double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)b->wMax * (double)majorant;
   if (!(lambda > 0.0)) return 0u;
@@ -230,7 +252,7 @@ inline uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellDa
 
 // The paper's scheme: n = eq. 9 rounding of the expected count, positions by rejection against the
 // cell's bound of tau|J|, then perspective thinning.
-inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
+PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
                          float majorant, float integral, float wMax, uint seed, uint pass, uint j0,
                          uint j1, int hardCore, PassTarget zbuf, uint* kept) {
   float k2 = vp->pixelScale * vp->pixelScale;
@@ -262,7 +284,7 @@ inline uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellDa
 
 // All blocks of passes [firstPass, firstPass + passCount) of one cell (or subdivided child).
 // childU >= 0: the cell's own uniform for stratified counts (subdivided children), else drawn per block.
-inline void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
+PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
                        float majorant, float tauIntegral, float childU, uint seed, uint firstPass, uint passCount, uint j0,
                        uint j1, int countMode, int stratified, int hardCore, __global ulong* zbuf,
                        uint* candidates, uint* kept) {
@@ -290,7 +312,7 @@ inline void CellPasses(__constant const ViewParams* vp, Tables t, const CellData
 // 40-55), under the parent's perspective bound (a child's bound is never larger; thinning keeps the
 // count exact). Stratified counts draw one uniform per child from one Philox block per 4 children,
 // rotated by the golden ratio from block to block of passes.
-inline uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const CellData* parent, ulong gid,
+PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const CellData* parent, ulong gid,
                             float wMax, int opaque, int levels, uint c0, uint c1, uint seed, uint firstPass,
                             uint passCount,
                             int stratified, int hardCore, __global ulong* zbuf, uint* candidates, uint* kept) {

@@ -12,7 +12,7 @@ PBVR_FN pbvr_u32 SamplePoissonSmall(float lambda, RngStream* rng) {
   return k;
 }
 
-PBVR_FN pbvr_u32 SamplePoissonPtrs(double lambda, RngStream* rng) {
+PBVR_NOINLINE pbvr_u32 SamplePoissonPtrs(double lambda, RngStream* rng) {
   double slam = sqrt(lambda), loglam = log(lambda);
   double b = 0.931 + 2.53 * slam, a = -0.059 + 0.02483 * b;
   double invalpha = 1.1239 + 1.1328 / (b - 3.4), vr = 0.9277 - 3.6224 / (b - 2.0);

@@ -8,7 +8,8 @@
 #define PBVR_GLOBAL __global
 #define PBVR_CONSTANT __constant
 #define PBVR_TABLE __constant  // a program-scope constant table
-#define PBVR_FN inline
+#define PBVR_FN inline __attribute__((always_inline))  // PoCL would otherwise keep small calls
+#define PBVR_NOINLINE __attribute__((noinline))  // big, rarely hot or shared bodies: compiled once
 typedef uint pbvr_u32;
 typedef ulong pbvr_u64;
 typedef long pbvr_i64;
@@ -20,6 +21,7 @@ typedef uchar pbvr_u8;
 #define PBVR_CONSTANT
 #define PBVR_TABLE static const
 #define PBVR_FN inline
+#define PBVR_NOINLINE inline
 typedef uint32_t pbvr_u32;
 typedef uint64_t pbvr_u64;
 typedef int64_t pbvr_i64;
