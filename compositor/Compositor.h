@@ -25,6 +25,8 @@ class Compositor {
   // The averaged image on rank 0 (nullopt elsewhere). Collective.
   virtual std::optional<AveragedImage> Finish() = 0;
   virtual const CompositeStats& Stats() const = 0;
+  // Starts a new image (the next frame): no passes, zero stats; buffers are kept. Local.
+  virtual void Reset() = 0;
   // Expected eq. 17 error (0-255) of the current average against its converged image, from the
   // per-pixel variance over the passes so far. Collective; the same value on every rank.
   virtual double EstimatedError() = 0;

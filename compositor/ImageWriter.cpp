@@ -7,6 +7,8 @@
 
 #include <OpenImageIO/imagebuf.h>
 
+#include "node/Error.h"
+
 namespace pbvr {
 namespace {
 
@@ -29,6 +31,15 @@ std::vector<T> Quantize(const AveragedImage& img, double maxValue) {
 
 }  // namespace
 
+void CheckImagePath(const std::string& path) {
+  const std::string ext = Extension(path);
+  if (ext != ".png" && ext != ".tif" && ext != ".tiff" && ext != ".exr")
+    throw UsageError(path + ": unsupported image format '" + ext + "' (use .png, .exr or .tif)");
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  if (!dir.empty() && !std::filesystem::is_directory(dir))
+    throw UsageError(path + ": no such directory '" + dir.string() + "'");
+}
+
 void WriteImage(const AveragedImage& img, const std::string& path) {
   const std::string ext = Extension(path);
   OIIO::ImageSpec spec;
@@ -36,6 +47,7 @@ void WriteImage(const AveragedImage& img, const std::string& path) {
   if (ext == ".png") {
     auto px = Quantize<uint8_t>(img, 255.0);
     spec = OIIO::ImageSpec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("png:compressionLevel", 1);  // a preview: fast deflate (level 6 took 3x longer)
     ok = OIIO::ImageBuf(spec, px.data()).write(path);
   } else if (ext == ".tif" || ext == ".tiff") {
     auto px = Quantize<uint16_t>(img, 65535.0);
@@ -47,9 +59,9 @@ void WriteImage(const AveragedImage& img, const std::string& path) {
     std::vector<float> px = img.rgba;
     ok = OIIO::ImageBuf(spec, px.data()).write(path, OIIO::TypeDesc::FLOAT);
   } else {
-    throw std::invalid_argument(path + ": unsupported image format '" + ext + "' (use .png, .exr or .tif)");
+    CheckImagePath(path);
   }
-  if (!ok) throw std::runtime_error(path + ": cannot write image");
+  if (!ok) throw UsageError(path + ": cannot write image");
 }
 
 }  // namespace pbvr

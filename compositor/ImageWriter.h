@@ -7,8 +7,9 @@
 
 namespace pbvr {
 
-// Throws UsageError-like std::invalid_argument for an unsupported extension and
-// std::runtime_error naming the file when it cannot be written.
+// Throws UsageError naming the file for an unsupported extension or when it cannot be written.
 void WriteImage(const AveragedImage& image, const std::string& path);
+// The checks WriteImage can make before rendering: a supported extension, an existing directory.
+void CheckImagePath(const std::string& path);
 
 }  // namespace pbvr

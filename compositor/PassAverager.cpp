@@ -12,6 +12,13 @@ inline double Channel(uint64_t f, int c) { return double((f >> (20 - 10 * c)) & 
 PassAverager::PassAverager(size_t pixels, std::array<double, 3> background)
     : background_(background), sum_(pixels * 3, 0.0), sumSq_(pixels * 3, 0.0), hits_(pixels, 0) {}
 
+void PassAverager::Reset() {
+  passes_ = 0;
+  std::fill(sum_.begin(), sum_.end(), 0.0);
+  std::fill(sumSq_.begin(), sumSq_.end(), 0.0);
+  std::fill(hits_.begin(), hits_.end(), 0u);
+}
+
 void PassAverager::Add(const uint64_t* fragments, int passes) {
   const size_t pixels = hits_.size();
   for (size_t i = 0; i < pixels; ++i) {

@@ -21,6 +21,8 @@ class PassAverager {
   // Sum over pixels and RGB channels of the variance of the pixel mean, estimated from the passes
   // so far (0-1 scale): E[eq. 17 error]^2 * pixels / 255^2 for an unbiased renderer.
   double SumOfMeanVariance() const;
+  // Forgets all passes (a new image), keeping the memory.
+  void Reset();
 
  private:
   int passes_ = 0;

@@ -54,6 +54,11 @@ class ReduceToRootCompositor final : public Compositor {
 
   const CompositeStats& Stats() const override { return stats_; }
 
+  void Reset() override {
+    averager_.Reset();
+    stats_ = CompositeStats{};
+  }
+
   double EstimatedError() override {
     double local = rank_ == 0 ? averager_.SumOfMeanVariance() : 0.0, total = 0;
     MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);

@@ -5,8 +5,10 @@
 #include <string>
 
 #include <mpi.h>
+#include <nlohmann/json.hpp>
 
 #include "node/MeshPartition.h"
+#include "mpi/RenderSession.h"
 #include "node/Scene.h"
 
 namespace pbvr {
@@ -22,5 +24,10 @@ struct RenderOptions {
 // Renders `scene`; `mesh` is the already-read partition (nullopt: read scene.meshPath).
 void RunRender(const Scene& scene, std::optional<MeshPartition> mesh, const RenderOptions& options,
                MPI_Comm comm);
+
+// The --timings JSON of one frame: per-stage seconds (min/mean/max over ranks; `setup`'s stages, if
+// given, first), particles, cells, culled cells, bytes sent. Collective; the same on every rank.
+nlohmann::json FrameSummary(const RenderSession& session, const FrameReport& frame, const Scene& scene,
+                            const StageClock* setup, MPI_Comm comm);
 
 }  // namespace pbvr

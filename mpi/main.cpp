@@ -14,6 +14,7 @@
 #include "mpi/CollectiveErrors.h"
 #include "mpi/RaycastJob.h"
 #include "mpi/RenderJob.h"
+#include "mpi/ServeJob.h"
 #include "compositor/ImageCompare.h"
 #include "node/DemoScene.h"
 #include "node/Error.h"
@@ -111,6 +112,11 @@ int Run(int argc, char** argv) {
   std::string infoMesh;
   auto* renderCmd = app.add_subcommand("render", "render a scene file");
   AddRenderFlags(renderCmd, render, true);
+  std::string serveScene, serveCompositor = "reduce-scatter";
+  auto* serveCmd = app.add_subcommand("serve", "render many frames of one scene: a JSON request per line on stdin");
+  serveCmd->add_option("scene", serveScene, "scene JSON file (docs/scene.md)")->required();
+  serveCmd->add_option("--compositor", serveCompositor, "min-z compositing: reduce-scatter (default) or reduce")
+      ->check(CLI::IsMember({"reduce-scatter", "reduce"}));
   auto* infoCmd = app.add_subcommand("info", "describe a mesh file: cells, points, arrays, bounds");
   infoCmd->add_option("mesh", infoMesh, "mesh file")->required();
   auto* demoCmd = app.add_subcommand("demo", "render the built-in procedural demo");
@@ -185,6 +191,12 @@ int Run(int argc, char** argv) {
     int rank;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     if (rank == 0) std::printf("E %.6f PSNR %.3f max %.3f pixels %ld\n", e.e17, e.psnr, e.maxError, e.pixels);
+    return kExitOk;
+  }
+  if (serveCmd->parsed()) {
+    RenderOptions o;
+    o.compositor = serveCompositor;
+    RunServe(serveScene, o, std::cin, MPI_COMM_WORLD);
     return kExitOk;
   }
   if (demoCmd->parsed()) {

@@ -20,7 +20,10 @@ using nlohmann::json;
 
 void CheckKeys(const json& j, const std::set<std::string>& allowed, const std::string& origin,
                const std::string& where) {
-  if (!j.is_object()) Fail(origin, where, "must be an object");
+  if (!j.is_object()) {
+    if (where.empty()) throw UsageError(origin + ": must be a JSON object");
+    Fail(origin, where, "must be an object");
+  }
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!allowed.count(it.key()))
       Fail(origin, where.empty() ? it.key() : where + "." + it.key(), "unknown key");
@@ -141,16 +144,19 @@ FieldRequest ParseField(const json& doc, const std::string& origin) {
   return f;
 }
 
-}  // namespace
-
-Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin) {
-  json doc;
+json ParseJson(const std::string& text, const std::string& origin) {
   try {
-    doc = json::parse(jsonText);
+    return json::parse(text);
   } catch (const json::parse_error& e) {
     std::string msg = e.what();
     throw UsageError(origin + ": invalid JSON: " + msg.substr(msg.find(']') + 2));
   }
+}
+
+}  // namespace
+
+Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin) {
+  json doc = ParseJson(jsonText, origin);
   CheckKeys(doc, {"mesh", "field", "component", "image", "camera", "transfer_function", "render"}, origin, "");
   Scene s;
   s.sceneDir = sceneDir;
@@ -171,15 +177,44 @@ Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const
   return s;
 }
 
-Scene LoadScene(const std::string& path) {
+std::string ReadSceneText(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) throw UsageError(path + ": no such scene file");
   std::ifstream in(path);
   if (!in) throw UsageError(path + ": cannot open scene file");
   std::stringstream text;
   text << in.rdbuf();
   if (in.bad()) throw UsageError(path + ": cannot read scene file");
+  return text.str();
+}
+
+Scene LoadScene(const std::string& path) {
   std::string dir = std::filesystem::path(path).parent_path().string();
-  return ParseScene(text.str(), dir.empty() ? "." : dir, path);
+  return ParseScene(ReadSceneText(path), dir.empty() ? "." : dir, path);
+}
+
+SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& requestText,
+                               const std::string& sceneDir, const std::string& origin) {
+  json doc = ParseJson(sceneText, origin + ": scene"), req = ParseJson(requestText, origin);
+  CheckKeys(req, {"output", "camera", "transfer_function", "render", "first_pass"}, origin, "");
+  SceneRequest r;
+  if (!req.contains("output") || !req["output"].is_string() || req["output"].get<std::string>().empty())
+    Fail(origin, "output", "required: the image path (.png, .exr, .tif)");
+  r.output = req["output"].get<std::string>();
+  if (req.contains("first_pass")) {
+    if (!req["first_pass"].is_number_unsigned() || req["first_pass"].get<uint64_t>() > 0x7FFFFFFFull)
+      Fail(origin, "first_pass", "must be an integer in [0, 2^31)");
+    r.firstPass = uint32_t(req["first_pass"].get<uint64_t>());
+  }
+  for (const char* key : {"camera", "transfer_function"})
+    if (req.contains(key)) doc[key] = req[key];
+  if (req.contains("render")) {
+    CheckKeys(req["render"], {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb",
+                              "target_error", "subdivide"}, origin, "render");
+    if (!doc.contains("render")) doc["render"] = json::object();
+    for (auto it = req["render"].begin(); it != req["render"].end(); ++it) doc["render"][it.key()] = it.value();
+  }
+  r.scene = ParseScene(doc.dump(), sceneDir, origin);
+  return r;
 }
 
 }  // namespace pbvr

@@ -87,7 +87,7 @@ double Interp(const std::vector<double>& tab, size_t stride, size_t col, double 
 // ---------------------------------------------------------------------------------------------
 RunResult RunPbvr(const std::vector<std::string>& args,
                   const std::vector<std::pair<std::string, std::string>>& env, const std::string& cwd,
-                  int timeoutS) {
+                  int timeoutS, const std::string& stdinPath) {
   RunResult r;
   std::vector<std::string> argv{PBVR_BINARY};
   argv.insert(argv.end(), args.begin(), args.end());
@@ -120,7 +120,7 @@ RunResult RunPbvr(const std::vector<std::string>& args,
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_adddup2(&fa, outFd, 1);
   posix_spawn_file_actions_adddup2(&fa, errFd, 2);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 0, stdinPath.c_str(), O_RDONLY, 0);
   if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&fa, cwd.c_str());
   posix_spawnattr_t attr;
   posix_spawnattr_init(&attr);

@@ -25,10 +25,11 @@ struct RunResult {
 };
 
 // Runs PBVR_BINARY with `args` (no shell), extra environment `env` (NAME, VALUE), in `cwd` (empty:
-// the current directory). Kills the child after `timeoutS` seconds (exit code 124 then).
+// the current directory), standard input from `stdinPath`. Kills the child after `timeoutS` seconds
+// (exit code 124 then).
 RunResult RunPbvr(const std::vector<std::string>& args,
                   const std::vector<std::pair<std::string, std::string>>& env = {},
-                  const std::string& cwd = "", int timeoutS = 240);
+                  const std::string& cwd = "", int timeoutS = 240, const std::string& stdinPath = "/dev/null");
 
 // True when `err` is exactly one non-empty line (an optional trailing newline allowed).
 bool IsOneLine(const std::string& err);

@@ -4,6 +4,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
@@ -32,8 +33,9 @@ std::string Quote(const std::string& s) {
 }
 
 // Runs `mpiexec -n ranks pbvr args...` under `timeout`, one PoCL thread per rank, capturing
-// stdout/stderr in files under `dir`.
-RunResult RunMpi(const std::string& dir, int ranks, const std::vector<std::string>& args) {
+// stdout/stderr in files under `dir`, standard input from `stdinPath`.
+RunResult RunMpi(const std::string& dir, int ranks, const std::vector<std::string>& args,
+                 const std::string& stdinPath = "/dev/null") {
   static int counter = 0;
   const std::string tag = dir + "/mpirun" + std::to_string(counter++);
   RunResult r;
@@ -45,7 +47,7 @@ RunResult RunMpi(const std::string& dir, int ranks, const std::vector<std::strin
   const std::string env =
       "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
       "POCL_MAX_PTHREAD_COUNT=1 ";
-  const int status = std::system((env + r.command + " </dev/null >" + tag + ".out 2>" + tag + ".err").c_str());
+  const int status = std::system((env + r.command + " <" + Quote(stdinPath) + " >" + tag + ".out 2>" + tag + ".err").c_str());
   r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   r.out = ReadBytes(tag + ".out");
   r.err = ReadBytes(tag + ".err");
@@ -203,6 +205,32 @@ TEST(Mpi, TimingsCoverAllRanksAndReduceCompositorMatches) {
   const std::string b = Render(dir, ranks, scene, "r.exr", {"--compositor", "reduce", "--timings", dir + "/r.json"});
   EXPECT_TRUE(a == b) << "--compositor reduce differs from reduce-scatter (" << dir << ")";
   EXPECT_EQ(nlohmann::json::parse(ReadBytes(dir + "/r.json")).at("compositor").get<std::string>(), "reduce");
+}
+
+TEST(Mpi, ServeOnThreeRanksMatchesRenderAndABadRequestEndsAllRanks) {
+  const std::string dir = MakeTempDir("mpi-serve");
+  const std::string scene = WriteScene(dir, WriteStandardMesh(dir));
+  nlohmann::json doc = nlohmann::json::parse(ReadBytes(scene));
+  CameraModel side;
+  side.position = {4.0, 1.5, 1.0};
+  doc["camera"] = side.ToJson();
+  const std::string sideScene = dir + "/side.json";
+  WriteJson(doc, sideScene);
+  const nlohmann::json a = {{"output", dir + "/a.exr"}}, b = {{"output", dir + "/b.exr"}, {"camera", side.ToJson()}};
+  WriteText(dir + "/good.jsonl", a.dump() + "\n" + b.dump() + "\n" + a.dump() + "\n");
+  RunResult r = RunMpi(dir, 3, {"serve", scene}, dir + "/good.jsonl");
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 4) << "one ready line and one answer per request:\n" << r.out;
+  EXPECT_TRUE(ReadBytes(dir + "/a.exr") == Render(dir, 1, scene, "one.exr")) << dir;
+  EXPECT_TRUE(ReadBytes(dir + "/b.exr") == Render(dir, 1, sideScene, "side.exr")) << dir;
+
+  WriteText(dir + "/bad.jsonl", b.dump() + "\n{\"output\": \"" + dir + "/c.exr\", \"render\": {\"seed\": -1}}\n");
+  RunResult bad = RunMpi(dir, 3, {"serve", scene}, dir + "/bad.jsonl");
+  EXPECT_EQ(bad.exitCode, 2) << bad.command << "\n" << bad.err;
+  const std::vector<std::string> lines = LinesWith(bad.err, "pbvr: error:");
+  ASSERT_EQ(lines.size(), 1u) << bad.err;
+  EXPECT_NE(lines[0].find("request 2: render.seed"), std::string::npos) << lines[0];
+  EXPECT_FALSE(FileExists(dir + "/c.exr"));
 }
 
 }  // namespace
