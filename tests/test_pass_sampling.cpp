@@ -75,6 +75,27 @@ TEST(PassSampling, StratifiedEnumerationIsInversionOfTheShiftedGrid) {
     }
 }
 
+// The kernel skips subdivided children for which this says no: it must never say no to a block with
+// a candidate, and should say no to most blocks of tiny means (else it saves nothing).
+TEST(PassSampling, StratifiedBlockMayEmitIsConservativeAndSharp) {
+  RngStream rng = RngStart(3, 0, 9, 0, PBVR_TAG_COUNT);
+  for (float lambda : {1e-7f, 1e-5f, 1e-3f, 0.005f, 0.0155f, 0.0157f, 0.1f, 2.0f}) {
+    int skipped = 0;
+    const int n = 200000;
+    for (int trial = 0; trial < n; ++trial) {
+      const float s = RngUniform(&rng);
+      const std::vector<int> count = StratifiedCounts(lambda, s);
+      const bool any = std::any_of(count.begin(), count.end(), [](int c) { return c > 0; });
+      if (StratifiedBlockMayEmit(lambda, s)) continue;
+      ++skipped;
+      ASSERT_FALSE(any) << "lambda " << lambda << " s " << s << ": a block with candidates would be skipped";
+    }
+    // P(some pass of the block has a candidate) = min(1, B (1 - e^-lambda)): the rest may be skipped
+    const double emptyShare = std::max(0.0, 1.0 - kB * -std::expm1(-double(lambda)));
+    EXPECT_NEAR(double(skipped) / n, emptyShare, 0.01) << "lambda " << lambda;  // the margin costs B * 1e-5
+  }
+}
+
 TEST(PassSampling, EveryPassIsPoissonInBothSchemes) {
   RngStream rng = RngStart(2, 0, 6, 0, PBVR_TAG_COUNT);
   for (float lambda : {0.05f, 0.7f, 3.0f, 9.5f}) {

@@ -119,13 +119,18 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
   return z;
 }
 
+PBVR_FN UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
+  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, m, PBVR_TAG_PARTICLE);
+  return RngBlock(&r);
+}
+
 // Candidates are gathered in small batches and then processed stage by stage (sample, project,
 // thin, splat), so the independent chains of several candidates overlap instead of running one
 // long dependency chain at a time. Same arithmetic, same bytes.
 #define PBVR_CANDIDATE_BATCH 8
 typedef struct {
-  UniformBlock u[PBVR_CANDIDATE_BATCH];
-  int q[PBVR_CANDIDATE_BATCH];  // pass within the batch of passes
+  int g[PBVR_CANDIDATE_BATCH];   // pass within the block
+  uint m[PBVR_CANDIDATE_BATCH];  // candidate index within the pass
   int n;
 } CandidateBatch;
 
@@ -134,26 +139,28 @@ PBVR_NOINLINE uint FlushCandidates(__constant const ViewParams* vp, Tables t, co
   float x[PBVR_CANDIDATE_BATCH][3], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
   Projection p[PBVR_CANDIDATE_BATCH];
   int keep[PBVR_CANDIDATE_BATCH];
+  UniformBlock u[PBVR_CANDIDATE_BATCH];
   int n = cb->n;
-  for (int k = 0; k < n; ++k) SampleCell(cd, cb->u[k].u[0], cb->u[k].u[1], cb->u[k].u[2], x[k], &s[k], &detJ[k]);
+  for (int k = 0; k < n; ++k) u[k] = IndependentUniforms(b, cb->g[k], cb->m[k]);
+  for (int k = 0; k < n; ++k) SampleCell(cd, u[k].u[0], u[k].u[1], u[k].u[2], x[k], &s[k], &detJ[k]);
   for (int k = 0; k < n; ++k) p[k] = ProjectPoint(vp, x[k]);
   for (int k = 0; k < n; ++k) {  // kept with probability tau*w*|J| / (tau|J|max * wMax)
     float tw = TauAt(cd, t, s[k]) * p[k].weight;
     if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p[k].depth));
-    keep[k] = p[k].valid && cb->u[k].u[3] * b->bound * b->wMax < tw * detJ[k];  // thinning
+    keep[k] = p[k].valid && u[k].u[3] * b->bound * b->wMax < tw * detJ[k];  // thinning
   }
   // Load the z-buffer slots of the batch first: their cache misses overlap instead of queueing.
   __global ulong* slot[PBVR_CANDIDATE_BATCH];
   ulong seen[PBVR_CANDIDATE_BATCH];
   for (int k = 0; k < n; ++k) {
-    PassTarget z = {zbuf, cb->q[k], b->stride};
+    PassTarget z = {zbuf, b->qoff + cb->g[k], b->stride};
     slot[k] = keep[k] ? SplatSlot(vp, p[k], z) : 0;
     seen[k] = slot[k] ? *slot[k] : 0ul;
   }
   uint kept = 0;
   for (int k = 0; k < n; ++k) {
     if (!slot[k]) continue;
-    DepthTest(slot[k], ParticleFragment(t, p[k], s[k], cb->u[k].dither), seen[k]);
+    DepthTest(slot[k], ParticleFragment(t, p[k], s[k], u[k].dither), seen[k]);
     ++kept;
   }
   cb->n = 0;
@@ -161,16 +168,11 @@ PBVR_NOINLINE uint FlushCandidates(__constant const ViewParams* vp, Tables t, co
 }
 
 PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, UniformBlock u, int g,
+                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, int g, uint m,
                           uint* kept) {
-  cb->u[cb->n] = u;
-  cb->q[cb->n] = b->qoff + g;
+  cb->g[cb->n] = g;
+  cb->m[cb->n] = m;
   if (++cb->n == PBVR_CANDIDATE_BATCH) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb);
-}
-
-PBVR_FN UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
-  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, m, PBVR_TAG_PARTICLE);
-  return RngBlock(&r);
 }
 
 // Means of 10 and more (both schemes): each pass's count by PTRS, independently.
@@ -183,7 +185,7 @@ PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, con
     RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
     uint count = SamplePoisson((double)b->lambda, &rc);
     for (uint m = b->j0; m < min(count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, IndependentUniforms(b, g, m), g, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, g, m, kept);
       ++n;
     }
   }
@@ -212,7 +214,7 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
       for (int slot = lo[k]; slot < hi[k]; ++slot) {
         int g = PassSlot(slot);
         if (g < (int)b->w0 || g >= (int)b->w1) continue;
-        PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, IndependentUniforms(b, g, c.m), g, kept);
+        PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, g, c.m, kept);
         ++n;
       }
   }
@@ -230,7 +232,7 @@ PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, c
        PassGapsNext(&it, it.g + 1)) {
     if (it.g < (int)b->w0) continue;
     for (uint m = b->j0; m < min(it.count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, IndependentUniforms(b, it.g, m), it.g, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, it.g, m, kept);
       ++n;
     }
   }
@@ -307,6 +309,20 @@ PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellDat
   }
 }
 
+// Whether a subdivided child (stratification uniform u, rotated per block as in CellPasses) may
+// have candidates in passes [firstPass, firstPass + passCount).
+PBVR_FN int StratifiedChildMayEmit(__constant const ViewParams* vp, float wMax, float majorant, float u,
+                                   uint firstPass, uint passCount) {
+  double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)wMax * (double)majorant;  // as PoissonBlock
+  if (!(lambda > 0.0)) return 0;
+  uint end = firstPass + passCount;
+  for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
+    float x = u + (float)block * 0.61803399f;
+    if (StratifiedBlockMayEmit((float)lambda, x - floor(x))) return 1;
+  }
+  return 0;
+}
+
 // Children [c0, c1) of a tet refined `levels` times, never stored, derived depth-first: each is
 // culled by its own scalar range and sampled as a cell of its own (global id: child index + 1 in bits
 // 40-55), under the parent's perspective bound (a child's bound is never larger; thinning keeps the
@@ -330,21 +346,24 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
                               : 0.0f;
   UniformBlock quad;
   for (uint ch = c0; ch < c1; ++ch) {
-    RefineTo(&st, ch, levels);
-    for (int i = 0; i < 12; ++i) cd.v[i] = st.v[levels][i];
-    for (int i = 0; i < 4; ++i) cd.sv[i] = st.s[levels][i];
-    float tauMax = parentTauMax;
-    if (!opaque) {
-      float lo = fmin(fmin(cd.sv[0], cd.sv[1]), fmin(cd.sv[2], cd.sv[3]));
-      float hi = fmax(fmax(cd.sv[0], cd.sv[1]), fmax(cd.sv[2], cd.sv[3]));
-      tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOverAt(t.tau, t.tauV, t.tauMax, lo, hi);
-      if (!(tauMax > 0.0f)) { ++culled; continue; }
-    }
     if (ch == c0 || (ch & 3u) == 0u) {
       RngStream r = RngStart(seed, 0u, gid, ch >> 2, PBVR_TAG_CHILD_COUNT);
       quad = RngBlock(&r);
     }
+    float tauMax = parentTauMax;
+    if (!opaque) {
+      RefineTo(&st, ch, levels);
+      float lo = fmin(fmin(st.s[levels][0], st.s[levels][1]), fmin(st.s[levels][2], st.s[levels][3]));
+      float hi = fmax(fmax(st.s[levels][0], st.s[levels][1]), fmax(st.s[levels][2], st.s[levels][3]));
+      tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOverAt(t.tau, t.tauV, t.tauMax, lo, hi);
+      if (!(tauMax > 0.0f)) { ++culled; continue; }
+    }
     float majorant = tauMax * cd.tetDetJ * ReferenceVolume(PBVR_KIND_TETRA);
+    // Most children of a fine subdivision have no candidate in any pass: skip them before deriving them.
+    if (stratified && !StratifiedChildMayEmit(vp, wMax, majorant, quad.u[ch & 3u], firstPass, passCount)) continue;
+    if (opaque) RefineTo(&st, ch, levels);
+    for (int i = 0; i < 12; ++i) cd.v[i] = st.v[levels][i];
+    for (int i = 0; i < 4; ++i) cd.sv[i] = st.s[levels][i];
     CellPasses(vp, t, &cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], seed, firstPass,
                passCount, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, candidates, kept);
   }

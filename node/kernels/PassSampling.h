@@ -66,6 +66,16 @@ PBVR_FN PassRanges StratifiedPassesAbove(float F, float s) {
 
 PBVR_FN int PassRangesEmpty(PassRanges r) { return r.lo0 >= r.hi0 && r.lo1 >= r.hi1; }
 
+// Stratified, mean below 1/B per pass: the block's grid values are f + j/B (f = s mod 1/B), so no
+// pass has a candidate unless the top one, f + (B-1)/B, exceeds F(0) = exp(-lambda) >= 1 - lambda.
+// 0 only when no pass can have one (margin 1e-5 over float rounding); needs no exp.
+PBVR_FN int StratifiedBlockMayEmit(float lambda, float s) {
+  const float B = (float)PBVR_PASS_BLOCK;
+  if (!(lambda < 1.0f / B)) return 1;
+  float f = s - floor(s * B) / B;
+  return f + (B - 1.0f) / B >= 1.0f - lambda - 1e-5f;
+}
+
 // Independent: the next pass g (from g0) with count >= 1 and its count; g = PBVR_PASS_BLOCK at the end.
 typedef struct {
   RngStream rng;
