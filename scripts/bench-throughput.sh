@@ -1,18 +1,20 @@
 #!/usr/bin/env bash
 # Throughput benchmark (issue 5): particles/s, cells/s, culled cells/s and frame seconds per stage
 # for lox_post_tet at 512x512 (49, 100, 1024 passes; 1 and 2 ranks), then the Google Benchmark
-# micro-benchmarks. Usage: scripts/bench-throughput.sh [SCENE]   (OUT=dir for the JSON files)
+# micro-benchmarks. Usage: scripts/bench-throughput.sh [SCENE]   env: OUT (dir for the JSON files),
+# PASSES_LIST ("49 100 1024"), FRAMES (6, frames of the serve orbit)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SCENE=${1:-scenes/lox_post_tet.json}
 OUT=${OUT:-bench-throughput}
+PASSES_LIST=${PASSES_LIST:-"49 100 1024"}
 mkdir -p "$OUT"
 [ -x build/pbvr ] && [ -x build/pbvr_bench ] || { bash scripts/setup.sh; cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build build -j"$(nproc)" >/dev/null; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_mpi_yield_when_idle=1
 cores=$(nproc)
 printf '%-6s %-6s %10s %10s %10s %12s %12s %10s %10s\n' ranks passes frame_s gen_s comp_s Mparticles/s Mcells/s culled read_s
 for np in 1 2; do
-  for passes in 49 100 1024; do
+  for passes in $PASSES_LIST; do
     t="$OUT/np${np}_p${passes}.json"
     POCL_MAX_PTHREAD_COUNT=$(( cores / np > 0 ? cores / np : 1 )) \
       mpirun --bind-to none -np "$np" build/pbvr render "$SCENE" -o "$OUT/np${np}_p${passes}.png" \
@@ -29,6 +31,42 @@ print(f'{sys.argv[2]:<6} {sys.argv[3]:<6} {frame:10.3f} {gen:10.3f} {mx("composi
 PY
   done
 done
-echo "frame_s excludes the file read; Mcells/s counts cell visits (cells x passes) per second of generate+project;"
+echo "frame_s excludes the file read (it includes process start-up work: OpenCL, cell setup); Mcells/s counts"
+echo "cell visits (cells x passes) per second of generate+project."
+echo
+# In situ / interactive: one `pbvr serve` session, FRAMES frames orbiting the scene camera by 10 degrees
+# each (a new view per frame: plan, particles, composite, write); the median over frames 2.. is the
+# steady frame time without read, start-up and per-mesh setup.
+FRAMES=${FRAMES:-6}
+printf '%-6s %-6s %14s %12s %12s %12s\n' ranks passes steady_frame_s gen_s comp_avg_s write_s
+for np in 1 2; do
+  for passes in $PASSES_LIST; do
+    req="$OUT/orbit_p${passes}.jsonl"
+    /usr/bin/python3 - "$SCENE" "$passes" "$FRAMES" "$OUT" > "$req" <<'PY'
+import json, math, sys
+s = json.load(open(sys.argv[1])); passes, frames, out = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+cam = s.get("camera")
+for f in range(frames):
+    r = {"output": f"{out}/orbit_{f}.png", "render": {"passes": passes}}
+    if cam:
+        p, c, a = cam["position"], cam["focal_point"], math.radians(10 * f)
+        dx, dy = p[0] - c[0], p[1] - c[1]
+        r["camera"] = dict(cam, position=[c[0] + dx * math.cos(a) - dy * math.sin(a),
+                                          c[1] + dx * math.sin(a) + dy * math.cos(a), p[2]])
+    print(json.dumps(r))
+PY
+    POCL_MAX_PTHREAD_COUNT=$(( cores / np > 0 ? cores / np : 1 )) \
+      mpirun --bind-to none -np "$np" build/pbvr serve "$SCENE" < "$req" > "$OUT/serve_np${np}_p${passes}.jsonl" 2>/dev/null
+    /usr/bin/python3 - "$OUT/serve_np${np}_p${passes}.jsonl" "$np" "$passes" <<'PY'
+import json, statistics, sys
+frames = [json.loads(l) for l in open(sys.argv[1])][2:]  # skip the ready line and the first frame
+med = lambda f: statistics.median(f(t) for t in frames)
+st = lambda k: (lambda t: t["stages_seconds"][k]["max"])
+print(f'{sys.argv[2]:<6} {sys.argv[3]:<6} {med(lambda t: t["frame_seconds"]):14.3f} {med(st("generate+project")):12.3f} '
+      f'{med(st("composite+average")):12.3f} {med(st("write")):12.3f}')
+PY
+  done
+done
+echo
 echo "culled cells/s: BM_TransferFunctionCulling below (the range check; threads=1 for per core: POCL_MAX_PTHREAD_COUNT=1)."
 POCL_MAX_PTHREAD_COUNT=$cores build/pbvr_bench --benchmark_min_time=0.5
