@@ -1,5 +1,6 @@
 // Images crossing the compositor's interface: per-pass packed fragments in, averaged float out.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -7,12 +8,20 @@
 
 namespace pbvr {
 
+// A pixel with no particle in a pass (= PBVR_EMPTY_FRAGMENT): the largest value, so min-z ignores it.
+constexpr uint64_t kEmptyFragment = ~uint64_t(0);
+
 // A view of `passes` packed z-buffers (node/kernels/FragmentPack.h), pixel-major: pass p of pixel i
-// is fragments[i * passes + p]; row 0 = top.
+// is fragments[i * passes + p]; row 0 = top. Pixels outside [firstPixel, endPixel) hold only empty
+// fragments (the compositor does not send them).
 struct FragmentBatch {
   int width = 0, height = 0, passes = 0;
   const uint64_t* fragments = nullptr;  // width * height * passes values
+  size_t firstPixel = 0, endPixel = SIZE_MAX;  // clamped to the image; SIZE_MAX: up to the last pixel
   size_t size() const { return size_t(width) * height * passes; }
+  size_t pixels() const { return size_t(width) * height; }
+  size_t First() const { return std::min(firstPixel, pixels()); }
+  size_t End() const { return std::max(First(), std::min(endPixel, pixels())); }
 };
 
 // The averaged image: RGB composited over the background, A = fraction of passes with a particle.

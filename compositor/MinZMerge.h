@@ -7,6 +7,11 @@
 
 namespace pbvr {
 
+// out[i] = min(out[i], in[i]) for i < n.
+inline void MinInto(const uint64_t* in, size_t n, uint64_t* out) {
+  for (size_t i = 0; i < n; ++i) out[i] = std::min(out[i], in[i]);
+}
+
 // out[i] = min over k < copies of in[k * n + i].
 inline void MergeMinZ(const uint64_t* in, int copies, size_t n, uint64_t* out) {
   std::copy(in, in + n, out);

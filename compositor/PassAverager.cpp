@@ -3,9 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "compositor/Image.h"
+
 namespace pbvr {
 namespace {
-constexpr uint64_t kEmpty = ~uint64_t(0);
 inline double Channel(uint64_t f, int c) { return double((f >> (20 - 10 * c)) & 1023u) / 1023.0; }
 }  // namespace
 
@@ -26,7 +27,7 @@ void PassAverager::Add(const uint64_t* fragments, int passes) {
     double s[3] = {0, 0, 0}, q[3] = {0, 0, 0};
     uint32_t hits = 0;
     for (int p = 0; p < passes; ++p) {
-      if (f[p] == kEmpty) continue;
+      if (f[p] == kEmptyFragment) continue;
       for (int c = 0; c < 3; ++c) {
         const double v = Channel(f[p], c);
         s[c] += v;

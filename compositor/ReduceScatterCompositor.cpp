@@ -1,7 +1,8 @@
 // The default min-z strategy: a reduce-scatter of packed pixel-major fragments (direct send with
 // MPI_Alltoallv, then a local min), so each rank receives the merged passes of one image tile (a
-// contiguous pixel range), averages them, and MPI_Gatherv brings the averaged tiles to rank 0. Every
-// rank sends (P-1)/P of its batch once; no rank receives whole images.
+// contiguous pixel range), averages them, and MPI_Gatherv brings the averaged tiles to rank 0. A rank
+// sends only the part of its non-empty pixel range (FragmentBatch) inside each other rank's tile, so
+// empty image regions cost nothing; no rank receives whole images.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -40,10 +41,9 @@ class ReduceScatterCompositor final : public Compositor {
     }
     // Pixel-major fragments: tile r is one contiguous range, so the batch is sent as it is.
     recv_.Reserve(passes * mine_ * sizeof(uint64_t));
-    ReduceScatter(local.fragments, passes);
+    stats_.bytesSent += ReduceScatter(local, passes);
     const double t1 = Now();
     stats_.compositeSeconds += t1 - t0;
-    stats_.bytesSent += (pixels_ - mine_) * passes * sizeof(uint64_t);
     averager_->Add(Recv(), int(passes));
     stats_.averageSeconds += Now() - t1;
   }
@@ -88,26 +88,47 @@ class ReduceScatterCompositor final : public Compositor {
   size_t TileFirst(int r) const { return std::min(pixels_, tile_ * size_t(r)); }
   size_t TileSize(int r) const { return std::min(pixels_, TileFirst(r) + tile_) - TileFirst(r); }
 
-  // Direct send: every rank sends each owner its tile of every pass (MPI_Alltoallv, counted in
-  // pixels of `passes` fragments), and the owner takes the minimum over the P copies. Open MPI's own
-  // MPI_Reduce_scatter(MPI_MIN) measured 20x slower here (0.7 s vs 0.03 s for 2 x 100 MB).
-  void ReduceScatter(const uint64_t* fragments, size_t passes) {
+  // Direct send: every rank sends each owner the part of its non-empty pixel range [First, End) in
+  // that owner's tile (MPI_Alltoallv, counted in pixels of `passes` fragments); the ranges are agreed
+  // first (MPI_Allgather), and the owner takes the minimum over what it received, empty elsewhere.
+  // Open MPI's own MPI_Reduce_scatter(MPI_MIN) measured 20x slower here (0.7 s vs 0.03 s for 2 x 100 MB).
+  // Returns the bytes this rank sent to others.
+  size_t ReduceScatter(const FragmentBatch& local, size_t passes) {
+    uint64_t mineRange[2] = {local.First(), local.End()};
+    std::vector<uint64_t> ranges(2 * size_t(size_));
+    MPI_Allgather(mineRange, 2, MPI_UINT64_T, ranges.data(), 2, MPI_UINT64_T, comm_);
+    auto part = [&](int from, int to) {  // pixels of rank `from`'s range inside tile `to`: [first, end)
+      const size_t a = std::max<size_t>(ranges[2 * from], TileFirst(to));
+      const size_t b = std::min<size_t>(ranges[2 * from + 1], TileFirst(to) + TileSize(to));
+      return std::pair<size_t, size_t>{a, std::max(a, b)};
+    };
     MPI_Datatype pixel;
     MPI_Type_contiguous(int(passes), MPI_UINT64_T, &pixel);
     MPI_Type_commit(&pixel);
-    std::vector<int> sendCount(size_), sendAt(size_), recvCount(size_, int(mine_)), recvAt(size_);
+    std::vector<int> sendCount(size_), sendAt(size_), recvCount(size_), recvAt(size_);
+    size_t sent = 0, received = 0;
     for (int r = 0; r < size_; ++r) {
-      sendCount[r] = int(TileSize(r));
-      sendAt[r] = int(TileFirst(r));
-      recvAt[r] = int(size_t(r) * mine_);
+      const auto [a, b] = part(rank_, r);
+      sendCount[r] = int(b - a);
+      sendAt[r] = int(a);
+      if (r != rank_) sent += b - a;
+      const auto [c, d] = part(r, rank_);
+      recvCount[r] = int(d - c);
+      recvAt[r] = int(received);
+      received += d - c;
     }
-    const size_t m = mine_ * passes;
-    part_.Reserve(size_t(size_) * m * sizeof(uint64_t));
-    uint64_t* part = static_cast<uint64_t*>(part_.data());
-    MPI_Alltoallv(fragments, sendCount.data(), sendAt.data(), pixel, part, recvCount.data(), recvAt.data(), pixel,
+    part_.Reserve(std::max<size_t>(received, 1) * passes * sizeof(uint64_t));
+    uint64_t* in = static_cast<uint64_t*>(part_.data());
+    MPI_Alltoallv(local.fragments, sendCount.data(), sendAt.data(), pixel, in, recvCount.data(), recvAt.data(), pixel,
                   comm_);
     MPI_Type_free(&pixel);
-    MergeMinZ(part, size_, m, Recv());
+    uint64_t* out = Recv();
+    std::fill(out, out + mine_ * passes, kEmptyFragment);
+    for (int r = 0; r < size_; ++r) {
+      const auto [c, d] = part(r, rank_);
+      MinInto(in + size_t(recvAt[r]) * passes, (d - c) * passes, out + (c - TileFirst(rank_)) * passes);
+    }
+    return sent * passes * sizeof(uint64_t);
   }
 
   MPI_Comm comm_;

@@ -218,16 +218,14 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
   const double target = scene.render.targetError;
   const uint32_t budget = PassesPerBatch(scene);
   const bool progress = request.progress && rank_ == 0;
-  FragmentBatch local{fineW, fineH, 0, nullptr};
   int done = 0;
   double estimate = 0;
   for (uint32_t next = target > 0 ? std::min<uint32_t>(budget, 8) : budget; done < maxPasses;) {
     const uint32_t n = std::min<uint32_t>(next, uint32_t(maxPasses - done));
+    FragmentBatch local;
     RunAgreed(comm_, [&] {
-      local.fragments = renderer_->RenderPasses(view, scene.render, request.firstPass + uint32_t(done), n,
-                                                report.generate);
+      local = renderer_->RenderPasses(view, scene.render, request.firstPass + uint32_t(done), n, report.generate);
     });
-    local.passes = int(n);
     report.clock.Lap("generate+project");
     compositor_->AddPasses(local);
     done += int(n);

@@ -18,6 +18,16 @@ cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v, bool zeroCopy) {
                     const_cast<void*>(data));
 }
 
+// The stratified grid slots of the batch's passes in its first block (.x) and, when it ends inside
+// another block, in its last (.y); blocks in between are whole.
+cl_ulong2 EdgeBlockSlots(uint32_t firstPass, uint32_t count) {
+  const uint32_t B = PBVR_PASS_BLOCK, end = firstPass + count, first = firstPass / B * B, last = (end - 1) / B * B;
+  cl_ulong2 s;
+  s.s[0] = device::PassSlotMask(int(firstPass - first), int(std::min(end - first, B)));
+  s.s[1] = device::PassSlotMask(0, int(end - last));
+  return s;
+}
+
 }  // namespace
 
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
@@ -80,8 +90,8 @@ void ParticleRenderer::Unmap() {
   mapped_ = nullptr;
 }
 
-const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, const RenderSpec& spec,
-                                               uint32_t firstPass, uint32_t count, GenerateStats& stats) {
+FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, const RenderSpec& spec,
+                                             uint32_t firstPass, uint32_t count, GenerateStats& stats) {
   Unmap();
   const size_t pixels = static_cast<size_t>(view.width) * view.height;
   const size_t bytes = pixels * count * sizeof(uint64_t);
@@ -124,6 +134,7 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
     kernel_.setArg(a++, spec.seed);
     kernel_.setArg(a++, firstPass);
     kernel_.setArg(a++, count);
+    kernel_.setArg(a++, EdgeBlockSlots(firstPass, count));
     kernel_.setArg(a++, static_cast<int>(spec.count));
     kernel_.setArg(a++, spec.passSampling == PassSampling::kStratified ? 1 : 0);
     kernel_.setArg(a++, spec.hardCore ? 1 : 0);
@@ -136,13 +147,21 @@ const uint64_t* ParticleRenderer::RenderPasses(const device::ViewParams& view, c
   std::vector<uint64_t> s(groups * kStatsPerGroup);
   q.enqueueReadBuffer(stats_, CL_FALSE, 0, statBytes, s.data());
   mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ, 0, bytes);
+  FragmentBatch batch{int(view.width), int(view.height), int(count), static_cast<const uint64_t*>(mapped_)};
+  uint64_t lo = pixels, hi = 0;  // the kernel stores 2^32 - 1 - the lowest pixel index, and the highest
   for (size_t g = 0; g < groups; ++g) {
-    stats.candidates += s[g * kStatsPerGroup];
-    stats.particles += s[g * kStatsPerGroup + 1];
-    stats.childrenCulled += s[g * kStatsPerGroup + 2];
+    const uint64_t* line = &s[g * kStatsPerGroup];
+    stats.candidates += line[0];
+    stats.particles += line[1];
+    stats.childrenCulled += line[2];
+    if (line[1] == 0) continue;
+    lo = std::min<uint64_t>(lo, 0xFFFFFFFFu - line[3]);
+    hi = std::max<uint64_t>(hi, line[4] + 1);
   }
+  batch.firstPixel = lo < hi ? size_t(lo) : 0;
+  batch.endPixel = lo < hi ? size_t(hi) : 0;
   stats.cellsOutsideView = outsideView_;
-  return static_cast<const uint64_t*>(mapped_);
+  return batch;
 }
 
 }  // namespace pbvr

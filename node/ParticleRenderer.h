@@ -7,6 +7,7 @@
 #include "node/CellSetup.h"
 #include "node/ClDevice.h"
 #include "compositor/HugePageBuffer.h"
+#include "compositor/Image.h"
 #include "node/DeviceMath.h"
 #include "node/MeshPartition.h"
 #include "node/Scene.h"
@@ -30,11 +31,11 @@ class ParticleRenderer {
 
   ~ParticleRenderer();
   // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
-  // (pass q of pixel i at [i * count + q]), row 0 = top,
-  // PBVR_EMPTY_FRAGMENT where no particle. The memory is the mapped device buffer (zero-copy on
-  // CPU devices), valid until the next call.
-  const uint64_t* RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
-                               uint32_t count, GenerateStats& stats);
+  // (pass q of pixel i at [i * count + q]), row 0 = top, PBVR_EMPTY_FRAGMENT where no particle;
+  // pixels outside the batch's [firstPixel, endPixel) got none. The memory is the mapped device
+  // buffer (zero-copy on CPU devices), valid until the next call.
+  FragmentBatch RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
+                             uint32_t count, GenerateStats& stats);
 
  private:
   void Plan(const device::ViewParams& view, CountMode mode, int subdivide);

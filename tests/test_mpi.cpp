@@ -233,5 +233,34 @@ TEST(Mpi, ServeOnThreeRanksMatchesRenderAndABadRequestEndsAllRanks) {
   EXPECT_FALSE(FileExists(dir + "/c.exr"));
 }
 
+TEST(Mpi, EmptyImageRowsAreNotExchanged) {
+  const std::string dir = MakeTempDir("mpi-empty-rows");
+  CameraModel cam;
+  cam.position = {0.0, -1.6, 4.5};
+  cam.focalPoint = {0.0, -1.6, 0.0};  // the mesh sits in the upper rows of the image
+  cam.viewAngle = 45;
+  nlohmann::json doc = StandardScene(WriteStandardMesh(dir), 64, 64, cam);
+  const std::string scene = dir + "/scene.json";
+  WriteJson(doc, scene);
+  const std::string one = Render(dir, 1, scene, "one.exr");
+  const std::string two = Render(dir, 2, scene, "two.exr", {"--timings", dir + "/t.json"});
+  ASSERT_FALSE(one.empty());
+  EXPECT_TRUE(one == two) << dir;
+  const Image img = ReadImage(dir + "/two.exr");
+  int first = img.height, last = -1;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      if (img.At(x, y, 3) > 0) first = std::min(first, y), last = std::max(last, y);
+  ASSERT_LE(first, last) << "nothing rendered";
+  ASSERT_LT(last - first + 1, img.height * 6 / 10) << "the test needs a mesh covering few rows";
+  const nlohmann::json t = nlohmann::json::parse(ReadBytes(dir + "/t.json"));
+  const uint64_t passes = t.at("passes"), sent = t.at("bytes_sent");
+  // Two ranks: each sends the other its half of the image unless empty, then rank 1 its averaged tile.
+  const uint64_t gather = 64 * 32 * 4 * sizeof(float), full = 64 * 64 * passes * 8 + gather;
+  const uint64_t bound = uint64_t(last - first + 1) * 64 * passes * 8 + gather;  // the non-empty rows only
+  EXPECT_LE(sent, bound) << "sent " << sent << " bytes; a full exchange is " << full;
+  EXPECT_LT(sent, full * 6 / 10);
+}
+
 }  // namespace
 }  // namespace pbvr::test

@@ -96,6 +96,24 @@ TEST(PassSampling, StratifiedBlockMayEmitIsConservativeAndSharp) {
   }
 }
 
+// A batch covering passes [w0, w1) of a block enumerates the slots in SlotBits(range) & PassSlotMask:
+// exactly the slots of the range whose pass lies in [w0, w1), lowest first.
+TEST(PassSampling, SlotMasksSelectTheBatchPasses) {
+  EXPECT_EQ(PassSlotMask(0, kB), ~uint64_t(0));
+  EXPECT_EQ(SlotBits(0, kB), ~uint64_t(0));
+  EXPECT_EQ(SlotBits(5, 5), 0u);
+  for (int w0 = 0; w0 < kB; w0 += 7)
+    for (int w1 = w0; w1 <= kB; w1 += 5)
+      for (int lo = 0; lo <= kB; lo += 9)
+        for (int hi = lo; hi <= kB; hi += 11) {
+          std::vector<int> expected, got;
+          for (int slot = lo; slot < hi; ++slot)
+            if (PassSlot(slot) >= w0 && PassSlot(slot) < w1) expected.push_back(slot);
+          for (uint64_t bits = SlotBits(lo, hi) & PassSlotMask(w0, w1); bits; bits &= bits - 1) got.push_back(LowestBit(bits));
+          ASSERT_EQ(got, expected) << "passes [" << w0 << ", " << w1 << ") slots [" << lo << ", " << hi << ")";
+        }
+}
+
 TEST(PassSampling, EveryPassIsPoissonInBothSchemes) {
   RngStream rng = RngStart(2, 0, 6, 0, PBVR_TAG_COUNT);
   for (float lambda : {0.05f, 0.7f, 3.0f, 9.5f}) {

@@ -71,13 +71,26 @@ typedef struct {
   uint stride;  // passes in the batch
 } PassTarget;
 
-// The z-buffer slot of a projected particle, or 0 if it falls outside the image.
-PBVR_FN __global ulong* SplatSlot(__constant const ViewParams* vp, Projection p, PassTarget z) {
-  if (!p.valid || !(p.sx >= 0.0f && p.sy >= 0.0f && p.sx < (float)vp->width && p.sy < (float)vp->height))
-    return 0;
-  int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
-  return &z.zbuf[((long)py * vp->width + px) * z.stride + z.q];
+// Particles written and the range of their pixel indices (so empty image regions need no compositing).
+typedef struct {
+  uint kept, lo, hi;
+} Splats;
+
+PBVR_FN void CountSplat(Splats* s, int pixel) {
+  s->kept += 1u;
+  s->lo = min(s->lo, (uint)pixel);
+  s->hi = max(s->hi, (uint)pixel);
 }
+
+// The pixel index of a projected particle, or -1 if it falls outside the image.
+PBVR_FN int SplatPixel(__constant const ViewParams* vp, Projection p) {
+  if (!p.valid || !(p.sx >= 0.0f && p.sy >= 0.0f && p.sx < (float)vp->width && p.sy < (float)vp->height))
+    return -1;
+  int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
+  return py * vp->width + px;
+}
+
+PBVR_FN __global ulong* PixelSlot(PassTarget z, int pixel) { return &z.zbuf[(long)pixel * z.stride + z.q]; }
 
 PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dither[3]) {
   float col[3];
@@ -92,13 +105,14 @@ PBVR_FN void DepthTest(__global ulong* slot, ulong f, ulong seen) {
   if (f < seen) atom_min(slot, f);
 }
 
-// Projects one accepted particle into its pass's z-buffer; returns 1 if it landed in the image.
-PBVR_FN int Splat(__constant const ViewParams* vp, Tables t, Projection p, float s, const float dither[3],
-                  PassTarget z) {
-  __global ulong* slot = SplatSlot(vp, p, z);
-  if (!slot) return 0;
+// Projects one accepted particle into its pass's z-buffer (if it lands in the image).
+PBVR_FN void Splat(__constant const ViewParams* vp, Tables t, Projection p, float s, const float dither[3],
+                   PassTarget z, Splats* splats) {
+  int pixel = SplatPixel(vp, p);
+  if (pixel < 0) return;
+  __global ulong* slot = PixelSlot(z, pixel);
   DepthTest(slot, ParticleFragment(t, p, s, dither), *slot);
-  return 1;
+  CountSplat(splats, pixel);
 }
 
 PBVR_FN float TauAt(const CellData* cd, Tables t, float s) {
@@ -112,6 +126,7 @@ typedef struct {  // one cell's share of a block of passes
   int qoff;                          // pass block*B + g is pass qoff + g of the batch
   uint stride;                       // passes in the batch
   float s;                           // >= 0: the stratification uniform, given; else drawn
+  ulong slots;                       // stratified: the grid slots of passes [w0, w1)
 } CellBlock;
 
 PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
@@ -134,8 +149,8 @@ typedef struct {
   int n;
 } CandidateBatch;
 
-PBVR_NOINLINE uint FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                            int hardCore, __global ulong* zbuf, CandidateBatch* cb) {
+PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                                   int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* splats) {
   float x[PBVR_CANDIDATE_BATCH][3], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
   Projection p[PBVR_CANDIDATE_BATCH];
   int keep[PBVR_CANDIDATE_BATCH];
@@ -150,34 +165,34 @@ PBVR_NOINLINE uint FlushCandidates(__constant const ViewParams* vp, Tables t, co
     keep[k] = p[k].valid && u[k].u[3] * b->bound * b->wMax < tw * detJ[k];  // thinning
   }
   // Load the z-buffer slots of the batch first: their cache misses overlap instead of queueing.
+  int pixel[PBVR_CANDIDATE_BATCH];
   __global ulong* slot[PBVR_CANDIDATE_BATCH];
   ulong seen[PBVR_CANDIDATE_BATCH];
   for (int k = 0; k < n; ++k) {
     PassTarget z = {zbuf, b->qoff + cb->g[k], b->stride};
-    slot[k] = keep[k] ? SplatSlot(vp, p[k], z) : 0;
-    seen[k] = slot[k] ? *slot[k] : 0ul;
+    pixel[k] = keep[k] ? SplatPixel(vp, p[k]) : -1;
+    slot[k] = PixelSlot(z, max(pixel[k], 0));
+    seen[k] = pixel[k] >= 0 ? *slot[k] : 0ul;
   }
-  uint kept = 0;
   for (int k = 0; k < n; ++k) {
-    if (!slot[k]) continue;
+    if (pixel[k] < 0) continue;
     DepthTest(slot[k], ParticleFragment(t, p[k], s[k], u[k].dither), seen[k]);
-    ++kept;
+    CountSplat(splats, pixel[k]);
   }
   cb->n = 0;
-  return kept;
 }
 
 PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                           int hardCore, __global ulong* zbuf, CandidateBatch* cb, int g, uint m,
-                          uint* kept) {
+                          Splats* kept) {
   cb->g[cb->n] = g;
   cb->m[cb->n] = m;
-  if (++cb->n == PBVR_CANDIDATE_BATCH) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb);
+  if (++cb->n == PBVR_CANDIDATE_BATCH) FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb, kept);
 }
 
 // Means of 10 and more (both schemes): each pass's count by PTRS, independently.
 PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                           int hardCore, __global ulong* zbuf, uint* kept) {
+                           int hardCore, __global ulong* zbuf, Splats* kept) {
   uint n = 0;
   CandidateBatch cb;
   cb.n = 0;
@@ -189,13 +204,13 @@ PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, con
       ++n;
     }
   }
-  if (cb.n > 0) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
+  if (cb.n > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, kept);
   return n;
 }
 
 // Stratified counts, mean below 10: candidate m exists in the passes whose grid value exceeds F(m).
 PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                            int hardCore, __global ulong* zbuf, uint* kept) {
+                            int hardCore, __global ulong* zbuf, Splats* kept) {
   float s = b->s;
   if (s < 0.0f) {
     RngStream rs = RngStart(b->seed, b->block, b->gid, 0u, PBVR_TAG_BLOCK_COUNT);
@@ -209,22 +224,18 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
   for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
     PassRanges r = StratifiedPassesAbove(c.F, s);
     if (PassRangesEmpty(r)) break;
-    int lo[2] = {r.lo0, r.lo1}, hi[2] = {r.hi0, r.hi1};
-    for (int k = 0; k < 2; ++k)
-      for (int slot = lo[k]; slot < hi[k]; ++slot) {
-        int g = PassSlot(slot);
-        if (g < (int)b->w0 || g >= (int)b->w1) continue;
-        PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, g, c.m, kept);
-        ++n;
-      }
+    for (ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots; bits; bits &= bits - 1ul) {
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, PassSlot(LowestBit(bits)), c.m, kept);
+      ++n;
+    }
   }
-  if (cb.n > 0) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
+  if (cb.n > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, kept);
   return n;
 }
 
 // Independent counts, mean below 10: passes with candidates by geometric gaps.
 PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                             int hardCore, __global ulong* zbuf, uint* kept) {
+                             int hardCore, __global ulong* zbuf, Splats* kept) {
   uint n = 0;
   CandidateBatch cb;
   cb.n = 0;
@@ -236,13 +247,13 @@ PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, c
       ++n;
     }
   }
-  if (cb.n > 0) *kept += FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb);
+  if (cb.n > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, kept);
   return n;
 }
 
 // Thinning: each pass's candidates ~ Poisson(majorant), each kept with probability rho|J| / majorant.
 PBVR_FN uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, CellBlock* b,
-                         float majorant, int stratified, int hardCore, __global ulong* zbuf, uint* kept) {
+                         float majorant, int stratified, int hardCore, __global ulong* zbuf, Splats* kept) {
   double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)b->wMax * (double)majorant;
   if (!(lambda > 0.0)) return 0u;
   b->lambda = (float)lambda;
@@ -256,7 +267,7 @@ PBVR_FN uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellD
 // cell's bound of tau|J|, then perspective thinning.
 PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid,
                          float majorant, float integral, float wMax, uint seed, uint pass, uint j0,
-                         uint j1, int hardCore, PassTarget zbuf, uint* kept) {
+                         uint j1, int hardCore, PassTarget zbuf, Splats* kept) {
   float k2 = vp->pixelScale * vp->pixelScale;
   float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
   RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
@@ -279,7 +290,7 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
     if (hardCore) keep = fmin(keep, HardCoreWeight(vp, p.depth) / (TauAt(cd, t, s) * wMax));
     UniformBlock v = RngBlock(&rng);
     if (!p.valid || v.u[0] >= keep) continue;  // perspective thinning
-    *kept += Splat(vp, t, p, s, u.dither, zbuf);
+    Splat(vp, t, p, s, u.dither, zbuf, kept);
   }
   return tries;
 }
@@ -287,14 +298,16 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
 // All blocks of passes [firstPass, firstPass + passCount) of one cell (or subdivided child).
 // childU >= 0: the cell's own uniform for stratified counts (subdivided children), else drawn per block.
 PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
-                       float majorant, float tauIntegral, float childU, uint seed, uint firstPass, uint passCount, uint j0,
-                       uint j1, int countMode, int stratified, int hardCore, __global ulong* zbuf,
-                       uint* candidates, uint* kept) {
+                       float majorant, float tauIntegral, float childU, uint seed, uint firstPass, uint passCount,
+                       ulong2 edgeSlots, uint j0, uint j1, int countMode, int stratified, int hardCore,
+                       __global ulong* zbuf, uint* candidates, Splats* kept) {
   uint end = firstPass + passCount;
   for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
     uint base = block * PBVR_PASS_BLOCK;
     CellBlock b = {gid, seed, block, firstPass > base ? firstPass - base : 0u, min(end - base, (uint)PBVR_PASS_BLOCK),
-                   j0, j1, 0.0f, wMax, 0.0f, (int)base - (int)firstPass, passCount, -1.0f};
+                   j0, j1, 0.0f, wMax, 0.0f, (int)base - (int)firstPass, passCount, -1.0f, ~0ul};
+    if (block == firstPass / PBVR_PASS_BLOCK) b.slots = edgeSlots.x;
+    else if (b.w1 < PBVR_PASS_BLOCK) b.slots = edgeSlots.y;
     if (childU >= 0.0f) {
       float x = childU + (float)block * 0.61803399f;
       b.s = x - floor(x);
@@ -330,8 +343,8 @@ PBVR_FN int StratifiedChildMayEmit(__constant const ViewParams* vp, float wMax, 
 // rotated by the golden ratio from block to block of passes.
 PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const CellData* parent, ulong gid,
                             float wMax, int opaque, int levels, uint c0, uint c1, uint seed, uint firstPass,
-                            uint passCount,
-                            int stratified, int hardCore, __global ulong* zbuf, uint* candidates, uint* kept) {
+                            uint passCount, ulong2 edgeSlots,
+                            int stratified, int hardCore, __global ulong* zbuf, uint* candidates, Splats* kept) {
   uint culled = 0;
   CellData cd = *parent;
   cd.tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
@@ -365,7 +378,7 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
     for (int i = 0; i < 12; ++i) cd.v[i] = st.v[levels][i];
     for (int i = 0; i < 4; ++i) cd.sv[i] = st.s[levels][i];
     CellPasses(vp, t, &cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], seed, firstPass,
-               passCount, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, candidates, kept);
+               passCount, edgeSlots, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, candidates, kept);
   }
   return culled;
 }
@@ -380,7 +393,7 @@ __kernel void GenerateProject(
     __global const int* tauGrid, int tauCells, float tauLo, float tauInvH,
     __global const float* colS, __global const float* colRGB, int nCol,
     __global const int* colGrid, int colCells, float colLo, float colInvH,
-    __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, int countMode,
+    __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, ulong2 edgeSlots, int countMode,
     int stratified, int hardCore, int subdivide, __global ulong* zbuf, __global ulong* stats) {
   uint i = get_global_id(0);
   if (i >= nWork) return;
@@ -391,15 +404,20 @@ __kernel void GenerateProject(
   LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
   float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
   ulong gid = globalIds[c];
-  uint candidates = 0, kept = 0, culled = 0;
+  uint candidates = 0, culled = 0;
+  Splats kept = {0u, 0xFFFFFFFFu, 0u};
   if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
     culled = SubdividedTetra(vp, t, &cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
-                             stratified, hardCore, zbuf, &candidates, &kept);
+                             edgeSlots, stratified, hardCore, zbuf, &candidates, &kept);
   else
-    CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, j0, j1, countMode,
-               stratified, hardCore, zbuf, &candidates, &kept);
+    CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, edgeSlots, j0,
+               j1, countMode, stratified, hardCore, zbuf, &candidates, &kept);
   __global ulong* mine = stats + get_group_id(0) * PBVR_STATS_PER_GROUP;  // a line per group
   if (candidates) atom_add(&mine[0], (ulong)candidates);
-  if (kept) atom_add(&mine[1], (ulong)kept);
+  if (kept.kept) {
+    atom_add(&mine[1], (ulong)kept.kept);
+    atom_max(&mine[3], (ulong)(0xFFFFFFFFu - kept.lo));  // zero-initialised: the maximum of the complement
+    atom_max(&mine[4], (ulong)kept.hi);
+  }
   if (culled) atom_add(&mine[2], (ulong)culled);
 }

@@ -66,6 +66,29 @@ PBVR_FN PassRanges StratifiedPassesAbove(float F, float s) {
 
 PBVR_FN int PassRangesEmpty(PassRanges r) { return r.lo0 >= r.hi0 && r.lo1 >= r.hi1; }
 
+// Bit r set for the slots r in [lo, hi) (0 <= lo, hi <= 64).
+PBVR_FN pbvr_u64 SlotBits(int lo, int hi) {
+  if (lo >= hi) return 0u;
+  pbvr_u64 below = hi >= 64 ? ~(pbvr_u64)0 : (((pbvr_u64)1 << hi) - 1u);
+  return below & ~((((pbvr_u64)1) << lo) - 1u);
+}
+
+// The slots of passes [w0, w1) of a block: a batch covering part of a block enumerates only these.
+PBVR_FN pbvr_u64 PassSlotMask(int w0, int w1) {
+  pbvr_u64 m = 0u;
+  for (int g = w0; g < w1; ++g) m |= (pbvr_u64)1 << PassSlot(g);
+  return m;
+}
+
+// Index of the lowest set bit of x != 0.
+PBVR_FN int LowestBit(pbvr_u64 x) {
+#ifdef __OPENCL_VERSION__
+  return 63 - (int)clz(x & (0u - x));
+#else
+  return __builtin_ctzll(x);
+#endif
+}
+
 // Stratified, mean below 1/B per pass: the block's grid values are f + j/B (f = s mod 1/B), so no
 // pass has a candidate unless the top one, f + (B-1)/B, exceeds F(0) = exp(-lambda) >= 1 - lambda.
 // 0 only when no pass can have one (margin 1e-5 over float rounding); needs no exp.

@@ -115,7 +115,8 @@ void BM_GenerateProject(benchmark::State& state) {
   renderer.RenderPasses(view, spec, 0, passes, stats);  // warm-up: kernel compile, plan
   stats = {};
   uint32_t first = 0;
-  for (auto _ : state) benchmark::DoNotOptimize(renderer.RenderPasses(view, spec, first += passes, passes, stats));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(renderer.RenderPasses(view, spec, first += passes, passes, stats).fragments);
   state.SetItemsProcessed(int64_t(stats.particles));
   state.counters["candidates/s"] = benchmark::Counter(double(stats.candidates), benchmark::Counter::kIsRate);
 }
