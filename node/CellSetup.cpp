@@ -1,6 +1,7 @@
 #include "node/CellSetup.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "node/CountIntegral.h"
 #include "node/DeviceMath.h"
@@ -28,18 +29,26 @@ CellVertices Gather(const MeshPartition& mesh, int64_t c) {
   return cv;
 }
 
-void SortAlongMortonCurve(const MeshPartition& mesh, std::vector<uint32_t>& cells) {
+// Also returns the cells' bounding box (xmin, xmax, ymin, ymax, zmin, zmax; partition coordinates).
+std::array<float, 6> SortAlongMortonCurve(const MeshPartition& mesh, std::vector<uint32_t>& cells) {
   std::vector<double> centroid(3 * cells.size(), 0.0);
+  std::array<float, 6> box{INFINITY, -INFINITY, INFINITY, -INFINITY, INFINITY, -INFINITY};
   for (size_t i = 0; i < cells.size(); ++i) {
     const int n = NodesOf(mesh.kinds[cells[i]]);
     const int64_t o = mesh.offsets[cells[i]];
     for (int k = 0; k < n; ++k)
-      for (int d = 0; d < 3; ++d) centroid[3 * i + d] += mesh.points[3 * size_t(mesh.connectivity[o + k]) + d] / n;
+      for (int d = 0; d < 3; ++d) {
+        const float x = mesh.points[3 * size_t(mesh.connectivity[o + k]) + d];
+        centroid[3 * i + d] += x / n;
+        box[2 * d] = std::min(box[2 * d], x);
+        box[2 * d + 1] = std::max(box[2 * d + 1], x);
+      }
   }
   const std::vector<size_t> order = MortonOrder(centroid);
   std::vector<uint32_t> sorted(cells.size());
   for (size_t i = 0; i < order.size(); ++i) sorted[i] = cells[order[i]];
   cells.swap(sorted);
+  return box;
 }
 
 }  // namespace
@@ -80,7 +89,7 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
     out.culledByTransferFunction += state[c] == kCulled;
     out.degenerate += state[c] == kDegenerate;
   }
-  SortAlongMortonCurve(mesh, out.visible);
+  out.visibleBounds = SortAlongMortonCurve(mesh, out.visible);
   return out;
 }
 

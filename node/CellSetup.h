@@ -3,6 +3,7 @@
 // everywhere costs only this range check). Visible cells are listed along a Morton curve so that
 // consecutive work items splat into nearby pixels.
 #pragma once
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -18,6 +19,8 @@ struct CellSetup {
   std::vector<uint32_t> visible;   // cells that can emit particles, in Morton order of their centroids
   std::vector<uint8_t> opaqueRange; // per cell: 1 if tau~ > 0 on its whole scalar range (no part of it,
                                     // e.g. a subdivided child, can be culled; tau_max bounds them all)
+  std::array<float, 6> visibleBounds{};  // box of the visible cells (partition coordinates): the
+                                         // whole partition is culled when it is outside the view
   int64_t culledByTransferFunction = 0;
   int64_t degenerate = 0;          // zero-volume cells
 };

@@ -7,12 +7,33 @@
 #include "node/ParallelFor.h"
 
 namespace pbvr {
+namespace {
+
+// The box of the visible cells against the view (the cells lie in its convex hull).
+bool PartitionMayBeSeen(const CellSetup& cells, const device::ViewParams& view) {
+  if (cells.visible.empty()) return false;
+  const std::array<float, 6>& b = cells.visibleBounds;
+  float corners[24];
+  for (int k = 0; k < 8; ++k) {
+    corners[3 * k] = b[k & 1];
+    corners[3 * k + 1] = b[2 + ((k >> 1) & 1)];
+    corners[3 * k + 2] = b[4 + ((k >> 2) & 1)];
+  }
+  float wMax;
+  return device::CellViewBound(&view, corners, 8, &wMax) != 0;
+}
+
+}  // namespace
 
 WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
                   CountMode mode, int subdivide) {
   WorkPlan plan;
   const double k2 = double(view.pixelScale) * view.pixelScale;
   const std::vector<uint32_t>& visible = cells.visible;
+  if (!PartitionMayBeSeen(cells, view)) {  // frustum culling of the whole partition
+    plan.cellsOutsideView = visible.size();
+    return plan;
+  }
   std::vector<float> bound(visible.size(), -1.0f);  // < 0: outside the view
   ParallelFor(int64_t(visible.size()), [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {

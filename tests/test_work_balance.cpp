@@ -1,14 +1,18 @@
-// Ranks sharing one file split it by estimated work (node/WorkBalance.h), and the transfer tables'
-// search grids give exactly the binary search's answers (node/kernels/TransferLookup.h).
+// Ranks sharing one file split it by estimated work (node/WorkBalance.h), a partition outside the
+// view plans no work (node/WorkPlan.h), and the transfer tables' search grids give exactly the
+// binary search's answers (node/kernels/TransferLookup.h).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <random>
 
+#include "node/Camera.h"
+#include "node/CellSetup.h"
 #include "node/DeviceMath.h"
 #include "node/TransferFunction.h"
 #include "node/WorkBalance.h"
+#include "node/WorkPlan.h"
 
 namespace pbvr {
 namespace {
@@ -61,6 +65,30 @@ TEST(WorkBalance, RangesTileTheMeshAndBalanceVisibleCells) {
     next = l;
   }
   EXPECT_EQ(next, 100);
+}
+
+// The visible cells' box decides first: a partition behind the camera or beside the frustum plans
+// nothing and counts all its visible cells outside the view; one in view plans each visible cell.
+TEST(WorkPlan, PartitionOutsideTheViewPlansNothing) {
+  const MeshPartition mesh = Tets(40, [](int c) { return c % 2 ? 0.9 : 0.1; });  // along x = y = z in [0, 41]
+  const CellSetup cells = PrepareCells(mesh, StepAtHalf(), false);
+  ASSERT_EQ(cells.visible.size(), 20u);
+  CameraSpec cam;
+  cam.viewUp = {1, 1, 0};  // never parallel to the directions below
+  auto plan = [&](std::array<double, 3> eye, std::array<double, 3> focal) {
+    cam.position = eye;
+    cam.focalPoint = focal;
+    return PlanWork(mesh, cells, MakeViewParams(cam, 64, 64, {0, 0, 0}), CountMode::kPoisson, 0);
+  };
+  const WorkPlan seen = plan({20, 20, 300}, {20, 20, 20});
+  EXPECT_EQ(seen.cellsOutsideView, 0u);
+  EXPECT_GE(seen.cell.size(), 20u);
+  for (const WorkPlan& p : {plan({20, 20, 300}, {20, 20, 600}),     // looking away
+                            plan({100, -100, 20}, {100, 600, 20}),  // the mesh to the left
+                            plan({400, 20, 300}, {400, 20, 0})}) {  // beside the frustum
+    EXPECT_EQ(p.cell.size(), 0u);
+    EXPECT_EQ(p.cellsOutsideView, 20u);
+  }
 }
 
 TEST(SegmentGrid, GridSearchEqualsBinarySearch) {
