@@ -29,10 +29,10 @@ void StageClock::Lap(const std::string& name) {
 
 namespace {
 
-uint32_t PassesPerBatch(const Scene& s) {
+uint32_t PassesPerBatch(const Scene& s, bool manyFrames) {
   const int l = s.render.subpixelLevel;
   const double perPass = double(s.width) * s.height * l * l * sizeof(uint64_t);
-  const double budget = s.render.BatchMemoryMB() * 1024.0 * 1024.0;
+  const double budget = s.render.BatchMemoryMB(manyFrames) * 1024.0 * 1024.0;
   return uint32_t(std::clamp(budget / perPass, 1.0, double(s.render.passes)));
 }
 
@@ -150,8 +150,8 @@ uint64_t SumOverRanks(uint64_t v, MPI_Comm comm) {
 }
 
 RenderSession::RenderSession(const Scene& scene, std::optional<MeshPartition> meshIn, const std::string& compositor,
-                             MPI_Comm comm)
-    : comm_(comm), scene_(scene) {
+                             MPI_Comm comm, bool manyFrames)
+    : comm_(comm), manyFrames_(manyFrames), scene_(scene) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
   RunAgreed(comm_, [&] {
@@ -216,7 +216,7 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
 
   const int maxPasses = scene.render.passes;
   const double target = scene.render.targetError;
-  const uint32_t budget = PassesPerBatch(scene);
+  const uint32_t budget = PassesPerBatch(scene, manyFrames_);
   const bool progress = request.progress && rank_ == 0;
   int done = 0;
   double estimate = 0;

@@ -32,9 +32,12 @@ struct RenderSpec {
   double targetError = 0;       // > 0: stop once the estimated eq. 17 error is below it (passes = max)
   int subpixelLevel = 1;        // Algorithm 1: l x l sub-pixel z-buffers per pixel, averaged
   int subdivide = 0;            // each tet split into 8^subdivide children while streaming (Table 3)
-  // Small batches reuse mapped memory; with subdivision every batch re-derives all children, so fewer
-  // and bigger batches win.
-  double BatchMemoryMB() const { return batchMemoryMB > 0 ? batchMemoryMB : subdivide > 0 ? 256 : 32; }
+  // One frame: small batches reuse memory already touched (fresh pages cost more than the extra cell
+  // visits); many frames (`serve`) keep their buffers, so bigger batches and fewer visits win; with
+  // subdivision every batch re-derives all children, so fewer and bigger batches win.
+  double BatchMemoryMB(bool manyFrames = false) const {
+    return batchMemoryMB > 0 ? batchMemoryMB : subdivide > 0 ? 256 : manyFrames ? 128 : 32;
+  }
 };
 
 struct Scene {
