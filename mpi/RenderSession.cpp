@@ -41,7 +41,12 @@ MeshPartition ReadBalanced(const Scene& scene, int rank, int size) {
   MeshPartition whole = ReadMesh(scene.meshPath, scene.field, rank, size, true);
   if (whole.CellCount() == 0) return whole;
   const TransferFunction tf(scene.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
-  const auto [first, last] = CellRangeByWork(whole, tf, scene.render.subdivide, rank, size);
+  const int level = scene.render.subpixelLevel;
+  WorkEstimate estimate;
+  estimate.view = MakeViewParams(scene.camera ? *scene.camera : FitCamera(whole.bounds), scene.width * level,
+                                 scene.height * level, whole.origin);
+  estimate.passes = scene.render.passes;
+  const auto [first, last] = CellRangeByWork(whole, tf, scene.render.subdivide, rank, size, &estimate);
   if (rank != 0) whole.skippedCellTypes.clear();  // counted once, by rank 0
   return KeepCells(whole, first, last);
 }

@@ -4,21 +4,44 @@
 #include <vector>
 
 #include "node/CellRanges.h"
+#include "node/ParallelFor.h"
 
 namespace pbvr {
+namespace {
+
+// Expected candidates of visible cell c over the estimate's passes (0 outside the view).
+double ExpectedCandidates(const MeshPartition& mesh, int64_t c, double tauMax, const WorkEstimate& e) {
+  float v[24];
+  const int n = NodesOf(mesh.kinds[c]);
+  const int64_t o = mesh.offsets[c];
+  for (int p = 0; p < n; ++p)
+    for (int k = 0; k < 3; ++k) v[3 * p + k] = mesh.points[3 * size_t(mesh.connectivity[o + p]) + k];
+  float wMax;
+  if (!device::CellViewBound(&e.view, v, n, &wMax)) return 0.0;
+  const double majorant = tauMax * device::CellAbsDetJBound(mesh.kinds[c], v) * device::ReferenceVolume(mesh.kinds[c]);
+  return double(e.view.pixelScale) * e.view.pixelScale * wMax * majorant * e.passes;
+}
+
+}  // namespace
 
 std::pair<int64_t, int64_t> CellRangeByWork(const MeshPartition& whole, const TransferFunction& tf, int subdivide,
-                                            int rank, int ranks) {
+                                            int rank, int ranks, const WorkEstimate* estimate) {
   const int64_t n = whole.CellCount();
   const CellRanges ranges = ComputeCellRanges(whole);
   std::vector<double> prefix(size_t(n) + 1, 0.0);
-  for (int64_t c = 0; c < n; ++c) {
-    const float lo = ranges.lo[size_t(c)], hi = ranges.hi[size_t(c)];
-    double work = kCulledCellWork;
-    if (tf.MayBeVisible(lo, hi) && tf.MaxTau(lo, hi) > 0)
-      work = whole.kinds[c] == kTetra ? double(int64_t(1) << (3 * subdivide)) : 1.0;
-    prefix[size_t(c) + 1] = prefix[size_t(c)] + work;
-  }
+  ParallelFor(n, [&](int64_t begin, int64_t end) {
+    for (int64_t c = begin; c < end; ++c) {
+      const float lo = ranges.lo[size_t(c)], hi = ranges.hi[size_t(c)];
+      double work = kCulledCellWork, tauMax = 0;
+      if (tf.MayBeVisible(lo, hi) && (tauMax = tf.MaxTau(lo, hi)) > 0) {
+        work = whole.kinds[c] == kTetra && subdivide > 0 ? kChildWork * double(int64_t(1) << (3 * subdivide))
+                                                         : kVisitWork;
+        if (estimate) work += ExpectedCandidates(whole, c, tauMax, *estimate);
+      }
+      prefix[size_t(c) + 1] = work;
+    }
+  });
+  for (int64_t c = 0; c < n; ++c) prefix[size_t(c) + 1] += prefix[size_t(c)];
   auto cut = [&](int r) -> int64_t {
     if (r <= 0) return 0;
     if (r >= ranks) return n;

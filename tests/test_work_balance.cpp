@@ -45,14 +45,14 @@ TransferFunction StepAtHalf() {  // tau = 0 below s = 0.5
 TEST(WorkBalance, RangesTileTheMeshAndBalanceVisibleCells) {
   const MeshPartition m = Tets(100, [](int c) { return c < 80 ? 0.2 : 0.8; });  // last 20 visible
   const TransferFunction tf = StepAtHalf();
-  // work: 80 culled * 0.05 + 20 visible = 24; half of it ends after the 8th visible cell
+  // work: 80 culled * 0.2 + 20 visible * 4 = 96; half of it ends after the 8th visible cell
   auto [a0, a1] = CellRangeByWork(m, tf, 0, 0, 2);
   auto [b0, b1] = CellRangeByWork(m, tf, 0, 1, 2);
   EXPECT_EQ(a0, 0);
   EXPECT_EQ(a1, b0);
   EXPECT_EQ(b1, 100);
   EXPECT_NEAR(double(a1), 88.0, 1.0);
-  // subdivided tets weigh 8^k: the culled cells then hardly count
+  // subdivided tets weigh their 8^k children: the culled cells then hardly count
   auto [s0, s1] = CellRangeByWork(m, tf, 2, 0, 2);
   EXPECT_NEAR(double(s1), 90.0, 1.0);
   EXPECT_EQ(s0, 0);
@@ -65,6 +65,29 @@ TEST(WorkBalance, RangesTileTheMeshAndBalanceVisibleCells) {
     next = l;
   }
   EXPECT_EQ(next, 100);
+}
+
+// With a view, a cell weighs its expected candidates too: cells near the camera (denser particles
+// under perspective) count more, so the cut moves towards them; a camera twice as far back weighs
+// the cells more evenly.
+TEST(WorkBalance, ExpectedCandidatesMoveTheCutTowardsTheCamera) {
+  const MeshPartition m = Tets(40, [](int) { return 0.9; });  // all visible, along x = y = z in [0, 41]
+  const TransferFunction tf = StepAtHalf();
+  auto cutSeenFrom = [&](std::array<double, 3> eye) {
+    CameraSpec cam;
+    cam.position = eye;
+    cam.focalPoint = {20.5, 20.5, 20.5};
+    cam.viewAngle = 80;
+    WorkEstimate e{MakeViewParams(cam, 64, 64, {0, 0, 0}), 1000};
+    const auto [first, last] = CellRangeByWork(m, tf, 0, 0, 2, &e);
+    EXPECT_EQ(first, 0);
+    return last;
+  };
+  EXPECT_EQ(CellRangeByWork(m, tf, 0, 0, 2).second, 20);
+  const int64_t nearLow = cutSeenFrom({-8, -8, -8}), nearHigh = cutSeenFrom({49, 49, 49});
+  EXPECT_LT(nearLow, 18) << "cells near the camera at the low end should weigh more";
+  EXPECT_GT(nearHigh, 22);
+  EXPECT_GT(cutSeenFrom({-40, -40, -40}), nearLow);
 }
 
 // The visible cells' box decides first: a partition behind the camera or beside the frustum plans
