@@ -39,7 +39,9 @@ ClDevice OpenClDevice() {
   d.context = cl::Context(d.device);
   d.queue = cl::CommandQueue(d.context, d.device);
   d.program = cl::Program(d.context, std::string(kKernelSource));
-  const std::string options = std::string("-I ") + RANDOM123_INC + " -cl-std=CL1.2";
+  std::string options = std::string("-I ") + RANDOM123_INC + " -cl-std=CL1.2";
+  // PoCL's prefetch() is empty; clang's builtin becomes a real cache prefetch on CPUs.
+  if (d.description.find("Portable Computing Language") != std::string::npos) options += " -DPBVR_CLANG_PREFETCH";
   try {
     d.program.build({d.device}, options.c_str());
   } catch (const cl::BuildError& e) {

@@ -17,6 +17,11 @@
 #define PBVR_COUNT_ROUNDING 1
 #define PBVR_MAX_ATTEMPTS 4096
 #define PBVR_STATS_PER_GROUP 8
+#ifdef PBVR_CLANG_PREFETCH
+#define PBVR_PREFETCH(p) __builtin_prefetch(p)
+#else
+#define PBVR_PREFETCH(p) prefetch(p, 1)
+#endif
 
 typedef struct {
   float v[24], sv[8];
@@ -159,6 +164,10 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
   for (int k = 0; k < n; ++k) u[k] = IndependentUniforms(b, cb->g[k], cb->m[k]);
   for (int k = 0; k < n; ++k) SampleCell(cd, u[k].u[0], u[k].u[1], u[k].u[2], x[k], &s[k], &detJ[k]);
   for (int k = 0; k < n; ++k) p[k] = ProjectPoint(vp, x[k]);
+  for (int k = 0; k < n; ++k) {  // start the z-buffer loads now: the misses overlap the thinning below
+    int px = SplatPixel(vp, p[k]);
+    if (px >= 0) PBVR_PREFETCH(&zbuf[(long)px * b->stride + b->qoff + cb->g[k]]);
+  }
   for (int k = 0; k < n; ++k) {  // kept with probability tau*w*|J| / (tau|J|max * wMax)
     float tw = TauAt(cd, t, s[k]) * p[k].weight;
     if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p[k].depth));
