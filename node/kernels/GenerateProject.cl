@@ -164,23 +164,24 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
   for (int k = 0; k < n; ++k) u[k] = IndependentUniforms(b, cb->g[k], cb->m[k]);
   for (int k = 0; k < n; ++k) SampleCell(cd, u[k].u[0], u[k].u[1], u[k].u[2], x[k], &s[k], &detJ[k]);
   for (int k = 0; k < n; ++k) p[k] = ProjectPoint(vp, x[k]);
-  for (int k = 0; k < n; ++k) {  // start the z-buffer loads now: the misses overlap the thinning below
-    int px = SplatPixel(vp, p[k]);
-    if (px >= 0) PBVR_PREFETCH(&zbuf[(long)px * b->stride + b->qoff + cb->g[k]]);
+  // The z-buffer slots: prefetched now, so their cache misses overlap the thinning below, then
+  // loaded together.
+  int pixel[PBVR_CANDIDATE_BATCH];
+  __global ulong* slot[PBVR_CANDIDATE_BATCH];
+  for (int k = 0; k < n; ++k) {
+    PassTarget z = {zbuf, b->qoff + cb->g[k], b->stride};
+    pixel[k] = SplatPixel(vp, p[k]);
+    slot[k] = PixelSlot(z, max(pixel[k], 0));
+    if (pixel[k] >= 0) PBVR_PREFETCH(slot[k]);
   }
   for (int k = 0; k < n; ++k) {  // kept with probability tau*w*|J| / (tau|J|max * wMax)
     float tw = TauAt(cd, t, s[k]) * p[k].weight;
     if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p[k].depth));
     keep[k] = p[k].valid && u[k].u[3] * b->bound * b->wMax < tw * detJ[k];  // thinning
   }
-  // Load the z-buffer slots of the batch first: their cache misses overlap instead of queueing.
-  int pixel[PBVR_CANDIDATE_BATCH];
-  __global ulong* slot[PBVR_CANDIDATE_BATCH];
   ulong seen[PBVR_CANDIDATE_BATCH];
   for (int k = 0; k < n; ++k) {
-    PassTarget z = {zbuf, b->qoff + cb->g[k], b->stride};
-    pixel[k] = keep[k] ? SplatPixel(vp, p[k]) : -1;
-    slot[k] = PixelSlot(z, max(pixel[k], 0));
+    if (!keep[k]) pixel[k] = -1;
     seen[k] = pixel[k] >= 0 ? *slot[k] : 0ul;
   }
   for (int k = 0; k < n; ++k) {

@@ -2,8 +2,10 @@
 // transfer-function culling), generate+project (the OpenCL kernel), and pass averaging.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 
+#include "compositor/Image.h"
 #include "compositor/MinZMerge.h"
 #include "compositor/PassAverager.h"
 #include "node/Camera.h"
@@ -133,14 +135,16 @@ void BM_PassAveraging(benchmark::State& state) {
 }
 BENCHMARK(BM_PassAveraging)->Unit(benchmark::kMillisecond);
 
-// The composite's local step: merging the P copies of a 512x512 tile of 16 passes (per rank: 1/P of it).
+// The composite's local step as the reduce-scatter does it: an empty tile, then the minimum with each
+// of the P received copies of a 512x512 tile of 16 passes (per rank: 1/P of it).
 void BM_MinZMerge(benchmark::State& state) {
   const int copies = int(state.range(0));
   const size_t n = 512 * 512 * 16 / size_t(copies);
   std::vector<uint64_t> in(n * size_t(copies)), out(n);
   for (size_t i = 0; i < in.size(); ++i) in[i] = (i * 0x9E3779B97F4A7C15ull) >> 3;
   for (auto _ : state) {
-    MergeMinZ(in.data(), copies, n, out.data());
+    std::fill(out.begin(), out.end(), kEmptyFragment);
+    for (int k = 0; k < copies; ++k) MinInto(in.data() + size_t(k) * n, n, out.data());
     benchmark::DoNotOptimize(out.data());
   }
   state.SetBytesProcessed(state.iterations() * int64_t(in.size() * sizeof(uint64_t)));
