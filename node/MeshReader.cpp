@@ -1309,6 +1309,21 @@ void KeepArrays(const std::string& path, vtkUnstructuredGrid* grid, const std::v
 
 }  // namespace
 
+// VTK 9.1's readers at times leave empty polyhedron face arrays on a merged grid without polyhedra
+// (seen on .pvtu input), and vtkExtractCells (pbvr partition) then reads past them: rebuild the grid
+// without them.
+void DropEmptyFaceArrays(vtkSmartPointer<vtkUnstructuredGrid>& grid) {
+  vtkIdTypeArray* faceLocations = grid->GetFaceLocations();
+  if (!faceLocations || faceLocations->GetNumberOfTuples() >= grid->GetNumberOfCells()) return;
+  auto clean = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  clean->SetPoints(grid->GetPoints());
+  clean->SetCells(grid->GetCellTypesArray(), grid->GetCells());
+  clean->GetPointData()->ShallowCopy(grid->GetPointData());
+  clean->GetCellData()->ShallowCopy(grid->GetCellData());
+  clean->GetFieldData()->ShallowCopy(grid->GetFieldData());
+  grid = clean;
+}
+
 vtkSmartPointer<vtkUnstructuredGrid> ReadWholeGrid(const std::string& path, const std::vector<std::string>& arrays) {
   QuietVtk quiet;
   const Loaded m = Load(path, ArrayChoice{}, quiet);
@@ -1329,6 +1344,7 @@ vtkSmartPointer<vtkUnstructuredGrid> ReadWholeGrid(const std::string& path, cons
     quiet.Check(path);
     grid->ShallowCopy(append->GetOutput());
   }
+  DropEmptyFaceArrays(grid);
   KeepArrays(path, grid, arrays);
   return grid;
 }
