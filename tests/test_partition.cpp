@@ -12,11 +12,14 @@
 #include <vtkDataArray.h>
 #include <vtkDoubleArray.h>
 #include <vtkIdList.h>
+#include <vtkIdTypeArray.h>
 #include <vtkNew.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
+#include <vtkUnstructuredGrid.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
+#include "node/MeshReader.h"
 #include "tests/RenderHarness.h"
 #include "tests/TestMeshes.h"
 
@@ -243,6 +246,25 @@ TEST(Partition, RepartitionKeepsTheInputsGlobalIds) {
   ExpectRoundTrip(input, ReadPieces(dir + "/three.pvtu"));
   const std::string whole = RenderBytes(dir, dir + "/mesh.vtu", "f", "whole.exr");
   EXPECT_TRUE(!whole.empty() && whole == RenderBytes(dir, dir + "/three.pvtu", "f", "three.exr"));
+}
+
+// VTK 9.1 at times left empty polyhedron face arrays on a merged .pvtu grid (about one process in
+// five), and vtkExtractCells then crashed repartitioning it: the merged grid has none, and repeated
+// repartitions all succeed.
+TEST(Partition, MergedPvtuHasNoEmptyFaceArraysAndRepartitionsReliably) {
+  const std::string dir = MakeTempDir("part-faces");
+  WriteMesh(Shuffled(MakeLongBox(), 5), dir + "/mesh.vtu");
+  RunResult r4 = Partition(dir + "/mesh.vtu", 4, dir + "/four.pvtu");
+  ASSERT_EQ(r4.exitCode, 0) << r4.command << "\n" << r4.err;
+  for (int k = 0; k < 5; ++k) {
+    vtkSmartPointer<vtkUnstructuredGrid> grid = ReadWholeGrid(dir + "/four.pvtu", {});
+    vtkIdTypeArray* faceLocations = grid->GetFaceLocations();
+    EXPECT_TRUE(!faceLocations || faceLocations->GetNumberOfTuples() == grid->GetNumberOfCells());
+  }
+  for (int k = 0; k < 6; ++k) {
+    RunResult r = Partition(dir + "/four.pvtu", 3, dir + "/three_" + std::to_string(k) + ".pvtu");
+    EXPECT_EQ(r.exitCode, 0) << "run " << k << ": " << r.command << "\n" << r.err;
+  }
 }
 
 TEST(Partition, PiecesAreSpatiallyCoherent) {
