@@ -31,6 +31,14 @@ struct MeshPartition {
 
   int64_t CellCount() const { return static_cast<int64_t>(kinds.size()); }
   int64_t PointCount() const { return static_cast<int64_t>(points.size() / 3); }
+  // Cell c's node coordinates (x y z per node) into v[24]; returns the node count.
+  int CellPoints(int64_t c, float v[24]) const {
+    const int n = NodesOf(kinds[size_t(c)]);
+    const int64_t o = offsets[size_t(c)];
+    for (int p = 0; p < n; ++p)
+      for (int k = 0; k < 3; ++k) v[3 * p + k] = points[3 * size_t(connectivity[size_t(o + p)]) + k];
+    return n;
+  }
 };
 
 }  // namespace pbvr

@@ -12,10 +12,7 @@ namespace {
 // Expected candidates of visible cell c over the estimate's passes (0 outside the view).
 double ExpectedCandidates(const MeshPartition& mesh, int64_t c, double tauMax, const WorkEstimate& e) {
   float v[24];
-  const int n = NodesOf(mesh.kinds[c]);
-  const int64_t o = mesh.offsets[c];
-  for (int p = 0; p < n; ++p)
-    for (int k = 0; k < 3; ++k) v[3 * p + k] = mesh.points[3 * size_t(mesh.connectivity[o + p]) + k];
+  const int n = mesh.CellPoints(c, v);
   float wMax;
   if (!device::CellViewBound(&e.view, v, n, &wMax)) return 0.0;
   const double majorant = tauMax * device::CellAbsDetJBound(mesh.kinds[c], v) * device::ReferenceVolume(mesh.kinds[c]);

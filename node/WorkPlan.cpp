@@ -39,10 +39,7 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     for (int64_t i = begin; i < end; ++i) {
       const uint32_t c = visible[size_t(i)];
       float v[24];
-      const int n = NodesOf(mesh.kinds[c]);
-      const int64_t o = mesh.offsets[c];
-      for (int p = 0; p < n; ++p)
-        for (int k = 0; k < 3; ++k) v[3 * p + k] = mesh.points[3 * size_t(mesh.connectivity[o + p]) + k];
+      const int n = mesh.CellPoints(c, v);
       float wMax;
       if (device::CellViewBound(&view, v, n, &wMax)) bound[size_t(i)] = wMax;
     }
