@@ -30,10 +30,7 @@ nlohmann::json FrameSummary(const RenderSession& session, const FrameReport& fra
   MPI_Comm_size(comm, &size);
   StageClock clock;
   if (setup) clock.stages = setup->stages;
-  for (auto& [name, sec] : frame.clock.stages) {
-    auto it = std::find_if(clock.stages.begin(), clock.stages.end(), [&](auto& s) { return s.first == name; });
-    if (it == clock.stages.end()) clock.stages.emplace_back(name, sec); else it->second += sec;
-  }
+  for (auto& [name, sec] : frame.clock.stages) clock.Add(name, sec);
   nlohmann::json stages = nlohmann::json::object();
   for (auto& [name, sec] : clock.stages) stages[name] = MinMeanMax(sec, comm);
   const CompositeStats& cs = frame.composite;

@@ -22,9 +22,13 @@ double StageClock::Now() {
 
 void StageClock::Lap(const std::string& name) {
   double t = Now();
-  auto it = std::find_if(stages.begin(), stages.end(), [&](auto& s) { return s.first == name; });
-  if (it == stages.end()) stages.emplace_back(name, t - mark); else it->second += t - mark;
+  Add(name, t - mark);
   mark = t;
+}
+
+void StageClock::Add(const std::string& name, double seconds) {
+  auto it = std::find_if(stages.begin(), stages.end(), [&](auto& s) { return s.first == name; });
+  if (it == stages.end()) stages.emplace_back(name, seconds); else it->second += seconds;
 }
 
 namespace {

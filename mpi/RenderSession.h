@@ -27,6 +27,7 @@ struct StageClock {
   std::vector<std::pair<std::string, double>> stages;
   double mark = Now();
   void Lap(const std::string& name);
+  void Add(const std::string& name, double seconds);  // to the stage, appended if new
   static double Now();
 };
 
