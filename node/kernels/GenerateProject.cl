@@ -76,9 +76,15 @@ typedef struct {
   uint stride;  // passes in the batch
 } PassTarget;
 
-// Particles written and the range of their pixel indices (so empty image regions need no compositing).
+#define PBVR_CANDIDATE_BATCH 8
+
+// Particles written and the range of their pixel indices (so empty image regions need no compositing),
+// and the last batch's depth tests, held back one batch so that their prefetched slots arrive meanwhile.
 typedef struct {
   uint kept, lo, hi;
+  int n;
+  __global ulong* slot[PBVR_CANDIDATE_BATCH];
+  ulong frag[PBVR_CANDIDATE_BATCH];
 } Splats;
 
 PBVR_FN void CountSplat(Splats* s, int pixel) {
@@ -108,6 +114,13 @@ PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dith
 // The z-test: values only decrease, so a plain read skips most lost tests before the atomic.
 PBVR_FN void DepthTest(__global ulong* slot, ulong f, ulong seen) {
   if (f < seen) atom_min(slot, f);
+}
+
+PBVR_FN void FlushDepthTests(Splats* s) {
+  ulong seen[PBVR_CANDIDATE_BATCH];
+  for (int k = 0; k < s->n; ++k) seen[k] = *s->slot[k];
+  for (int k = 0; k < s->n; ++k) DepthTest(s->slot[k], s->frag[k], seen[k]);
+  s->n = 0;
 }
 
 // Projects one accepted particle into its pass's z-buffer (if it lands in the image).
@@ -147,7 +160,6 @@ PBVR_FN UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
 // Candidates are gathered in small batches and then processed stage by stage (sample, project,
 // thin, splat), so the independent chains of several candidates overlap instead of running one
 // long dependency chain at a time. Same arithmetic, same bytes.
-#define PBVR_CANDIDATE_BATCH 8
 typedef struct {
   int g[PBVR_CANDIDATE_BATCH];   // pass within the block
   uint m[PBVR_CANDIDATE_BATCH];  // candidate index within the pass
@@ -179,14 +191,16 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
     if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p[k].depth));
     keep[k] = p[k].valid && u[k].u[3] * b->bound * b->wMax < tw * detJ[k];  // thinning
   }
-  ulong seen[PBVR_CANDIDATE_BATCH];
+  ulong f[PBVR_CANDIDATE_BATCH];
   for (int k = 0; k < n; ++k) {
     if (!keep[k]) pixel[k] = -1;
-    seen[k] = pixel[k] >= 0 ? *slot[k] : 0ul;
+    f[k] = pixel[k] >= 0 ? ParticleFragment(t, p[k], s[k], u[k].dither) : 0ul;
   }
+  FlushDepthTests(splats);  // the previous batch's slots have had this batch's time to arrive
   for (int k = 0; k < n; ++k) {
     if (pixel[k] < 0) continue;
-    DepthTest(slot[k], ParticleFragment(t, p[k], s[k], u[k].dither), seen[k]);
+    splats->slot[splats->n] = slot[k];
+    splats->frag[splats->n++] = f[k];
     CountSplat(splats, pixel[k]);
   }
   cb->n = 0;
@@ -415,13 +429,15 @@ __kernel void GenerateProject(
   float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
   ulong gid = globalIds[c];
   uint candidates = 0, culled = 0;
-  Splats kept = {0u, 0xFFFFFFFFu, 0u};
+  Splats kept;
+  kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0;
   if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
     culled = SubdividedTetra(vp, t, &cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
                              edgeSlots, stratified, hardCore, zbuf, &candidates, &kept);
   else
     CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, edgeSlots, j0,
                j1, countMode, stratified, hardCore, zbuf, &candidates, &kept);
+  FlushDepthTests(&kept);
   __global ulong* mine = stats + get_group_id(0) * PBVR_STATS_PER_GROUP;  // a line per group
   if (candidates) atom_add(&mine[0], (ulong)candidates);
   if (kept.kept) {
