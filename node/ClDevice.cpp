@@ -42,6 +42,9 @@ ClDevice OpenClDevice() {
   std::string options = std::string("-I ") + RANDOM123_INC + " -cl-std=CL1.2";
   // PoCL's prefetch() is empty; clang's builtin becomes a real cache prefetch on CPUs.
   if (d.description.find("Portable Computing Language") != std::string::npos) options += " -DPBVR_CLANG_PREFETCH";
+  // One CPU thread runs every work item in turn: the depth test needs no atomic.
+  if (d.device.getInfo<CL_DEVICE_TYPE>() == CL_DEVICE_TYPE_CPU && d.device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>() == 1)
+    options += " -DPBVR_SINGLE_WRITER";
   try {
     d.program.build({d.device}, options.c_str());
   } catch (const cl::BuildError& e) {
