@@ -7,39 +7,44 @@
 
 namespace pbvr {
 namespace {
-inline double Channel(uint64_t f, int c) { return double((f >> (20 - 10 * c)) & 1023u) / 1023.0; }
+constexpr double kCode = 1.0 / 1023.0;  // a channel code's colour
 }  // namespace
 
 PassAverager::PassAverager(size_t pixels, std::array<double, 3> background)
-    : background_(background), sum_(pixels * 3, 0.0), sumSq_(pixels * 3, 0.0), hits_(pixels, 0) {}
+    : background_(background), sum_(pixels * 3, 0), sumSq_(pixels * 3, 0), hits_(pixels, 0) {}
 
 void PassAverager::Reset() {
   passes_ = 0;
-  std::fill(sum_.begin(), sum_.end(), 0.0);
-  std::fill(sumSq_.begin(), sumSq_.end(), 0.0);
+  std::fill(sum_.begin(), sum_.end(), 0);
+  std::fill(sumSq_.begin(), sumSq_.end(), 0);
   std::fill(hits_.begin(), hits_.end(), 0u);
 }
 
+// Branch-free: an empty fragment adds nothing (its mask is 0). A pixel's sums over at most
+// kChunk passes fit 32 bits (1023^2 * 4096 < 2^32).
 void PassAverager::Add(const uint64_t* fragments, int passes) {
+  constexpr int kChunk = 4096;
   const size_t pixels = hits_.size();
   for (size_t i = 0; i < pixels; ++i) {
     const uint64_t* f = fragments + i * size_t(passes);
-    double s[3] = {0, 0, 0}, q[3] = {0, 0, 0};
-    uint32_t hits = 0;
-    for (int p = 0; p < passes; ++p) {
-      if (f[p] == kEmptyFragment) continue;
-      for (int c = 0; c < 3; ++c) {
-        const double v = Channel(f[p], c);
-        s[c] += v;
-        q[c] += v * v;
+    for (int p0 = 0; p0 < passes; p0 += kChunk) {
+      uint32_t s[3] = {0, 0, 0}, q[3] = {0, 0, 0}, hits = 0;
+      for (int p = p0; p < std::min(passes, p0 + kChunk); ++p) {
+        const uint32_t hit = f[p] != kEmptyFragment;
+        const uint32_t bits = uint32_t(f[p]) & (0u - hit);
+        for (int c = 0; c < 3; ++c) {
+          const uint32_t k = (bits >> (20 - 10 * c)) & 1023u;
+          s[c] += k;
+          q[c] += k * k;
+        }
+        hits += hit;
       }
-      ++hits;
+      for (int c = 0; c < 3; ++c) {
+        sum_[3 * i + c] += s[c];
+        sumSq_[3 * i + c] += q[c];
+      }
+      hits_[i] += hits;
     }
-    for (int c = 0; c < 3; ++c) {
-      sum_[3 * i + c] += s[c];
-      sumSq_[3 * i + c] += q[c];
-    }
-    hits_[i] += hits;
   }
   passes_ += passes;
 }
@@ -52,8 +57,8 @@ double PassAverager::SumOfMeanVariance() const {
     const double miss = n - hits_[i];
     for (int c = 0; c < 3; ++c) {
       const double b = background_[c];
-      const double mean = (sum_[3 * i + c] + miss * b) / n;
-      const double sq = (sumSq_[3 * i + c] + miss * b * b) / n;
+      const double mean = (double(sum_[3 * i + c]) * kCode + miss * b) / n;
+      const double sq = (double(sumSq_[3 * i + c]) * (kCode * kCode) + miss * b * b) / n;
       total += std::max(0.0, sq - mean * mean) / (n - 1.0);  // unbiased sample variance / n
     }
   }
@@ -65,7 +70,7 @@ std::vector<float> PassAverager::Finish() const {
   const double n = passes_ > 0 ? passes_ : 1;
   for (size_t i = 0; i < hits_.size(); ++i) {
     const double miss = double(passes_) - hits_[i];
-    for (int c = 0; c < 3; ++c) rgba[4 * i + c] = float((sum_[3 * i + c] + miss * background_[c]) / n);
+    for (int c = 0; c < 3; ++c) rgba[4 * i + c] = float((double(sum_[3 * i + c]) * kCode + miss * background_[c]) / n);
     rgba[4 * i + 3] = float(hits_[i] / n);
   }
   return rgba;

@@ -1,5 +1,5 @@
 // Pixel superimposing (section 4.2, Algorithm 4): averages the passes' nearest-particle colours in
-// double precision, background where a pass has no particle. Covers a run of pixels (a tile or the
+// exact integers, background where a pass has no particle. Covers a run of pixels (a tile or the
 // whole image).
 #pragma once
 #include <array>
@@ -27,9 +27,11 @@ class PassAverager {
  private:
   int passes_ = 0;
   std::array<double, 3> background_;
-  std::vector<double> sum_;     // 3 per pixel: colours of the hits
-  std::vector<double> sumSq_;   // 3 per pixel: squared colours of the hits
-  std::vector<uint32_t> hits_;  // passes with a particle, per pixel
+  // Exact integer sums of the 10-bit channel codes (k / 1023 is the colour): any split of the
+  // passes into batches gives the same image.
+  std::vector<uint64_t> sum_;    // 3 per pixel: codes of the hits
+  std::vector<uint64_t> sumSq_;  // 3 per pixel: squared codes of the hits
+  std::vector<uint32_t> hits_;   // passes with a particle, per pixel
 };
 
 }  // namespace pbvr
