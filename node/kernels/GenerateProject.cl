@@ -4,6 +4,7 @@
 // indices (the host splits big cells so work is balanced per particle); particles are never stored:
 // each goes straight to its pass's z-buffer with a 64-bit atomic min.
 #include "CellShape.h"
+#include "CandidateLanes.h"
 #include "CellView.h"
 #include "FragmentPack.h"
 #include "PassSampling.h"
@@ -162,50 +163,98 @@ PBVR_FN UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
   return RngBlock(&r);
 }
 
-// Candidates are gathered in small batches and then processed stage by stage (sample, project,
-// thin, splat), so the independent chains of several candidates overlap instead of running one
-// long dependency chain at a time. Same arithmetic, same bytes.
+// Candidates are gathered in batches of PBVR_CANDIDATE_BATCH and then processed stage by stage
+// (sample, project, thin, splat), lane-parallel (CandidateLanes.h) where the stage allows. Same
+// arithmetic, same bytes.
 typedef struct {
   int g[PBVR_CANDIDATE_BATCH];   // pass within the block
   uint m[PBVR_CANDIDATE_BATCH];  // candidate index within the pass
   int n;
 } CandidateBatch;
 
+typedef struct {  // a batch's sampled points in lanes
+  float8 x0, x1, x2, s, detJ;
+} Samples8;
+
+PBVR_FN Samples8 SampleTetraLanes(const CellData* cd, float8 u0, float8 u1, float8 u2) {
+  float8 b[4];
+  SampleUniformTetrahedron8(u0, u1, u2, b);
+  Samples8 r;
+  r.x0 = r.x1 = r.x2 = r.s = (float8)(0.0f);
+  for (int i = 0; i < 4; ++i) {
+    r.x0 += b[i] * cd->v[3 * i]; r.x1 += b[i] * cd->v[3 * i + 1]; r.x2 += b[i] * cd->v[3 * i + 2];
+    r.s += b[i] * cd->sv[i];
+  }
+  r.detJ = (float8)(cd->tetDetJ);
+  return r;
+}
+
+PBVR_FN Samples8 SampleCellLanes(const CellData* cd, const float u[3][PBVR_CANDIDATE_BATCH]) {
+  if (cd->kind == PBVR_KIND_TETRA) return SampleTetraLanes(cd, vload8(0, u[0]), vload8(0, u[1]), vload8(0, u[2]));
+  float x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
+    float xk[3];
+    SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
+    x[0][k] = xk[0]; x[1][k] = xk[1]; x[2][k] = xk[2];
+  }
+  Samples8 r = {vload8(0, x[0]), vload8(0, x[1]), vload8(0, x[2]), vload8(0, s), vload8(0, detJ)};
+  return r;
+}
+
+// The fragments' colour codes (colour lookups per lane, quantization in lanes).
+// Lanes with pixel < 0 are skipped (their codes are never used).
+PBVR_FN void ColourCodes(Tables t, float8 s, const int pixel[PBVR_CANDIDATE_BATCH],
+                         const float dither[3][PBVR_CANDIDATE_BATCH], uint8 rgb[3]) {
+  float col[3][PBVR_CANDIDATE_BATCH], sk[PBVR_CANDIDATE_BATCH];
+  vstore8(s, 0, sk);
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
+    float c[3] = {0.0f, 0.0f, 0.0f};
+    if (pixel[k] >= 0) PiecewiseLinearRGBAt(t.col, t.colRGB, sk[k], c);
+    col[0][k] = c[0]; col[1][k] = c[1]; col[2][k] = c[2];
+  }
+  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10x8(vload8(0, col[c]), vload8(0, dither[c]));
+}
+
 PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                                    int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* splats) {
-  float x[PBVR_CANDIDATE_BATCH][3], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
-  Projection p[PBVR_CANDIDATE_BATCH];
-  int keep[PBVR_CANDIDATE_BATCH];
-  UniformBlock u[PBVR_CANDIDATE_BATCH];
   int n = cb->n;
-  for (int k = 0; k < n; ++k) u[k] = IndependentUniforms(b, cb->g[k], cb->m[k]);
-  for (int k = 0; k < n; ++k) SampleCell(cd, u[k].u[0], u[k].u[1], u[k].u[2], x[k], &s[k], &detJ[k]);
-  for (int k = 0; k < n; ++k) p[k] = ProjectPoint(vp, x[k]);
-  // The z-buffer slots: prefetched now, so their cache misses overlap the thinning below, then
-  // loaded together.
+  float u[4][PBVR_CANDIDATE_BATCH], dither[3][PBVR_CANDIDATE_BATCH];
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {  // lanes past n: any valid uniforms, never splatted
+    UniformBlock r;
+    if (k < n) r = IndependentUniforms(b, cb->g[k], cb->m[k]);
+    for (int i = 0; i < 4; ++i) u[i][k] = k < n ? r.u[i] : 0.5f;
+    for (int i = 0; i < 3; ++i) dither[i][k] = k < n ? r.dither[i] : 0.5f;
+  }
+  Samples8 x = SampleCellLanes(cd, u);
+  Projection8 p = ProjectPoint8(vp, x.x0, x.x1, x.x2);
+  int8 pixel8 = SplatPixel8(vp, p);
+  // The z-buffer slots: prefetched now; their depth tests wait for the next batch (FlushDepthTests).
   int pixel[PBVR_CANDIDATE_BATCH];
+  vstore8(pixel8, 0, pixel);
   __global ulong* slot[PBVR_CANDIDATE_BATCH];
   for (int k = 0; k < n; ++k) {
     PassTarget z = {zbuf, b->qoff + cb->g[k], b->stride};
-    pixel[k] = SplatPixel(vp, p[k]);
     slot[k] = PixelSlot(z, max(pixel[k], 0));
     if (pixel[k] >= 0) PBVR_PREFETCH(slot[k]);
   }
-  for (int k = 0; k < n; ++k) {  // kept with probability tau*w*|J| / (tau|J|max * wMax)
-    float tw = TauAt(cd, t, s[k]) * p[k].weight;
-    if (hardCore) tw = fmin(tw, HardCoreWeight(vp, p[k].depth));
-    keep[k] = p[k].valid && u[k].u[3] * b->bound * b->wMax < tw * detJ[k];  // thinning
-  }
-  ulong f[PBVR_CANDIDATE_BATCH];
-  for (int k = 0; k < n; ++k) {
-    if (!keep[k]) pixel[k] = -1;
-    f[k] = pixel[k] >= 0 ? ParticleFragment(t, p[k], s[k], u[k].dither) : 0ul;
-  }
+  // Kept with probability tau*w*|J| / (tau|J|max * wMax).
+  float tau[PBVR_CANDIDATE_BATCH], sk[PBVR_CANDIDATE_BATCH];
+  vstore8(x.s, 0, sk);
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) tau[k] = TauAt(cd, t, sk[k]);
+  float8 tw = vload8(0, tau) * p.weight;
+  if (hardCore) tw = fmin(tw, HardCoreWeight8(vp, p.depth));
+  int8 keep = p.valid & (vload8(0, u[3]) * b->bound * b->wMax < tw * x.detJ);  // thinning
+  vstore8(select((int8)(-1), pixel8, keep), 0, pixel);
+  uint8 rgb[3];
+  ColourCodes(t, x.s, pixel, dither, rgb);
+  uint hi[PBVR_CANDIDATE_BATCH], lo[PBVR_CANDIDATE_BATCH];
+  vstore8(DepthKey8(p.depth), 0, hi);
+  vstore8((rgb[0] << 20) | (rgb[1] << 10) | rgb[2], 0, lo);
   FlushDepthTests(splats);  // the previous batch's slots have had this batch's time to arrive
   for (int k = 0; k < n; ++k) {
     if (pixel[k] < 0) continue;
     splats->slot[splats->n] = slot[k];
-    splats->frag[splats->n++] = f[k];
+    splats->frag[splats->n++] = ((ulong)hi[k] << 32) | (ulong)lo[k];
     CountSplat(splats, pixel[k]);
   }
   cb->n = 0;

@@ -59,6 +59,12 @@ PBVR_FN float PiecewiseLinear(const PBVR_GLOBAL float* xs, const PBVR_GLOBAL flo
   return PiecewiseLinearAt(PlainBreakpoints(xs, n), ys, stride, c, s);
 }
 
+// Channel c of interleaved RGB values between breakpoints i and i + 1, at weight w of the segment.
+PBVR_FN float LerpChannel(const PBVR_GLOBAL float* rgb, int i, float w, int c) {
+  float a = rgb[3 * i + c];
+  return w > 0.0f ? a + w * (rgb[3 * (i + 1) + c] - a) : a;
+}
+
 // RGB at s from interleaved colour breakpoints (one segment search for the three channels).
 PBVR_FN void PiecewiseLinearRGBAt(Breakpoints b, const PBVR_GLOBAL float* rgb, float s, float out[3]) {
   const PBVR_GLOBAL float* xs = b.xs;
@@ -71,10 +77,10 @@ PBVR_FN void PiecewiseLinearRGBAt(Breakpoints b, const PBVR_GLOBAL float* rgb, f
     float h = xs[i + 1] - xs[i];
     w = h > 0.0f ? (s - xs[i]) / h : 0.0f;
   }
-  for (int c = 0; c < 3; ++c) {
-    float a = rgb[3 * i + c];
-    out[c] = w > 0.0f ? a + w * (rgb[3 * (i + 1) + c] - a) : a;
-  }
+  // Written out per channel: a loop here was kept and its stores reloaded at once (a stall).
+  out[0] = LerpChannel(rgb, i, w, 0);
+  out[1] = LerpChannel(rgb, i, w, 1);
+  out[2] = LerpChannel(rgb, i, w, 2);
 }
 
 // First i with xs[i] >= s (upper = 0) or xs[i] > s (upper = 1); n when none.

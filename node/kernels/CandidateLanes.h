@@ -1,0 +1,76 @@
+// Eight candidates of one cell side by side in OpenCL vector lanes (float8): the same arithmetic,
+// expression by expression, as the scalar SampleUniformTetrahedron, ProjectPoint, SplatPixel,
+// HardCoreWeight, Quantize10 and DepthKey, so each lane gives the scalar code's bytes. PoCL does not
+// vectorize across work items for this kernel; within one work item these lanes become SIMD.
+// OpenCL only (the host keeps the scalar forms).
+#ifndef PBVR_CANDIDATE_LANES_H
+#define PBVR_CANDIDATE_LANES_H
+#include "Portable.h"
+#include "ViewParams.h"
+
+#define PBVR_LANES 8
+
+typedef struct {
+  float8 sx, sy, depth, weight;
+  int8 valid;  // -1 (true) or 0
+} Projection8;
+
+// SampleUniformTetrahedron per lane: barycentric b0..b3 from uniforms (s, t, u).
+PBVR_FN void SampleUniformTetrahedron8(float8 s, float8 t, float8 u, float8 b[4]) {
+  int8 fold = s + t > 1.0f;
+  s = select(s, 1.0f - s, fold);
+  t = select(t, 1.0f - t, fold);
+  int8 second = t + u > 1.0f;
+  int8 third = ~second & (s + t + u > 1.0f);
+  float8 u1 = select(select(u, s + t + u - 1.0f, third), 1.0f - s - t, second);
+  float8 t1 = select(t, 1.0f - u, second);
+  float8 s1 = select(s, 1.0f - t - u, third);
+  b[1] = s1; b[2] = t1; b[3] = u1; b[0] = 1.0f - s1 - t1 - u1;
+}
+
+// ProjectPoint per lane.
+PBVR_FN Projection8 ProjectPoint8(__constant const ViewParams* vp, float8 x0, float8 x1, float8 x2) {
+  Projection8 p;
+  float8 v0 = x0 - vp->eye[0], v1 = x1 - vp->eye[1], v2 = x2 - vp->eye[2];
+  float8 z = v0 * vp->dir[0] + v1 * vp->dir[1] + v2 * vp->dir[2];
+  float8 a = v0 * vp->right[0] + v1 * vp->right[1] + v2 * vp->right[2];
+  float8 b = v0 * vp->up[0] + v1 * vp->up[1] + v2 * vp->up[2];
+  p.depth = z;
+  if (vp->perspective) {
+    p.valid = z >= vp->nearZ;
+    float8 inv = select((float8)(0.0f), 1.0f / z, p.valid);
+    p.sx = vp->halfW + a * vp->pixelScale * inv;
+    p.sy = vp->halfH - b * vp->pixelScale * inv;
+    p.weight = sqrt(v0 * v0 + v1 * v1 + v2 * v2) * inv * inv * inv;
+  } else {
+    p.valid = (int8)(-1);
+    p.sx = vp->halfW + a * vp->pixelScale;
+    p.sy = vp->halfH - b * vp->pixelScale;
+    p.weight = (float8)(1.0f);
+  }
+  return p;
+}
+
+// SplatPixel per lane: the pixel index, or -1 outside the image.
+PBVR_FN int8 SplatPixel8(__constant const ViewParams* vp, Projection8 p) {
+  int8 inside = p.valid & (p.sx >= 0.0f) & (p.sy >= 0.0f) & (p.sx < (float)vp->width) & (p.sy < (float)vp->height);
+  int8 px = min(convert_int8(p.sx), vp->width - 1), py = min(convert_int8(p.sy), vp->height - 1);
+  return select((int8)(-1), py * vp->width + px, inside);
+}
+
+PBVR_FN float8 HardCoreWeight8(__constant const ViewParams* vp, float8 depth) {
+  float8 side = vp->perspective ? depth / vp->pixelScale : (float8)(1.0f / vp->pixelScale);
+  return 1.0f / (side * side * side * vp->pixelScale * vp->pixelScale);
+}
+
+PBVR_FN uint8 Quantize10x8(float8 c, float8 u) {
+  float8 q = floor(c * 1023.0f + u);
+  return convert_uint8(fmin(fmax(q, 0.0f), 1023.0f));
+}
+
+PBVR_FN uint8 DepthKey8(float8 z) {
+  uint8 b = as_uint8(z);
+  return select(b | 0x80000000u, ~b, (b & 0x80000000u) != 0u);
+}
+
+#endif
