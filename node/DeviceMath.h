@@ -3,6 +3,7 @@
 #pragma once
 #include <Random123/philox.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -16,6 +17,8 @@ using std::fmax;
 using std::fmin;
 using std::lgamma;
 using std::log;
+using std::max;
+using std::min;
 using std::sqrt;
 #include "node/kernels/CellShape.h"
 #include "node/kernels/CellView.h"

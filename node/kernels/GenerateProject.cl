@@ -94,14 +94,6 @@ PBVR_FN void CountSplat(Splats* s, int pixel) {
   s->hi = max(s->hi, (uint)pixel);
 }
 
-// The pixel index of a projected particle, or -1 if it falls outside the image.
-PBVR_FN int SplatPixel(__constant const ViewParams* vp, Projection p) {
-  if (!p.valid || !(p.sx >= 0.0f && p.sy >= 0.0f && p.sx < (float)vp->width && p.sy < (float)vp->height))
-    return -1;
-  int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
-  return py * vp->width + px;
-}
-
 PBVR_FN __global ulong* PixelSlot(PassTarget z, int pixel) { return &z.zbuf[(long)pixel * z.stride + z.q]; }
 
 PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dither[3]) {

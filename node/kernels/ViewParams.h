@@ -41,6 +41,14 @@ PBVR_FN Projection ProjectPoint(const PBVR_CONSTANT ViewParams* vp, const float 
   return p;
 }
 
+// The pixel index of a projected particle, or -1 if it falls outside the image.
+PBVR_FN int SplatPixel(const PBVR_CONSTANT ViewParams* vp, Projection p) {
+  if (!p.valid || !(p.sx >= 0.0f && p.sy >= 0.0f && p.sx < (float)vp->width && p.sy < (float)vp->height))
+    return -1;
+  int px = min((int)p.sx, vp->width - 1), py = min((int)p.sy, vp->height - 1);
+  return py * vp->width + px;
+}
+
 // Hard-core bound of eq. 7 in weight units: rho <= 1/(2r)^3 with 2r the pixel side at depth z.
 PBVR_FN float HardCoreWeight(const PBVR_CONSTANT ViewParams* vp, float depth) {
   float side = vp->perspective ? depth / vp->pixelScale : 1.0f / vp->pixelScale;
