@@ -47,6 +47,46 @@ __kernel void CompareLanes(__global const float* in, __constant const ViewParams
 }
 )CL";
 
+// Segment lerps against the table lookups, on the lanes InSegment8 accepts: tau (1 channel) and
+// RGB (3) from one breakpoint table; out: per lane 4 words, scalar then lane, and the acceptance.
+const char* const kCompareSegments = R"CL(
+#include "CandidateLanes.h"
+__kernel void CompareSegments(__global const float* xs, int n, __global const float* tau,
+                              __global const float* rgb, __global const float* s,
+                              __global uint* scalarOut, __global uint* laneOut, __global int* accepted) {
+  int g = get_global_id(0);
+  Breakpoints b = PlainBreakpoints(xs, n);
+  float8 s8 = vload8(g, s);
+  float mid = s[8 * g + (g % 8)];
+  TableSegment ts = SegmentAt(b, tau, 1, mid), cs = SegmentAt(b, rgb, 3, mid);
+  int8 inTau = InSegment8(&ts, s8), inCol = InSegment8(&cs, s8);
+  float8 lane[4] = {SegmentLerp8(&ts, s8), SegmentLerpRGB8(&cs, s8, 0), SegmentLerpRGB8(&cs, s8, 1),
+                    SegmentLerpRGB8(&cs, s8, 2)};
+  vstore8(inTau & inCol, g, accepted);
+  for (int k = 0; k < 8; ++k) {
+    float c[3], sk = s[8 * g + k];
+    PiecewiseLinearRGBAt(b, rgb, sk, c);
+    float scalar[4] = {PiecewiseLinearAt(b, tau, 1, 0, sk), c[0], c[1], c[2]};
+    for (int r = 0; r < 4; ++r) {
+      scalarOut[(8 * g + k) * 4 + r] = as_uint(scalar[r]);
+      laneOut[(8 * g + k) * 4 + r] = as_uint(((float*)&lane[r])[k]);
+    }
+  }
+}
+)CL";
+
+cl::Program BuildTestProgram(const ClDevice& cl, const char* source) {
+  cl::Program prog(cl.context, std::string(source));
+  const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/kernels -cl-std=CL1.2";
+  try {
+    prog.build({cl.device}, options.c_str());
+  } catch (const cl::BuildError& e) {
+    for (auto& l : e.getBuildLog()) ADD_FAILURE() << l.second;
+    throw;
+  }
+  return prog;
+}
+
 // Random lanes with the edge cases the selects and clamps must agree on: folds exactly on s + t = 1,
 // points behind the camera and off the image, colours outside [0, 1].
 std::vector<float> LaneInputs(int groups) {
@@ -69,14 +109,7 @@ std::vector<float> LaneInputs(int groups) {
 
 void ExpectLanesMatchScalars(const CameraSpec& cam) {
   ClDevice cl = OpenClDevice();
-  cl::Program prog(cl.context, std::string(kCompareLanes));
-  const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/kernels -cl-std=CL1.2";
-  try {
-    prog.build({cl.device}, options.c_str());
-  } catch (const cl::BuildError& e) {
-    for (auto& l : e.getBuildLog()) ADD_FAILURE() << l.second;
-    throw;
-  }
+  cl::Program prog = BuildTestProgram(cl, kCompareLanes);
   const int groups = 4096;
   std::vector<float> in = LaneInputs(groups);
   device::ViewParams vp = MakeViewParams(cam, 320, 200, {0, 0, 0});
@@ -126,6 +159,56 @@ TEST(CandidateLanes, ParallelLanesGiveTheScalarBits) {
   cam.parallel = true;
   cam.parallelScale = 8.0;
   ExpectLanesMatchScalars(cam);
+}
+
+// Breakpoints with a repeated one (a step) and values on and off them: wherever InSegment8 accepts a
+// lane, the lerp over the cell's segment is the lookup's bits.
+TEST(CandidateLanes, SegmentLerpsGiveTheLookupBits) {
+  ClDevice cl = OpenClDevice();
+  cl::Program prog = BuildTestProgram(cl, kCompareSegments);
+  const std::vector<float> xs = {0.0f, 0.1f, 0.35f, 0.35f, 0.6f, 0.61f, 1.0f};
+  const std::vector<float> tau = {0.0f, 2.0f, 0.5f, 7.0f, 7.0f, 1.0f, 3.0f};
+  std::vector<float> rgb;
+  for (size_t i = 0; i < xs.size(); ++i)
+    for (int c = 0; c < 3; ++c) rgb.push_back(float((i * 7 + c * 3) % 11) / 10.0f);
+  const int groups = 2048;
+  std::mt19937 gen(99);
+  std::uniform_real_distribution<float> unit(-0.05f, 1.05f), near(-0.02f, 0.02f);
+  std::vector<float> s(size_t(groups) * 8);
+  for (int g = 0; g < groups; ++g) {
+    const float centre = unit(gen);
+    for (int k = 0; k < 8; ++k) s[size_t(g) * 8 + k] = k == 7 ? xs[size_t(g) % xs.size()] : centre + near(gen);
+  }
+  const size_t n = s.size();
+  auto in = [&](const std::vector<float>& v) {
+    return cl::Buffer(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, v.size() * sizeof(float),
+                      const_cast<float*>(v.data()));
+  };
+  cl::Buffer xsBuf = in(xs), tauBuf = in(tau), rgbBuf = in(rgb), sBuf = in(s);
+  cl::Buffer scalarBuf(cl.context, CL_MEM_WRITE_ONLY, n * 4 * sizeof(uint32_t));
+  cl::Buffer laneBuf(cl.context, CL_MEM_WRITE_ONLY, n * 4 * sizeof(uint32_t));
+  cl::Buffer acceptedBuf(cl.context, CL_MEM_WRITE_ONLY, n * sizeof(int32_t));
+  cl::Kernel k(prog, "CompareSegments");
+  k.setArg(0, xsBuf); k.setArg(1, int(xs.size())); k.setArg(2, tauBuf); k.setArg(3, rgbBuf); k.setArg(4, sBuf);
+  k.setArg(5, scalarBuf); k.setArg(6, laneBuf); k.setArg(7, acceptedBuf);
+  cl.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(groups), cl::NullRange);
+  std::vector<uint32_t> scalar(n * 4), lane(n * 4);
+  std::vector<int32_t> accepted(n);
+  cl.queue.enqueueReadBuffer(scalarBuf, CL_TRUE, 0, n * 4 * sizeof(uint32_t), scalar.data());
+  cl.queue.enqueueReadBuffer(laneBuf, CL_TRUE, 0, n * 4 * sizeof(uint32_t), lane.data());
+  cl.queue.enqueueReadBuffer(acceptedBuf, CL_TRUE, 0, n * sizeof(int32_t), accepted.data());
+  size_t used = 0, mismatches = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!accepted[i]) continue;
+    ++used;
+    for (int r = 0; r < 4; ++r)
+      if (scalar[i * 4 + r] != lane[i * 4 + r] && mismatches++ < 10)
+        ADD_FAILURE() << "s = " << s[i] << ", result " << r << ": lookup " << scalar[i * 4 + r] << ", lerp "
+                      << lane[i * 4 + r];
+  }
+  EXPECT_EQ(mismatches, 0u);
+  EXPECT_GT(used, n / 2);      // most lanes take the fast path ...
+  EXPECT_LT(used, n - n / 20);  // ... and the breakpoints, ends and outside values do not
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #ifndef PBVR_CANDIDATE_LANES_H
 #define PBVR_CANDIDATE_LANES_H
 #include "Portable.h"
+#include "TransferLookup.h"
 #include "ViewParams.h"
 
 #define PBVR_LANES 8
@@ -71,6 +72,26 @@ PBVR_FN uint8 Quantize10x8(float8 c, float8 u) {
 PBVR_FN uint8 DepthKey8(float8 z) {
   uint8 b = as_uint8(z);
   return select(b | 0x80000000u, ~b, (b & 0x80000000u) != 0u);
+}
+
+// Which lanes' s lie inside segment g and strictly inside the table, where the lerp over g is the
+// table lookup exactly (TableSegment).
+PBVR_FN int8 InSegment8(const TableSegment* g, float8 s) {
+  return (s >= g->x0) & (s < g->x1) & (s > g->lo) & (s < g->hi);
+}
+
+// PiecewiseLinearAt on the lanes inside g (InSegment8).
+PBVR_FN float8 SegmentLerp8(const TableSegment* g, float8 s) {
+  float h = g->x1 - g->x0;
+  float8 w = (s - g->x0) / h;
+  return g->y0[0] + w * (g->y1[0] - g->y0[0]);
+}
+
+// PiecewiseLinearRGBAt's channel c on the lanes inside g.
+PBVR_FN float8 SegmentLerpRGB8(const TableSegment* g, float8 s, int c) {
+  float h = g->x1 - g->x0;
+  float8 w = (s - g->x0) / h;
+  return select((float8)(g->y0[c]), g->y0[c] + w * (g->y1[c] - g->y0[c]), w > 0.0f);
 }
 
 #endif

@@ -29,6 +29,7 @@ typedef struct {
   int kind, n;
   float tauConst;   // cell data: tau~ of the cell's value; else -1
   float tetDetJ;
+  TableSegment tauSeg, colSeg;  // the tables' segments at the cell's mean value (most samples fall there)
 } CellData;
 
 typedef struct {
@@ -49,6 +50,11 @@ PBVR_FN void LoadCell(__global const float* points, __global const float* scalar
   }
   cd->tauConst = cellScalars ? PiecewiseLinearAt(t.tau, t.tauV, 1, 0, scalars[c]) : -1.0f;
   cd->tetDetJ = cd->kind == PBVR_KIND_TETRA ? TetraAbsDetJ(cd->v) : 0.0f;
+  float mean = 0.0f;
+  for (int i = 0; i < cd->n; ++i) mean += cd->sv[i];
+  mean /= (float)cd->n;
+  cd->tauSeg = SegmentAt(t.tau, t.tauV, 1, mean);
+  cd->colSeg = SegmentAt(t.col, t.colRGB, 3, mean);
 }
 
 // A uniform reference point -> world position, field value, |det J|.
@@ -193,18 +199,41 @@ PBVR_FN Samples8 SampleCellLanes(const CellData* cd, const float u[3][PBVR_CANDI
   return r;
 }
 
-// The fragments' colour codes (colour lookups per lane, quantization in lanes).
-// Lanes with pixel < 0 are skipped (their codes are never used).
-PBVR_FN void ColourCodes(Tables t, float8 s, const int pixel[PBVR_CANDIDATE_BATCH],
+// tau~ of the lanes: the cell's tau segment in lanes, the full lookup for lanes outside it.
+PBVR_FN float8 TauLanes(const CellData* cd, Tables t, float8 s) {
+  if (cd->tauConst >= 0.0f) return (float8)(cd->tauConst);
+  int8 in = InSegment8(&cd->tauSeg, s);
+  float8 tau = SegmentLerp8(&cd->tauSeg, s);
+  if (all(in)) return tau;
+  float sk[PBVR_CANDIDATE_BATCH], tk[PBVR_CANDIDATE_BATCH];
+  int ik[PBVR_CANDIDATE_BATCH];
+  vstore8(s, 0, sk); vstore8(tau, 0, tk); vstore8(in, 0, ik);
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k)
+    if (!ik[k]) tk[k] = PiecewiseLinearAt(t.tau, t.tauV, 1, 0, sk[k]);
+  return vload8(0, tk);
+}
+
+// The fragments' colour codes: the cell's colour segment in lanes, the full lookup for lanes outside
+// it (only those with a pixel: the others are never used), quantization in lanes.
+PBVR_FN void ColourCodes(Tables t, const CellData* cd, float8 s, int8 pixel,
                          const float dither[3][PBVR_CANDIDATE_BATCH], uint8 rgb[3]) {
-  float col[3][PBVR_CANDIDATE_BATCH], sk[PBVR_CANDIDATE_BATCH];
-  vstore8(s, 0, sk);
-  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
-    float c[3] = {0.0f, 0.0f, 0.0f};
-    if (pixel[k] >= 0) PiecewiseLinearRGBAt(t.col, t.colRGB, sk[k], c);
-    col[0][k] = c[0]; col[1][k] = c[1]; col[2][k] = c[2];
+  int8 in = InSegment8(&cd->colSeg, s) | (pixel < 0);
+  float8 col[3];
+  for (int c = 0; c < 3; ++c) col[c] = SegmentLerpRGB8(&cd->colSeg, s, c);
+  if (!all(in)) {
+    float sk[PBVR_CANDIDATE_BATCH], ck[3][PBVR_CANDIDATE_BATCH];
+    int ik[PBVR_CANDIDATE_BATCH];
+    vstore8(s, 0, sk); vstore8(in, 0, ik);
+    for (int c = 0; c < 3; ++c) vstore8(col[c], 0, ck[c]);
+    for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
+      if (ik[k]) continue;
+      float v[3];
+      PiecewiseLinearRGBAt(t.col, t.colRGB, sk[k], v);
+      ck[0][k] = v[0]; ck[1][k] = v[1]; ck[2][k] = v[2];
+    }
+    for (int c = 0; c < 3; ++c) col[c] = vload8(0, ck[c]);
   }
-  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10x8(vload8(0, col[c]), vload8(0, dither[c]));
+  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10x8(col[c], vload8(0, dither[c]));
 }
 
 PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
@@ -230,15 +259,13 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
     if (pixel[k] >= 0) PBVR_PREFETCH(slot[k]);
   }
   // Kept with probability tau*w*|J| / (tau|J|max * wMax).
-  float tau[PBVR_CANDIDATE_BATCH], sk[PBVR_CANDIDATE_BATCH];
-  vstore8(x.s, 0, sk);
-  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) tau[k] = TauAt(cd, t, sk[k]);
-  float8 tw = vload8(0, tau) * p.weight;
+  float8 tw = TauLanes(cd, t, x.s) * p.weight;
   if (hardCore) tw = fmin(tw, HardCoreWeight8(vp, p.depth));
   int8 keep = p.valid & (vload8(0, u[3]) * b->bound * b->wMax < tw * x.detJ);  // thinning
-  vstore8(select((int8)(-1), pixel8, keep), 0, pixel);
+  pixel8 = select((int8)(-1), pixel8, keep);
+  vstore8(pixel8, 0, pixel);
   uint8 rgb[3];
-  ColourCodes(t, x.s, pixel, dither, rgb);
+  ColourCodes(t, cd, x.s, pixel8, dither, rgb);
   uint hi[PBVR_CANDIDATE_BATCH], lo[PBVR_CANDIDATE_BATCH];
   vstore8(DepthKey8(p.depth), 0, hi);
   vstore8((rgb[0] << 20) | (rgb[1] << 10) | rgb[2], 0, lo);

@@ -83,6 +83,28 @@ PBVR_FN void PiecewiseLinearRGBAt(Breakpoints b, const PBVR_GLOBAL float* rgb, f
   out[2] = LerpChannel(rgb, i, w, 2);
 }
 
+// One segment [x0, x1) of a piecewise-linear table with its end values (colour: three channels),
+// and the table's own ends: where lo < s < hi and x0 <= s < x1, PiecewiseLinearAt and
+// PiecewiseLinearRGBAt are exactly the lerp over this segment. Empty (x0 = x1) when the table has one point.
+typedef struct {
+  float x0, x1, lo, hi;
+  float y0[3], y1[3];
+} TableSegment;
+
+// The segment of s (clamped to the table's first and last segments), channels [0, channels).
+PBVR_FN TableSegment SegmentAt(Breakpoints b, const PBVR_GLOBAL float* ys, int channels, float s) {
+  TableSegment g;
+  g.lo = b.xs[0]; g.hi = b.xs[b.n - 1];
+  int i = b.n > 1 ? FindSegmentIn(b, s) : 0;
+  int j = b.n > 1 ? i + 1 : 0;
+  g.x0 = b.xs[i]; g.x1 = b.xs[j];
+  for (int c = 0; c < 3; ++c) {
+    g.y0[c] = ys[channels * i + min(c, channels - 1)];
+    g.y1[c] = ys[channels * j + min(c, channels - 1)];
+  }
+  return g;
+}
+
 // First i with xs[i] >= s (upper = 0) or xs[i] > s (upper = 1); n when none.
 PBVR_FN int BreakpointBoundIn(Breakpoints b, float s, int upper) {
   const PBVR_GLOBAL float* xs = b.xs;
