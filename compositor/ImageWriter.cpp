@@ -47,7 +47,10 @@ void WriteImage(const AveragedImage& img, const std::string& path) {
   if (ext == ".png") {
     auto px = Quantize<uint8_t>(img, 255.0);
     spec = OIIO::ImageSpec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
-    spec.attribute("png:compressionLevel", 1);  // a preview: fast deflate (level 6 took 3x longer)
+    // A preview: fast deflate (level 6 took 3x longer), no row filters (PBVR's pixel noise defeats
+    // them: lox_post_tet 512^2, 21 ms and 274 kB with libpng's adaptive filters, 12 ms and 252 kB without).
+    spec.attribute("png:compressionLevel", 1);
+    spec.attribute("png:filter", 8);  // PNG_FILTER_NONE
     ok = OIIO::ImageBuf(spec, px.data()).write(path);
   } else if (ext == ".tif" || ext == ".tiff") {
     auto px = Quantize<uint16_t>(img, 65535.0);
