@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <future>
 
 #include <vtkCellTypes.h>
 
@@ -163,6 +164,8 @@ RenderSession::RenderSession(const Scene& scene, std::optional<MeshPartition> me
     : comm_(comm), manyFrames_(manyFrames), scene_(scene) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
+  // OpenCL start-up (loading the ICD's compiler, fetching the cached kernel) overlaps the mesh read.
+  std::future<ClDevice> device = std::async(std::launch::async, OpenClDevice);
   RunAgreed(comm_, [&] {
     if (meshIn) mesh_ = KeepCellRange(*meshIn, rank_, size_);
     else if (size_ > 1 && !IsPartitionedFile(scene.meshPath)) mesh_ = ReadBalanced(scene, rank_, size_);
@@ -177,7 +180,7 @@ RenderSession::RenderSession(const Scene& scene, std::optional<MeshPartition> me
   const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
   RunAgreed(comm_, [&] {
     ranges_ = ComputeCellRanges(mesh_);
-    cl_.emplace(OpenClDevice());
+    cl_.emplace(device.get());
   });
   SetTransferFunction(scene);
   compositor_ = compositor == "reduce" ? MakeReduceToRootCompositor(comm_, fineW, fineH, scene.background)

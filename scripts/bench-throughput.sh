@@ -31,7 +31,8 @@ print(f'{sys.argv[2]:<6} {sys.argv[3]:<6} {frame:10.3f} {gen:10.3f} {mx("composi
 PY
   done
 done
-echo "frame_s excludes the file read (it includes process start-up work: OpenCL, cell setup); Mcells/s counts"
+echo "frame_s excludes the file read (it includes cell setup; OpenCL start-up overlaps the read, on a machine with"
+echo "spare cores; with one core per rank it slows the read instead). Mcells/s counts"
 echo "cell visits (cells x passes) per second of generate+project."
 echo
 # In situ / interactive: one `pbvr serve` session, FRAMES frames orbiting the scene camera by 10 degrees
