@@ -107,11 +107,12 @@ class ReduceScatterCompositor final : public Compositor {
     MPI_Type_commit(&pixel);
     std::vector<int> sendCount(size_), sendAt(size_), recvCount(size_), recvAt(size_);
     size_t sent = 0, received = 0;
-    for (int r = 0; r < size_; ++r) {
+    for (int r = 0; r < size_; ++r) {  // this rank's own part is merged from where it lies, not sent
+      if (r == rank_) continue;
       const auto [a, b] = part(rank_, r);
       sendCount[r] = int(b - a);
       sendAt[r] = int(a);
-      if (r != rank_) sent += b - a;
+      sent += b - a;
       const auto [c, d] = part(r, rank_);
       recvCount[r] = int(d - c);
       recvAt[r] = int(received);
@@ -126,7 +127,8 @@ class ReduceScatterCompositor final : public Compositor {
     std::fill(out, out + mine_ * passes, kEmptyFragment);
     for (int r = 0; r < size_; ++r) {
       const auto [c, d] = part(r, rank_);
-      MinInto(in + size_t(recvAt[r]) * passes, (d - c) * passes, out + (c - TileFirst(rank_)) * passes);
+      const uint64_t* from = r == rank_ ? local.fragments + c * passes : in + size_t(recvAt[r]) * passes;
+      MinInto(from, (d - c) * passes, out + (c - TileFirst(rank_)) * passes);
     }
     return sent * passes * sizeof(uint64_t);
   }
