@@ -19,7 +19,7 @@
 #define PBVR_MAX_ATTEMPTS 4096
 #define PBVR_STATS_PER_GROUP 8
 #ifdef PBVR_CLANG_PREFETCH
-#define PBVR_PREFETCH(p) __builtin_prefetch(p)
+#define PBVR_PREFETCH(p) __builtin_prefetch(p, 1)  // for writing: the line comes exclusive
 #else
 #define PBVR_PREFETCH(p) prefetch(p, 1)
 #endif
