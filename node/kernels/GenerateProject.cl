@@ -2,7 +2,9 @@
 // batch per visit, enumerated per block of PBVR_PASS_BLOCK passes in work proportional to the
 // candidates (PassSampling.h). A work item is a cell and a range [j0, j1) of its per-pass candidate
 // indices (the host splits big cells so work is balanced per particle); particles are never stored:
-// each goes straight to its pass's z-buffer with a 64-bit atomic min.
+// eight at a time they are sampled and projected in vector lanes (CandidateLanes.h), and each goes to
+// its pass's z-buffer with a 64-bit min (atomic unless the device runs one thread), one batch later,
+// so that its prefetched slot has arrived.
 #include "CellShape.h"
 #include "CandidateLanes.h"
 #include "CellView.h"
