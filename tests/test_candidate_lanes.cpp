@@ -60,8 +60,9 @@ __kernel void CompareSegments(__global const float* xs, int n, __global const fl
   float mid = s[8 * g + (g % 8)];
   TableSegment ts = SegmentAt(b, tau, 1, mid), cs = SegmentAt(b, rgb, 3, mid);
   int8 inTau = InSegment8(&ts, s8), inCol = InSegment8(&cs, s8);
-  float8 lane[4] = {SegmentLerp8(&ts, s8), SegmentLerpRGB8(&cs, s8, 0), SegmentLerpRGB8(&cs, s8, 1),
-                    SegmentLerpRGB8(&cs, s8, 2)};
+  float8 wt = SegmentWeight8(&ts, s8), wc = SegmentWeight8(&cs, s8);
+  float8 lane[4] = {SegmentLerp8(&ts, wt), SegmentLerpRGB8(&cs, wc, 0), SegmentLerpRGB8(&cs, wc, 1),
+                    SegmentLerpRGB8(&cs, wc, 2)};
   vstore8(inTau & inCol, g, accepted);
   for (int k = 0; k < 8; ++k) {
     float c[3], sk = s[8 * g + k];

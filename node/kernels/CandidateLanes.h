@@ -80,17 +80,19 @@ PBVR_FN int8 InSegment8(const TableSegment* g, float8 s) {
   return (s >= g->x0) & (s < g->x1) & (s > g->lo) & (s < g->hi);
 }
 
-// PiecewiseLinearAt on the lanes inside g (InSegment8).
-PBVR_FN float8 SegmentLerp8(const TableSegment* g, float8 s) {
+// The lanes' weights within segment g: (s - x0) / (x1 - x0), as the lookups compute them.
+PBVR_FN float8 SegmentWeight8(const TableSegment* g, float8 s) {
   float h = g->x1 - g->x0;
-  float8 w = (s - g->x0) / h;
+  return (s - g->x0) / h;
+}
+
+// PiecewiseLinearAt on the lanes inside g (InSegment8), at weights w = SegmentWeight8(g, s).
+PBVR_FN float8 SegmentLerp8(const TableSegment* g, float8 w) {
   return g->y0[0] + w * (g->y1[0] - g->y0[0]);
 }
 
-// PiecewiseLinearRGBAt's channel c on the lanes inside g.
-PBVR_FN float8 SegmentLerpRGB8(const TableSegment* g, float8 s, int c) {
-  float h = g->x1 - g->x0;
-  float8 w = (s - g->x0) / h;
+// PiecewiseLinearRGBAt's channel c on the lanes inside g, at weights w = SegmentWeight8(g, s).
+PBVR_FN float8 SegmentLerpRGB8(const TableSegment* g, float8 w, int c) {
   return select((float8)(g->y0[c]), g->y0[c] + w * (g->y1[c] - g->y0[c]), w > 0.0f);
 }
 

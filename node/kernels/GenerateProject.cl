@@ -205,7 +205,7 @@ PBVR_FN Samples8 SampleCellLanes(const CellData* cd, const float u[3][PBVR_CANDI
 PBVR_FN float8 TauLanes(const CellData* cd, Tables t, float8 s) {
   if (cd->tauConst >= 0.0f) return (float8)(cd->tauConst);
   int8 in = InSegment8(&cd->tauSeg, s);
-  float8 tau = SegmentLerp8(&cd->tauSeg, s);
+  float8 tau = SegmentLerp8(&cd->tauSeg, SegmentWeight8(&cd->tauSeg, s));
   if (all(in)) return tau;
   float sk[PBVR_CANDIDATE_BATCH], tk[PBVR_CANDIDATE_BATCH];
   int ik[PBVR_CANDIDATE_BATCH];
@@ -220,8 +220,8 @@ PBVR_FN float8 TauLanes(const CellData* cd, Tables t, float8 s) {
 PBVR_FN void ColourCodes(Tables t, const CellData* cd, float8 s, int8 pixel,
                          const float dither[3][PBVR_CANDIDATE_BATCH], uint8 rgb[3]) {
   int8 in = InSegment8(&cd->colSeg, s) | (pixel < 0);
-  float8 col[3];
-  for (int c = 0; c < 3; ++c) col[c] = SegmentLerpRGB8(&cd->colSeg, s, c);
+  float8 col[3], w = SegmentWeight8(&cd->colSeg, s);
+  for (int c = 0; c < 3; ++c) col[c] = SegmentLerpRGB8(&cd->colSeg, w, c);
   if (!all(in)) {
     float sk[PBVR_CANDIDATE_BATCH], ck[3][PBVR_CANDIDATE_BATCH];
     int ik[PBVR_CANDIDATE_BATCH];
