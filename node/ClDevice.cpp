@@ -40,10 +40,14 @@ ClDevice OpenClDevice() {
   d.queue = cl::CommandQueue(d.context, d.device);
   d.program = cl::Program(d.context, std::string(kKernelSource));
   std::string options = std::string("-I ") + RANDOM123_INC + " -cl-std=CL1.2";
+  const bool pocl = d.description.find("Portable Computing Language") != std::string::npos;
   // PoCL's prefetch() is empty; clang's builtin becomes a real cache prefetch on CPUs.
-  if (d.description.find("Portable Computing Language") != std::string::npos) options += " -DPBVR_CLANG_PREFETCH";
-  // One CPU thread runs every work item in turn: the depth test needs no atomic.
-  if (d.device.getInfo<CL_DEVICE_TYPE>() == CL_DEVICE_TYPE_CPU && d.device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>() == 1)
+  if (pocl) options += " -DPBVR_CLANG_PREFETCH";
+  // PoCL on one CPU thread runs the work items one after another (the kernel's calls keep it from
+  // vectorising across them), so the depth test needs no atomic. Other CPU runtimes may run work
+  // items in SIMD lanes, where two lanes could hit one slot: they keep the atomic.
+  if (pocl && d.device.getInfo<CL_DEVICE_TYPE>() == CL_DEVICE_TYPE_CPU &&
+      d.device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>() == 1)
     options += " -DPBVR_SINGLE_WRITER";
   try {
     d.program.build({d.device}, options.c_str());

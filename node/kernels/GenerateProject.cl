@@ -113,7 +113,7 @@ PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dith
 }
 
 // The z-test: values only decrease, so a plain read skips most lost tests before the atomic.
-// PBVR_SINGLE_WRITER (a CPU device of one thread): no other work item runs meanwhile, no atomic.
+// PBVR_SINGLE_WRITER (PoCL on one CPU thread, ClDevice.cpp): no other work item runs meanwhile, no atomic.
 PBVR_FN void DepthTest(__global ulong* slot, ulong f, ulong seen) {
 #ifdef PBVR_SINGLE_WRITER
   if (f < *slot) *slot = f;
