@@ -3,6 +3,7 @@
 // kernel renders the scalar kernel's image.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <random>
 #include <string>
@@ -76,9 +77,34 @@ __kernel void CompareSegments(__global const float* xs, int n, __global const fl
 }
 )CL";
 
+// RngBlockLanes against RngBlock: per stream 7 words (u0..u3, dither0..2), scalar then lane.
+const char* const kCompareRng = R"CL(
+#include "CandidateLanes.h"
+__kernel void CompareRng(__global const uint* in, __global uint* scalarOut, __global uint* laneOut) {
+  __global const uint* w = in + get_global_id(0) * 48;  // per lane: seed, pass, cell lo, cell hi, m, tag
+  philox4x32_ctr_t ctr[8];
+  philox4x32_key_t key[8];
+  __global uint* so = scalarOut + get_global_id(0) * 56;
+  for (int k = 0; k < 8; ++k) {
+    __global const uint* a = w + 6 * k;
+    RngStream r = RngStart(a[0], a[1], ((ulong)a[3] << 32) | a[2], a[4], a[5]);
+    ctr[k] = r.ctr; key[k] = r.key;
+    UniformBlock b = RngBlock(&r);
+    for (int i = 0; i < 4; ++i) so[i * 8 + k] = as_uint(b.u[i]);
+    for (int i = 0; i < 3; ++i) so[(4 + i) * 8 + k] = as_uint(b.dither[i]);
+  }
+  float u[4][8], d[3][8];
+  RngBlockLanes(ctr, key, u, d);
+  __global uint* lo = laneOut + get_global_id(0) * 56;
+  for (int i = 0; i < 4; ++i) vstore8(as_uint8(vload8(0, u[i])), i, lo);
+  for (int i = 0; i < 3; ++i) vstore8(as_uint8(vload8(0, d[i])), 4 + i, lo);
+}
+)CL";
+
 cl::Program BuildTestProgram(const ClDevice& cl, const char* source) {
   cl::Program prog(cl.context, std::string(source));
-  const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/kernels -cl-std=CL1.2";
+  const std::string options =
+      std::string("-I ") + PBVR_SOURCE_DIR + "/node/kernels -I " + RANDOM123_INC + " -cl-std=CL1.2";
   try {
     prog.build({cl.device}, options.c_str());
   } catch (const cl::BuildError& e) {
@@ -210,6 +236,37 @@ TEST(CandidateLanes, SegmentLerpsGiveTheLookupBits) {
   EXPECT_EQ(mismatches, 0u);
   EXPECT_GT(used, n / 2);      // most lanes take the fast path ...
   EXPECT_LT(used, n - n / 20);  // ... and the breakpoints, ends and outside values do not
+}
+
+// Eight independent streams per group (different keys and counters in every lane, as a batch's
+// candidates from different passes): the lanes' uniforms are RngBlock's bits, and they vary.
+TEST(CandidateLanes, PhiloxLanesGiveRngBlockBits) {
+  ClDevice cl = OpenClDevice();
+  cl::Program prog = BuildTestProgram(cl, kCompareRng);
+  const int groups = 1024;
+  std::mt19937 gen(7);
+  std::vector<uint32_t> in(size_t(groups) * 48);
+  for (auto& w : in) w = gen();
+  for (size_t i = 5; i < in.size(); i += 6) in[i] &= 0xFFu;  // the tag's 8 bits
+  const size_t n = size_t(groups) * 56;
+  cl::Buffer inBuf(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, in.size() * sizeof(uint32_t), in.data());
+  cl::Buffer scalarBuf(cl.context, CL_MEM_WRITE_ONLY, n * sizeof(uint32_t));
+  cl::Buffer laneBuf(cl.context, CL_MEM_WRITE_ONLY, n * sizeof(uint32_t));
+  cl::Kernel k(prog, "CompareRng");
+  k.setArg(0, inBuf); k.setArg(1, scalarBuf); k.setArg(2, laneBuf);
+  cl.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(groups), cl::NullRange);
+  std::vector<uint32_t> scalar(n), lane(n);
+  cl.queue.enqueueReadBuffer(scalarBuf, CL_TRUE, 0, n * sizeof(uint32_t), scalar.data());
+  cl.queue.enqueueReadBuffer(laneBuf, CL_TRUE, 0, n * sizeof(uint32_t), lane.data());
+  size_t mismatches = 0;
+  for (size_t i = 0; i < n; ++i)
+    if (scalar[i] != lane[i] && mismatches++ < 10)
+      ADD_FAILURE() << "word " << i % 56 / 8 << " of lane " << i % 8 << " in group " << i / 56 << ": RngBlock "
+                    << scalar[i] << ", lanes " << lane[i];
+  EXPECT_EQ(mismatches, 0u);
+  std::vector<uint32_t> sorted(scalar.begin(), scalar.begin() + 56);
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_GT(std::unique(sorted.begin(), sorted.end()) - sorted.begin(), 50);  // not a constant stream
 }
 
 }  // namespace

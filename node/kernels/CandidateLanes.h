@@ -1,15 +1,30 @@
 // Eight candidates of one cell side by side in OpenCL vector lanes (float8): the same arithmetic,
-// expression by expression, as the scalar SampleUniformTetrahedron, ProjectPoint, SplatPixel,
-// HardCoreWeight, Quantize10 and DepthKey, so each lane gives the scalar code's bytes. PoCL does not
+// expression by expression, as the scalar RngBlock, SampleUniformTetrahedron, ProjectPoint,
+// SplatPixel, HardCoreWeight, Quantize10 and DepthKey, so each lane gives the scalar code's bytes. PoCL does not
 // vectorize across work items for this kernel; within one work item these lanes become SIMD.
 // OpenCL only (the host keeps the scalar forms).
 #ifndef PBVR_CANDIDATE_LANES_H
 #define PBVR_CANDIDATE_LANES_H
 #include "Portable.h"
+#include "Random.h"
 #include "TransferLookup.h"
 #include "ViewParams.h"
 
 #define PBVR_LANES 8
+
+// RngBlock on eight streams (counters ctr, keys key): Random123's philox4x32 in a loop the compiler
+// vectorizes across the lanes, then the same uniforms and dithers as RngBlock, lane by lane.
+PBVR_FN void RngBlockLanes(const philox4x32_ctr_t ctr[PBVR_LANES], const philox4x32_key_t key[PBVR_LANES],
+                           float u[4][PBVR_LANES], float dither[3][PBVR_LANES]) {
+  uint w[4][PBVR_LANES];
+#pragma clang loop vectorize(enable) vectorize_width(8)
+  for (int k = 0; k < PBVR_LANES; ++k) {
+    philox4x32_ctr_t r = philox4x32(ctr[k], key[k]);
+    w[0][k] = r.v[0]; w[1][k] = r.v[1]; w[2][k] = r.v[2]; w[3][k] = r.v[3];
+  }
+  for (int i = 0; i < 4; ++i) vstore8((convert_float8(vload8(0, w[i]) >> 8u) + 0.5f) * (1.0f / 16777216.0f), 0, u[i]);
+  for (int i = 0; i < 3; ++i) vstore8((convert_float8(vload8(0, w[i]) & 0xFFu) + 0.5f) * (1.0f / 256.0f), 0, dither[i]);
+}
 
 typedef struct {
   float8 sx, sy, depth, weight;

@@ -158,11 +158,6 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
   return z;
 }
 
-PBVR_FN UniformBlock IndependentUniforms(const CellBlock* b, int g, uint m) {
-  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, m, PBVR_TAG_PARTICLE);
-  return RngBlock(&r);
-}
-
 // Candidates are gathered in batches of PBVR_CANDIDATE_BATCH and then processed stage by stage
 // (sample, project, thin, splat), lane-parallel (CandidateLanes.h) where the stage allows. Same
 // arithmetic, same bytes.
@@ -171,6 +166,20 @@ typedef struct {
   uint m[PBVR_CANDIDATE_BATCH];  // candidate index within the pass
   int n;
 } CandidateBatch;
+
+// The batch's Philox streams (lanes past n repeat lane 0: valid uniforms, never splatted) and their
+// first blocks' uniforms: RngBlock of RngStart(seed, pass, cell, m, PBVR_TAG_PARTICLE) per lane.
+PBVR_FN void UniformLanes(const CellBlock* b, const CandidateBatch* cb, float u[4][PBVR_CANDIDATE_BATCH],
+                          float dither[3][PBVR_CANDIDATE_BATCH]) {
+  philox4x32_ctr_t ctr[PBVR_CANDIDATE_BATCH];
+  philox4x32_key_t key[PBVR_CANDIDATE_BATCH];
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
+    int j = k < cb->n ? k : 0;
+    RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)cb->g[j], b->gid, cb->m[j], PBVR_TAG_PARTICLE);
+    ctr[k] = r.ctr; key[k] = r.key;
+  }
+  RngBlockLanes(ctr, key, u, dither);
+}
 
 typedef struct {  // a batch's sampled points in lanes
   float8 x0, x1, x2, s, detJ;
@@ -242,12 +251,7 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
                                    int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* splats) {
   int n = cb->n;
   float u[4][PBVR_CANDIDATE_BATCH], dither[3][PBVR_CANDIDATE_BATCH];
-  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {  // lanes past n: any valid uniforms, never splatted
-    UniformBlock r;
-    if (k < n) r = IndependentUniforms(b, cb->g[k], cb->m[k]);
-    for (int i = 0; i < 4; ++i) u[i][k] = k < n ? r.u[i] : 0.5f;
-    for (int i = 0; i < 3; ++i) dither[i][k] = k < n ? r.dither[i] : 0.5f;
-  }
+  UniformLanes(b, cb, u, dither);
   Samples8 x = SampleCellLanes(cd, u);
   Projection8 p = ProjectPoint8(vp, x.x0, x.x1, x.x2);
   int8 pixel8 = SplatPixel8(vp, p);
