@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 #include <string>
@@ -11,6 +12,7 @@
 
 #include "node/Camera.h"
 #include "node/ClDevice.h"
+#include "node/TransferFunction.h"
 
 namespace pbvr {
 namespace {
@@ -98,6 +100,30 @@ __kernel void CompareRng(__global const uint* in, __global uint* scalarOut, __gl
   __global uint* lo = laneOut + get_global_id(0) * 56;
   for (int i = 0; i < 4; ++i) vstore8(as_uint8(vload8(0, u[i])), i, lo);
   for (int i = 0; i < 3; ++i) vstore8(as_uint8(vload8(0, d[i])), 4 + i, lo);
+}
+)CL";
+
+// PiecewiseLinearAt8 and PiecewiseLinearRGBAt8 against the scalar lookups on every lane, with the
+// search grid (grid != 0) or the binary search; out: per lane 4 words (tau, r, g, b).
+const char* const kCompareLookups = R"CL(
+#include "CandidateLanes.h"
+__kernel void CompareLookups(__global const float* xs, int n, __global const int* grid, int cells, float lo,
+                             float invH, __global const float* tau, __global const float* rgb,
+                             __global const float* s, __global uint* scalarOut, __global uint* laneOut) {
+  int g = get_global_id(0);
+  Breakpoints b = {xs, n, cells ? grid : 0, cells, lo, invH};
+  float8 s8 = vload8(g, s), c8[3];
+  PiecewiseLinearRGBAt8(b, rgb, s8, c8);
+  float8 lane[4] = {PiecewiseLinearAt8(b, tau, 1, 0, s8), c8[0], c8[1], c8[2]};
+  for (int k = 0; k < 8; ++k) {
+    float c[3], sk = s[8 * g + k];
+    PiecewiseLinearRGBAt(b, rgb, sk, c);
+    float scalar[4] = {PiecewiseLinearAt(b, tau, 1, 0, sk), c[0], c[1], c[2]};
+    for (int r = 0; r < 4; ++r) {
+      scalarOut[(8 * g + k) * 4 + r] = as_uint(scalar[r]);
+      laneOut[(8 * g + k) * 4 + r] = as_uint(((float*)&lane[r])[k]);
+    }
+  }
 }
 )CL";
 
@@ -267,6 +293,79 @@ TEST(CandidateLanes, PhiloxLanesGiveRngBlockBits) {
   std::vector<uint32_t> sorted(scalar.begin(), scalar.begin() + 56);
   std::sort(sorted.begin(), sorted.end());
   EXPECT_GT(std::unique(sorted.begin(), sorted.end()) - sorted.begin(), 50);  // not a constant stream
+}
+
+// Tables of 1, 2 and 300 breakpoints (the last with repeated ones, as refined tau~ tables have) and
+// values on breakpoints, between them, outside the table, infinite and NaN: every lane's lookup is
+// the scalar lookup's bits, with the search grid and with the binary search.
+void ExpectLookupLanesMatchScalars(const std::vector<float>& xs, bool useGrid) {
+  ClDevice cl = OpenClDevice();
+  cl::Program prog = BuildTestProgram(cl, kCompareLookups);
+  std::mt19937 gen(uint32_t(xs.size()) * 2 + useGrid);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f), wide(-0.2f, 1.2f);
+  std::vector<float> tau, rgb;
+  for (size_t i = 0; i < xs.size(); ++i) {
+    tau.push_back(i % 7 == 3 ? 0.0f : 10.0f * unit(gen));
+    for (int c = 0; c < 3; ++c) rgb.push_back(unit(gen));
+  }
+  const int groups = 2048;
+  std::vector<float> s(size_t(groups) * 8);
+  for (size_t i = 0; i < s.size(); ++i) {
+    const int kind = int(gen() % 8);
+    s[i] = kind == 0 ? xs[gen() % xs.size()] : kind == 1 ? std::nextafter(xs[gen() % xs.size()], 2.0f) : wide(gen);
+  }
+  s[3] = NAN; s[12] = INFINITY; s[21] = -INFINITY;
+  SegmentGrid grid = MakeSegmentGrid(xs);
+  const size_t n = s.size();
+  auto in = [&](const void* p, size_t bytes) {
+    return cl::Buffer(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, const_cast<void*>(p));
+  };
+  cl::Buffer xsBuf = in(xs.data(), xs.size() * 4), gridBuf = in(grid.cells.data(), grid.cells.size() * 4),
+             tauBuf = in(tau.data(), tau.size() * 4), rgbBuf = in(rgb.data(), rgb.size() * 4),
+             sBuf = in(s.data(), n * 4);
+  cl::Buffer scalarBuf(cl.context, CL_MEM_WRITE_ONLY, n * 4 * sizeof(uint32_t));
+  cl::Buffer laneBuf(cl.context, CL_MEM_WRITE_ONLY, n * 4 * sizeof(uint32_t));
+  cl::Kernel k(prog, "CompareLookups");
+  int a = 0;
+  k.setArg(a++, xsBuf); k.setArg(a++, int(xs.size())); k.setArg(a++, gridBuf);
+  k.setArg(a++, useGrid ? int(grid.cells.size()) : 0); k.setArg(a++, grid.lo); k.setArg(a++, grid.invH);
+  k.setArg(a++, tauBuf); k.setArg(a++, rgbBuf); k.setArg(a++, sBuf); k.setArg(a++, scalarBuf); k.setArg(a++, laneBuf);
+  cl.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(groups), cl::NullRange);
+  std::vector<uint32_t> scalar(n * 4), lane(n * 4);
+  cl.queue.enqueueReadBuffer(scalarBuf, CL_TRUE, 0, n * 4 * sizeof(uint32_t), scalar.data());
+  cl.queue.enqueueReadBuffer(laneBuf, CL_TRUE, 0, n * 4 * sizeof(uint32_t), lane.data());
+  size_t mismatches = 0, distinct = 0;
+  for (size_t i = 0; i < n * 4; ++i) {
+    distinct += i >= 4 && scalar[i] != scalar[i - 4];
+    if (scalar[i] != lane[i] && mismatches++ < 10)
+      ADD_FAILURE() << xs.size() << " breakpoints, s = " << s[i / 4] << ", result " << i % 4 << ": lookup "
+                    << scalar[i] << ", lanes " << lane[i];
+  }
+  EXPECT_EQ(mismatches, 0u);
+  if (xs.size() > 1) {
+    EXPECT_GT(distinct, n);  // the values vary from lane to lane
+  }
+}
+
+std::vector<float> RefinedBreakpoints() {
+  std::mt19937 gen(5);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  std::vector<float> xs(300);
+  for (auto& x : xs) x = unit(gen);
+  std::sort(xs.begin(), xs.end());
+  for (size_t i = 10; i < xs.size(); i += 37) xs[i] = xs[i - 1];  // steps
+  return xs;
+}
+
+TEST(CandidateLanes, LookupLanesGiveTheLookupBitsWithTheGrid) {
+  ExpectLookupLanesMatchScalars(RefinedBreakpoints(), true);
+  ExpectLookupLanesMatchScalars({0.25f, 0.75f}, true);
+}
+
+TEST(CandidateLanes, LookupLanesGiveTheLookupBitsByBinarySearch) {
+  ExpectLookupLanesMatchScalars(RefinedBreakpoints(), false);
+  ExpectLookupLanesMatchScalars({0.25f, 0.75f}, false);
+  ExpectLookupLanesMatchScalars({0.5f}, false);
 }
 
 }  // namespace

@@ -89,6 +89,74 @@ PBVR_FN uint8 DepthKey8(float8 z) {
   return select(b | 0x80000000u, ~b, (b & 0x80000000u) != 0u);
 }
 
+// p[i] per lane.
+PBVR_FN float8 Gather8(const __global float* p, int8 i) {
+  int ik[PBVR_LANES];
+  float r[PBVR_LANES];
+  vstore8(i, 0, ik);
+  for (int k = 0; k < PBVR_LANES; ++k) r[k] = p[ik[k]];
+  return vload8(0, r);
+}
+
+PBVR_FN int8 GatherInt8(const __global int* p, int8 i) {
+  int ik[PBVR_LANES], r[PBVR_LANES];
+  vstore8(i, 0, ik);
+  for (int k = 0; k < PBVR_LANES; ++k) r[k] = p[ik[k]];
+  return vload8(0, r);
+}
+
+// FindSegmentIn per lane (the same index): grid start and walk, or binary search; lanes step
+// until none needs to (select: -1 is true).
+PBVR_FN int8 FindSegment8(Breakpoints b, float8 s) {
+  int8 i;
+  if (b.grid) {
+    float8 x = fmin(fmax((s - b.lo) * b.invH, 0.0f), (float)(b.cells - 1));  // NaN: cell 0
+    i = GatherInt8(b.grid, convert_int8(x));
+    for (int8 up; any(up = (i < b.n - 2) & (Gather8(b.xs, i + 1) <= s));) i -= up;
+    for (int8 down; any(down = (i > 0) & (Gather8(b.xs, i) > s));) i += down;
+    return select(i, (int8)(0), isnan(s));
+  }
+  int8 lo = (int8)(0), hi = (int8)(b.n - 1);
+  for (int8 open; any(open = hi - lo > 1);) {
+    int8 mid = (lo + hi) >> 1;
+    int8 right = Gather8(b.xs, mid) <= s;
+    lo = select(lo, mid, open & right);
+    hi = select(hi, mid, open & ~right);
+  }
+  return lo;
+}
+
+// PiecewiseLinearAt per lane.
+PBVR_FN float8 PiecewiseLinearAt8(Breakpoints b, const __global float* ys, int stride, int c, float8 s) {
+  if (b.n == 1) return (float8)(ys[c]);
+  int8 i = FindSegment8(b, s);
+  float8 x0 = Gather8(b.xs, i), h = Gather8(b.xs, i + 1) - x0;
+  float8 w = select((float8)(0.0f), (s - x0) / h, h > 0.0f);
+  float8 y0 = Gather8(ys, stride * i + c), y1 = Gather8(ys, stride * (i + 1) + c);
+  float8 y = y0 + w * (y1 - y0);
+  y = select(y, (float8)(ys[stride * (b.n - 1) + c]), s >= b.xs[b.n - 1]);
+  return select(y, (float8)(ys[c]), s <= b.xs[0]);
+}
+
+// PiecewiseLinearRGBAt per lane: one segment search for the three channels.
+PBVR_FN void PiecewiseLinearRGBAt8(Breakpoints b, const __global float* rgb, float8 s, float8 out[3]) {
+  int n = b.n;
+  int8 i = (int8)(0);
+  float8 w = (float8)(0.0f);
+  if (n > 1) {
+    int8 top = s >= b.xs[n - 1], inside = ~top & (s > b.xs[0]);
+    int8 f = FindSegment8(b, s);
+    float8 x0 = Gather8(b.xs, f), h = Gather8(b.xs, f + 1) - x0;
+    w = select((float8)(0.0f), select((float8)(0.0f), (s - x0) / h, h > 0.0f), inside);
+    i = select(select(i, f, inside), (int8)(n - 1), top);
+  }
+  int8 next = min(i + 1, n - 1);  // read only where w > 0
+  for (int c = 0; c < 3; ++c) {
+    float8 a = Gather8(rgb, 3 * i + c);
+    out[c] = select(a, a + w * (Gather8(rgb, 3 * next + c) - a), w > 0.0f);
+  }
+}
+
 // Which lanes' s lie inside segment g and strictly inside the table, where the lerp over g is the
 // table lookup exactly (TableSegment).
 PBVR_FN int8 InSegment8(const TableSegment* g, float8 s) {

@@ -210,39 +210,26 @@ PBVR_FN Samples8 SampleCellLanes(const CellData* cd, const float u[3][PBVR_CANDI
   return r;
 }
 
-// tau~ of the lanes: the cell's tau segment in lanes, the full lookup for lanes outside it.
+// tau~ of the lanes: the cell's tau segment in lanes, the full lookup in lanes where one is outside it.
 PBVR_FN float8 TauLanes(const CellData* cd, Tables t, float8 s) {
   if (cd->tauConst >= 0.0f) return (float8)(cd->tauConst);
   int8 in = InSegment8(&cd->tauSeg, s);
   float8 tau = SegmentLerp8(&cd->tauSeg, SegmentWeight8(&cd->tauSeg, s));
   if (all(in)) return tau;
-  float sk[PBVR_CANDIDATE_BATCH], tk[PBVR_CANDIDATE_BATCH];
-  int ik[PBVR_CANDIDATE_BATCH];
-  vstore8(s, 0, sk); vstore8(tau, 0, tk); vstore8(in, 0, ik);
-  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k)
-    if (!ik[k]) tk[k] = PiecewiseLinearAt(t.tau, t.tauV, 1, 0, sk[k]);
-  return vload8(0, tk);
+  return select(PiecewiseLinearAt8(t.tau, t.tauV, 1, 0, s), tau, in);
 }
 
-// The fragments' colour codes: the cell's colour segment in lanes, the full lookup for lanes outside
-// it (only those with a pixel: the others are never used), quantization in lanes.
+// The fragments' colour codes: the cell's colour segment in lanes, the full lookup in lanes where a
+// lane with a pixel is outside it (the others are never used), quantization in lanes.
 PBVR_FN void ColourCodes(Tables t, const CellData* cd, float8 s, int8 pixel,
                          const float dither[3][PBVR_CANDIDATE_BATCH], uint8 rgb[3]) {
   int8 in = InSegment8(&cd->colSeg, s) | (pixel < 0);
   float8 col[3], w = SegmentWeight8(&cd->colSeg, s);
   for (int c = 0; c < 3; ++c) col[c] = SegmentLerpRGB8(&cd->colSeg, w, c);
   if (!all(in)) {
-    float sk[PBVR_CANDIDATE_BATCH], ck[3][PBVR_CANDIDATE_BATCH];
-    int ik[PBVR_CANDIDATE_BATCH];
-    vstore8(s, 0, sk); vstore8(in, 0, ik);
-    for (int c = 0; c < 3; ++c) vstore8(col[c], 0, ck[c]);
-    for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
-      if (ik[k]) continue;
-      float v[3];
-      PiecewiseLinearRGBAt(t.col, t.colRGB, sk[k], v);
-      ck[0][k] = v[0]; ck[1][k] = v[1]; ck[2][k] = v[2];
-    }
-    for (int c = 0; c < 3; ++c) col[c] = vload8(0, ck[c]);
+    float8 full[3];
+    PiecewiseLinearRGBAt8(t.col, t.colRGB, s, full);
+    for (int c = 0; c < 3; ++c) col[c] = select(full[c], col[c], in);
   }
   for (int c = 0; c < 3; ++c) rgb[c] = Quantize10x8(col[c], vload8(0, dither[c]));
 }
