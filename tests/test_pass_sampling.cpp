@@ -96,6 +96,24 @@ TEST(PassSampling, StratifiedBlockMayEmitIsConservativeAndSharp) {
   }
 }
 
+// The slot of pass g is g's 6-bit reversal: an involution, and the first 2^k passes take every
+// 64/2^k-th slot (the stratification of any leading power of two of passes).
+TEST(PassSampling, PassSlotIsTheBitReversal) {
+  for (int g = 0; g < kB; ++g) {
+    int reversed = 0;
+    for (int bit = 0; bit < 6; ++bit)
+      if (g & (1 << bit)) reversed |= 32 >> bit;
+    EXPECT_EQ(PassSlot(g), reversed) << g;
+    EXPECT_EQ(PassSlot(PassSlot(g)), g);
+  }
+  for (int k = 0; k <= 6; ++k) {
+    std::vector<int> slots;
+    for (int g = 0; g < (1 << k); ++g) slots.push_back(PassSlot(g));
+    std::sort(slots.begin(), slots.end());
+    for (int j = 0; j < (1 << k); ++j) EXPECT_EQ(slots[size_t(j)], j * (kB >> k));
+  }
+}
+
 // A batch covering passes [w0, w1) of a block enumerates the slots in SlotBits(range) & PassSlotMask:
 // exactly the slots of the range whose pass lies in [w0, w1), lowest first.
 TEST(PassSampling, SlotMasksSelectTheBatchPasses) {

@@ -38,11 +38,13 @@ PBVR_FN void PoissonCdfAdvance(PoissonCdf* c) {
 }
 
 // Bit reversal of g in PBVR_PASS_BLOCK_BITS bits: the grid slot of pass g (and the pass of slot r).
-PBVR_FN int PassSlot(int g) {
-  int r = 0;
-  for (int i = 0; i < PBVR_PASS_BLOCK_BITS; ++i) r |= ((g >> i) & 1) << (PBVR_PASS_BLOCK_BITS - 1 - i);
-  return r;
-}
+// A table: it runs once per candidate.
+PBVR_TABLE pbvr_u8 kBitReversed6[PBVR_PASS_BLOCK] = {
+    0, 32, 16, 48, 8, 40, 24, 56, 4, 36, 20, 52, 12, 44, 28, 60, 2, 34, 18, 50, 10, 42, 26, 58, 6, 38, 22, 54,
+    14, 46, 30, 62, 1, 33, 17, 49, 9, 41, 25, 57, 5, 37, 21, 53, 13, 45, 29, 61, 3, 35, 19, 51, 11, 43, 27, 59,
+    7, 39, 23, 55, 15, 47, 31, 63};
+
+PBVR_FN int PassSlot(int g) { return kBitReversed6[g]; }
 
 // Stratified: grid slots r in [0, B) with frac(s + r/B) > F, i.e. count > m for F = F(m), in two
 // ranges; slot r belongs to pass PassSlot(r).
