@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -510,17 +511,34 @@ TransferFunction::TransferFunction(const TransferFunctionSpec& spec, double fiel
   }
 }
 
-SegmentGrid MakeSegmentGrid(const std::vector<float>& xs) {
+namespace {
+
+// The grid of `cells` cells, or none when a cell would hold more than 255 interior breakpoints.
+std::optional<SegmentGrid> CountingGrid(const std::vector<float>& xs, int cells) {
   SegmentGrid g;
   const int n = static_cast<int>(xs.size());
-  const int cells = std::clamp(4 * n, 16, 1 << 16);
   g.lo = xs.front();
   const double span = double(xs.back()) - double(xs.front());
   g.invH = span > 0 ? static_cast<float>(cells / span) : 0.0f;
+  device::Breakpoints b{xs.data(), n, nullptr, cells, g.lo, g.invH};
+  std::vector<int32_t> inCell(size_t(cells), 0);
+  for (int j = 1; j + 1 < n; ++j)
+    if (++inCell[size_t(device::GridCell(b, xs[size_t(j)]))] > 255) return std::nullopt;
   g.cells.resize(size_t(cells));
-  for (int k = 0; k < cells; ++k)
-    g.cells[size_t(k)] = n >= 2 ? device::FindSegment(xs.data(), n, static_cast<float>(g.lo + k * (span / cells))) : 0;
+  for (int k = 0, below = 0; k < cells; below += inCell[size_t(k)], ++k)
+    g.cells[size_t(k)] = below | (inCell[size_t(k)] << 24);
   return g;
+}
+
+}  // namespace
+
+SegmentGrid MakeSegmentGrid(const std::vector<float>& xs) {
+  const int n = static_cast<int>(xs.size());
+  if (n < 2 || n - 2 > PBVR_GRID_BASE_MASK) return {};
+  // Fine enough that most cells hold no breakpoint; finer where clusters overfill a cell.
+  for (int cells = std::clamp(64 * n, 64, 1 << 16); cells <= (1 << 20); cells *= 4)
+    if (auto g = CountingGrid(xs, cells)) return *g;
+  return {};
 }
 
 double TransferFunction::MinTau(double lo, double hi) const {

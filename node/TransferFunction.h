@@ -32,7 +32,8 @@ struct TransferFunctionSpec {
 TransferFunctionSpec ParseTransferFunction(const nlohmann::json& tf, const std::string& sceneDir);
 
 // The arrays the kernels read (plain structs of arrays, float).
-// A uniform grid over [xs[0], xs[n-1]]: cell k holds the segment index of its left edge.
+// A uniform search grid over [xs[0], xs[n-1]] (device::Breakpoints): per cell, the interior
+// breakpoints below it and in it. Empty (binary search) where a cell would hold more than 255.
 struct SegmentGrid {
   std::vector<int32_t> cells;
   float lo = 0, invH = 0;

@@ -320,6 +320,7 @@ void ExpectLookupLanesMatchScalars(const std::vector<float>& xs, bool useGrid) {
   auto in = [&](const void* p, size_t bytes) {
     return cl::Buffer(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, const_cast<void*>(p));
   };
+  grid.cells.push_back(0);  // a buffer may not be empty
   cl::Buffer xsBuf = in(xs.data(), xs.size() * 4), gridBuf = in(grid.cells.data(), grid.cells.size() * 4),
              tauBuf = in(tau.data(), tau.size() * 4), rgbBuf = in(rgb.data(), rgb.size() * 4),
              sBuf = in(s.data(), n * 4);
@@ -328,7 +329,7 @@ void ExpectLookupLanesMatchScalars(const std::vector<float>& xs, bool useGrid) {
   cl::Kernel k(prog, "CompareLookups");
   int a = 0;
   k.setArg(a++, xsBuf); k.setArg(a++, int(xs.size())); k.setArg(a++, gridBuf);
-  k.setArg(a++, useGrid ? int(grid.cells.size()) : 0); k.setArg(a++, grid.lo); k.setArg(a++, grid.invH);
+  k.setArg(a++, useGrid ? int(grid.cells.size()) - 1 : 0); k.setArg(a++, grid.lo); k.setArg(a++, grid.invH);
   k.setArg(a++, tauBuf); k.setArg(a++, rgbBuf); k.setArg(a++, sBuf); k.setArg(a++, scalarBuf); k.setArg(a++, laneBuf);
   cl.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(groups), cl::NullRange);
   std::vector<uint32_t> scalar(n * 4), lane(n * 4);

@@ -114,6 +114,32 @@ TEST(WorkPlan, PartitionOutsideTheViewPlansNothing) {
   }
 }
 
+// Tables that overfill a cell: a tight cluster beside a wide span is searched on a finer grid, and a
+// step of 300 equal breakpoints (one cell at any resolution) falls back to the binary search.
+TEST(SegmentGrid, OverfullCellsRefineOrFallBack) {
+  std::vector<float> cluster;
+  for (int i = 0; i < 300; ++i) cluster.push_back(1.0f + float(i) * 1e-4f);
+  cluster.push_back(1000.0f);
+  std::vector<float> step(300, 2.0f);
+  step.insert(step.begin(), 0.0f);
+  step.push_back(5.0f);
+  for (const std::vector<float>& xs : {cluster, step}) {
+    const SegmentGrid g = MakeSegmentGrid(xs);
+    const int n = int(xs.size());
+    if (&xs == &step) {
+      EXPECT_TRUE(g.cells.empty());
+    }
+    for (int32_t word : g.cells) EXPECT_LE(uint32_t(word) >> 24, 255u);
+    device::Breakpoints fast{xs.data(), n, g.cells.data(), int(g.cells.size()), g.lo, g.invH};
+    for (float b : xs)
+      for (float s : {std::nextafter(b, -INFINITY), b, std::nextafter(b, INFINITY)}) {
+        const int64_t up = std::upper_bound(xs.begin(), xs.end(), s) - xs.begin();
+        ASSERT_EQ(device::FindSegmentIn(fast, s), int(std::clamp<int64_t>(up - 1, 0, n - 2))) << "s " << s;
+      }
+  }
+  EXPECT_GT(MakeSegmentGrid(cluster).cells.size(), 64u * cluster.size());  // refined
+}
+
 TEST(SegmentGrid, GridSearchEqualsBinarySearch) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(0, 1);
@@ -131,6 +157,10 @@ TEST(SegmentGrid, GridSearchEqualsBinarySearch) {
     device::Breakpoints fast{xs.data(), n, g.cells.data(), int(g.cells.size()), g.lo, g.invH};
     const device::Breakpoints plain = device::PlainBreakpoints(xs.data(), n);
     std::vector<float> probes = xs;
+    for (float b : xs) {  // either side of every breakpoint: where a count could be off by one
+      probes.push_back(std::nextafter(b, -INFINITY));
+      probes.push_back(std::nextafter(b, INFINITY));
+    }
     for (int k = 0; k < 2000; ++k) probes.push_back(float(xs.front() - 1 + (xs.back() - xs.front() + 2) * u(rng)));
     probes.push_back(-INFINITY);
     probes.push_back(INFINITY);

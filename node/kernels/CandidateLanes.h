@@ -105,15 +105,16 @@ PBVR_FN int8 GatherInt8(const __global int* p, int8 i) {
   return vload8(0, r);
 }
 
-// FindSegmentIn per lane (the same index): grid start and walk, or binary search; lanes step
-// until none needs to (select: -1 is true).
+// FindSegmentIn per lane (the same index): the grid's count, or binary search.
 PBVR_FN int8 FindSegment8(Breakpoints b, float8 s) {
-  int8 i;
-  if (b.grid) {
-    float8 x = fmin(fmax((s - b.lo) * b.invH, 0.0f), (float)(b.cells - 1));  // NaN: cell 0
-    i = GatherInt8(b.grid, convert_int8(x));
-    for (int8 up; any(up = (i < b.n - 2) & (Gather8(b.xs, i + 1) <= s));) i -= up;
-    for (int8 down; any(down = (i > 0) & (Gather8(b.xs, i) > s));) i += down;
+  if (b.cells > 0) {
+    float8 x = fmin(fmax((s - b.lo) * b.invH, 0.0f), (float)(b.cells - 1));  // GridCell; NaN: cell 0
+    int8 word = GatherInt8(b.grid, convert_int8(x));
+    int8 base = word & PBVR_GRID_BASE_MASK, m = as_int8(as_uint8(word) >> 24u), i = base;
+    int4 m4 = max(m.lo, m.hi);
+    int2 m2 = max(m4.lo, m4.hi);
+    for (int t = 1, most = max(m2.x, m2.y); t <= most; ++t)  // select: -1 is true
+      i -= (t <= m) & (Gather8(b.xs, base + min(m, t)) <= s);
     return select(i, (int8)(0), isnan(s));
   }
   int8 lo = (int8)(0), hi = (int8)(b.n - 1);

@@ -3,9 +3,11 @@
 #define PBVR_TRANSFER_LOOKUP_H
 #include "Portable.h"
 
-// Breakpoints xs[0..n) (ascending), optionally with a uniform grid over [xs[0], xs[n-1]] whose cell k
-// holds the segment of its left edge: a search then starts there and walks a step or two (exactly the
-// binary search's answer, in O(1) on average). grid == 0: binary search.
+// Breakpoints xs[0..n) (ascending), optionally with a uniform grid of `cells` cells over
+// [xs[0], xs[n-1]] (cells == 0: binary search). Cell k's word is base | m << 24: base interior
+// breakpoints xs[1..n-2] lie in cells below k and m in cell k, "in" as GridCell maps them. GridCell
+// is monotone in s, so the segment of s (the number of interior breakpoints <= s) is base plus a
+// count over the m in its cell: exact, no search.
 typedef struct {
   const PBVR_GLOBAL float* xs;
   int n;
@@ -14,22 +16,27 @@ typedef struct {
   float lo, invH;
 } Breakpoints;
 
+#define PBVR_GRID_BASE_MASK 0xFFFFFF
+
 PBVR_FN Breakpoints PlainBreakpoints(const PBVR_GLOBAL float* xs, int n) {
   Breakpoints b;
   b.xs = xs; b.n = n; b.grid = 0; b.cells = 0; b.lo = 0.0f; b.invH = 0.0f;
   return b;
 }
 
+// The grid cell of s (b.cells > 0); NaN and values below the table: cell 0.
+PBVR_FN int GridCell(Breakpoints b, float s) {
+  float x = (s - b.lo) * b.invH;
+  return x > 0.0f ? (x < (float)(b.cells - 1) ? (int)x : b.cells - 1) : 0;
+}
+
 // Index i with xs[i] <= s < xs[i+1] (n >= 2, xs ascending); clamped to [0, n-2].
 PBVR_FN int FindSegmentIn(Breakpoints b, float s) {
-  int i;
-  if (b.grid) {
-    float x = (s - b.lo) * b.invH;
+  if (b.cells > 0) {
     if (!(s == s)) return 0;  // NaN: as the binary search
-    int k = x > 0.0f ? (x < (float)(b.cells - 1) ? (int)x : b.cells - 1) : 0;
-    i = b.grid[k];
-    while (i < b.n - 2 && b.xs[i + 1] <= s) ++i;
-    while (i > 0 && b.xs[i] > s) --i;
+    int word = b.grid[GridCell(b, s)];
+    int base = word & PBVR_GRID_BASE_MASK, m = (int)((pbvr_u32)word >> 24), i = base;
+    for (int t = 1; t <= m; ++t) i += b.xs[base + t] <= s;
     return i;
   }
   int lo = 0, hi = b.n - 1;
