@@ -113,10 +113,11 @@ PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dith
 }
 
 // The z-test: values only decrease, so a plain read skips most lost tests before the atomic.
-// PBVR_SINGLE_WRITER (PoCL on one CPU thread, ClDevice.cpp): no other work item runs meanwhile, no atomic.
+// PBVR_SINGLE_WRITER (PoCL on one CPU thread, ClDevice.cpp): no other work item runs meanwhile, so a
+// plain min and store, without a branch (the prefetch for writing already made the line exclusive).
 PBVR_FN void DepthTest(__global ulong* slot, ulong f, ulong seen) {
 #ifdef PBVR_SINGLE_WRITER
-  if (f < *slot) *slot = f;
+  *slot = min(*slot, f);
 #else
   if (f < seen) atom_min(slot, f);
 #endif
