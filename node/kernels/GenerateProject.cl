@@ -314,8 +314,9 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
   cb.n = 0;
   for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
     PassRanges r = StratifiedPassesAbove(c.F, s);
-    if (PassRangesEmpty(r)) break;
-    for (ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots; bits; bits &= bits - 1ul) {
+    ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots;
+    if (!bits) break;  // the slots above F(m) only shrink as m grows: none of the batch's passes is left
+    for (; bits; bits &= bits - 1ul) {
       PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, PassSlot(LowestBit(bits)), c.m, kept);
       ++n;
     }
@@ -474,6 +475,26 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
   return culled;
 }
 
+// A work item's counts into its group's line of counters (zero-initialised; lo as the maximum of
+// its complement). Atomic unless the device runs one thread.
+PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept, uint culled) {
+#ifdef PBVR_SINGLE_WRITER
+  line[0] += candidates;
+  line[1] += kept->kept;
+  line[2] += culled;
+  line[3] = max(line[3], (ulong)(0xFFFFFFFFu - kept->lo));
+  line[4] = max(line[4], (ulong)kept->hi);
+#else
+  if (candidates) atom_add(&line[0], (ulong)candidates);
+  if (kept->kept) {
+    atom_add(&line[1], (ulong)kept->kept);
+    atom_max(&line[3], (ulong)(0xFFFFFFFFu - kept->lo));
+    atom_max(&line[4], (ulong)kept->hi);
+  }
+  if (culled) atom_add(&line[2], (ulong)culled);
+#endif
+}
+
 __kernel void GenerateProject(
     __global const float* points, __global const float* scalars, int cellScalars,
     __global const long* offsets, __global const int* conn, __global const uchar* kinds,
@@ -505,12 +526,5 @@ __kernel void GenerateProject(
     CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, edgeSlots, j0,
                j1, countMode, stratified, hardCore, zbuf, &candidates, &kept);
   FlushDepthTests(&kept);
-  __global ulong* mine = stats + get_group_id(0) * PBVR_STATS_PER_GROUP;  // a line per group
-  if (candidates) atom_add(&mine[0], (ulong)candidates);
-  if (kept.kept) {
-    atom_add(&mine[1], (ulong)kept.kept);
-    atom_max(&mine[3], (ulong)(0xFFFFFFFFu - kept.lo));  // zero-initialised: the maximum of the complement
-    atom_max(&mine[4], (ulong)kept.hi);
-  }
-  if (culled) atom_add(&mine[2], (ulong)culled);
+  AddStats(stats + get_group_id(0) * PBVR_STATS_PER_GROUP, candidates, &kept, culled);
 }

@@ -122,7 +122,7 @@ void BM_GenerateProject(benchmark::State& state) {
   state.SetItemsProcessed(int64_t(stats.particles));
   state.counters["candidates/s"] = benchmark::Counter(double(stats.candidates), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_GenerateProject)->Arg(16)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_GenerateProject)->Arg(2)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_PassAveraging(benchmark::State& state) {
   const size_t pixels = 512 * 512;
