@@ -22,8 +22,10 @@
 #define PBVR_STATS_PER_GROUP 8
 #ifdef PBVR_CLANG_PREFETCH
 #define PBVR_PREFETCH(p) __builtin_prefetch(p, 1)  // for writing: the line comes exclusive
+#define PBVR_PREFETCH_READ(p) __builtin_prefetch(p, 0)
 #else
 #define PBVR_PREFETCH(p) prefetch(p, 1)
+#define PBVR_PREFETCH_READ(p) prefetch(p, 1)
 #endif
 
 typedef struct {
@@ -495,6 +497,29 @@ PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept,
 #endif
 }
 
+// The cell data of the next work items, one link of the chain cell -> offset -> connectivity ->
+// vertices per item ahead (a CPU device runs a group's items in order; elsewhere a hint).
+PBVR_FN void PrefetchNextCells(__global const float* points, __global const float* scalars, int cellScalars,
+                               __global const long* offsets, __global const int* conn,
+                               __global const uchar* kinds, __global const ulong* globalIds,
+                               __global const float* majorant, __global const uint* workCell, uint i, uint nWork) {
+  if (i + 3 < nWork) {
+    uint c = workCell[i + 3];
+    PBVR_PREFETCH_READ(&offsets[c]); PBVR_PREFETCH_READ(&kinds[c]);
+    PBVR_PREFETCH_READ(&globalIds[c]); PBVR_PREFETCH_READ(&majorant[c]);
+  }
+  if (i + 2 < nWork) PBVR_PREFETCH_READ(&conn[offsets[workCell[i + 2]]]);
+  if (i + 1 < nWork) {
+    uint c = workCell[i + 1];
+    long o = offsets[c];
+    for (int k = 0, n = CellNodeCount(kinds[c]); k < n; ++k) {
+      int p = conn[o + k];
+      PBVR_PREFETCH_READ(&points[3 * p]);
+      if (!cellScalars) PBVR_PREFETCH_READ(&scalars[p]);
+    }
+  }
+}
+
 __kernel void GenerateProject(
     __global const float* points, __global const float* scalars, int cellScalars,
     __global const long* offsets, __global const int* conn, __global const uchar* kinds,
@@ -509,6 +534,7 @@ __kernel void GenerateProject(
     int stratified, int hardCore, int subdivide, __global ulong* zbuf, __global ulong* stats) {
   uint i = get_global_id(0);
   if (i >= nWork) return;
+  PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, i, nWork);
   uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
   Tables t = {{tauS, nTau, tauGrid, tauCells, tauLo, tauInvH}, tauV, tauMax,
               {colS, nCol, colGrid, colCells, colLo, colInvH}, colRGB};
