@@ -248,10 +248,12 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
   // The z-buffer slots: prefetched now; their depth tests wait for the next batch (FlushDepthTests).
   int pixel[PBVR_CANDIDATE_BATCH];
   vstore8(pixel8, 0, pixel);
+  int8 pass8 = select((int8)(0), vload8(0, cb->g), (int8)(0, 1, 2, 3, 4, 5, 6, 7) < n) + b->qoff;
+  long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
+  vstore8(convert_long8(max(pixel8, 0)) * (long)b->stride + convert_long8(pass8), 0, index);
   __global ulong* slot[PBVR_CANDIDATE_BATCH];
   for (int k = 0; k < n; ++k) {
-    PassTarget z = {zbuf, b->qoff + cb->g[k], b->stride};
-    slot[k] = PixelSlot(z, max(pixel[k], 0));
+    slot[k] = zbuf + index[k];
     if (pixel[k] >= 0) PBVR_PREFETCH(slot[k]);
   }
   // Kept with probability tau*w*|J| / (tau|J|max * wMax).
