@@ -104,6 +104,19 @@ PBVR_FN void CountSplat(Splats* s, int pixel) {
   s->hi = max(s->hi, (uint)pixel);
 }
 
+// CountSplat for the kept lanes of a batch (pixel >= 0 where kept).
+PBVR_FN void CountSplats(Splats* s, int8 keep, int8 pixel) {
+  uint8 lo8 = select((uint8)(0xFFFFFFFFu), as_uint8(pixel), keep), hi8 = select((uint8)(0u), as_uint8(pixel), keep);
+  int8 one = keep & 1;
+  uint4 lo4 = min(lo8.lo, lo8.hi), hi4 = max(hi8.lo, hi8.hi);
+  int4 n4 = one.lo + one.hi;
+  uint2 lo2 = min(lo4.lo, lo4.hi), hi2 = max(hi4.lo, hi4.hi);
+  int2 n2 = n4.lo + n4.hi;
+  s->kept += (uint)(n2.x + n2.y);
+  s->lo = min(s->lo, min(lo2.x, lo2.y));
+  s->hi = max(s->hi, max(hi2.x, hi2.y));
+}
+
 PBVR_FN __global ulong* PixelSlot(PassTarget z, int pixel) { return &z.zbuf[(long)pixel * z.stride + z.q]; }
 
 PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dither[3]) {
@@ -245,35 +258,32 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
   Samples8 x = SampleCellLanes(cd, u);
   Projection8 p = ProjectPoint8(vp, x.x0, x.x1, x.x2);
   int8 pixel8 = SplatPixel8(vp, p);
-  // The z-buffer slots: prefetched now; their depth tests wait for the next batch (FlushDepthTests).
-  int pixel[PBVR_CANDIDATE_BATCH];
-  vstore8(pixel8, 0, pixel);
-  int8 pass8 = select((int8)(0), vload8(0, cb->g), (int8)(0, 1, 2, 3, 4, 5, 6, 7) < n) + b->qoff;
-  long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
-  vstore8(convert_long8(max(pixel8, 0)) * (long)b->stride + convert_long8(pass8), 0, index);
-  __global ulong* slot[PBVR_CANDIDATE_BATCH];
-  for (int k = 0; k < n; ++k) {
-    slot[k] = zbuf + index[k];
-    if (pixel[k] >= 0) PBVR_PREFETCH(slot[k]);
-  }
   // Kept with probability tau*w*|J| / (tau|J|max * wMax).
   float8 tw = TauLanes(cd, t, x.s) * p.weight;
   if (hardCore) tw = fmin(tw, HardCoreWeight8(vp, p.depth));
-  int8 keep = p.valid & (vload8(0, u[3]) * b->bound * b->wMax < tw * x.detJ);  // thinning
+  int8 keep = ((int8)(0, 1, 2, 3, 4, 5, 6, 7) < n) & (pixel8 >= 0) &
+              (vload8(0, u[3]) * b->bound * b->wMax < tw * x.detJ);  // thinning, on the image
   pixel8 = select((int8)(-1), pixel8, keep);
-  vstore8(pixel8, 0, pixel);
+  // Every lane gets a slot, prefetched now, its depth test one batch later (FlushDepthTests): a
+  // dropped lane's is pixel 0's, tested with the empty fragment (no change).
+  int8 pass8 = select((int8)(0), vload8(0, cb->g), keep) + b->qoff;
+  long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
+  vstore8(convert_long8(max(pixel8, 0)) * (long)b->stride + convert_long8(pass8), 0, index);
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) PBVR_PREFETCH(zbuf + index[k]);
   uint8 rgb[3];
   ColourCodes(t, cd, x.s, pixel8, dither, rgb);
   uint hi[PBVR_CANDIDATE_BATCH], lo[PBVR_CANDIDATE_BATCH];
+  int kept[PBVR_CANDIDATE_BATCH];
   vstore8(DepthKey8(p.depth), 0, hi);
   vstore8((rgb[0] << 20) | (rgb[1] << 10) | rgb[2], 0, lo);
+  vstore8(keep, 0, kept);
   FlushDepthTests(splats);  // the previous batch's slots have had this batch's time to arrive
-  for (int k = 0; k < n; ++k) {
-    if (pixel[k] < 0) continue;
-    splats->slot[splats->n] = slot[k];
-    splats->frag[splats->n++] = ((ulong)hi[k] << 32) | (ulong)lo[k];
-    CountSplat(splats, pixel[k]);
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
+    splats->slot[k] = zbuf + index[k];
+    splats->frag[k] = kept[k] ? ((ulong)hi[k] << 32) | (ulong)lo[k] : PBVR_EMPTY_FRAGMENT;
   }
+  splats->n = PBVR_CANDIDATE_BATCH;
+  CountSplats(splats, keep, pixel8);
   cb->n = 0;
 }
 
