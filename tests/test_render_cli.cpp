@@ -164,6 +164,38 @@ TEST(CliOutput, TimingsFileIsJson) {
   EXPECT_FALSE(t.is_null());
 }
 
+// A box that runs far past the image's right and bottom edges: most of its particles fall off the
+// image, none may land anywhere else (pixel 0 included) and the pixels left of it stay empty.
+TEST(CliOrientation, ParticlesOffTheImageLeaveNoTrace) {
+  const std::string dir = MakeTempDir("offimage");
+  const Vec3 lo{0.25, -6, -0.5}, hi{6, 0.5, 0.5};
+  auto grid = MakeBoxMesh(Box{lo, hi}, 6, 6, 1, CubeSplit::kSixTets);
+  AddLinearPointField(grid, "f", 1.0, {0.05, 0.05, 0});
+  WriteMesh(grid, dir + "/box.vtu");
+  CameraModel cam;
+  cam.position = {0, 0, 5};
+  cam.parallel = true;
+  cam.parallelScale = 1.0;
+  const TfModel tf = TfModel::Constant({1, 1, 1}, 0.9, 0.1, {0, 2});
+  const nlohmann::json scene = {{"mesh", "box.vtu"},
+                                {"field", "f"},
+                                {"image", {{"width", kW}, {"height", kH}, {"background", {0.2, 0.3, 0.4}}}},
+                                {"camera", cam.ToJson()},
+                                {"transfer_function", tf.ToJson()},
+                                {"render", {{"passes", 64}, {"seed", 5}}}};
+  RunResult r = RenderScene(dir, scene, "o.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  const Image img = ReadImage(dir + "/o.exr");
+  const std::vector<int> inside = InteriorPixels(cam, kW, kH, lo, hi, 1);
+  EXPECT_GT(ValueStats(img, inside, 3).mean, 0.9);  // the box is there ...
+  int touched = 0;
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW / 2; ++x)  // ... and nothing left of x = 0 (the box starts at x = 0.25)
+      touched += img.At(x, y, 3) != 0.0 || std::abs(img.At(x, y, 0) - 0.2) > 1e-6 ||
+                 std::abs(img.At(x, y, 1) - 0.3) > 1e-6 || std::abs(img.At(x, y, 2) - 0.4) > 1e-6;
+  EXPECT_EQ(touched, 0) << "pixel (0, 0): alpha " << img.At(0, 0, 3);
+}
+
 // Opaque box only in the upper-left quadrant: rows 0.. are the top, columns 0.. the left.
 TEST(CliOrientation, RowZeroIsTopColumnZeroIsLeft) {
   const std::string dir = MakeTempDir("orient");
