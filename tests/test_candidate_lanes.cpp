@@ -84,19 +84,19 @@ const char* const kCompareRng = R"CL(
 #include "CandidateLanes.h"
 __kernel void CompareRng(__global const uint* in, __global uint* scalarOut, __global uint* laneOut) {
   __global const uint* w = in + get_global_id(0) * 48;  // per lane: seed, pass, cell lo, cell hi, m, tag
-  philox4x32_ctr_t ctr[8];
-  philox4x32_key_t key[8];
+  uint key[2][8], ctr[4][8];
   __global uint* so = scalarOut + get_global_id(0) * 56;
   for (int k = 0; k < 8; ++k) {
     __global const uint* a = w + 6 * k;
     RngStream r = RngStart(a[0], a[1], ((ulong)a[3] << 32) | a[2], a[4], a[5]);
-    ctr[k] = r.ctr; key[k] = r.key;
+    for (int i = 0; i < 2; ++i) key[i][k] = r.key.v[i];
+    for (int i = 0; i < 4; ++i) ctr[i][k] = r.ctr.v[i];
     UniformBlock b = RngBlock(&r);
     for (int i = 0; i < 4; ++i) so[i * 8 + k] = as_uint(b.u[i]);
     for (int i = 0; i < 3; ++i) so[(4 + i) * 8 + k] = as_uint(b.dither[i]);
   }
   float u[4][8], d[3][8];
-  RngBlockLanes(ctr, key, u, d);
+  RngBlockLanes(key, ctr, u, d);
   __global uint* lo = laneOut + get_global_id(0) * 56;
   for (int i = 0; i < 4; ++i) vstore8(as_uint8(vload8(0, u[i])), i, lo);
   for (int i = 0; i < 3; ++i) vstore8(as_uint8(vload8(0, d[i])), 4 + i, lo);

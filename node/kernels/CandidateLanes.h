@@ -12,14 +12,17 @@
 
 #define PBVR_LANES 8
 
-// RngBlock on eight streams (counters ctr, keys key): Random123's philox4x32 in a loop the compiler
-// vectorizes across the lanes, then the same uniforms and dithers as RngBlock, lane by lane.
-PBVR_FN void RngBlockLanes(const philox4x32_ctr_t ctr[PBVR_LANES], const philox4x32_key_t key[PBVR_LANES],
-                           float u[4][PBVR_LANES], float dither[3][PBVR_LANES]) {
+// RngBlock on eight streams, keys key[0..1] and counters ctr[0..3] per lane (word i of lane k at
+// [i][k]): Random123's philox4x32 in a loop the compiler vectorizes across the lanes, then the same
+// uniforms and dithers as RngBlock, lane by lane.
+PBVR_FN void RngBlockLanes(const uint key[2][PBVR_LANES], const uint ctr[4][PBVR_LANES], float u[4][PBVR_LANES],
+                           float dither[3][PBVR_LANES]) {
   uint w[4][PBVR_LANES];
 #pragma clang loop vectorize(enable) vectorize_width(8)
   for (int k = 0; k < PBVR_LANES; ++k) {
-    philox4x32_ctr_t r = philox4x32(ctr[k], key[k]);
+    philox4x32_ctr_t c = {{ctr[0][k], ctr[1][k], ctr[2][k], ctr[3][k]}};
+    philox4x32_key_t kk = {{key[0][k], key[1][k]}};
+    philox4x32_ctr_t r = philox4x32(c, kk);
     w[0][k] = r.v[0]; w[1][k] = r.v[1]; w[2][k] = r.v[2]; w[3][k] = r.v[3];
   }
   for (int i = 0; i < 4; ++i) vstore8((convert_float8(vload8(0, w[i]) >> 8u) + 0.5f) * (1.0f / 16777216.0f), 0, u[i]);

@@ -187,14 +187,16 @@ typedef struct {
 // first blocks' uniforms: RngBlock of RngStart(seed, pass, cell, m, PBVR_TAG_PARTICLE) per lane.
 PBVR_FN void UniformLanes(const CellBlock* b, const CandidateBatch* cb, float u[4][PBVR_CANDIDATE_BATCH],
                           float dither[3][PBVR_CANDIDATE_BATCH]) {
-  philox4x32_ctr_t ctr[PBVR_CANDIDATE_BATCH];
-  philox4x32_key_t key[PBVR_CANDIDATE_BATCH];
-  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
-    int j = k < cb->n ? k : 0;
-    RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)cb->g[j], b->gid, cb->m[j], PBVR_TAG_PARTICLE);
-    ctr[k] = r.ctr; key[k] = r.key;
-  }
-  RngBlockLanes(ctr, key, u, dither);
+  int8 live = (int8)(0, 1, 2, 3, 4, 5, 6, 7) < cb->n;
+  uint key[2][PBVR_CANDIDATE_BATCH], ctr[4][PBVR_CANDIDATE_BATCH];
+  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK, b->gid, 0u, PBVR_TAG_PARTICLE);  // lane-invariant words
+  vstore8((uint8)(r.key.v[0]), 0, key[0]);
+  vstore8((uint8)(r.key.v[1]) + as_uint8(select((int8)(cb->g[0]), vload8(0, cb->g), live)), 0, key[1]);
+  vstore8((uint8)(r.ctr.v[0]), 0, ctr[0]);
+  vstore8((uint8)(r.ctr.v[1]), 0, ctr[1]);
+  vstore8(select((uint8)(cb->m[0]), vload8(0, cb->m), live), 0, ctr[2]);
+  vstore8((uint8)(r.ctr.v[3]), 0, ctr[3]);
+  RngBlockLanes(key, ctr, u, dither);
 }
 
 typedef struct {  // a batch's sampled points in lanes
