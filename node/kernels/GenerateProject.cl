@@ -34,6 +34,7 @@ typedef struct {
   float tauConst;   // cell data: tau~ of the cell's value; else -1
   float tetDetJ;
   TableSegment tauSeg, colSeg;  // the tables' segments at the cell's mean value (most samples fall there)
+  int tauWide;                  // the cell's values reach past tauSeg: its lanes take the full lookup
 } CellData;
 
 typedef struct {
@@ -59,6 +60,10 @@ PBVR_FN void LoadCell(__global const float* points, __global const float* scalar
   mean /= (float)cd->n;
   cd->tauSeg = SegmentAt(t.tau, t.tauV, 1, mean);
   cd->colSeg = SegmentAt(t.col, t.colRGB, 3, mean);
+  float lo = cd->sv[0], hi = cd->sv[0];
+  for (int i = 1; i < cd->n; ++i) { lo = fmin(lo, cd->sv[i]); hi = fmax(hi, cd->sv[i]); }
+  const TableSegment* g = &cd->tauSeg;
+  cd->tauWide = !(lo >= g->x0 && hi < g->x1 && lo > g->lo && hi < g->hi);
 }
 
 // A uniform reference point -> world position, field value, |det J|.
@@ -231,6 +236,7 @@ PBVR_FN Samples8 SampleCellLanes(const CellData* cd, const float u[3][PBVR_CANDI
 // tau~ of the lanes: the cell's tau segment in lanes, the full lookup in lanes where one is outside it.
 PBVR_FN float8 TauLanes(const CellData* cd, Tables t, float8 s) {
   if (cd->tauConst >= 0.0f) return (float8)(cd->tauConst);
+  if (cd->tauWide) return PiecewiseLinearAt8(t.tau, t.tauV, 1, 0, s);
   int8 in = InSegment8(&cd->tauSeg, s);
   float8 tau = SegmentLerp8(&cd->tauSeg, SegmentWeight8(&cd->tauSeg, s));
   if (all(in)) return tau;
