@@ -273,8 +273,8 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
               (vload8(0, u[3]) * b->bound * b->wMax < tw * x.detJ);  // thinning, on the image
   pixel8 = select((int8)(-1), pixel8, keep);
   // Every lane gets a slot, prefetched now, its depth test one batch later (FlushDepthTests): a
-  // dropped lane's is pixel 0's, tested with the empty fragment (no change).
-  int8 pass8 = select((int8)(0), vload8(0, cb->g), keep) + b->qoff;
+  // dropped lane's is the batch's first slot (pixel 0, pass 0), tested with the empty fragment.
+  int8 pass8 = select((int8)(0), vload8(0, cb->g) + b->qoff, keep);  // kept: in [0, stride)
   long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
   vstore8(convert_long8(max(pixel8, 0)) * (long)b->stride + convert_long8(pass8), 0, index);
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) PBVR_PREFETCH(zbuf + index[k]);
