@@ -526,7 +526,7 @@ std::optional<SegmentGrid> CountingGrid(const std::vector<float>& xs, int cells)
     if (++inCell[size_t(device::GridCell(b, xs[size_t(j)]))] > 255) return std::nullopt;
   g.cells.resize(size_t(cells));
   for (int k = 0, below = 0; k < cells; below += inCell[size_t(k)], ++k)
-    g.cells[size_t(k)] = below | (inCell[size_t(k)] << 24);
+    g.cells[size_t(k)] = int32_t(uint32_t(below) | (uint32_t(inCell[size_t(k)]) << 24));
   return g;
 }
 
