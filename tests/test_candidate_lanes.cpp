@@ -50,10 +50,28 @@ __kernel void CompareLanes(__global const float* in, __constant const ViewParams
 }
 )CL";
 
+// For the two lookup tests: the scalar lookups at a group's 8 values s[8g ..], written beside the
+// lanes' results, per lane 4 words (tau, r, g, b).
+const char* const kLookupPrelude = R"CL(
+#include "CandidateLanes.h"
+void StoreBesideScalarLookups(Breakpoints b, __global const float* tau, __global const float* rgb,
+                              __global const float* s, int g, const float8 lane[4], __global uint* scalarOut,
+                              __global uint* laneOut) {
+  for (int k = 0; k < 8; ++k) {
+    float c[3], sk = s[8 * g + k];
+    PiecewiseLinearRGBAt(b, rgb, sk, c);
+    float scalar[4] = {PiecewiseLinearAt(b, tau, 1, 0, sk), c[0], c[1], c[2]};
+    for (int r = 0; r < 4; ++r) {
+      scalarOut[(8 * g + k) * 4 + r] = as_uint(scalar[r]);
+      laneOut[(8 * g + k) * 4 + r] = as_uint(((const float*)&lane[r])[k]);
+    }
+  }
+}
+)CL";
+
 // Segment lerps against the table lookups, on the lanes InSegment8 accepts: tau (1 channel) and
 // RGB (3) from one breakpoint table; out: per lane 4 words, scalar then lane, and the acceptance.
 const char* const kCompareSegments = R"CL(
-#include "CandidateLanes.h"
 __kernel void CompareSegments(__global const float* xs, int n, __global const float* tau,
                               __global const float* rgb, __global const float* s,
                               __global uint* scalarOut, __global uint* laneOut, __global int* accepted) {
@@ -67,15 +85,7 @@ __kernel void CompareSegments(__global const float* xs, int n, __global const fl
   float8 lane[4] = {SegmentLerp8(&ts, wt), SegmentLerpRGB8(&cs, wc, 0), SegmentLerpRGB8(&cs, wc, 1),
                     SegmentLerpRGB8(&cs, wc, 2)};
   vstore8(inTau & inCol, g, accepted);
-  for (int k = 0; k < 8; ++k) {
-    float c[3], sk = s[8 * g + k];
-    PiecewiseLinearRGBAt(b, rgb, sk, c);
-    float scalar[4] = {PiecewiseLinearAt(b, tau, 1, 0, sk), c[0], c[1], c[2]};
-    for (int r = 0; r < 4; ++r) {
-      scalarOut[(8 * g + k) * 4 + r] = as_uint(scalar[r]);
-      laneOut[(8 * g + k) * 4 + r] = as_uint(((float*)&lane[r])[k]);
-    }
-  }
+  StoreBesideScalarLookups(b, tau, rgb, s, g, lane, scalarOut, laneOut);
 }
 )CL";
 
@@ -106,7 +116,6 @@ __kernel void CompareRng(__global const uint* in, __global uint* scalarOut, __gl
 // PiecewiseLinearAt8 and PiecewiseLinearRGBAt8 against the scalar lookups on every lane, with the
 // search grid (grid != 0) or the binary search; out: per lane 4 words (tau, r, g, b).
 const char* const kCompareLookups = R"CL(
-#include "CandidateLanes.h"
 __kernel void CompareLookups(__global const float* xs, int n, __global const int* grid, int cells, float lo,
                              float invH, __global const float* tau, __global const float* rgb,
                              __global const float* s, __global uint* scalarOut, __global uint* laneOut) {
@@ -115,15 +124,7 @@ __kernel void CompareLookups(__global const float* xs, int n, __global const int
   float8 s8 = vload8(g, s), c8[3];
   PiecewiseLinearRGBAt8(b, rgb, s8, c8);
   float8 lane[4] = {PiecewiseLinearAt8(b, tau, 1, 0, s8), c8[0], c8[1], c8[2]};
-  for (int k = 0; k < 8; ++k) {
-    float c[3], sk = s[8 * g + k];
-    PiecewiseLinearRGBAt(b, rgb, sk, c);
-    float scalar[4] = {PiecewiseLinearAt(b, tau, 1, 0, sk), c[0], c[1], c[2]};
-    for (int r = 0; r < 4; ++r) {
-      scalarOut[(8 * g + k) * 4 + r] = as_uint(scalar[r]);
-      laneOut[(8 * g + k) * 4 + r] = as_uint(((float*)&lane[r])[k]);
-    }
-  }
+  StoreBesideScalarLookups(b, tau, rgb, s, g, lane, scalarOut, laneOut);
 }
 )CL";
 
@@ -218,7 +219,7 @@ TEST(CandidateLanes, ParallelLanesGiveTheScalarBits) {
 // lane, the lerp over the cell's segment is the lookup's bits.
 TEST(CandidateLanes, SegmentLerpsGiveTheLookupBits) {
   ClDevice cl = OpenClDevice();
-  cl::Program prog = BuildTestProgram(cl, kCompareSegments);
+  cl::Program prog = BuildTestProgram(cl, (std::string(kLookupPrelude) + kCompareSegments).c_str());
   const std::vector<float> xs = {0.0f, 0.1f, 0.35f, 0.35f, 0.6f, 0.61f, 1.0f};
   const std::vector<float> tau = {0.0f, 2.0f, 0.5f, 7.0f, 7.0f, 1.0f, 3.0f};
   std::vector<float> rgb;
@@ -300,7 +301,7 @@ TEST(CandidateLanes, PhiloxLanesGiveRngBlockBits) {
 // the scalar lookup's bits, with the search grid and with the binary search.
 void ExpectLookupLanesMatchScalars(const std::vector<float>& xs, bool useGrid) {
   ClDevice cl = OpenClDevice();
-  cl::Program prog = BuildTestProgram(cl, kCompareLookups);
+  cl::Program prog = BuildTestProgram(cl, (std::string(kLookupPrelude) + kCompareLookups).c_str());
   std::mt19937 gen(uint32_t(xs.size()) * 2 + useGrid);
   std::uniform_real_distribution<float> unit(0.0f, 1.0f), wide(-0.2f, 1.2f);
   std::vector<float> tau, rgb;

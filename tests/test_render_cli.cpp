@@ -164,6 +164,26 @@ TEST(CliOutput, TimingsFileIsJson) {
   EXPECT_FALSE(t.is_null());
 }
 
+// Looking down -z, parallel, the image spanning [-1, 1] in y.
+CameraModel FrontParallelCamera() {
+  CameraModel cam;
+  cam.position = {0, 0, 5};
+  cam.parallel = true;
+  cam.parallelScale = 1.0;
+  return cam;
+}
+
+// box.vtu (field "f") seen by `cam` on a kW x kH image.
+nlohmann::json BoxScene(const CameraModel& cam, const TfModel& tf, const std::array<double, 3>& background,
+                        int passes, int seed) {
+  return {{"mesh", "box.vtu"},
+          {"field", "f"},
+          {"image", {{"width", kW}, {"height", kH}, {"background", background}}},
+          {"camera", cam.ToJson()},
+          {"transfer_function", tf.ToJson()},
+          {"render", {{"passes", passes}, {"seed", seed}}}};
+}
+
 // A box that runs far past the image's right and bottom edges: most of its particles fall off the
 // image, none may land anywhere else (pixel 0 included) and the pixels left of it stay empty.
 TEST(CliOrientation, ParticlesOffTheImageLeaveNoTrace) {
@@ -172,18 +192,9 @@ TEST(CliOrientation, ParticlesOffTheImageLeaveNoTrace) {
   auto grid = MakeBoxMesh(Box{lo, hi}, 6, 6, 1, CubeSplit::kSixTets);
   AddLinearPointField(grid, "f", 1.0, {0.05, 0.05, 0});
   WriteMesh(grid, dir + "/box.vtu");
-  CameraModel cam;
-  cam.position = {0, 0, 5};
-  cam.parallel = true;
-  cam.parallelScale = 1.0;
+  const CameraModel cam = FrontParallelCamera();
   const TfModel tf = TfModel::Constant({1, 1, 1}, 0.9, 0.1, {0, 2});
-  const nlohmann::json scene = {{"mesh", "box.vtu"},
-                                {"field", "f"},
-                                {"image", {{"width", kW}, {"height", kH}, {"background", {0.2, 0.3, 0.4}}}},
-                                {"camera", cam.ToJson()},
-                                {"transfer_function", tf.ToJson()},
-                                {"render", {{"passes", 64}, {"seed", 5}}}};
-  RunResult r = RenderScene(dir, scene, "o.exr");
+  RunResult r = RenderScene(dir, BoxScene(cam, tf, {0.2, 0.3, 0.4}, 64, 5), "o.exr");
   ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
   const Image img = ReadImage(dir + "/o.exr");
   const std::vector<int> inside = InteriorPixels(cam, kW, kH, lo, hi, 1);
@@ -203,18 +214,9 @@ TEST(CliOrientation, RowZeroIsTopColumnZeroIsLeft) {
   auto grid = MakeBoxMesh(Box{lo, hi}, 2, 2, 1, CubeSplit::kHex);
   AddLinearPointField(grid, "f", 1.0, {0, 0, 0});
   WriteMesh(grid, dir + "/box.vtu");
-  CameraModel cam;
-  cam.position = {0, 0, 5};
-  cam.parallel = true;
-  cam.parallelScale = 1.0;
+  const CameraModel cam = FrontParallelCamera();
   const TfModel tf = TfModel::Constant({1, 1, 1}, 0.99, 0.02, {0, 2});
-  const nlohmann::json scene = {{"mesh", "box.vtu"},
-                                {"field", "f"},
-                                {"image", {{"width", kW}, {"height", kH}, {"background", {0, 0, 0}}}},
-                                {"camera", cam.ToJson()},
-                                {"transfer_function", tf.ToJson()},
-                                {"render", {{"passes", 2}, {"seed", 3}}}};
-  RunResult r = RenderScene(dir, scene, "o.exr");
+  RunResult r = RenderScene(dir, BoxScene(cam, tf, {0, 0, 0}, 2, 3), "o.exr");
   ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
   const Image img = ReadImage(dir + "/o.exr");
   ASSERT_EQ(img.width, kW);
