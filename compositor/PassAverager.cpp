@@ -58,27 +58,28 @@ PBVR_AVX2_CLONE void PassAverager::Add(const uint64_t* fragments, int passes) {
 
 double PassAverager::SumOfMeanVariance() const {
   if (passes_ < 2) return INFINITY;
-  const double n = passes_;
+  const double n = passes_, perPass = 1.0 / n;
   double total = 0;
   for (size_t i = 0; i < hits_.size(); ++i) {
     const double miss = n - hits_[i];
     for (int c = 0; c < 3; ++c) {
       const double b = background_[c];
-      const double mean = (double(sum_[3 * i + c]) * kCode + miss * b) / n;
-      const double sq = (double(sumSq_[3 * i + c]) * (kCode * kCode) + miss * b * b) / n;
-      total += std::max(0.0, sq - mean * mean) / (n - 1.0);  // unbiased sample variance / n
+      const double mean = (double(sum_[3 * i + c]) * kCode + miss * b) * perPass;
+      const double sq = (double(sumSq_[3 * i + c]) * (kCode * kCode) + miss * b * b) * perPass;
+      total += std::max(0.0, sq - mean * mean);
     }
   }
-  return total;
+  return total / (n - 1.0);  // unbiased sample variances / n
 }
 
 std::vector<float> PassAverager::Finish() const {
   std::vector<float> rgba(4 * hits_.size());
-  const double n = passes_ > 0 ? passes_ : 1;
+  const double perPass = 1.0 / (passes_ > 0 ? passes_ : 1);
   for (size_t i = 0; i < hits_.size(); ++i) {
     const double miss = double(passes_) - hits_[i];
-    for (int c = 0; c < 3; ++c) rgba[4 * i + c] = float((double(sum_[3 * i + c]) * kCode + miss * background_[c]) / n);
-    rgba[4 * i + 3] = float(hits_[i] / n);
+    for (int c = 0; c < 3; ++c)
+      rgba[4 * i + c] = float((double(sum_[3 * i + c]) * kCode + miss * background_[c]) * perPass);
+    rgba[4 * i + 3] = float(hits_[i] * perPass);
   }
   return rgba;
 }

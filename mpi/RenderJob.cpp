@@ -54,10 +54,15 @@ nlohmann::json FrameSummary(const RenderSession& session, const FrameReport& fra
 void RunRender(const Scene& scene, std::optional<MeshPartition> mesh, const RenderOptions& opt, MPI_Comm comm) {
   int rank;
   MPI_Comm_rank(comm, &rank);
+  const double start = StageClock::Now();
   RenderSession session(scene, std::move(mesh), opt.compositor, comm);
   const FrameReport frame = session.RenderFrame({scene, opt.output, opt.firstPass, opt.progress});
+  // Wall seconds from the end of the read to the written file, on the slowest rank.
+  double seconds = StageClock::Now() - start - session.SetupClock().Seconds("read");
+  MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, comm);
   nlohmann::json t = FrameSummary(session, frame, scene, &session.SetupClock(), comm);
   t["compositor"] = opt.compositor;
+  t["frame_seconds"] = seconds;
   if (rank != 0) return;
   const double gp = t["stages_seconds"]["generate+project"]["max"].get<double>();
   const uint64_t particles = t["particles"];

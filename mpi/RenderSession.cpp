@@ -10,6 +10,7 @@
 
 #include "compositor/ImageWriter.h"
 #include "mpi/CollectiveErrors.h"
+#include "mpi/PassBatches.h"
 #include "node/Camera.h"
 #include "node/Error.h"
 #include "node/MeshReader.h"
@@ -32,13 +33,19 @@ void StageClock::Add(const std::string& name, double seconds) {
   if (it == stages.end()) stages.emplace_back(name, seconds); else it->second += seconds;
 }
 
+double StageClock::Seconds(const std::string& name) const {
+  auto it = std::find_if(stages.begin(), stages.end(), [&](auto& s) { return s.first == name; });
+  return it == stages.end() ? 0.0 : it->second;
+}
+
 namespace {
 
-uint32_t PassesPerBatch(const Scene& s, bool manyFrames) {
+uint32_t ScenePassesPerBatch(const Scene& s, bool manyFrames) {
   const int l = s.render.subpixelLevel;
   const double perPass = double(s.width) * s.height * l * l * sizeof(uint64_t);
   const double budget = s.render.BatchMemoryMB(manyFrames) * 1024.0 * 1024.0;
-  return uint32_t(std::clamp(budget / perPass, 1.0, double(s.render.passes)));
+  const uint32_t passes = uint32_t(std::max(s.render.passes, 1));
+  return PassesPerBatch(passes, uint32_t(std::clamp(budget / perPass, 1.0, double(passes))));
 }
 
 // A single file read whole by every rank, cut into ranges of equal estimated work (node/WorkBalance.h).
@@ -228,7 +235,7 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
 
   const int maxPasses = scene.render.passes;
   const double target = scene.render.targetError;
-  const uint32_t budget = PassesPerBatch(scene, manyFrames_);
+  const uint32_t budget = ScenePassesPerBatch(scene, manyFrames_);
   const bool progress = request.progress && rank_ == 0;
   int done = 0;
   double estimate = 0;

@@ -28,6 +28,7 @@ struct StageClock {
   double mark = Now();
   void Lap(const std::string& name);
   void Add(const std::string& name, double seconds);  // to the stage, appended if new
+  double Seconds(const std::string& name) const;      // 0 for a stage not timed
   static double Now();
 };
 

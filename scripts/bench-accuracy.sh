@@ -22,7 +22,7 @@ export POCL_MAX_PTHREAD_COUNT=${POCL_MAX_PTHREAD_COUNT:-$(nproc)}
 csv="$OUT/accuracy.csv"
 echo "scene,method,passes,level,seconds,E,PSNR" > "$csv"
 frame_seconds() {  # seconds of one frame without the file read
-  /usr/bin/python3 -c 'import json,sys; s=json.load(open(sys.argv[1]))["stages_seconds"]; print(sum(v["max"] for k,v in s.items() if k in ("setup","generate+project","composite+average","gather","write")))' "$1"
+  /usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["frame_seconds"])' "$1"
 }
 for scene in "$@"; do
   name=$(basename "$scene" .json)

@@ -23,7 +23,7 @@ for np in 1 2; do
 import json, sys
 t = json.load(open(sys.argv[1])); s = t["stages_seconds"]
 mx = lambda k: s[k]["max"] if k in s else 0.0
-frame = sum(mx(k) for k in ("setup", "generate+project", "composite+average", "gather", "write"))
+frame = t["frame_seconds"]  # wall, end of read to written file, slowest rank
 gen = mx("generate+project")
 print(f'{sys.argv[2]:<6} {sys.argv[3]:<6} {frame:10.3f} {gen:10.3f} {mx("composite+average"):10.3f} '
       f'{t["particles"] / gen / 1e6 if gen else 0:12.2f} {t["cells"] * t["passes"] / gen / 1e6 if gen else 0:12.2f} '
@@ -31,8 +31,9 @@ print(f'{sys.argv[2]:<6} {sys.argv[3]:<6} {frame:10.3f} {gen:10.3f} {mx("composi
 PY
   done
 done
-echo "frame_s excludes the file read (it includes cell setup; OpenCL start-up overlaps the read, on a machine with"
-echo "spare cores; with one core per rank it slows the read instead). Mcells/s counts"
+echo "frame_s: wall seconds from the end of the file read to the written image on the slowest rank (it includes"
+echo "cell setup; OpenCL start-up overlaps the read, on a machine with spare cores; with one core per rank it slows"
+echo "the read instead). The stage columns are maxima over ranks and overlap (a rank waits for the slowest). Mcells/s counts"
 echo "cell visits (cells x passes) per second of generate+project."
 echo
 # In situ / interactive: one `pbvr serve` session, FRAMES frames orbiting the scene camera by 10 degrees

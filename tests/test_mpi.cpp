@@ -202,6 +202,13 @@ TEST(Mpi, TimingsCoverAllRanksAndReduceCompositorMatches) {
     EXPECT_LE(mn, mean) << stage;
     EXPECT_LE(mean, mx) << stage;
   }
+  // frame_seconds: the slowest rank's wall time after its read, made of the frame's stages.
+  double stagesAfterRead = 0;
+  for (const char* stage : {"setup", "generate+project", "composite+average", "gather", "write"})
+    stagesAfterRead += t["stages_seconds"][stage]["max"].get<double>();
+  const double frame = t.at("frame_seconds");
+  EXPECT_GE(frame, t["stages_seconds"]["generate+project"]["max"].get<double>());
+  EXPECT_LE(frame, stagesAfterRead + 0.1);
   const std::string b = Render(dir, ranks, scene, "r.exr", {"--compositor", "reduce", "--timings", dir + "/r.json"});
   EXPECT_TRUE(a == b) << "--compositor reduce differs from reduce-scatter (" << dir << ")";
   EXPECT_EQ(nlohmann::json::parse(ReadBytes(dir + "/r.json")).at("compositor").get<std::string>(), "reduce");

@@ -116,6 +116,14 @@ TEST(PassSampling, PassSlotIsTheBitReversal) {
 
 // A batch covering passes [w0, w1) of a block enumerates the slots in SlotBits(range) & PassSlotMask:
 // exactly the slots of the range whose pass lies in [w0, w1), lowest first.
+TEST(PassSampling, FloorSmallIsFloorOnThePassGridRange) {
+  std::vector<float> xs = {0.0f, -0.0f, 1.0f, -1.0f, 0.5f, -0.5f, 63.999f, -63.999f, 64.0f, -64.0f, 128.0f};
+  for (float x = -130.0f; x <= 130.0f; x += 0.37f) xs.push_back(x);
+  for (int k = -130; k <= 130; ++k)
+    for (float x : {float(k), std::nextafter(float(k), -1e9f), std::nextafter(float(k), 1e9f)}) xs.push_back(x);
+  for (float x : xs) ASSERT_EQ(FloorSmall(x), std::floor(x)) << x;
+}
+
 TEST(PassSampling, SlotMasksSelectTheBatchPasses) {
   EXPECT_EQ(PassSlotMask(0, kB), ~uint64_t(0));
   EXPECT_EQ(SlotBits(0, kB), ~uint64_t(0));

@@ -52,15 +52,22 @@ typedef struct {
   int lo0, hi0, lo1, hi1;
 } PassRanges;
 
+// floor(x) for |x| < 2^31 (the pass grid's arguments lie in [-64, 128]) in a few instructions; the
+// device library's floor, exact for every float, costs a dozen (once per candidate index).
+PBVR_FN float FloorSmall(float x) {
+  float t = (float)(int)x;  // truncated toward zero
+  return t > x ? t - 1.0f : t;
+}
+
 PBVR_FN int PassClamp(float x) { return x <= 0.0f ? 0 : (x >= (float)PBVR_PASS_BLOCK ? PBVR_PASS_BLOCK : (int)x); }
 
 PBVR_FN PassRanges StratifiedPassesAbove(float F, float s) {
   const float B = (float)PBVR_PASS_BLOCK;
   PassRanges r;
   int wrap = PassClamp(ceil(B * (1.0f - s)));  // first g with s + g/B >= 1
-  r.lo0 = PassClamp(floor(B * (F - s)) + 1.0f);
+  r.lo0 = PassClamp(FloorSmall(B * (F - s)) + 1.0f);
   r.hi0 = wrap;
-  r.lo1 = PassClamp(floor(B * (1.0f + F - s)) + 1.0f);
+  r.lo1 = PassClamp(FloorSmall(B * (1.0f + F - s)) + 1.0f);
   if (r.lo1 < wrap) r.lo1 = wrap;
   r.hi1 = PBVR_PASS_BLOCK;
   return r;

@@ -1,0 +1,35 @@
+// The cut of a frame's passes into batches (mpi/PassBatches.h).
+#include <gtest/gtest.h>
+
+#include "mpi/PassBatches.h"
+
+namespace pbvr {
+namespace {
+
+uint32_t Batches(uint32_t passes, uint32_t perBatch) { return (passes + perBatch - 1) / perBatch; }
+
+TEST(PassBatches, EqualBatchesWithinTheStretchedBudget) {
+  for (uint32_t n = 1; n <= 300; ++n)
+    for (uint32_t b = 1; b <= 80; ++b) {
+      const uint32_t r = PassesPerBatch(n, b), k = Batches(n, r), fit = std::min(b, n);
+      ASSERT_GE(r, 1u);
+      ASSERT_LE(r, fit + fit / 8) << n << " passes, budget " << b;
+      ASSERT_LE(k, Batches(n, fit)) << "never more visits than batches of the budget";
+      ASSERT_LT(uint64_t(r) * (k - 1), n) << "no empty batch";
+      ASSERT_LT(uint64_t(r) * k - n, k) << "batch sizes differ by at most one";
+    }
+}
+
+TEST(PassBatches, ATailBatchIsFoldedIntoTheOthers) {
+  EXPECT_EQ(PassesPerBatch(49, 16), 17u);    // 3 visits, not 16 + 16 + 16 + 1
+  EXPECT_EQ(PassesPerBatch(100, 16), 17u);   // 6 visits, not 7
+  EXPECT_EQ(PassesPerBatch(48, 16), 16u);    // already even
+  EXPECT_EQ(PassesPerBatch(40, 16), 14u);    // 3 visits either way: less memory
+  EXPECT_EQ(PassesPerBatch(15, 7), 5u);      // a budget under 8 is never stretched
+  EXPECT_EQ(PassesPerBatch(49, 64), 49u);
+  EXPECT_EQ(PassesPerBatch(49, 0), 1u);      // at least one pass per batch
+  EXPECT_EQ(PassesPerBatch(0, 16), 1u);
+}
+
+}  // namespace
+}  // namespace pbvr
