@@ -49,6 +49,8 @@ ClDevice OpenClDevice() {
   if (pocl && d.device.getInfo<CL_DEVICE_TYPE>() == CL_DEVICE_TYPE_CPU &&
       d.device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>() == 1)
     options += " -DPBVR_SINGLE_WRITER";
+  if (d.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) d.itemsPerWorkItem = kCpuItemsPerWorkItem;
+  options += " -DPBVR_ITEMS_PER_WORK=" + std::to_string(d.itemsPerWorkItem);
   try {
     d.program.build({d.device}, options.c_str());
   } catch (const cl::BuildError& e) {

@@ -1,5 +1,6 @@
 // The OpenCL device and the built particle program (PoCL on CPUs; any ICD on GPU clusters).
 #pragma once
+#include <cstdint>
 #include <string>
 
 #include <CL/opencl.hpp>
@@ -12,7 +13,13 @@ struct ClDevice {
   cl::CommandQueue queue;
   cl::Program program;
   std::string description;  // "platform / device"
+  // Plan entries per GenerateProject work item: kCpuItemsPerWorkItem on CPU devices, where a
+  // thread runs a group's items in turn and an item's pending depth tests and prefetches then
+  // overlap the next entry; 1 elsewhere.
+  uint32_t itemsPerWorkItem = 1;
 };
+
+constexpr uint32_t kCpuItemsPerWorkItem = 16;
 
 // Picks the first device of the platform whose name contains $PBVR_OPENCL_PLATFORM (any platform
 // when unset; GPUs before CPUs) and builds the embedded kernels. PoCL's kernel cache stays on.

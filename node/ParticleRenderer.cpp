@@ -110,7 +110,9 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
   // Counters: one cache line per work group (no contention between the threads running groups).
-  const size_t groups = RoundUpToGroup(std::max<uint32_t>(workCount_, 1)) / kWorkGroupSize;
+  const size_t workItems = RoundUpToGroup((std::max<uint32_t>(workCount_, 1) + cl_.itemsPerWorkItem - 1) /
+                                           cl_.itemsPerWorkItem);
+  const size_t groups = workItems / kWorkGroupSize;
   const size_t statBytes = groups * kStatsPerGroup * sizeof(uint64_t);
   if (statBytes > statsBytes_) {
     stats_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE, statBytes);
@@ -141,8 +143,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
     kernel_.setArg(a++, spec.subdivide);
     kernel_.setArg(a++, zbuf_);
     kernel_.setArg(a++, stats_);
-    q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(RoundUpToGroup(workCount_)),
-                           cl::NDRange(kWorkGroupSize));
+    q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(workItems), cl::NDRange(kWorkGroupSize));
   }
   std::vector<uint64_t> s(groups * kStatsPerGroup);
   q.enqueueReadBuffer(stats_, CL_FALSE, 0, statBytes, s.data());

@@ -1,7 +1,8 @@
 // Cell-by-cell particle generation and projection (Algorithm 3, streaming mode), all passes of a
 // batch per visit, enumerated per block of PBVR_PASS_BLOCK passes in work proportional to the
-// candidates (PassSampling.h). A work item is a cell and a range [j0, j1) of its per-pass candidate
-// indices (the host splits big cells so work is balanced per particle); particles are never stored:
+// candidates (PassSampling.h). A plan entry is a cell and a range [j0, j1) of its per-pass candidate
+// indices (the host splits big cells so work is balanced per particle); a work item runs
+// PBVR_ITEMS_PER_WORK consecutive entries. Particles are never stored:
 // eight at a time they are sampled and projected in vector lanes (CandidateLanes.h), and each goes to
 // its pass's z-buffer with a 64-bit min (atomic unless the device runs one thread), one batch later,
 // so that its prefetched slot has arrived.
@@ -20,6 +21,9 @@
 #define PBVR_COUNT_ROUNDING 1
 #define PBVR_MAX_ATTEMPTS 4096
 #define PBVR_STATS_PER_GROUP 8
+#ifndef PBVR_ITEMS_PER_WORK
+#define PBVR_ITEMS_PER_WORK 1  // plan entries per work item (ClDevice: more on CPU devices)
+#endif
 #ifdef PBVR_CLANG_PREFETCH
 #define PBVR_PREFETCH(p) __builtin_prefetch(p, 1)  // for writing: the line comes exclusive
 #define PBVR_PREFETCH_READ(p) __builtin_prefetch(p, 0)
@@ -552,25 +556,28 @@ __kernel void GenerateProject(
     __global const int* colGrid, int colCells, float colLo, float colInvH,
     __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, ulong2 edgeSlots, int countMode,
     int stratified, int hardCore, int subdivide, __global ulong* zbuf, __global ulong* stats) {
-  uint i = get_global_id(0);
-  if (i >= nWork) return;
-  PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, i, nWork);
-  uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
+  uint first = get_global_id(0) * PBVR_ITEMS_PER_WORK;  // plan entries [first, end)
+  if (first >= nWork) return;
+  uint end = min(first + PBVR_ITEMS_PER_WORK, nWork);
   Tables t = {{tauS, nTau, tauGrid, tauCells, tauLo, tauInvH}, tauV, tauMax,
               {colS, nCol, colGrid, colCells, colLo, colInvH}, colRGB};
-  CellData cd;
-  LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
-  float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
-  ulong gid = globalIds[c];
   uint candidates = 0, culled = 0;
-  Splats kept;
+  Splats kept;  // the last batch's depth tests run on into the next entry
   kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0;
-  if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
-    culled = SubdividedTetra(vp, t, &cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
-                             edgeSlots, stratified, hardCore, zbuf, &candidates, &kept);
-  else
-    CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, edgeSlots, j0,
-               j1, countMode, stratified, hardCore, zbuf, &candidates, &kept);
+  for (uint i = first; i < end; ++i) {
+    PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, i, nWork);
+    uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
+    CellData cd;
+    LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
+    float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
+    ulong gid = globalIds[c];
+    if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
+      culled += SubdividedTetra(vp, t, &cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
+                                edgeSlots, stratified, hardCore, zbuf, &candidates, &kept);
+    else
+      CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, edgeSlots,
+                 j0, j1, countMode, stratified, hardCore, zbuf, &candidates, &kept);
+  }
   FlushDepthTests(&kept);
   AddStats(stats + get_group_id(0) * PBVR_STATS_PER_GROUP, candidates, &kept, culled);
 }
