@@ -34,16 +34,27 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     plan.cellsOutsideView = visible.size();
     return plan;
   }
+  std::vector<device::VertexView> vertex(size_t(mesh.PointCount()));  // each point projected once
+  ParallelFor(mesh.PointCount(), [&](int64_t begin, int64_t end) {
+    for (int64_t p = begin; p < end; ++p) vertex[size_t(p)] = device::ViewOfVertex(&view, &mesh.points[3 * size_t(p)]);
+  });
   std::vector<float> bound(visible.size(), -1.0f);  // < 0: outside the view
   ParallelFor(int64_t(visible.size()), [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const uint32_t c = visible[size_t(i)];
-      float v[24];
-      const int n = mesh.CellPoints(c, v);
+      const int n = NodesOf(mesh.kinds[c]);
+      const int64_t o = mesh.offsets[c];
+      device::VertexView w[8];
+      for (int k = 0; k < n; ++k) w[k] = vertex[size_t(mesh.connectivity[size_t(o + k)])];
       float wMax;
-      if (device::CellViewBound(&view, v, n, &wMax)) bound[size_t(i)] = wMax;
+      if (device::CellViewBoundOf(&view, w, n, &wMax)) bound[size_t(i)] = wMax;
     }
   });
+  const size_t entries = visible.size() + visible.size() / 8;  // about one per cell
+  plan.cell.reserve(entries);
+  plan.wMax.reserve(entries);
+  plan.first.reserve(entries);
+  plan.last.reserve(entries);
   for (size_t i = 0; i < visible.size(); ++i) {
     const uint32_t c = visible[i];
     const float wMax = bound[i];

@@ -113,6 +113,49 @@ TEST(KernelMath, PerspectiveFootprintAndWeight) {
   EXPECT_FALSE(ProjectPoint(&vp, behind).valid);
 }
 
+// The plan's per-cell view bound: every point of a tet in front of the eye weighs at most wMax;
+// cells entirely off the image or behind the eye are rejected, cells straddling the eye plane kept.
+TEST(KernelMath, CellViewBoundBoundsTheWeightAndCullsOffImageCells) {
+  CameraSpec cam;
+  cam.position = {0, 0, 10};
+  cam.focalPoint = {0, 0, 0};
+  cam.viewUp = {0, 1, 0};
+  cam.viewAngle = 40;
+  const ViewParams vp = MakeViewParams(cam, 200, 100, {0, 0, 0});
+  RngStream rng = RngStart(5, 0, 1, 0, PBVR_TAG_PARTICLE);
+  int kept = 0, culled = 0;
+  for (int t = 0; t < 2000; ++t) {
+    float v[12];
+    for (int i = 0; i < 4; ++i)
+      for (int d = 0; d < 3; ++d) v[3 * i + d] = (d == 2 ? 12.0f : 16.0f) * (RngUniform(&rng) - 0.5f) + (i ? v[d] : 0.0f);
+    float wMax = -1.0f;
+    const int seen = CellViewBound(&vp, v, 4, &wMax);
+    bool inFront = true, anyOnImage = false, allBehind = true;
+    for (int i = 0; i < 4; ++i) {
+      const Projection p = ProjectPoint(&vp, &v[3 * i]);
+      inFront = inFront && p.valid;
+      allBehind = allBehind && !p.valid;
+      anyOnImage = anyOnImage || SplatPixel(&vp, p) >= 0;
+    }
+    if (allBehind) { EXPECT_EQ(seen, 0) << t; continue; }
+    if (!inFront) { EXPECT_EQ(seen, 1) << "straddles the eye plane: kept, " << t; continue; }
+    if (anyOnImage) {
+      EXPECT_EQ(seen, 1) << t;  // a vertex on the image: never culled
+    }
+    if (!seen) { ++culled; continue; }
+    ++kept;
+    for (int k = 0; k < 50; ++k) {
+      float b[4], x[3] = {0, 0, 0};
+      SampleUniformTetrahedron(RngUniform(&rng), RngUniform(&rng), RngUniform(&rng), b);
+      for (int i = 0; i < 4; ++i)
+        for (int d = 0; d < 3; ++d) x[d] += b[i] * v[3 * i + d];
+      ASSERT_LE(ProjectPoint(&vp, x).weight, wMax * (1.0f + 1e-5f)) << t;
+    }
+  }
+  EXPECT_GT(kept, 100);
+  EXPECT_GT(culled, 100);
+}
+
 TEST(KernelMath, ParallelFootprint) {
   CameraSpec cam;
   cam.position = {1, 2, 3};

@@ -15,6 +15,7 @@
 #include "node/ParallelFor.h"
 #include "node/DemoScene.h"
 #include "node/ParticleRenderer.h"
+#include "node/WorkPlan.h"
 
 namespace pbvr {
 namespace {
@@ -100,6 +101,23 @@ void BM_CellRanges(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * mesh.CellCount());
 }
 BENCHMARK(BM_CellRanges)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A frame's plan: each visible cell's view bound and its work items (per frame, before the kernel).
+void BM_PlanWork(benchmark::State& state) {
+  MeshPartition mesh = MakeTetBox(int(state.range(0)));
+  TransferFunction tf(ShellTransferFunction(0.3), mesh.scalarRange[0], mesh.scalarRange[1]);
+  CellSetup cells = PrepareCells(mesh, tf, false);
+  CameraSpec cam;
+  cam.position = {1.2, -1.6, 1.0};
+  cam.viewUp = {0, 0, 1};
+  device::ViewParams view = MakeViewParams(cam, 512, 512, mesh.origin);
+  for (auto _ : state) {
+    WorkPlan plan = PlanWork(mesh, cells, view, CountMode::kPoisson, 0);
+    benchmark::DoNotOptimize(plan.cell.data());
+  }
+  state.SetItemsProcessed(state.iterations() * int64_t(cells.visible.size()));
+}
+BENCHMARK(BM_PlanWork)->Arg(40)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_GenerateProject(benchmark::State& state) {
   MeshPartition mesh = MakeTetBox(40);
