@@ -4,6 +4,7 @@
 #include <array>
 #include <limits>
 #include <numeric>
+#include <utility>
 
 namespace pbvr {
 namespace {
@@ -41,15 +42,15 @@ std::vector<size_t> MortonOrder(const std::vector<double>& xyz) {
   const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
   const double top = double((1u << kMortonBits) - 1);
   const double scale = extent > 0 ? top / extent : 0.0;
-  std::vector<uint64_t> code(n);
+  std::vector<std::pair<uint64_t, size_t>> keyed(n);  // (code, index): ties keep their input order
   for (size_t i = 0; i < n; ++i) {
     std::array<uint64_t, 3> q;
     for (int d = 0; d < 3; ++d) q[d] = uint64_t(std::clamp((xyz[3 * i + d] - lo[d]) * scale, 0.0, top));
-    code[i] = MortonCode(q);
+    keyed[i] = {MortonCode(q), i};
   }
+  std::sort(keyed.begin(), keyed.end());
   std::vector<size_t> order(n);
-  std::iota(order.begin(), order.end(), size_t(0));
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return code[a] < code[b]; });
+  for (size_t i = 0; i < n; ++i) order[i] = keyed[i].second;
   return order;
 }
 

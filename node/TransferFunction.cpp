@@ -541,14 +541,28 @@ SegmentGrid MakeSegmentGrid(const std::vector<float>& xs) {
   return {};
 }
 
+namespace {
+
+// tauS with its counting grid: lookups as exact as the binary search, in fewer steps.
+device::Breakpoints TauBreakpoints(const TransferTables& t) {
+  device::Breakpoints b = device::PlainBreakpoints(t.tauS.data(), static_cast<int>(t.tauS.size()));
+  b.grid = t.tauGrid.cells.data();
+  b.cells = static_cast<int>(t.tauGrid.cells.size());
+  b.lo = t.tauGrid.lo;
+  b.invH = t.tauGrid.invH;
+  return b;
+}
+
+}  // namespace
+
 double TransferFunction::MinTau(double lo, double hi) const {
   if (std::isnan(lo) || std::isnan(hi)) return *std::min_element(tables_.tauV.begin(), tables_.tauV.end());
   if (lo > hi) std::swap(lo, hi);
-  const std::vector<float>& xs = tables_.tauS;
+  const device::Breakpoints b = TauBreakpoints(tables_);
   double m = std::min(Tau(lo), Tau(hi));
-  const auto first = std::lower_bound(xs.begin(), xs.end(), static_cast<float>(lo));
-  const auto last = std::upper_bound(xs.begin(), xs.end(), static_cast<float>(hi));
-  for (auto it = first; it < last; ++it) m = std::min<double>(m, tables_.tauV[size_t(it - xs.begin())]);
+  const int first = device::BreakpointBoundIn(b, static_cast<float>(lo), 0);  // lower bound
+  const int last = device::BreakpointBoundIn(b, static_cast<float>(hi), 1);   // upper bound
+  for (int i = first; i < last; ++i) m = std::min<double>(m, tables_.tauV[size_t(i)]);
   return m;
 }
 
@@ -568,8 +582,7 @@ void TransferFunction::BuildSupport() {
 
 double TransferFunction::Tau(double s) const {
   const TransferTables& t = tables_;
-  return device::PiecewiseLinear(t.tauS.data(), t.tauV.data(), static_cast<int>(t.tauS.size()), 1, 0,
-                                 static_cast<float>(s));
+  return device::PiecewiseLinearAt(TauBreakpoints(tables_), t.tauV.data(), 1, 0, static_cast<float>(s));
 }
 
 std::array<double, 3> TransferFunction::Colour(double s) const {
@@ -585,11 +598,10 @@ std::array<double, 3> TransferFunction::Colour(double s) const {
 // step exactly on an end both one-sided values count (conservative for culling). NaN: global max.
 double TransferFunction::MaxTau(double lo, double hi) const {
   const TransferTables& t = tables_;
-  const int n = static_cast<int>(t.tauS.size());
   if (std::isnan(lo) || std::isnan(hi)) return *std::max_element(t.tauV.begin(), t.tauV.end());
   if (lo > hi) std::swap(lo, hi);
-  return device::MaxTauOver(t.tauS.data(), t.tauV.data(), t.tauMaxSparse.data(), n, static_cast<float>(lo),
-                            static_cast<float>(hi));
+  return device::MaxTauOverAt(TauBreakpoints(tables_), t.tauV.data(), t.tauMaxSparse.data(), static_cast<float>(lo),
+                              static_cast<float>(hi));
 }
 
 }  // namespace pbvr
