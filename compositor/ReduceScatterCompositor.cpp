@@ -40,7 +40,6 @@ class ReduceScatterCompositor final : public Compositor {
       return;
     }
     // Pixel-major fragments: tile r is one contiguous range, so the batch is sent as it is.
-    recv_.Reserve(passes * mine_ * sizeof(uint64_t));
     stats_.bytesSent += ReduceScatter(local, passes);
     const double t1 = Now();
     stats_.compositeSeconds += t1 - t0;
@@ -90,7 +89,10 @@ class ReduceScatterCompositor final : public Compositor {
 
   // Direct send: every rank sends each owner the part of its non-empty pixel range [First, End) in
   // that owner's tile (MPI_Alltoallv, counted in pixels of `passes` fragments); the ranges are agreed
-  // first (MPI_Allgather), and the owner takes the minimum over what it received, empty elsewhere.
+  // first (MPI_Allgather). The first other rank with a part sends it straight to its place in the
+  // merged tile, the rest land past the tile; the owner fills the tile's other pixels with empty
+  // fragments and takes the minimum with its own part and the rest (with 2 ranks: no extra buffer,
+  // one fresh buffer less per process, whose first touch costs more than the merge here).
   // Open MPI's own MPI_Reduce_scatter(MPI_MIN) measured 20x slower here (0.7 s vs 0.03 s for 2 x 100 MB).
   // Returns the bytes this rank sent to others.
   size_t ReduceScatter(const FragmentBatch& local, size_t passes) {
@@ -106,7 +108,9 @@ class ReduceScatterCompositor final : public Compositor {
     MPI_Type_contiguous(int(passes), MPI_UINT64_T, &pixel);
     MPI_Type_commit(&pixel);
     std::vector<int> sendCount(size_), sendAt(size_), recvCount(size_), recvAt(size_);
-    size_t sent = 0, received = 0;
+    const size_t first = TileFirst(rank_);
+    size_t sent = 0, past = mine_;  // pixels: received parts after the first go past the tile
+    int direct = -1;                 // the rank whose part is received in place
     for (int r = 0; r < size_; ++r) {  // this rank's own part is merged from where it lies, not sent
       if (r == rank_) continue;
       const auto [a, b] = part(rank_, r);
@@ -115,20 +119,27 @@ class ReduceScatterCompositor final : public Compositor {
       sent += b - a;
       const auto [c, d] = part(r, rank_);
       recvCount[r] = int(d - c);
-      recvAt[r] = int(received);
-      received += d - c;
+      if (d > c && direct < 0) {
+        direct = r;
+        recvAt[r] = int(c - first);
+      } else {
+        recvAt[r] = int(past);
+        past += d - c;
+      }
     }
-    part_.Reserve(std::max<size_t>(received, 1) * passes * sizeof(uint64_t));
-    uint64_t* in = static_cast<uint64_t*>(part_.data());
-    MPI_Alltoallv(local.fragments, sendCount.data(), sendAt.data(), pixel, in, recvCount.data(), recvAt.data(), pixel,
+    recv_.Reserve(past * passes * sizeof(uint64_t));
+    uint64_t* out = Recv();
+    MPI_Alltoallv(local.fragments, sendCount.data(), sendAt.data(), pixel, out, recvCount.data(), recvAt.data(), pixel,
                   comm_);
     MPI_Type_free(&pixel);
-    uint64_t* out = Recv();
-    std::fill(out, out + mine_ * passes, kEmptyFragment);
+    const size_t c0 = direct < 0 ? 0 : size_t(recvAt[direct]), c1 = direct < 0 ? 0 : c0 + size_t(recvCount[direct]);
+    std::fill(out, out + c0 * passes, kEmptyFragment);
+    std::fill(out + c1 * passes, out + mine_ * passes, kEmptyFragment);
     for (int r = 0; r < size_; ++r) {
+      if (r == direct) continue;
       const auto [c, d] = part(r, rank_);
-      const uint64_t* from = r == rank_ ? local.fragments + c * passes : in + size_t(recvAt[r]) * passes;
-      MinInto(from, (d - c) * passes, out + (c - TileFirst(rank_)) * passes);
+      const uint64_t* from = r == rank_ ? local.fragments + c * passes : out + size_t(recvAt[r]) * passes;
+      MinInto(from, (d - c) * passes, out + (c - first) * passes);
     }
     return sent * passes * sizeof(uint64_t);
   }
@@ -138,7 +149,7 @@ class ReduceScatterCompositor final : public Compositor {
   size_t pixels_, tile_ = 0, mine_ = 0;
   std::unique_ptr<PassAverager> averager_;
   uint64_t* Recv() const { return static_cast<uint64_t*>(recv_.data()); }
-  HugePageBuffer recv_, part_;  // this rank's merged tile; the P copies of it received
+  HugePageBuffer recv_;  // this rank's merged tile, then the other ranks' parts of it but the first
   CompositeStats stats_;
 };
 
