@@ -1,12 +1,12 @@
 // Host memory for fragment batches (z-buffers, compositing buffers): aligned to 2 MiB and advised for
 // transparent huge pages (Linux), left uninitialised, so that a 100 MB batch costs a few hundred
-// page faults instead of 25,000 (measured: 0.35 s of page faults per 100 MB in a VM). Header-only:
+// page faults instead of 25,000 (measured in a VM: fresh small pages fill at 0.35 GB/s). Header-only:
 // node/ (z-buffers) and compositor/ (receive buffers) both use it. Move-only.
 #pragma once
 #include <sys/mman.h>
 
 #include <cstddef>
-#include <cstdlib>
+#include <cstdint>
 #include <new>
 #include <utility>
 
@@ -17,10 +17,15 @@ class HugePageBuffer {
   static constexpr size_t kHugePage = size_t(2) << 20;
 
   HugePageBuffer() = default;
+  // A mapping of its own (never heap memory already touched in small pages), 2 MiB aligned.
   explicit HugePageBuffer(size_t bytes) : bytes_((bytes + kHugePage - 1) / kHugePage * kHugePage) {
     if (bytes_ == 0) return;
-    data_ = std::aligned_alloc(kHugePage, bytes_);
-    if (!data_) throw std::bad_alloc();
+    void* m = mmap(nullptr, bytes_ + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (m == MAP_FAILED) throw std::bad_alloc();
+    const size_t lead = (kHugePage - reinterpret_cast<uintptr_t>(m) % kHugePage) % kHugePage;
+    if (lead) munmap(m, lead);
+    if (kHugePage - lead) munmap(static_cast<char*>(m) + lead + bytes_, kHugePage - lead);
+    data_ = static_cast<char*>(m) + lead;
 #ifdef MADV_HUGEPAGE
     madvise(data_, bytes_, MADV_HUGEPAGE);  // advice only: without THP the memory still works
 #endif
@@ -34,7 +39,9 @@ class HugePageBuffer {
   }
   HugePageBuffer(const HugePageBuffer&) = delete;
   HugePageBuffer& operator=(const HugePageBuffer&) = delete;
-  ~HugePageBuffer() { std::free(data_); }
+  ~HugePageBuffer() {
+    if (data_) munmap(data_, bytes_);
+  }
 
   void* data() const { return data_; }
   size_t size() const { return bytes_; }

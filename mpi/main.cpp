@@ -1,8 +1,10 @@
 // pbvr: command line, MPI launch and error-to-exit-code mapping.
+#include <malloc.h>
 #include <mpi.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <climits>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -245,7 +247,18 @@ void DefaultPoclThreads() {
 
 }  // namespace
 
+// Freed memory stays in the process for the next allocations: first touch of fresh pages costs
+// about 3 ms per MB in a VM (0.35 GB/s, measured), more than the frame's own work on them, and a
+// frame's buffers can reuse what the mesh read freed. Allocations up to 32 MB come from the heap
+// (glibc's maximum for M_MMAP_THRESHOLD), and the heap is not trimmed; z-buffers and compositing
+// buffers are mapped apart (HugePageBuffer). Peak memory is unchanged.
+void KeepFreedMemory() {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, INT_MAX);
+}
+
 int main(int argc, char** argv) {
+  KeepFreedMemory();
   MPI_Init(&argc, &argv);
   DefaultPoclThreads();
   int code;
