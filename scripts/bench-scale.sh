@@ -34,7 +34,7 @@ PY
 import glob, json, sys
 t = json.load(open(sys.argv[1])); s = t["stages_seconds"]; k = sys.argv[2]
 mx = lambda n: s[n]["max"] if n in s else 0.0
-frame = sum(mx(n) for n in ("setup", "generate+project", "composite+average", "gather", "write"))
+frame = t["frame_seconds"]  # wall after the read, slowest rank
 rss = max(int(open(f).read().split()[-1]) for f in glob.glob(f"{sys.argv[3]}/rss_k{k}.*")) / 1024
 visible = t["mesh_cells"] - t["cells_culled_transfer_function"]
 print(f'{k},{t["cells"]},{visible},{frame:.3f},{mx("generate+project"):.3f},{mx("setup"):.3f},'
