@@ -83,15 +83,20 @@ TEST(KernelMath, DitheredQuantizationIsUnbiased) {
   }
 }
 
-// One pixel's frustum at depth z has cross-section (z / pixelScale)^2 and the density weight is
-// 1 / (A(z) cos(phi)) / pixelScale^2.
-TEST(KernelMath, PerspectiveFootprintAndWeight) {
+// 200 x 100 pixels, 40 degrees, from (0, 0, 10) down -z.
+ViewParams FrontView() {
   CameraSpec cam;
   cam.position = {0, 0, 10};
   cam.focalPoint = {0, 0, 0};
   cam.viewUp = {0, 1, 0};
   cam.viewAngle = 40;
-  ViewParams vp = MakeViewParams(cam, 200, 100, {0, 0, 0});
+  return MakeViewParams(cam, 200, 100, {0, 0, 0});
+}
+
+// One pixel's frustum at depth z has cross-section (z / pixelScale)^2 and the density weight is
+// 1 / (A(z) cos(phi)) / pixelScale^2.
+TEST(KernelMath, PerspectiveFootprintAndWeight) {
+  ViewParams vp = FrontView();
   const float centre[3] = {0, 0, 0};
   Projection p = ProjectPoint(&vp, centre);
   EXPECT_FLOAT_EQ(p.sx, 100.0f);
@@ -116,12 +121,7 @@ TEST(KernelMath, PerspectiveFootprintAndWeight) {
 // The plan's per-cell view bound: every point of a tet in front of the eye weighs at most wMax;
 // cells entirely off the image or behind the eye are rejected, cells straddling the eye plane kept.
 TEST(KernelMath, CellViewBoundBoundsTheWeightAndCullsOffImageCells) {
-  CameraSpec cam;
-  cam.position = {0, 0, 10};
-  cam.focalPoint = {0, 0, 0};
-  cam.viewUp = {0, 1, 0};
-  cam.viewAngle = 40;
-  const ViewParams vp = MakeViewParams(cam, 200, 100, {0, 0, 0});
+  const ViewParams vp = FrontView();
   RngStream rng = RngStart(5, 0, 1, 0, PBVR_TAG_PARTICLE);
   int kept = 0, culled = 0;
   for (int t = 0; t < 2000; ++t) {

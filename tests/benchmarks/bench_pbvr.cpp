@@ -102,33 +102,38 @@ void BM_CellRanges(benchmark::State& state) {
 }
 BENCHMARK(BM_CellRanges)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The frame the plan and generate+project benchmarks render: the 40^3-cube box with a shell
+// transfer function, seen from a corner at 512 x 512.
+struct ShellFrame {
+  MeshPartition mesh = MakeTetBox(40);
+  TransferFunction tf{ShellTransferFunction(0.3), mesh.scalarRange[0], mesh.scalarRange[1]};
+  CellSetup cells = PrepareCells(mesh, tf, false);
+  device::ViewParams view = CornerView(mesh);
+
+  static device::ViewParams CornerView(const MeshPartition& m) {
+    CameraSpec cam;
+    cam.position = {1.2, -1.6, 1.0};
+    cam.viewUp = {0, 0, 1};
+    return MakeViewParams(cam, 512, 512, m.origin);
+  }
+};
+
 // A frame's plan: each visible cell's view bound and its work items (per frame, before the kernel).
 void BM_PlanWork(benchmark::State& state) {
-  MeshPartition mesh = MakeTetBox(int(state.range(0)));
-  TransferFunction tf(ShellTransferFunction(0.3), mesh.scalarRange[0], mesh.scalarRange[1]);
-  CellSetup cells = PrepareCells(mesh, tf, false);
-  CameraSpec cam;
-  cam.position = {1.2, -1.6, 1.0};
-  cam.viewUp = {0, 0, 1};
-  device::ViewParams view = MakeViewParams(cam, 512, 512, mesh.origin);
+  const ShellFrame f;
   for (auto _ : state) {
-    WorkPlan plan = PlanWork(mesh, cells, view, CountMode::kPoisson, 0);
+    WorkPlan plan = PlanWork(f.mesh, f.cells, f.view, CountMode::kPoisson, 0);
     benchmark::DoNotOptimize(plan.cell.data());
   }
-  state.SetItemsProcessed(state.iterations() * int64_t(cells.visible.size()));
+  state.SetItemsProcessed(state.iterations() * int64_t(f.cells.visible.size()));
 }
-BENCHMARK(BM_PlanWork)->Arg(40)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PlanWork)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_GenerateProject(benchmark::State& state) {
-  MeshPartition mesh = MakeTetBox(40);
-  TransferFunction tf(ShellTransferFunction(0.3), mesh.scalarRange[0], mesh.scalarRange[1]);
-  CellSetup cells = PrepareCells(mesh, tf, false);
-  CameraSpec cam;
-  cam.position = {1.2, -1.6, 1.0};
-  cam.viewUp = {0, 0, 1};
-  device::ViewParams view = MakeViewParams(cam, 512, 512, mesh.origin);
+  const ShellFrame f;
+  const device::ViewParams& view = f.view;
   ClDevice cl = OpenClDevice();
-  ParticleRenderer renderer(cl, mesh, tf, cells);
+  ParticleRenderer renderer(cl, f.mesh, f.tf, f.cells);
   RenderSpec spec;
   GenerateStats stats;
   const uint32_t passes = uint32_t(state.range(0));
