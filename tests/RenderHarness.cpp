@@ -243,6 +243,16 @@ nlohmann::json StandardScene(const std::string& mesh, int width, int height, con
           {"render", {{"passes", 4}, {"seed", 42}}}};
 }
 
+nlohmann::json FieldScene(const std::string& mesh, int width, int height, const std::array<double, 3>& background,
+                          const CameraModel& cam, const TfModel& tf, int passes, int seed) {
+  return {{"mesh", mesh},
+          {"field", "f"},
+          {"image", {{"width", width}, {"height", height}, {"background", background}}},
+          {"camera", cam.ToJson()},
+          {"transfer_function", tf.ToJson()},
+          {"render", {{"passes", passes}, {"seed", seed}}}};
+}
+
 nlohmann::json CameraModel::ToJson() const {
   return {{"position", position},     {"focal_point", focalPoint},   {"view_up", viewUp},
           {"view_angle", viewAngle},  {"parallel_projection", parallel}, {"parallel_scale", parallelScale}};

@@ -101,6 +101,10 @@ struct TfModel {
   static TfModel Constant(std::array<double, 3> c, double alpha, double d, std::array<double, 2> range);
 };
 
+// `mesh` with field "f" seen by `cam` on a width x height image over `background`, with `tf`.
+nlohmann::json FieldScene(const std::string& mesh, int width, int height, const std::array<double, 3>& background,
+                          const CameraModel& cam, const TfModel& tf, int passes, int seed);
+
 // Expected pixel value along `ray` through the volume occupying [t0, t1] (field(x) inside):
 // RGB = integral c tau exp(-int tau) dt + bg * T, A = 1 - T, integrated with `steps` midpoint
 // steps (exact per step for piecewise constant tau). tauFn overrides the model's tau (for

@@ -173,15 +173,18 @@ CameraModel FrontParallelCamera() {
   return cam;
 }
 
-// box.vtu (field "f") seen by `cam` on a kW x kH image.
-nlohmann::json BoxScene(const CameraModel& cam, const TfModel& tf, const std::array<double, 3>& background,
-                        int passes, int seed) {
-  return {{"mesh", "box.vtu"},
-          {"field", "f"},
-          {"image", {{"width", kW}, {"height", kH}, {"background", background}}},
-          {"camera", cam.ToJson()},
-          {"transfer_function", tf.ToJson()},
-          {"render", {{"passes", passes}, {"seed", seed}}}};
+// dir/o.exr: the box [lo, hi] (n x n x 1 cubes split as `split`, field f = 1 + grad . x) seen by
+// FrontParallelCamera on a kW x kH image.
+void RenderFrontBox(const std::string& dir, const Vec3& lo, const Vec3& hi, int n, CubeSplit split,
+                    std::array<double, 3> grad, const TfModel& tf, const std::array<double, 3>& background,
+                    int passes, int seed, Image* img) {
+  auto grid = MakeBoxMesh(Box{lo, hi}, n, n, 1, split);
+  AddLinearPointField(grid, "f", 1.0, grad);
+  WriteMesh(grid, dir + "/box.vtu");
+  const nlohmann::json scene = FieldScene("box.vtu", kW, kH, background, FrontParallelCamera(), tf, passes, seed);
+  RunResult r = RenderScene(dir, scene, "o.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  *img = ReadImage(dir + "/o.exr");
 }
 
 // A box that runs far past the image's right and bottom edges: most of its particles fall off the
@@ -189,14 +192,11 @@ nlohmann::json BoxScene(const CameraModel& cam, const TfModel& tf, const std::ar
 TEST(CliOrientation, ParticlesOffTheImageLeaveNoTrace) {
   const std::string dir = MakeTempDir("offimage");
   const Vec3 lo{0.25, -6, -0.5}, hi{6, 0.5, 0.5};
-  auto grid = MakeBoxMesh(Box{lo, hi}, 6, 6, 1, CubeSplit::kSixTets);
-  AddLinearPointField(grid, "f", 1.0, {0.05, 0.05, 0});
-  WriteMesh(grid, dir + "/box.vtu");
   const CameraModel cam = FrontParallelCamera();
   const TfModel tf = TfModel::Constant({1, 1, 1}, 0.9, 0.1, {0, 2});
-  RunResult r = RenderScene(dir, BoxScene(cam, tf, {0.2, 0.3, 0.4}, 64, 5), "o.exr");
-  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
-  const Image img = ReadImage(dir + "/o.exr");
+  Image img;
+  ASSERT_NO_FATAL_FAILURE(RenderFrontBox(dir, lo, hi, 6, CubeSplit::kSixTets, {0.05, 0.05, 0}, tf, {0.2, 0.3, 0.4},
+                                         64, 5, &img));
   const std::vector<int> inside = InteriorPixels(cam, kW, kH, lo, hi, 1);
   EXPECT_GT(ValueStats(img, inside, 3).mean, 0.9);  // the box is there ...
   int touched = 0;
@@ -211,14 +211,10 @@ TEST(CliOrientation, ParticlesOffTheImageLeaveNoTrace) {
 TEST(CliOrientation, RowZeroIsTopColumnZeroIsLeft) {
   const std::string dir = MakeTempDir("orient");
   const Vec3 lo{-2, 0.25, -0.5}, hi{-0.25, 2, 0.5};
-  auto grid = MakeBoxMesh(Box{lo, hi}, 2, 2, 1, CubeSplit::kHex);
-  AddLinearPointField(grid, "f", 1.0, {0, 0, 0});
-  WriteMesh(grid, dir + "/box.vtu");
   const CameraModel cam = FrontParallelCamera();
   const TfModel tf = TfModel::Constant({1, 1, 1}, 0.99, 0.02, {0, 2});
-  RunResult r = RenderScene(dir, BoxScene(cam, tf, {0, 0, 0}, 2, 3), "o.exr");
-  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
-  const Image img = ReadImage(dir + "/o.exr");
+  Image img;
+  ASSERT_NO_FATAL_FAILURE(RenderFrontBox(dir, lo, hi, 2, CubeSplit::kHex, {0, 0, 0}, tf, {0, 0, 0}, 2, 3, &img));
   ASSERT_EQ(img.width, kW);
   ASSERT_EQ(img.height, kH);
   // model check: the box covers the upper-left quadrant of the view

@@ -35,12 +35,7 @@ CameraModel SlabCamera(bool parallel) {
 
 nlohmann::json Scene(const TfModel& tf, const CameraModel& cam, std::array<double, 3> bg, int passes,
                      int seed) {
-  return {{"mesh", "slab.vtu"},
-          {"field", "f"},
-          {"image", {{"width", kW}, {"height", kH}, {"background", bg}}},
-          {"camera", cam.ToJson()},
-          {"transfer_function", tf.ToJson()},
-          {"render", {{"passes", passes}, {"seed", seed}}}};
+  return FieldScene("slab.vtu", kW, kH, bg, cam, tf, passes, seed);
 }
 
 std::string SplitName(CubeSplit s) {
