@@ -105,11 +105,12 @@ __kernel void CompareRng(__global const uint* in, __global uint* scalarOut, __gl
     for (int i = 0; i < 4; ++i) so[i * 8 + k] = as_uint(b.u[i]);
     for (int i = 0; i < 3; ++i) so[(4 + i) * 8 + k] = as_uint(b.dither[i]);
   }
-  float u[4][8], d[3][8];
-  RngBlockLanes(key, ctr, u, d);
+  uint8 key8[2] = {vload8(0, key[0]), vload8(0, key[1])};
+  uint8 ctr8[4] = {vload8(0, ctr[0]), vload8(0, ctr[1]), vload8(0, ctr[2]), vload8(0, ctr[3])};
+  UniformLanes8 r = RngBlockLanes(key8, ctr8);
   __global uint* lo = laneOut + get_global_id(0) * 56;
-  for (int i = 0; i < 4; ++i) vstore8(as_uint8(vload8(0, u[i])), i, lo);
-  for (int i = 0; i < 3; ++i) vstore8(as_uint8(vload8(0, d[i])), 4 + i, lo);
+  for (int i = 0; i < 4; ++i) vstore8(as_uint8(r.u[i]), i, lo);
+  for (int i = 0; i < 3; ++i) vstore8(as_uint8(r.dither[i]), 4 + i, lo);
 }
 )CL";
 

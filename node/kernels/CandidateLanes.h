@@ -12,21 +12,35 @@
 
 #define PBVR_LANES 8
 
-// RngBlock on eight streams, keys key[0..1] and counters ctr[0..3] per lane (word i of lane k at
-// [i][k]): Random123's philox4x32 in a loop the compiler vectorizes across the lanes, then the same
-// uniforms and dithers as RngBlock, lane by lane.
-PBVR_FN void RngBlockLanes(const uint key[2][PBVR_LANES], const uint ctr[4][PBVR_LANES], float u[4][PBVR_LANES],
-                           float dither[3][PBVR_LANES]) {
-  uint w[4][PBVR_LANES];
-#pragma clang loop vectorize(enable) vectorize_width(8)
-  for (int k = 0; k < PBVR_LANES; ++k) {
-    philox4x32_ctr_t c = {{ctr[0][k], ctr[1][k], ctr[2][k], ctr[3][k]}};
-    philox4x32_key_t kk = {{key[0][k], key[1][k]}};
-    philox4x32_ctr_t r = philox4x32(c, kk);
-    w[0][k] = r.v[0]; w[1][k] = r.v[1]; w[2][k] = r.v[2]; w[3][k] = r.v[3];
+// Philox4x32-10 (Random123's philox4x32, Salmon et al. 2011) on eight streams: each 32-bit word
+// rides in the low half of a 64-bit lane, so each of a round's two multiplies is one 32x32->64
+// product per lane. The high halves collect garbage that no multiply and no output reads.
+PBVR_FN void Philox4x32Lanes(ulong8 c[4], ulong8 k0, ulong8 k1) {
+  #pragma unroll
+  for (int r = 0; r < 10; ++r) {
+    if (r > 0) { k0 += 0x9E3779B9ul; k1 += 0xBB67AE85ul; }  // the Weyl key schedule
+    ulong8 p0 = (c[0] & 0xFFFFFFFFul) * 0xD2511F53ul, p1 = (c[2] & 0xFFFFFFFFul) * 0xCD9E8D57ul;
+    ulong8 n0 = (p1 >> 32) ^ c[1] ^ k0, n2 = (p0 >> 32) ^ c[3] ^ k1;
+    c[0] = n0; c[1] = p1; c[2] = n2; c[3] = p0;
   }
-  for (int i = 0; i < 4; ++i) vstore8((convert_float8(vload8(0, w[i]) >> 8u) + 0.5f) * (1.0f / 16777216.0f), 0, u[i]);
-  for (int i = 0; i < 3; ++i) vstore8((convert_float8(vload8(0, w[i]) & 0xFFu) + 0.5f) * (1.0f / 256.0f), 0, dither[i]);
+}
+
+typedef struct {  // RngBlock's uniforms and dithers, lane by lane
+  float8 u[4], dither[3];
+} UniformLanes8;
+
+// RngBlock on eight streams, keys key[0..1] and counters ctr[0..3] (word i of lane k: ctr[i].sk).
+PBVR_FN UniformLanes8 RngBlockLanes(const uint8 key[2], const uint8 ctr[4]) {
+  ulong8 c[4];
+  #pragma unroll
+  for (int i = 0; i < 4; ++i) c[i] = convert_ulong8(ctr[i]);
+  Philox4x32Lanes(c, convert_ulong8(key[0]), convert_ulong8(key[1]));
+  UniformLanes8 r;
+  #pragma unroll
+  for (int i = 0; i < 4; ++i) r.u[i] = (convert_float8(convert_uint8(c[i]) >> 8u) + 0.5f) * (1.0f / 16777216.0f);
+  #pragma unroll
+  for (int i = 0; i < 3; ++i) r.dither[i] = (convert_float8(convert_uint8(c[i]) & 0xFFu) + 0.5f) * (1.0f / 256.0f);
+  return r;
 }
 
 typedef struct {
@@ -97,6 +111,7 @@ PBVR_FN float8 Gather8(const __global float* p, int8 i) {
   int ik[PBVR_LANES];
   float r[PBVR_LANES];
   vstore8(i, 0, ik);
+  #pragma unroll
   for (int k = 0; k < PBVR_LANES; ++k) r[k] = p[ik[k]];
   return vload8(0, r);
 }
@@ -104,6 +119,7 @@ PBVR_FN float8 Gather8(const __global float* p, int8 i) {
 PBVR_FN int8 GatherInt8(const __global int* p, int8 i) {
   int ik[PBVR_LANES], r[PBVR_LANES];
   vstore8(i, 0, ik);
+  #pragma unroll
   for (int k = 0; k < PBVR_LANES; ++k) r[k] = p[ik[k]];
   return vload8(0, r);
 }
@@ -155,6 +171,7 @@ PBVR_FN void PiecewiseLinearRGBAt8(Breakpoints b, const __global float* rgb, flo
     i = select(select(i, f, inside), (int8)(n - 1), top);
   }
   int8 next = min(i + 1, n - 1);  // read only where w > 0
+  #pragma unroll
   for (int c = 0; c < 3; ++c) {
     float8 a = Gather8(rgb, 3 * i + c);
     out[c] = select(a, a + w * (Gather8(rgb, 3 * next + c) - a), w > 0.0f);

@@ -148,9 +148,12 @@ PBVR_FN void DepthTest(__global ulong* slot, ulong f, ulong seen) {
 }
 
 PBVR_FN void FlushDepthTests(Splats* s) {
+  if (!s->n) return;  // n is 0 or a whole batch
   ulong seen[PBVR_CANDIDATE_BATCH];
-  for (int k = 0; k < s->n; ++k) seen[k] = *s->slot[k];
-  for (int k = 0; k < s->n; ++k) DepthTest(s->slot[k], s->frag[k], seen[k]);
+#pragma unroll
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) seen[k] = *s->slot[k];
+#pragma unroll
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) DepthTest(s->slot[k], s->frag[k], seen[k]);
   s->n = 0;
 }
 
@@ -189,23 +192,17 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
 typedef struct {
   int g[PBVR_CANDIDATE_BATCH];   // pass within the block
   uint m[PBVR_CANDIDATE_BATCH];  // candidate index within the pass
-  int n;
-} CandidateBatch;
+} CandidateBatch;  // its count n is kept apart, so that it stays in a register
 
 // The batch's Philox streams (lanes past n repeat lane 0: valid uniforms, never splatted) and their
 // first blocks' uniforms: RngBlock of RngStart(seed, pass, cell, m, PBVR_TAG_PARTICLE) per lane.
-PBVR_FN void UniformLanes(const CellBlock* b, const CandidateBatch* cb, float u[4][PBVR_CANDIDATE_BATCH],
-                          float dither[3][PBVR_CANDIDATE_BATCH]) {
-  int8 live = (int8)(0, 1, 2, 3, 4, 5, 6, 7) < cb->n;
-  uint key[2][PBVR_CANDIDATE_BATCH], ctr[4][PBVR_CANDIDATE_BATCH];
+PBVR_FN UniformLanes8 UniformLanes(const CellBlock* b, const CandidateBatch* cb, int n) {
+  int8 live = (int8)(0, 1, 2, 3, 4, 5, 6, 7) < n;
   RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK, b->gid, 0u, PBVR_TAG_PARTICLE);  // lane-invariant words
-  vstore8((uint8)(r.key.v[0]), 0, key[0]);
-  vstore8((uint8)(r.key.v[1]) + as_uint8(select((int8)(cb->g[0]), vload8(0, cb->g), live)), 0, key[1]);
-  vstore8((uint8)(r.ctr.v[0]), 0, ctr[0]);
-  vstore8((uint8)(r.ctr.v[1]), 0, ctr[1]);
-  vstore8(select((uint8)(cb->m[0]), vload8(0, cb->m), live), 0, ctr[2]);
-  vstore8((uint8)(r.ctr.v[3]), 0, ctr[3]);
-  RngBlockLanes(key, ctr, u, dither);
+  uint8 key[2] = {(uint8)(r.key.v[0]), (uint8)(r.key.v[1]) + as_uint8(select((int8)(cb->g[0]), vload8(0, cb->g), live))};
+  uint8 ctr[4] = {(uint8)(r.ctr.v[0]), (uint8)(r.ctr.v[1]), select((uint8)(cb->m[0]), vload8(0, cb->m), live),
+                  (uint8)(r.ctr.v[3])};
+  return RngBlockLanes(key, ctr);
 }
 
 typedef struct {  // a batch's sampled points in lanes
@@ -217,6 +214,7 @@ PBVR_FN Samples8 SampleTetraLanes(const CellData* cd, float8 u0, float8 u1, floa
   SampleUniformTetrahedron8(u0, u1, u2, b);
   Samples8 r;
   r.x0 = r.x1 = r.x2 = r.s = (float8)(0.0f);
+  #pragma unroll
   for (int i = 0; i < 4; ++i) {
     r.x0 += b[i] * cd->v[3 * i]; r.x1 += b[i] * cd->v[3 * i + 1]; r.x2 += b[i] * cd->v[3 * i + 2];
     r.s += b[i] * cd->sv[i];
@@ -225,9 +223,10 @@ PBVR_FN Samples8 SampleTetraLanes(const CellData* cd, float8 u0, float8 u1, floa
   return r;
 }
 
-PBVR_FN Samples8 SampleCellLanes(const CellData* cd, const float u[3][PBVR_CANDIDATE_BATCH]) {
-  if (cd->kind == PBVR_KIND_TETRA) return SampleTetraLanes(cd, vload8(0, u[0]), vload8(0, u[1]), vload8(0, u[2]));
-  float x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
+PBVR_FN Samples8 SampleCellLanes(const CellData* cd, const float8 u8[3]) {
+  if (cd->kind == PBVR_KIND_TETRA) return SampleTetraLanes(cd, u8[0], u8[1], u8[2]);
+  float u[3][PBVR_CANDIDATE_BATCH], x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
+  for (int i = 0; i < 3; ++i) vstore8(u8[i], 0, u[i]);
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
     float xk[3];
     SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
@@ -250,61 +249,66 @@ PBVR_FN float8 TauLanes(const CellData* cd, Tables t, float8 s) {
 // The fragments' colour codes: the cell's colour segment in lanes, the full lookup in lanes where a
 // lane with a pixel is outside it (the others are never used), quantization in lanes.
 PBVR_FN void ColourCodes(Tables t, const CellData* cd, float8 s, int8 pixel,
-                         const float dither[3][PBVR_CANDIDATE_BATCH], uint8 rgb[3]) {
+                         const float8 dither[3], uint8 rgb[3]) {
   int8 in = InSegment8(&cd->colSeg, s) | (pixel < 0);
   float8 col[3], w = SegmentWeight8(&cd->colSeg, s);
+  #pragma unroll
   for (int c = 0; c < 3; ++c) col[c] = SegmentLerpRGB8(&cd->colSeg, w, c);
   if (!all(in)) {
     float8 full[3];
     PiecewiseLinearRGBAt8(t.col, t.colRGB, s, full);
+    #pragma unroll
     for (int c = 0; c < 3; ++c) col[c] = select(full[c], col[c], in);
   }
-  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10x8(col[c], vload8(0, dither[c]));
+  #pragma unroll
+  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10x8(col[c], dither[c]);
 }
 
 PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                                   int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* splats) {
-  int n = cb->n;
-  float u[4][PBVR_CANDIDATE_BATCH], dither[3][PBVR_CANDIDATE_BATCH];
-  UniformLanes(b, cb, u, dither);
-  Samples8 x = SampleCellLanes(cd, u);
+                                   int hardCore, __global ulong* zbuf, const CandidateBatch* cb, int n,
+                                   Splats* splats) {
+  UniformLanes8 u = UniformLanes(b, cb, n);
+  Samples8 x = SampleCellLanes(cd, u.u);
   Projection8 p = ProjectPoint8(vp, x.x0, x.x1, x.x2);
   int8 pixel8 = SplatPixel8(vp, p);
   // Kept with probability tau*w*|J| / (tau|J|max * wMax).
   float8 tw = TauLanes(cd, t, x.s) * p.weight;
   if (hardCore) tw = fmin(tw, HardCoreWeight8(vp, p.depth));
   int8 keep = ((int8)(0, 1, 2, 3, 4, 5, 6, 7) < n) & (pixel8 >= 0) &
-              (vload8(0, u[3]) * b->bound * b->wMax < tw * x.detJ);  // thinning, on the image
+              (u.u[3] * b->bound * b->wMax < tw * x.detJ);  // thinning, on the image
   pixel8 = select((int8)(-1), pixel8, keep);
   // Every lane gets a slot, prefetched now, its depth test one batch later (FlushDepthTests): a
   // dropped lane's is the batch's first slot (pixel 0, pass 0), tested with the empty fragment.
   int8 pass8 = select((int8)(0), vload8(0, cb->g) + b->qoff, keep);  // kept: in [0, stride)
   long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
   vstore8(convert_long8(max(pixel8, 0)) * (long)b->stride + convert_long8(pass8), 0, index);
+  #pragma unroll
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) PBVR_PREFETCH(zbuf + index[k]);
   uint8 rgb[3];
-  ColourCodes(t, cd, x.s, pixel8, dither, rgb);
+  ColourCodes(t, cd, x.s, pixel8, u.dither, rgb);
   uint hi[PBVR_CANDIDATE_BATCH], lo[PBVR_CANDIDATE_BATCH];
   int kept[PBVR_CANDIDATE_BATCH];
   vstore8(DepthKey8(p.depth), 0, hi);
   vstore8((rgb[0] << 20) | (rgb[1] << 10) | rgb[2], 0, lo);
   vstore8(keep, 0, kept);
   FlushDepthTests(splats);  // the previous batch's slots have had this batch's time to arrive
+  #pragma unroll
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
     splats->slot[k] = zbuf + index[k];
     splats->frag[k] = kept[k] ? ((ulong)hi[k] << 32) | (ulong)lo[k] : PBVR_EMPTY_FRAGMENT;
   }
   splats->n = PBVR_CANDIDATE_BATCH;
   CountSplats(splats, keep, pixel8);
-  cb->n = 0;
 }
 
 PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, int g, uint m,
+                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, int* n, int g, uint m,
                           Splats* kept) {
-  cb->g[cb->n] = g;
-  cb->m[cb->n] = m;
-  if (++cb->n == PBVR_CANDIDATE_BATCH) FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb, kept);
+  cb->g[*n] = g;
+  cb->m[*n] = m;
+  if (++*n < PBVR_CANDIDATE_BATCH) return;
+  FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb, PBVR_CANDIDATE_BATCH, kept);
+  *n = 0;
 }
 
 // Means of 10 and more (both schemes): each pass's count by PTRS, independently.
@@ -312,16 +316,16 @@ PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, con
                            int hardCore, __global ulong* zbuf, Splats* kept) {
   uint n = 0;
   CandidateBatch cb;
-  cb.n = 0;
+  int batched = 0;
   for (int g = (int)b->w0; g < (int)b->w1; ++g) {
     RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
     uint count = SamplePoisson((double)b->lambda, &rc);
     for (uint m = b->j0; m < min(count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, g, m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, &batched, g, m, kept);
       ++n;
     }
   }
-  if (cb.n > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, kept);
+  if (batched > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, batched, kept);
   return n;
 }
 
@@ -337,17 +341,17 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
   while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
   uint n = 0;
   CandidateBatch cb;
-  cb.n = 0;
+  int batched = 0;
   for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
     PassRanges r = StratifiedPassesAbove(c.F, s);
     ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots;
     if (!bits) break;  // the slots above F(m) only shrink as m grows: none of the batch's passes is left
     for (; bits; bits &= bits - 1ul) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, PassSlot(LowestBit(bits)), c.m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, &batched, PassSlot(LowestBit(bits)), c.m, kept);
       ++n;
     }
   }
-  if (cb.n > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, kept);
+  if (batched > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, batched, kept);
   return n;
 }
 
@@ -356,16 +360,16 @@ PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, c
                              int hardCore, __global ulong* zbuf, Splats* kept) {
   uint n = 0;
   CandidateBatch cb;
-  cb.n = 0;
+  int batched = 0;
   for (PassGaps it = PassGapsStart(b->seed, b->block, b->gid, b->lambda); it.g < (int)b->w1;
        PassGapsNext(&it, it.g + 1)) {
     if (it.g < (int)b->w0) continue;
     for (uint m = b->j0; m < min(it.count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, it.g, m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, &batched, it.g, m, kept);
       ++n;
     }
   }
-  if (cb.n > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, kept);
+  if (batched > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, batched, kept);
   return n;
 }
 
