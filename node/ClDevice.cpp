@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "node/Error.h"
+
 namespace pbvr {
 
 extern const char* const kKernelSource;
@@ -31,6 +33,17 @@ cl::Device PickDevice(std::string& description) {
   throw std::runtime_error("no OpenCL device found (is pocl-opencl-icd installed?)");
 }
 
+// PBVR_LANES for the device, or $PBVR_KERNEL_LANES.
+uint32_t KernelLanes(const cl::Device& device) {
+  if (const char* env = std::getenv("PBVR_KERNEL_LANES")) {
+    const std::string v = env;
+    if (v == "8" || v == "16") return uint32_t(std::stoi(v));
+    throw UsageError("PBVR_KERNEL_LANES must be 8 or 16, not '" + v + "'");
+  }
+  const bool cpu = device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU;
+  return cpu && device.getInfo<CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT>() >= 16 ? 16u : 8u;
+}
+
 }  // namespace
 
 ClDevice OpenClDevice() {
@@ -51,6 +64,8 @@ ClDevice OpenClDevice() {
     options += " -DPBVR_SINGLE_WRITER";
   if (d.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) d.itemsPerWorkItem = kCpuItemsPerWorkItem;
   options += " -DPBVR_ITEMS_PER_WORK=" + std::to_string(d.itemsPerWorkItem);
+  d.lanes = KernelLanes(d.device);
+  options += " -DPBVR_LANES=" + std::to_string(d.lanes);
   try {
     d.program.build({d.device}, options.c_str());
   } catch (const cl::BuildError& e) {

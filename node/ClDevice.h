@@ -17,6 +17,9 @@ struct ClDevice {
   // thread runs a group's items in turn and an item's pending depth tests and prefetches then
   // overlap the next entry; 1 elsewhere.
   uint32_t itemsPerWorkItem = 1;
+  // Candidates per vector batch in GenerateProject (PBVR_LANES): 16 on CPU devices with 16-float
+  // vectors (AVX-512), else 8; $PBVR_KERNEL_LANES (8 or 16) overrides. The image is the same.
+  uint32_t lanes = 8;
 };
 
 constexpr uint32_t kCpuItemsPerWorkItem = 16;

@@ -1,6 +1,6 @@
 // The kernel's lane-parallel candidate maths (node/kernels/CandidateLanes.h) against the scalar
-// forms it mirrors, run on the OpenCL device: every lane must give the scalar bits, so the vectorised
-// kernel renders the scalar kernel's image.
+// forms it mirrors, run on the OpenCL device at both lane counts (PBVR_LANES 8 and 16): every lane
+// must give the scalar bits, so the vectorised kernel renders the scalar kernel's image.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -17,9 +17,11 @@
 namespace pbvr {
 namespace {
 
-// Per group of 8 lanes: 8 inputs (s t u x0 x1 x2 colour dither) and 13 results (b0..b3, sx sy
-// depth weight valid, pixel, hard-core weight, quantized colour, depth key), each 8 lanes long.
+// Per group of L = PBVR_LANES lanes: 8 inputs (s t u x0 x1 x2 colour dither) and 13 results (b0..b3,
+// sx sy depth weight valid, pixel, hard-core weight, quantized colour, depth key), each L lanes long.
+constexpr int kIn = 8;
 constexpr int kOut = 13;
+constexpr int kLaneCounts[] = {8, 16};
 
 const char* const kCompareLanes = R"CL(
 #include "CandidateLanes.h"
@@ -27,49 +29,51 @@ const char* const kCompareLanes = R"CL(
 #include "FragmentPack.h"
 __kernel void CompareLanes(__global const float* in, __constant const ViewParams* vp,
                            __global uint* scalarOut, __global uint* laneOut) {
-  __global const float* f = in + get_global_id(0) * 64;
-  float8 b[4];
-  SampleUniformTetrahedron8(vload8(0, f), vload8(1, f), vload8(2, f), b);
-  Projection8 p = ProjectPoint8(vp, vload8(3, f), vload8(4, f), vload8(5, f));
-  uint8 lane[13] = {as_uint8(b[0]), as_uint8(b[1]), as_uint8(b[2]), as_uint8(b[3]), as_uint8(p.sx),
-                    as_uint8(p.sy), as_uint8(p.depth), as_uint8(p.weight), as_uint8(p.valid != 0) & 1u,
-                    as_uint8(SplatPixel8(vp, p)), as_uint8(HardCoreWeight8(vp, p.depth)),
-                    Quantize10x8(vload8(6, f), vload8(7, f)), DepthKey8(p.depth)};
-  __global uint* lo = laneOut + get_global_id(0) * 104;
-  __global uint* so = scalarOut + get_global_id(0) * 104;
-  for (int r = 0; r < 13; ++r) vstore8(lane[r], r, lo);
-  for (int k = 0; k < 8; ++k) {
-    float bs[4], x[3] = {f[24 + k], f[32 + k], f[40 + k]};
-    SampleUniformTetrahedron(f[k], f[8 + k], f[16 + k], bs);
+  const int L = PBVR_LANES;
+  __global const float* f = in + get_global_id(0) * 8 * L;
+  floatL b[4];
+  SampleUniformTetrahedronLanes(vloadL(0, f), vloadL(1, f), vloadL(2, f), b);
+  ProjectionLanes p = ProjectPointLanes(vp, vloadL(3, f), vloadL(4, f), vloadL(5, f));
+  uintL lane[13] = {as_uintL(b[0]), as_uintL(b[1]), as_uintL(b[2]), as_uintL(b[3]), as_uintL(p.sx),
+                    as_uintL(p.sy), as_uintL(p.depth), as_uintL(p.weight), as_uintL(p.valid != 0) & 1u,
+                    as_uintL(SplatPixelLanes(vp, p)), as_uintL(HardCoreWeightLanes(vp, p.depth)),
+                    Quantize10Lanes(vloadL(6, f), vloadL(7, f)), DepthKeyLanes(p.depth)};
+  __global uint* lo = laneOut + get_global_id(0) * 13 * L;
+  __global uint* so = scalarOut + get_global_id(0) * 13 * L;
+  for (int r = 0; r < 13; ++r) vstoreL(lane[r], r, lo);
+  for (int k = 0; k < L; ++k) {
+    float bs[4], x[3] = {f[3 * L + k], f[4 * L + k], f[5 * L + k]};
+    SampleUniformTetrahedron(f[k], f[L + k], f[2 * L + k], bs);
     Projection q = ProjectPoint(vp, x);
     uint s[13] = {as_uint(bs[0]), as_uint(bs[1]), as_uint(bs[2]), as_uint(bs[3]), as_uint(q.sx), as_uint(q.sy),
                   as_uint(q.depth), as_uint(q.weight), (uint)(q.valid != 0), (uint)SplatPixel(vp, q),
-                  as_uint(HardCoreWeight(vp, q.depth)), Quantize10(f[48 + k], f[56 + k]), DepthKey(q.depth)};
-    for (int r = 0; r < 13; ++r) so[r * 8 + k] = s[r];
+                  as_uint(HardCoreWeight(vp, q.depth)), Quantize10(f[6 * L + k], f[7 * L + k]), DepthKey(q.depth)};
+    for (int r = 0; r < 13; ++r) so[r * L + k] = s[r];
   }
 }
 )CL";
 
-// For the two lookup tests: the scalar lookups at a group's 8 values s[8g ..], written beside the
+// For the two lookup tests: the scalar lookups at a group's L values s[Lg ..], written beside the
 // lanes' results, per lane 4 words (tau, r, g, b).
 const char* const kLookupPrelude = R"CL(
 #include "CandidateLanes.h"
 void StoreBesideScalarLookups(Breakpoints b, __global const float* tau, __global const float* rgb,
-                              __global const float* s, int g, const float8 lane[4], __global uint* scalarOut,
+                              __global const float* s, int g, const floatL lane[4], __global uint* scalarOut,
                               __global uint* laneOut) {
-  for (int k = 0; k < 8; ++k) {
-    float c[3], sk = s[8 * g + k];
+  const int L = PBVR_LANES;
+  for (int k = 0; k < L; ++k) {
+    float c[3], sk = s[L * g + k];
     PiecewiseLinearRGBAt(b, rgb, sk, c);
     float scalar[4] = {PiecewiseLinearAt(b, tau, 1, 0, sk), c[0], c[1], c[2]};
     for (int r = 0; r < 4; ++r) {
-      scalarOut[(8 * g + k) * 4 + r] = as_uint(scalar[r]);
-      laneOut[(8 * g + k) * 4 + r] = as_uint(((const float*)&lane[r])[k]);
+      scalarOut[(L * g + k) * 4 + r] = as_uint(scalar[r]);
+      laneOut[(L * g + k) * 4 + r] = as_uint(((const float*)&lane[r])[k]);
     }
   }
 }
 )CL";
 
-// Segment lerps against the table lookups, on the lanes InSegment8 accepts: tau (1 channel) and
+// Segment lerps against the table lookups, on the lanes InSegmentLanes accepts: tau (1 channel) and
 // RGB (3) from one breakpoint table; out: per lane 4 words, scalar then lane, and the acceptance.
 const char* const kCompareSegments = R"CL(
 __kernel void CompareSegments(__global const float* xs, int n, __global const float* tau,
@@ -77,14 +81,14 @@ __kernel void CompareSegments(__global const float* xs, int n, __global const fl
                               __global uint* scalarOut, __global uint* laneOut, __global int* accepted) {
   int g = get_global_id(0);
   Breakpoints b = PlainBreakpoints(xs, n);
-  float8 s8 = vload8(g, s);
-  float mid = s[8 * g + (g % 8)];
+  floatL sL = vloadL(g, s);
+  float mid = s[PBVR_LANES * g + (g % PBVR_LANES)];
   TableSegment ts = SegmentAt(b, tau, 1, mid), cs = SegmentAt(b, rgb, 3, mid);
-  int8 inTau = InSegment8(&ts, s8), inCol = InSegment8(&cs, s8);
-  float8 wt = SegmentWeight8(&ts, s8), wc = SegmentWeight8(&cs, s8);
-  float8 lane[4] = {SegmentLerp8(&ts, wt), SegmentLerpRGB8(&cs, wc, 0), SegmentLerpRGB8(&cs, wc, 1),
-                    SegmentLerpRGB8(&cs, wc, 2)};
-  vstore8(inTau & inCol, g, accepted);
+  intL inTau = InSegmentLanes(&ts, sL), inCol = InSegmentLanes(&cs, sL);
+  floatL wt = SegmentWeightLanes(&ts, sL), wc = SegmentWeightLanes(&cs, sL);
+  floatL lane[4] = {SegmentLerpLanes(&ts, wt), SegmentLerpRGBLanes(&cs, wc, 0), SegmentLerpRGBLanes(&cs, wc, 1),
+                    SegmentLerpRGBLanes(&cs, wc, 2)};
+  vstoreL(inTau & inCol, g, accepted);
   StoreBesideScalarLookups(b, tau, rgb, s, g, lane, scalarOut, laneOut);
 }
 )CL";
@@ -93,24 +97,25 @@ __kernel void CompareSegments(__global const float* xs, int n, __global const fl
 const char* const kCompareRng = R"CL(
 #include "CandidateLanes.h"
 __kernel void CompareRng(__global const uint* in, __global uint* scalarOut, __global uint* laneOut) {
-  __global const uint* w = in + get_global_id(0) * 48;  // per lane: seed, pass, cell lo, cell hi, m, tag
-  uint key[2][8], ctr[4][8];
-  __global uint* so = scalarOut + get_global_id(0) * 56;
-  for (int k = 0; k < 8; ++k) {
+  const int L = PBVR_LANES;
+  __global const uint* w = in + get_global_id(0) * 6 * L;  // per lane: seed, pass, cell lo, cell hi, m, tag
+  uint key[2][PBVR_LANES], ctr[4][PBVR_LANES];
+  __global uint* so = scalarOut + get_global_id(0) * 7 * L;
+  for (int k = 0; k < L; ++k) {
     __global const uint* a = w + 6 * k;
     RngStream r = RngStart(a[0], a[1], ((ulong)a[3] << 32) | a[2], a[4], a[5]);
     for (int i = 0; i < 2; ++i) key[i][k] = r.key.v[i];
     for (int i = 0; i < 4; ++i) ctr[i][k] = r.ctr.v[i];
     UniformBlock b = RngBlock(&r);
-    for (int i = 0; i < 4; ++i) so[i * 8 + k] = as_uint(b.u[i]);
-    for (int i = 0; i < 3; ++i) so[(4 + i) * 8 + k] = as_uint(b.dither[i]);
+    for (int i = 0; i < 4; ++i) so[i * L + k] = as_uint(b.u[i]);
+    for (int i = 0; i < 3; ++i) so[(4 + i) * L + k] = as_uint(b.dither[i]);
   }
-  uint8 key8[2] = {vload8(0, key[0]), vload8(0, key[1])};
-  uint8 ctr8[4] = {vload8(0, ctr[0]), vload8(0, ctr[1]), vload8(0, ctr[2]), vload8(0, ctr[3])};
-  UniformLanes8 r = RngBlockLanes(key8, ctr8);
-  __global uint* lo = laneOut + get_global_id(0) * 56;
-  for (int i = 0; i < 4; ++i) vstore8(as_uint8(r.u[i]), i, lo);
-  for (int i = 0; i < 3; ++i) vstore8(as_uint8(r.dither[i]), 4 + i, lo);
+  uintL keyL[2] = {vloadL(0, key[0]), vloadL(0, key[1])};
+  uintL ctrL[4] = {vloadL(0, ctr[0]), vloadL(0, ctr[1]), vloadL(0, ctr[2]), vloadL(0, ctr[3])};
+  UniformBlockLanes r = RngBlockLanes(keyL, ctrL);
+  __global uint* lo = laneOut + get_global_id(0) * 7 * L;
+  for (int i = 0; i < 4; ++i) vstoreL(as_uintL(r.u[i]), i, lo);
+  for (int i = 0; i < 3; ++i) vstoreL(as_uintL(r.dither[i]), 4 + i, lo);
 }
 )CL";
 
@@ -122,17 +127,17 @@ __kernel void CompareLookups(__global const float* xs, int n, __global const int
                              __global const float* s, __global uint* scalarOut, __global uint* laneOut) {
   int g = get_global_id(0);
   Breakpoints b = {xs, n, cells ? grid : 0, cells, lo, invH};
-  float8 s8 = vload8(g, s), c8[3];
-  PiecewiseLinearRGBAt8(b, rgb, s8, c8);
-  float8 lane[4] = {PiecewiseLinearAt8(b, tau, 1, 0, s8), c8[0], c8[1], c8[2]};
+  floatL sL = vloadL(g, s), cL[3];
+  PiecewiseLinearRGBAtLanes(b, rgb, sL, cL);
+  floatL lane[4] = {PiecewiseLinearAtLanes(b, tau, 1, 0, sL), cL[0], cL[1], cL[2]};
   StoreBesideScalarLookups(b, tau, rgb, s, g, lane, scalarOut, laneOut);
 }
 )CL";
 
-cl::Program BuildTestProgram(const ClDevice& cl, const char* source) {
+cl::Program BuildTestProgram(const ClDevice& cl, const char* source, int lanes) {
   cl::Program prog(cl.context, std::string(source));
-  const std::string options =
-      std::string("-I ") + PBVR_SOURCE_DIR + "/node/kernels -I " + RANDOM123_INC + " -cl-std=CL1.2";
+  const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/kernels -I " + RANDOM123_INC +
+                              " -cl-std=CL1.2 -DPBVR_LANES=" + std::to_string(lanes);
   try {
     prog.build({cl.device}, options.c_str());
   } catch (const cl::BuildError& e) {
@@ -144,31 +149,32 @@ cl::Program BuildTestProgram(const ClDevice& cl, const char* source) {
 
 // Random lanes with the edge cases the selects and clamps must agree on: folds exactly on s + t = 1,
 // points behind the camera and off the image, colours outside [0, 1].
-std::vector<float> LaneInputs(int groups) {
+std::vector<float> LaneInputs(int groups, int L) {
   std::mt19937 gen(12345);
   std::uniform_real_distribution<float> unit(0.0f, 1.0f), box(-14.0f, 14.0f), colour(-0.1f, 1.1f);
-  std::vector<float> in(size_t(groups) * 64);
+  std::vector<float> in(size_t(groups) * kIn * L);
   for (int g = 0; g < groups; ++g) {
-    float* f = &in[size_t(g) * 64];
-    for (int k = 0; k < 8; ++k) {
+    float* f = &in[size_t(g) * kIn * L];
+    for (int k = 0; k < L; ++k) {
       float s = unit(gen), t = unit(gen), u = unit(gen);
       if (g % 4 == 1) t = 1.0f - s;             // on the first fold
       if (g % 4 == 2) u = 1.0f - t;             // on the second
-      f[k] = s; f[8 + k] = t; f[16 + k] = u;
-      for (int i = 0; i < 3; ++i) f[(3 + i) * 8 + k] = box(gen);
-      f[48 + k] = colour(gen); f[56 + k] = unit(gen);
+      f[k] = s; f[L + k] = t; f[2 * L + k] = u;
+      for (int i = 0; i < 3; ++i) f[(3 + i) * L + k] = box(gen);
+      f[6 * L + k] = colour(gen); f[7 * L + k] = unit(gen);
     }
   }
   return in;
 }
 
-void ExpectLanesMatchScalars(const CameraSpec& cam) {
+void ExpectLanesMatchScalars(const CameraSpec& cam, int L) {
+  SCOPED_TRACE(std::to_string(L) + " lanes");
   ClDevice cl = OpenClDevice();
-  cl::Program prog = BuildTestProgram(cl, kCompareLanes);
+  cl::Program prog = BuildTestProgram(cl, kCompareLanes, L);
   const int groups = 4096;
-  std::vector<float> in = LaneInputs(groups);
+  std::vector<float> in = LaneInputs(groups, L);
   device::ViewParams vp = MakeViewParams(cam, 320, 200, {0, 0, 0});
-  const size_t outN = size_t(groups) * kOut * 8;
+  const size_t outN = size_t(groups) * kOut * L;
   cl::Buffer inBuf(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, in.size() * sizeof(float), in.data());
   cl::Buffer vpBuf(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof vp, &vp);
   cl::Buffer scalarBuf(cl.context, CL_MEM_WRITE_ONLY, outN * sizeof(uint32_t));
@@ -181,17 +187,17 @@ void ExpectLanesMatchScalars(const CameraSpec& cam) {
   cl.queue.enqueueReadBuffer(laneBuf, CL_TRUE, 0, outN * sizeof(uint32_t), lane.data());
   int mismatches = 0, onImage = 0, invalid = 0;
   for (size_t i = 0; i < outN; ++i) {
-    const int result = int(i / 8 % kOut);
+    const int result = int(i / L % kOut);
     if (result == 9) onImage += int32_t(scalar[i]) >= 0;
     if (result == 8) invalid += scalar[i] == 0;
     if (scalar[i] != lane[i] && mismatches++ < 10)
-      ADD_FAILURE() << "result " << result << " of lane " << i % 8 << " in group " << i / (8 * kOut) << ": scalar "
+      ADD_FAILURE() << "result " << result << " of lane " << i % L << " in group " << i / (L * kOut) << ": scalar "
                     << scalar[i] << ", lane " << lane[i];
   }
   EXPECT_EQ(mismatches, 0);
   // The inputs reach both sides of every branch.
   EXPECT_GT(onImage, groups);
-  EXPECT_LT(onImage, groups * 8 - groups);
+  EXPECT_LT(onImage, groups * L - groups);
   if (!cam.parallel) {
     EXPECT_GT(invalid, groups);
   }
@@ -203,7 +209,7 @@ TEST(CandidateLanes, PerspectiveLanesGiveTheScalarBits) {
   cam.focalPoint = {0, 0, 0};
   cam.viewUp = {0, 1, 0};
   cam.viewAngle = 50;
-  ExpectLanesMatchScalars(cam);
+  for (int lanes : kLaneCounts) ExpectLanesMatchScalars(cam, lanes);
 }
 
 TEST(CandidateLanes, ParallelLanesGiveTheScalarBits) {
@@ -213,14 +219,15 @@ TEST(CandidateLanes, ParallelLanesGiveTheScalarBits) {
   cam.viewUp = {0, 1, 0};
   cam.parallel = true;
   cam.parallelScale = 8.0;
-  ExpectLanesMatchScalars(cam);
+  for (int lanes : kLaneCounts) ExpectLanesMatchScalars(cam, lanes);
 }
 
-// Breakpoints with a repeated one (a step) and values on and off them: wherever InSegment8 accepts a
-// lane, the lerp over the cell's segment is the lookup's bits.
-TEST(CandidateLanes, SegmentLerpsGiveTheLookupBits) {
+// Breakpoints with a repeated one (a step) and values on and off them: wherever InSegmentLanes
+// accepts a lane, the lerp over the cell's segment is the lookup's bits.
+void ExpectSegmentLerpsMatchLookups(int L) {
+  SCOPED_TRACE(std::to_string(L) + " lanes");
   ClDevice cl = OpenClDevice();
-  cl::Program prog = BuildTestProgram(cl, (std::string(kLookupPrelude) + kCompareSegments).c_str());
+  cl::Program prog = BuildTestProgram(cl, (std::string(kLookupPrelude) + kCompareSegments).c_str(), L);
   const std::vector<float> xs = {0.0f, 0.1f, 0.35f, 0.35f, 0.6f, 0.61f, 1.0f};
   const std::vector<float> tau = {0.0f, 2.0f, 0.5f, 7.0f, 7.0f, 1.0f, 3.0f};
   std::vector<float> rgb;
@@ -229,10 +236,10 @@ TEST(CandidateLanes, SegmentLerpsGiveTheLookupBits) {
   const int groups = 2048;
   std::mt19937 gen(99);
   std::uniform_real_distribution<float> unit(-0.05f, 1.05f), near(-0.02f, 0.02f);
-  std::vector<float> s(size_t(groups) * 8);
+  std::vector<float> s(size_t(groups) * L);
   for (int g = 0; g < groups; ++g) {
     const float centre = unit(gen);
-    for (int k = 0; k < 8; ++k) s[size_t(g) * 8 + k] = k == 7 ? xs[size_t(g) % xs.size()] : centre + near(gen);
+    for (int k = 0; k < L; ++k) s[size_t(g) * L + k] = k == L - 1 ? xs[size_t(g) % xs.size()] : centre + near(gen);
   }
   const size_t n = s.size();
   auto in = [&](const std::vector<float>& v) {
@@ -266,17 +273,22 @@ TEST(CandidateLanes, SegmentLerpsGiveTheLookupBits) {
   EXPECT_LT(used, n - n / 20);  // ... and the breakpoints, ends and outside values do not
 }
 
-// Eight independent streams per group (different keys and counters in every lane, as a batch's
+TEST(CandidateLanes, SegmentLerpsGiveTheLookupBits) {
+  for (int lanes : kLaneCounts) ExpectSegmentLerpsMatchLookups(lanes);
+}
+
+// L independent streams per group (different keys and counters in every lane, as a batch's
 // candidates from different passes): the lanes' uniforms are RngBlock's bits, and they vary.
-TEST(CandidateLanes, PhiloxLanesGiveRngBlockBits) {
+void ExpectPhiloxLanesMatchRngBlock(int L) {
+  SCOPED_TRACE(std::to_string(L) + " lanes");
   ClDevice cl = OpenClDevice();
-  cl::Program prog = BuildTestProgram(cl, kCompareRng);
+  cl::Program prog = BuildTestProgram(cl, kCompareRng, L);
   const int groups = 1024;
   std::mt19937 gen(7);
-  std::vector<uint32_t> in(size_t(groups) * 48);
+  std::vector<uint32_t> in(size_t(groups) * 6 * L);
   for (auto& w : in) w = gen();
   for (size_t i = 5; i < in.size(); i += 6) in[i] &= 0xFFu;  // the tag's 8 bits
-  const size_t n = size_t(groups) * 56;
+  const size_t words = size_t(7 * L), n = size_t(groups) * words;
   cl::Buffer inBuf(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, in.size() * sizeof(uint32_t), in.data());
   cl::Buffer scalarBuf(cl.context, CL_MEM_WRITE_ONLY, n * sizeof(uint32_t));
   cl::Buffer laneBuf(cl.context, CL_MEM_WRITE_ONLY, n * sizeof(uint32_t));
@@ -289,20 +301,25 @@ TEST(CandidateLanes, PhiloxLanesGiveRngBlockBits) {
   size_t mismatches = 0;
   for (size_t i = 0; i < n; ++i)
     if (scalar[i] != lane[i] && mismatches++ < 10)
-      ADD_FAILURE() << "word " << i % 56 / 8 << " of lane " << i % 8 << " in group " << i / 56 << ": RngBlock "
-                    << scalar[i] << ", lanes " << lane[i];
+      ADD_FAILURE() << "word " << i % words / L << " of lane " << i % L << " in group " << i / words
+                    << ": RngBlock " << scalar[i] << ", lanes " << lane[i];
   EXPECT_EQ(mismatches, 0u);
-  std::vector<uint32_t> sorted(scalar.begin(), scalar.begin() + 56);
+  std::vector<uint32_t> sorted(scalar.begin(), scalar.begin() + words);
   std::sort(sorted.begin(), sorted.end());
-  EXPECT_GT(std::unique(sorted.begin(), sorted.end()) - sorted.begin(), 50);  // not a constant stream
+  EXPECT_GT(std::unique(sorted.begin(), sorted.end()) - sorted.begin(), long(words) - 6);  // not a constant stream
+}
+
+TEST(CandidateLanes, PhiloxLanesGiveRngBlockBits) {
+  for (int lanes : kLaneCounts) ExpectPhiloxLanesMatchRngBlock(lanes);
 }
 
 // Tables of 1, 2 and 300 breakpoints (the last with repeated ones, as refined tau~ tables have) and
 // values on breakpoints, between them, outside the table, infinite and NaN: every lane's lookup is
 // the scalar lookup's bits, with the search grid and with the binary search.
-void ExpectLookupLanesMatchScalars(const std::vector<float>& xs, bool useGrid) {
+void ExpectLookupLanesMatchScalars(const std::vector<float>& xs, bool useGrid, int L) {
+  SCOPED_TRACE(std::to_string(L) + " lanes, " + std::to_string(xs.size()) + " breakpoints");
   ClDevice cl = OpenClDevice();
-  cl::Program prog = BuildTestProgram(cl, (std::string(kLookupPrelude) + kCompareLookups).c_str());
+  cl::Program prog = BuildTestProgram(cl, (std::string(kLookupPrelude) + kCompareLookups).c_str(), L);
   std::mt19937 gen(uint32_t(xs.size()) * 2 + useGrid);
   std::uniform_real_distribution<float> unit(0.0f, 1.0f), wide(-0.2f, 1.2f);
   std::vector<float> tau, rgb;
@@ -311,7 +328,7 @@ void ExpectLookupLanesMatchScalars(const std::vector<float>& xs, bool useGrid) {
     for (int c = 0; c < 3; ++c) rgb.push_back(unit(gen));
   }
   const int groups = 2048;
-  std::vector<float> s(size_t(groups) * 8);
+  std::vector<float> s(size_t(groups) * L);
   for (size_t i = 0; i < s.size(); ++i) {
     const int kind = int(gen() % 8);
     s[i] = kind == 0 ? xs[gen() % xs.size()] : kind == 1 ? std::nextafter(xs[gen() % xs.size()], 2.0f) : wide(gen);
@@ -361,14 +378,18 @@ std::vector<float> RefinedBreakpoints() {
 }
 
 TEST(CandidateLanes, LookupLanesGiveTheLookupBitsWithTheGrid) {
-  ExpectLookupLanesMatchScalars(RefinedBreakpoints(), true);
-  ExpectLookupLanesMatchScalars({0.25f, 0.75f}, true);
+  for (int lanes : kLaneCounts) {
+    ExpectLookupLanesMatchScalars(RefinedBreakpoints(), true, lanes);
+    ExpectLookupLanesMatchScalars({0.25f, 0.75f}, true, lanes);
+  }
 }
 
 TEST(CandidateLanes, LookupLanesGiveTheLookupBitsByBinarySearch) {
-  ExpectLookupLanesMatchScalars(RefinedBreakpoints(), false);
-  ExpectLookupLanesMatchScalars({0.25f, 0.75f}, false);
-  ExpectLookupLanesMatchScalars({0.5f}, false);
+  for (int lanes : kLaneCounts) {
+    ExpectLookupLanesMatchScalars(RefinedBreakpoints(), false, lanes);
+    ExpectLookupLanesMatchScalars({0.25f, 0.75f}, false, lanes);
+    ExpectLookupLanesMatchScalars({0.5f}, false, lanes);
+  }
 }
 
 }  // namespace

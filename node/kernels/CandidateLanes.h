@@ -1,7 +1,8 @@
-// Eight candidates of one cell side by side in OpenCL vector lanes (float8): the same arithmetic,
-// expression by expression, as the scalar RngBlock, SampleUniformTetrahedron, ProjectPoint,
-// SplatPixel, HardCoreWeight, Quantize10 and DepthKey, so each lane gives the scalar code's bytes. PoCL does not
-// vectorize across work items for this kernel; within one work item these lanes become SIMD.
+// PBVR_LANES (8 or 16; ClDevice picks) candidates of one cell side by side in OpenCL vector lanes
+// (floatL): the same arithmetic, expression by expression, as the scalar RngBlock,
+// SampleUniformTetrahedron, ProjectPoint, SplatPixel, HardCoreWeight, Quantize10 and DepthKey, so
+// each lane gives the scalar code's bytes, at either width. PoCL does not vectorize across work
+// items for this kernel; within one work item these lanes become SIMD.
 // OpenCL only (the host keeps the scalar forms).
 #ifndef PBVR_CANDIDATE_LANES_H
 #define PBVR_CANDIDATE_LANES_H
@@ -10,136 +11,191 @@
 #include "TransferLookup.h"
 #include "ViewParams.h"
 
+#ifndef PBVR_LANES
 #define PBVR_LANES 8
+#endif
+#if PBVR_LANES == 16
+#define PBVR_LANE_TYPE(t) t##16
+#define PBVR_LANE_INDEX (intL)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
+#elif PBVR_LANES == 8
+#define PBVR_LANE_TYPE(t) t##8
+#define PBVR_LANE_INDEX (intL)(0, 1, 2, 3, 4, 5, 6, 7)
+#else
+#error "PBVR_LANES must be 8 or 16"
+#endif
+typedef PBVR_LANE_TYPE(float) floatL;
+typedef PBVR_LANE_TYPE(int) intL;
+typedef PBVR_LANE_TYPE(uint) uintL;
+typedef PBVR_LANE_TYPE(long) longL;
+typedef PBVR_LANE_TYPE(ulong) ulongL;
+#define vloadL PBVR_LANE_TYPE(vload)
+#define vstoreL PBVR_LANE_TYPE(vstore)
+#define as_intL PBVR_LANE_TYPE(as_int)
+#define as_uintL PBVR_LANE_TYPE(as_uint)
+#define convert_floatL PBVR_LANE_TYPE(convert_float)
+#define convert_intL PBVR_LANE_TYPE(convert_int)
+#define convert_uintL PBVR_LANE_TYPE(convert_uint)
+#define convert_longL PBVR_LANE_TYPE(convert_long)
+#define convert_ulongL PBVR_LANE_TYPE(convert_ulong)
 
-// Philox4x32-10 (Random123's philox4x32, Salmon et al. 2011) on eight streams: each 32-bit word
+// Reductions over the lanes, by halves.
+#if PBVR_LANES == 16
+#define PBVR_TO_EIGHT(f, v) f((v).lo, (v).hi)
+#else
+#define PBVR_TO_EIGHT(f, v) (v)
+#endif
+PBVR_FN int8 AddInt8(int8 a, int8 b) { return a + b; }
+PBVR_FN uint MinOfLanes(uintL v) {
+  uint8 a = PBVR_TO_EIGHT(min, v);
+  uint4 b = min(a.lo, a.hi);
+  uint2 c = min(b.lo, b.hi);
+  return min(c.x, c.y);
+}
+PBVR_FN uint MaxOfLanes(uintL v) {
+  uint8 a = PBVR_TO_EIGHT(max, v);
+  uint4 b = max(a.lo, a.hi);
+  uint2 c = max(b.lo, b.hi);
+  return max(c.x, c.y);
+}
+PBVR_FN int MaxIntOfLanes(intL v) {
+  int8 a = PBVR_TO_EIGHT(max, v);
+  int4 b = max(a.lo, a.hi);
+  int2 c = max(b.lo, b.hi);
+  return max(c.x, c.y);
+}
+PBVR_FN int SumOfLanes(intL v) {
+  int8 a = PBVR_TO_EIGHT(AddInt8, v);
+  int4 b = a.lo + a.hi;
+  int2 c = b.lo + b.hi;
+  return c.x + c.y;
+}
+
+// Philox4x32-10 (Random123's philox4x32, Salmon et al. 2011) on PBVR_LANES streams: each 32-bit word
 // rides in the low half of a 64-bit lane, so each of a round's two multiplies is one 32x32->64
 // product per lane. The high halves collect garbage that no multiply and no output reads.
-PBVR_FN void Philox4x32Lanes(ulong8 c[4], ulong8 k0, ulong8 k1) {
+PBVR_FN void Philox4x32Lanes(ulongL c[4], ulongL k0, ulongL k1) {
   #pragma unroll
   for (int r = 0; r < 10; ++r) {
     if (r > 0) { k0 += 0x9E3779B9ul; k1 += 0xBB67AE85ul; }  // the Weyl key schedule
-    ulong8 p0 = (c[0] & 0xFFFFFFFFul) * 0xD2511F53ul, p1 = (c[2] & 0xFFFFFFFFul) * 0xCD9E8D57ul;
-    ulong8 n0 = (p1 >> 32) ^ c[1] ^ k0, n2 = (p0 >> 32) ^ c[3] ^ k1;
+    ulongL p0 = (c[0] & 0xFFFFFFFFul) * 0xD2511F53ul, p1 = (c[2] & 0xFFFFFFFFul) * 0xCD9E8D57ul;
+    ulongL n0 = (p1 >> 32) ^ c[1] ^ k0, n2 = (p0 >> 32) ^ c[3] ^ k1;
     c[0] = n0; c[1] = p1; c[2] = n2; c[3] = p0;
   }
 }
 
 typedef struct {  // RngBlock's uniforms and dithers, lane by lane
-  float8 u[4], dither[3];
-} UniformLanes8;
+  floatL u[4], dither[3];
+} UniformBlockLanes;
 
-// RngBlock on eight streams, keys key[0..1] and counters ctr[0..3] (word i of lane k: ctr[i].sk).
-PBVR_FN UniformLanes8 RngBlockLanes(const uint8 key[2], const uint8 ctr[4]) {
-  ulong8 c[4];
+// RngBlock on PBVR_LANES streams, keys key[0..1] and counters ctr[0..3] (stream k's word i in lane k of ctr[i]).
+PBVR_FN UniformBlockLanes RngBlockLanes(const uintL key[2], const uintL ctr[4]) {
+  ulongL c[4];
   #pragma unroll
-  for (int i = 0; i < 4; ++i) c[i] = convert_ulong8(ctr[i]);
-  Philox4x32Lanes(c, convert_ulong8(key[0]), convert_ulong8(key[1]));
-  UniformLanes8 r;
+  for (int i = 0; i < 4; ++i) c[i] = convert_ulongL(ctr[i]);
+  Philox4x32Lanes(c, convert_ulongL(key[0]), convert_ulongL(key[1]));
+  UniformBlockLanes r;
   #pragma unroll
-  for (int i = 0; i < 4; ++i) r.u[i] = (convert_float8(convert_uint8(c[i]) >> 8u) + 0.5f) * (1.0f / 16777216.0f);
+  for (int i = 0; i < 4; ++i) r.u[i] = (convert_floatL(convert_uintL(c[i]) >> 8u) + 0.5f) * (1.0f / 16777216.0f);
   #pragma unroll
-  for (int i = 0; i < 3; ++i) r.dither[i] = (convert_float8(convert_uint8(c[i]) & 0xFFu) + 0.5f) * (1.0f / 256.0f);
+  for (int i = 0; i < 3; ++i) r.dither[i] = (convert_floatL(convert_uintL(c[i]) & 0xFFu) + 0.5f) * (1.0f / 256.0f);
   return r;
 }
 
 typedef struct {
-  float8 sx, sy, depth, weight;
-  int8 valid;  // -1 (true) or 0
-} Projection8;
+  floatL sx, sy, depth, weight;
+  intL valid;  // -1 (true) or 0
+} ProjectionLanes;
 
 // SampleUniformTetrahedron per lane: barycentric b0..b3 from uniforms (s, t, u).
-PBVR_FN void SampleUniformTetrahedron8(float8 s, float8 t, float8 u, float8 b[4]) {
-  int8 fold = s + t > 1.0f;
+PBVR_FN void SampleUniformTetrahedronLanes(floatL s, floatL t, floatL u, floatL b[4]) {
+  intL fold = s + t > 1.0f;
   s = select(s, 1.0f - s, fold);
   t = select(t, 1.0f - t, fold);
-  int8 second = t + u > 1.0f;
-  int8 third = ~second & (s + t + u > 1.0f);
-  float8 u1 = select(select(u, s + t + u - 1.0f, third), 1.0f - s - t, second);
-  float8 t1 = select(t, 1.0f - u, second);
-  float8 s1 = select(s, 1.0f - t - u, third);
+  intL second = t + u > 1.0f;
+  intL third = ~second & (s + t + u > 1.0f);
+  floatL u1 = select(select(u, s + t + u - 1.0f, third), 1.0f - s - t, second);
+  floatL t1 = select(t, 1.0f - u, second);
+  floatL s1 = select(s, 1.0f - t - u, third);
   b[1] = s1; b[2] = t1; b[3] = u1; b[0] = 1.0f - s1 - t1 - u1;
 }
 
 // ProjectPoint per lane.
-PBVR_FN Projection8 ProjectPoint8(__constant const ViewParams* vp, float8 x0, float8 x1, float8 x2) {
-  Projection8 p;
-  float8 v0 = x0 - vp->eye[0], v1 = x1 - vp->eye[1], v2 = x2 - vp->eye[2];
-  float8 z = v0 * vp->dir[0] + v1 * vp->dir[1] + v2 * vp->dir[2];
-  float8 a = v0 * vp->right[0] + v1 * vp->right[1] + v2 * vp->right[2];
-  float8 b = v0 * vp->up[0] + v1 * vp->up[1] + v2 * vp->up[2];
+PBVR_FN ProjectionLanes ProjectPointLanes(__constant const ViewParams* vp, floatL x0, floatL x1, floatL x2) {
+  ProjectionLanes p;
+  floatL v0 = x0 - vp->eye[0], v1 = x1 - vp->eye[1], v2 = x2 - vp->eye[2];
+  floatL z = v0 * vp->dir[0] + v1 * vp->dir[1] + v2 * vp->dir[2];
+  floatL a = v0 * vp->right[0] + v1 * vp->right[1] + v2 * vp->right[2];
+  floatL b = v0 * vp->up[0] + v1 * vp->up[1] + v2 * vp->up[2];
   p.depth = z;
   if (vp->perspective) {
     p.valid = z >= vp->nearZ;
-    float8 inv = select((float8)(0.0f), 1.0f / z, p.valid);
+    floatL inv = select((floatL)(0.0f), 1.0f / z, p.valid);
     p.sx = vp->halfW + a * vp->pixelScale * inv;
     p.sy = vp->halfH - b * vp->pixelScale * inv;
     p.weight = sqrt(v0 * v0 + v1 * v1 + v2 * v2) * inv * inv * inv;
   } else {
-    p.valid = (int8)(-1);
+    p.valid = (intL)(-1);
     p.sx = vp->halfW + a * vp->pixelScale;
     p.sy = vp->halfH - b * vp->pixelScale;
-    p.weight = (float8)(1.0f);
+    p.weight = (floatL)(1.0f);
   }
   return p;
 }
 
 // SplatPixel per lane: the pixel index, or -1 outside the image.
-PBVR_FN int8 SplatPixel8(__constant const ViewParams* vp, Projection8 p) {
-  int8 inside = p.valid & (p.sx >= 0.0f) & (p.sy >= 0.0f) & (p.sx < (float)vp->width) & (p.sy < (float)vp->height);
-  int8 px = min(convert_int8(p.sx), vp->width - 1), py = min(convert_int8(p.sy), vp->height - 1);
-  return select((int8)(-1), py * vp->width + px, inside);
+PBVR_FN intL SplatPixelLanes(__constant const ViewParams* vp, ProjectionLanes p) {
+  intL inside = p.valid & (p.sx >= 0.0f) & (p.sy >= 0.0f) & (p.sx < (float)vp->width) & (p.sy < (float)vp->height);
+  intL px = min(convert_intL(p.sx), vp->width - 1), py = min(convert_intL(p.sy), vp->height - 1);
+  return select((intL)(-1), py * vp->width + px, inside);
 }
 
-PBVR_FN float8 HardCoreWeight8(__constant const ViewParams* vp, float8 depth) {
-  float8 side = vp->perspective ? depth / vp->pixelScale : (float8)(1.0f / vp->pixelScale);
+PBVR_FN floatL HardCoreWeightLanes(__constant const ViewParams* vp, floatL depth) {
+  floatL side = vp->perspective ? depth / vp->pixelScale : (floatL)(1.0f / vp->pixelScale);
   return 1.0f / (side * side * side * vp->pixelScale * vp->pixelScale);
 }
 
-PBVR_FN uint8 Quantize10x8(float8 c, float8 u) {
-  float8 q = floor(c * 1023.0f + u);
-  return convert_uint8(fmin(fmax(q, 0.0f), 1023.0f));
+PBVR_FN uintL Quantize10Lanes(floatL c, floatL u) {
+  floatL q = floor(c * 1023.0f + u);
+  return convert_uintL(fmin(fmax(q, 0.0f), 1023.0f));
 }
 
-PBVR_FN uint8 DepthKey8(float8 z) {
-  uint8 b = as_uint8(z);
+PBVR_FN uintL DepthKeyLanes(floatL z) {
+  uintL b = as_uintL(z);
   return select(b | 0x80000000u, ~b, (b & 0x80000000u) != 0u);
 }
 
 // p[i] per lane.
-PBVR_FN float8 Gather8(const __global float* p, int8 i) {
+PBVR_FN floatL GatherLanes(const __global float* p, intL i) {
   int ik[PBVR_LANES];
   float r[PBVR_LANES];
-  vstore8(i, 0, ik);
+  vstoreL(i, 0, ik);
   #pragma unroll
   for (int k = 0; k < PBVR_LANES; ++k) r[k] = p[ik[k]];
-  return vload8(0, r);
+  return vloadL(0, r);
 }
 
-PBVR_FN int8 GatherInt8(const __global int* p, int8 i) {
+PBVR_FN intL GatherIntLanes(const __global int* p, intL i) {
   int ik[PBVR_LANES], r[PBVR_LANES];
-  vstore8(i, 0, ik);
+  vstoreL(i, 0, ik);
   #pragma unroll
   for (int k = 0; k < PBVR_LANES; ++k) r[k] = p[ik[k]];
-  return vload8(0, r);
+  return vloadL(0, r);
 }
 
 // FindSegmentIn per lane (the same index): the grid's count, or binary search.
-PBVR_FN int8 FindSegment8(Breakpoints b, float8 s) {
+PBVR_FN intL FindSegmentLanes(Breakpoints b, floatL s) {
   if (b.cells > 0) {
-    float8 x = fmin(fmax((s - b.lo) * b.invH, 0.0f), (float)(b.cells - 1));  // GridCell; NaN: cell 0
-    int8 word = GatherInt8(b.grid, convert_int8(x));
-    int8 base = word & PBVR_GRID_BASE_MASK, m = as_int8(as_uint8(word) >> 24u), i = base;
-    int4 m4 = max(m.lo, m.hi);
-    int2 m2 = max(m4.lo, m4.hi);
-    for (int t = 1, most = max(m2.x, m2.y); t <= most; ++t)  // select: -1 is true
-      i -= (t <= m) & (Gather8(b.xs, base + min(m, t)) <= s);
-    return select(i, (int8)(0), isnan(s));
+    floatL x = fmin(fmax((s - b.lo) * b.invH, 0.0f), (float)(b.cells - 1));  // GridCell; NaN: cell 0
+    intL word = GatherIntLanes(b.grid, convert_intL(x));
+    intL base = word & PBVR_GRID_BASE_MASK, m = as_intL(as_uintL(word) >> 24u), i = base;
+    for (int t = 1, most = MaxIntOfLanes(m); t <= most; ++t)  // select: -1 is true
+      i -= (t <= m) & (GatherLanes(b.xs, base + min(m, t)) <= s);
+    return select(i, (intL)(0), isnan(s));
   }
-  int8 lo = (int8)(0), hi = (int8)(b.n - 1);
-  for (int8 open; any(open = hi - lo > 1);) {
-    int8 mid = (lo + hi) >> 1;
-    int8 right = Gather8(b.xs, mid) <= s;
+  intL lo = (intL)(0), hi = (intL)(b.n - 1);
+  for (intL open; any(open = hi - lo > 1);) {
+    intL mid = (lo + hi) >> 1;
+    intL right = GatherLanes(b.xs, mid) <= s;
     lo = select(lo, mid, open & right);
     hi = select(hi, mid, open & ~right);
   }
@@ -147,57 +203,57 @@ PBVR_FN int8 FindSegment8(Breakpoints b, float8 s) {
 }
 
 // PiecewiseLinearAt per lane.
-PBVR_FN float8 PiecewiseLinearAt8(Breakpoints b, const __global float* ys, int stride, int c, float8 s) {
-  if (b.n == 1) return (float8)(ys[c]);
-  int8 i = FindSegment8(b, s);
-  float8 x0 = Gather8(b.xs, i), h = Gather8(b.xs, i + 1) - x0;
-  float8 w = select((float8)(0.0f), (s - x0) / h, h > 0.0f);
-  float8 y0 = Gather8(ys, stride * i + c), y1 = Gather8(ys, stride * (i + 1) + c);
-  float8 y = y0 + w * (y1 - y0);
-  y = select(y, (float8)(ys[stride * (b.n - 1) + c]), s >= b.xs[b.n - 1]);
-  return select(y, (float8)(ys[c]), s <= b.xs[0]);
+PBVR_FN floatL PiecewiseLinearAtLanes(Breakpoints b, const __global float* ys, int stride, int c, floatL s) {
+  if (b.n == 1) return (floatL)(ys[c]);
+  intL i = FindSegmentLanes(b, s);
+  floatL x0 = GatherLanes(b.xs, i), h = GatherLanes(b.xs, i + 1) - x0;
+  floatL w = select((floatL)(0.0f), (s - x0) / h, h > 0.0f);
+  floatL y0 = GatherLanes(ys, stride * i + c), y1 = GatherLanes(ys, stride * (i + 1) + c);
+  floatL y = y0 + w * (y1 - y0);
+  y = select(y, (floatL)(ys[stride * (b.n - 1) + c]), s >= b.xs[b.n - 1]);
+  return select(y, (floatL)(ys[c]), s <= b.xs[0]);
 }
 
 // PiecewiseLinearRGBAt per lane: one segment search for the three channels.
-PBVR_FN void PiecewiseLinearRGBAt8(Breakpoints b, const __global float* rgb, float8 s, float8 out[3]) {
+PBVR_FN void PiecewiseLinearRGBAtLanes(Breakpoints b, const __global float* rgb, floatL s, floatL out[3]) {
   int n = b.n;
-  int8 i = (int8)(0);
-  float8 w = (float8)(0.0f);
+  intL i = (intL)(0);
+  floatL w = (floatL)(0.0f);
   if (n > 1) {
-    int8 top = s >= b.xs[n - 1], inside = ~top & (s > b.xs[0]);
-    int8 f = FindSegment8(b, s);
-    float8 x0 = Gather8(b.xs, f), h = Gather8(b.xs, f + 1) - x0;
-    w = select((float8)(0.0f), select((float8)(0.0f), (s - x0) / h, h > 0.0f), inside);
-    i = select(select(i, f, inside), (int8)(n - 1), top);
+    intL top = s >= b.xs[n - 1], inside = ~top & (s > b.xs[0]);
+    intL f = FindSegmentLanes(b, s);
+    floatL x0 = GatherLanes(b.xs, f), h = GatherLanes(b.xs, f + 1) - x0;
+    w = select((floatL)(0.0f), select((floatL)(0.0f), (s - x0) / h, h > 0.0f), inside);
+    i = select(select(i, f, inside), (intL)(n - 1), top);
   }
-  int8 next = min(i + 1, n - 1);  // read only where w > 0
+  intL next = min(i + 1, n - 1);  // read only where w > 0
   #pragma unroll
   for (int c = 0; c < 3; ++c) {
-    float8 a = Gather8(rgb, 3 * i + c);
-    out[c] = select(a, a + w * (Gather8(rgb, 3 * next + c) - a), w > 0.0f);
+    floatL a = GatherLanes(rgb, 3 * i + c);
+    out[c] = select(a, a + w * (GatherLanes(rgb, 3 * next + c) - a), w > 0.0f);
   }
 }
 
 // Which lanes' s lie inside segment g and strictly inside the table, where the lerp over g is the
 // table lookup exactly (TableSegment).
-PBVR_FN int8 InSegment8(const TableSegment* g, float8 s) {
+PBVR_FN intL InSegmentLanes(const TableSegment* g, floatL s) {
   return (s >= g->x0) & (s < g->x1) & (s > g->lo) & (s < g->hi);
 }
 
 // The lanes' weights within segment g: (s - x0) / (x1 - x0), as the lookups compute them.
-PBVR_FN float8 SegmentWeight8(const TableSegment* g, float8 s) {
+PBVR_FN floatL SegmentWeightLanes(const TableSegment* g, floatL s) {
   float h = g->x1 - g->x0;
   return (s - g->x0) / h;
 }
 
-// PiecewiseLinearAt on the lanes inside g (InSegment8), at weights w = SegmentWeight8(g, s).
-PBVR_FN float8 SegmentLerp8(const TableSegment* g, float8 w) {
+// PiecewiseLinearAt on the lanes inside g (InSegmentLanes), at weights w = SegmentWeightLanes(g, s).
+PBVR_FN floatL SegmentLerpLanes(const TableSegment* g, floatL w) {
   return g->y0[0] + w * (g->y1[0] - g->y0[0]);
 }
 
-// PiecewiseLinearRGBAt's channel c on the lanes inside g, at weights w = SegmentWeight8(g, s).
-PBVR_FN float8 SegmentLerpRGB8(const TableSegment* g, float8 w, int c) {
-  return select((float8)(g->y0[c]), g->y0[c] + w * (g->y1[c] - g->y0[c]), w > 0.0f);
+// PiecewiseLinearRGBAt's channel c on the lanes inside g, at weights w = SegmentWeightLanes(g, s).
+PBVR_FN floatL SegmentLerpRGBLanes(const TableSegment* g, floatL w, int c) {
+  return select((floatL)(g->y0[c]), g->y0[c] + w * (g->y1[c] - g->y0[c]), w > 0.0f);
 }
 
 #endif

@@ -2,10 +2,10 @@
 // batch per visit, enumerated per block of PBVR_PASS_BLOCK passes in work proportional to the
 // candidates (PassSampling.h). A plan entry is a cell and a range [j0, j1) of its per-pass candidate
 // indices (the host splits big cells so work is balanced per particle); a work item runs
-// PBVR_ITEMS_PER_WORK consecutive entries. Particles are never stored:
-// eight at a time they are sampled and projected in vector lanes (CandidateLanes.h), and each goes to
-// its pass's z-buffer with a 64-bit min (atomic unless the device runs one thread), one batch later,
-// so that its prefetched slot has arrived.
+// PBVR_ITEMS_PER_WORK consecutive entries. Particles are never stored: PBVR_LANES at a time they
+// are sampled and projected in vector lanes (CandidateLanes.h), and each goes to its pass's z-buffer
+// with a 64-bit min (atomic unless the device runs one thread), one batch later, so that its
+// prefetched slot has arrived.
 #include "CellShape.h"
 #include "CandidateLanes.h"
 #include "CellView.h"
@@ -96,7 +96,7 @@ typedef struct {
   uint stride;  // passes in the batch
 } PassTarget;
 
-#define PBVR_CANDIDATE_BATCH 8
+#define PBVR_CANDIDATE_BATCH PBVR_LANES
 
 // Particles written and the range of their pixel indices (so empty image regions need no compositing),
 // and the last batch's depth tests, held back one batch so that their prefetched slots arrive meanwhile.
@@ -114,16 +114,10 @@ PBVR_FN void CountSplat(Splats* s, int pixel) {
 }
 
 // CountSplat for the kept lanes of a batch (pixel >= 0 where kept).
-PBVR_FN void CountSplats(Splats* s, int8 keep, int8 pixel) {
-  uint8 lo8 = select((uint8)(0xFFFFFFFFu), as_uint8(pixel), keep), hi8 = select((uint8)(0u), as_uint8(pixel), keep);
-  int8 one = keep & 1;
-  uint4 lo4 = min(lo8.lo, lo8.hi), hi4 = max(hi8.lo, hi8.hi);
-  int4 n4 = one.lo + one.hi;
-  uint2 lo2 = min(lo4.lo, lo4.hi), hi2 = max(hi4.lo, hi4.hi);
-  int2 n2 = n4.lo + n4.hi;
-  s->kept += (uint)(n2.x + n2.y);
-  s->lo = min(s->lo, min(lo2.x, lo2.y));
-  s->hi = max(s->hi, max(hi2.x, hi2.y));
+PBVR_FN void CountSplats(Splats* s, intL keep, intL pixel) {
+  s->kept += (uint)SumOfLanes(keep & 1);
+  s->lo = min(s->lo, MinOfLanes(select((uintL)(0xFFFFFFFFu), as_uintL(pixel), keep)));
+  s->hi = max(s->hi, MaxOfLanes(select((uintL)(0u), as_uintL(pixel), keep)));
 }
 
 PBVR_FN __global ulong* PixelSlot(PassTarget z, int pixel) { return &z.zbuf[(long)pixel * z.stride + z.q]; }
@@ -196,101 +190,101 @@ typedef struct {
 
 // The batch's Philox streams (lanes past n repeat lane 0: valid uniforms, never splatted) and their
 // first blocks' uniforms: RngBlock of RngStart(seed, pass, cell, m, PBVR_TAG_PARTICLE) per lane.
-PBVR_FN UniformLanes8 UniformLanes(const CellBlock* b, const CandidateBatch* cb, int n) {
-  int8 live = (int8)(0, 1, 2, 3, 4, 5, 6, 7) < n;
+PBVR_FN UniformBlockLanes UniformLanes(const CellBlock* b, const CandidateBatch* cb, int n) {
+  intL live = PBVR_LANE_INDEX < n;
   RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK, b->gid, 0u, PBVR_TAG_PARTICLE);  // lane-invariant words
-  uint8 key[2] = {(uint8)(r.key.v[0]), (uint8)(r.key.v[1]) + as_uint8(select((int8)(cb->g[0]), vload8(0, cb->g), live))};
-  uint8 ctr[4] = {(uint8)(r.ctr.v[0]), (uint8)(r.ctr.v[1]), select((uint8)(cb->m[0]), vload8(0, cb->m), live),
-                  (uint8)(r.ctr.v[3])};
+  uintL key[2] = {(uintL)(r.key.v[0]), (uintL)(r.key.v[1]) + as_uintL(select((intL)(cb->g[0]), vloadL(0, cb->g), live))};
+  uintL ctr[4] = {(uintL)(r.ctr.v[0]), (uintL)(r.ctr.v[1]), select((uintL)(cb->m[0]), vloadL(0, cb->m), live),
+                  (uintL)(r.ctr.v[3])};
   return RngBlockLanes(key, ctr);
 }
 
 typedef struct {  // a batch's sampled points in lanes
-  float8 x0, x1, x2, s, detJ;
-} Samples8;
+  floatL x0, x1, x2, s, detJ;
+} SampleLanes;
 
-PBVR_FN Samples8 SampleTetraLanes(const CellData* cd, float8 u0, float8 u1, float8 u2) {
-  float8 b[4];
-  SampleUniformTetrahedron8(u0, u1, u2, b);
-  Samples8 r;
-  r.x0 = r.x1 = r.x2 = r.s = (float8)(0.0f);
+PBVR_FN SampleLanes SampleTetraLanes(const CellData* cd, floatL u0, floatL u1, floatL u2) {
+  floatL b[4];
+  SampleUniformTetrahedronLanes(u0, u1, u2, b);
+  SampleLanes r;
+  r.x0 = r.x1 = r.x2 = r.s = (floatL)(0.0f);
   #pragma unroll
   for (int i = 0; i < 4; ++i) {
     r.x0 += b[i] * cd->v[3 * i]; r.x1 += b[i] * cd->v[3 * i + 1]; r.x2 += b[i] * cd->v[3 * i + 2];
     r.s += b[i] * cd->sv[i];
   }
-  r.detJ = (float8)(cd->tetDetJ);
+  r.detJ = (floatL)(cd->tetDetJ);
   return r;
 }
 
-PBVR_FN Samples8 SampleCellLanes(const CellData* cd, const float8 u8[3]) {
-  if (cd->kind == PBVR_KIND_TETRA) return SampleTetraLanes(cd, u8[0], u8[1], u8[2]);
+PBVR_FN SampleLanes SampleCellLanes(const CellData* cd, const floatL uL[3]) {
+  if (cd->kind == PBVR_KIND_TETRA) return SampleTetraLanes(cd, uL[0], uL[1], uL[2]);
   float u[3][PBVR_CANDIDATE_BATCH], x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
-  for (int i = 0; i < 3; ++i) vstore8(u8[i], 0, u[i]);
+  for (int i = 0; i < 3; ++i) vstoreL(uL[i], 0, u[i]);
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
     float xk[3];
     SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
     x[0][k] = xk[0]; x[1][k] = xk[1]; x[2][k] = xk[2];
   }
-  Samples8 r = {vload8(0, x[0]), vload8(0, x[1]), vload8(0, x[2]), vload8(0, s), vload8(0, detJ)};
+  SampleLanes r = {vloadL(0, x[0]), vloadL(0, x[1]), vloadL(0, x[2]), vloadL(0, s), vloadL(0, detJ)};
   return r;
 }
 
 // tau~ of the lanes: the cell's tau segment in lanes, the full lookup in lanes where one is outside it.
-PBVR_FN float8 TauLanes(const CellData* cd, Tables t, float8 s) {
-  if (cd->tauConst >= 0.0f) return (float8)(cd->tauConst);
-  if (cd->tauWide) return PiecewiseLinearAt8(t.tau, t.tauV, 1, 0, s);
-  int8 in = InSegment8(&cd->tauSeg, s);
-  float8 tau = SegmentLerp8(&cd->tauSeg, SegmentWeight8(&cd->tauSeg, s));
+PBVR_FN floatL TauLanes(const CellData* cd, Tables t, floatL s) {
+  if (cd->tauConst >= 0.0f) return (floatL)(cd->tauConst);
+  if (cd->tauWide) return PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s);
+  intL in = InSegmentLanes(&cd->tauSeg, s);
+  floatL tau = SegmentLerpLanes(&cd->tauSeg, SegmentWeightLanes(&cd->tauSeg, s));
   if (all(in)) return tau;
-  return select(PiecewiseLinearAt8(t.tau, t.tauV, 1, 0, s), tau, in);
+  return select(PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s), tau, in);
 }
 
 // The fragments' colour codes: the cell's colour segment in lanes, the full lookup in lanes where a
 // lane with a pixel is outside it (the others are never used), quantization in lanes.
-PBVR_FN void ColourCodes(Tables t, const CellData* cd, float8 s, int8 pixel,
-                         const float8 dither[3], uint8 rgb[3]) {
-  int8 in = InSegment8(&cd->colSeg, s) | (pixel < 0);
-  float8 col[3], w = SegmentWeight8(&cd->colSeg, s);
+PBVR_FN void ColourCodes(Tables t, const CellData* cd, floatL s, intL pixel,
+                         const floatL dither[3], uintL rgb[3]) {
+  intL in = InSegmentLanes(&cd->colSeg, s) | (pixel < 0);
+  floatL col[3], w = SegmentWeightLanes(&cd->colSeg, s);
   #pragma unroll
-  for (int c = 0; c < 3; ++c) col[c] = SegmentLerpRGB8(&cd->colSeg, w, c);
+  for (int c = 0; c < 3; ++c) col[c] = SegmentLerpRGBLanes(&cd->colSeg, w, c);
   if (!all(in)) {
-    float8 full[3];
-    PiecewiseLinearRGBAt8(t.col, t.colRGB, s, full);
+    floatL full[3];
+    PiecewiseLinearRGBAtLanes(t.col, t.colRGB, s, full);
     #pragma unroll
     for (int c = 0; c < 3; ++c) col[c] = select(full[c], col[c], in);
   }
   #pragma unroll
-  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10x8(col[c], dither[c]);
+  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10Lanes(col[c], dither[c]);
 }
 
 PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                                    int hardCore, __global ulong* zbuf, const CandidateBatch* cb, int n,
                                    Splats* splats) {
-  UniformLanes8 u = UniformLanes(b, cb, n);
-  Samples8 x = SampleCellLanes(cd, u.u);
-  Projection8 p = ProjectPoint8(vp, x.x0, x.x1, x.x2);
-  int8 pixel8 = SplatPixel8(vp, p);
+  UniformBlockLanes u = UniformLanes(b, cb, n);
+  SampleLanes x = SampleCellLanes(cd, u.u);
+  ProjectionLanes p = ProjectPointLanes(vp, x.x0, x.x1, x.x2);
+  intL pixelL = SplatPixelLanes(vp, p);
   // Kept with probability tau*w*|J| / (tau|J|max * wMax).
-  float8 tw = TauLanes(cd, t, x.s) * p.weight;
-  if (hardCore) tw = fmin(tw, HardCoreWeight8(vp, p.depth));
-  int8 keep = ((int8)(0, 1, 2, 3, 4, 5, 6, 7) < n) & (pixel8 >= 0) &
+  floatL tw = TauLanes(cd, t, x.s) * p.weight;
+  if (hardCore) tw = fmin(tw, HardCoreWeightLanes(vp, p.depth));
+  intL keep = (PBVR_LANE_INDEX < n) & (pixelL >= 0) &
               (u.u[3] * b->bound * b->wMax < tw * x.detJ);  // thinning, on the image
-  pixel8 = select((int8)(-1), pixel8, keep);
+  pixelL = select((intL)(-1), pixelL, keep);
   // Every lane gets a slot, prefetched now, its depth test one batch later (FlushDepthTests): a
   // dropped lane's is the batch's first slot (pixel 0, pass 0), tested with the empty fragment.
-  int8 pass8 = select((int8)(0), vload8(0, cb->g) + b->qoff, keep);  // kept: in [0, stride)
+  intL passL = select((intL)(0), vloadL(0, cb->g) + b->qoff, keep);  // kept: in [0, stride)
   long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
-  vstore8(convert_long8(max(pixel8, 0)) * (long)b->stride + convert_long8(pass8), 0, index);
+  vstoreL(convert_longL(max(pixelL, 0)) * (long)b->stride + convert_longL(passL), 0, index);
   #pragma unroll
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) PBVR_PREFETCH(zbuf + index[k]);
-  uint8 rgb[3];
-  ColourCodes(t, cd, x.s, pixel8, u.dither, rgb);
+  uintL rgb[3];
+  ColourCodes(t, cd, x.s, pixelL, u.dither, rgb);
   uint hi[PBVR_CANDIDATE_BATCH], lo[PBVR_CANDIDATE_BATCH];
   int kept[PBVR_CANDIDATE_BATCH];
-  vstore8(DepthKey8(p.depth), 0, hi);
-  vstore8((rgb[0] << 20) | (rgb[1] << 10) | rgb[2], 0, lo);
-  vstore8(keep, 0, kept);
+  vstoreL(DepthKeyLanes(p.depth), 0, hi);
+  vstoreL((rgb[0] << 20) | (rgb[1] << 10) | rgb[2], 0, lo);
+  vstoreL(keep, 0, kept);
   FlushDepthTests(splats);  // the previous batch's slots have had this batch's time to arrive
   #pragma unroll
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
@@ -298,7 +292,7 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
     splats->frag[k] = kept[k] ? ((ulong)hi[k] << 32) | (ulong)lo[k] : PBVR_EMPTY_FRAGMENT;
   }
   splats->n = PBVR_CANDIDATE_BATCH;
-  CountSplats(splats, keep, pixel8);
+  CountSplats(splats, keep, pixelL);
 }
 
 PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
