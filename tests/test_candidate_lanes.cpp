@@ -74,7 +74,8 @@ void StoreBesideScalarLookups(Breakpoints b, __global const float* tau, __global
 )CL";
 
 // Segment lerps against the table lookups, on the lanes InSegmentLanes accepts: tau (1 channel) and
-// RGB (3) from one breakpoint table; out: per lane 4 words, scalar then lane, and the acceptance.
+// RGB (3) from one breakpoint table, two segments per group (SegmentsOf: even lanes one, odd lanes the
+// other); out: per lane 4 words, scalar then lane, and the acceptance.
 const char* const kCompareSegments = R"CL(
 __kernel void CompareSegments(__global const float* xs, int n, __global const float* tau,
                               __global const float* rgb, __global const float* s,
@@ -82,8 +83,11 @@ __kernel void CompareSegments(__global const float* xs, int n, __global const fl
   int g = get_global_id(0);
   Breakpoints b = PlainBreakpoints(xs, n);
   floatL sL = vloadL(g, s);
-  float mid = s[PBVR_LANES * g + (g % PBVR_LANES)];
-  TableSegment ts = SegmentAt(b, tau, 1, mid), cs = SegmentAt(b, rgb, 3, mid);
+  float mid = s[PBVR_LANES * g + (g % PBVR_LANES)], other = s[PBVR_LANES * g + (g + 3) % PBVR_LANES];
+  TableSegment tsA = SegmentAt(b, tau, 1, mid), csA = SegmentAt(b, rgb, 3, mid);
+  TableSegment tsB = SegmentAt(b, tau, 1, other), csB = SegmentAt(b, rgb, 3, other);
+  intL odd = (PBVR_LANE_INDEX & 1) != 0;  // a batch of two cells: odd lanes take the other segment
+  SegmentLanes ts = SegmentsOf(&tsA, &tsB, odd), cs = SegmentsOf(&csA, &csB, odd);
   intL inTau = InSegmentLanes(&ts, sL), inCol = InSegmentLanes(&cs, sL);
   floatL wt = SegmentWeightLanes(&ts, sL), wc = SegmentWeightLanes(&cs, sL);
   floatL lane[4] = {SegmentLerpLanes(&ts, wt), SegmentLerpRGBLanes(&cs, wc, 0), SegmentLerpRGBLanes(&cs, wc, 1),

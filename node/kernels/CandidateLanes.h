@@ -234,26 +234,46 @@ PBVR_FN void PiecewiseLinearRGBAtLanes(Breakpoints b, const __global float* rgb,
   }
 }
 
-// Which lanes' s lie inside segment g and strictly inside the table, where the lerp over g is the
-// table lookup exactly (TableSegment).
-PBVR_FN intL InSegmentLanes(const TableSegment* g, floatL s) {
+// A table segment per lane (TableSegment): a batch may hold two cells' candidates.
+typedef struct {
+  floatL x0, x1, lo, hi, y0[3], y1[3];
+} SegmentLanes;
+
+// Segment a in lanes where isB is 0 (false), b where it is -1 (true).
+PBVR_FN SegmentLanes SegmentsOf(const TableSegment* a, const TableSegment* b, intL isB) {
+  SegmentLanes g;
+  g.x0 = select((floatL)(a->x0), (floatL)(b->x0), isB);
+  g.x1 = select((floatL)(a->x1), (floatL)(b->x1), isB);
+  g.lo = select((floatL)(a->lo), (floatL)(b->lo), isB);
+  g.hi = select((floatL)(a->hi), (floatL)(b->hi), isB);
+#pragma unroll
+  for (int c = 0; c < 3; ++c) {
+    g.y0[c] = select((floatL)(a->y0[c]), (floatL)(b->y0[c]), isB);
+    g.y1[c] = select((floatL)(a->y1[c]), (floatL)(b->y1[c]), isB);
+  }
+  return g;
+}
+
+// Which lanes' s lie inside their segment and strictly inside the table, where the lerp over the
+// segment is the table lookup exactly (TableSegment).
+PBVR_FN intL InSegmentLanes(const SegmentLanes* g, floatL s) {
   return (s >= g->x0) & (s < g->x1) & (s > g->lo) & (s < g->hi);
 }
 
-// The lanes' weights within segment g: (s - x0) / (x1 - x0), as the lookups compute them.
-PBVR_FN floatL SegmentWeightLanes(const TableSegment* g, floatL s) {
-  float h = g->x1 - g->x0;
+// The lanes' weights within their segments: (s - x0) / (x1 - x0), as the lookups compute them.
+PBVR_FN floatL SegmentWeightLanes(const SegmentLanes* g, floatL s) {
+  floatL h = g->x1 - g->x0;
   return (s - g->x0) / h;
 }
 
 // PiecewiseLinearAt on the lanes inside g (InSegmentLanes), at weights w = SegmentWeightLanes(g, s).
-PBVR_FN floatL SegmentLerpLanes(const TableSegment* g, floatL w) {
+PBVR_FN floatL SegmentLerpLanes(const SegmentLanes* g, floatL w) {
   return g->y0[0] + w * (g->y1[0] - g->y0[0]);
 }
 
 // PiecewiseLinearRGBAt's channel c on the lanes inside g, at weights w = SegmentWeightLanes(g, s).
-PBVR_FN floatL SegmentLerpRGBLanes(const TableSegment* g, floatL w, int c) {
-  return select((floatL)(g->y0[c]), g->y0[c] + w * (g->y1[c] - g->y0[c]), w > 0.0f);
+PBVR_FN floatL SegmentLerpRGBLanes(const SegmentLanes* g, floatL w, int c) {
+  return select(g->y0[c], g->y0[c] + w * (g->y1[c] - g->y0[c]), w > 0.0f);
 }
 
 #endif

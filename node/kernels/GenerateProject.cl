@@ -182,20 +182,71 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
 
 // Candidates are gathered in batches of PBVR_CANDIDATE_BATCH and then processed stage by stage
 // (sample, project, thin, splat), lane-parallel (CandidateLanes.h) where the stage allows. Same
-// arithmetic, same bytes.
+// arithmetic, same bytes. A batch holds at most two cells: the tail of one block of a cell (A,
+// pending) and the head of the next (B), so that a cell's last few candidates do not take a batch
+// of their own.
 typedef struct {
   int g[PBVR_CANDIDATE_BATCH];   // pass within the block
   uint m[PBVR_CANDIDATE_BATCH];  // candidate index within the pass
-} CandidateBatch;  // its count n is kept apart, so that it stays in a register
+  int n, nA;                     // lanes filled; lanes [0, nA) are cell A's
+  const CellData* cdA;           // cell A: it lives until the batch is flushed (FlushPending)
+  CellBlock bA;
+} CandidateBatch;
 
-// The batch's Philox streams (lanes past n repeat lane 0: valid uniforms, never splatted) and their
-// first blocks' uniforms: RngBlock of RngStart(seed, pass, cell, m, PBVR_TAG_PARTICLE) per lane.
-PBVR_FN UniformBlockLanes UniformLanes(const CellBlock* b, const CandidateBatch* cb, int n) {
+// A batch's cell data per lane: lanes [0, nA) from cell A, the others from cell B.
+typedef struct {
+  const CellData* cdA; const CellData* cdB;
+  int nA, tets;         // tets: both cells are tetrahedra (v, sv, detJ hold them)
+  intL isB;
+  floatL v[12], sv[4], detJ;
+  floatL tauConst;      // >= 0: the lane's tau~ (cell data); else looked up
+  intL tauWide;         // the lane's cell reaches past its tau segment: the full lookup
+  SegmentLanes tauSeg, colSeg;
+  floatL bound, wMax;   // tau|J| bound, perspective bound
+  uintL key1, ctr0, ctr1, ctr3;  // the Philox words of RngStart(seed, block * B, gid, m, tag) but g and m
+  uint key0;
+  intL qoff;
+  uint stride;
+} LaneCells;
+
+PBVR_FN LaneCells LaneCellsOf(const CellData* cdA, const CellBlock* bA, const CellData* cdB, const CellBlock* bB,
+                              int nA) {
+  LaneCells c;
+  c.cdA = cdA; c.cdB = cdB; c.nA = nA;
+  c.isB = PBVR_LANE_INDEX >= nA;
+  c.tets = cdA->kind == PBVR_KIND_TETRA && cdB->kind == PBVR_KIND_TETRA;
+  if (c.tets) {
+#pragma unroll
+    for (int i = 0; i < 12; ++i) c.v[i] = select((floatL)(cdA->v[i]), (floatL)(cdB->v[i]), c.isB);
+#pragma unroll
+    for (int i = 0; i < 4; ++i) c.sv[i] = select((floatL)(cdA->sv[i]), (floatL)(cdB->sv[i]), c.isB);
+    c.detJ = select((floatL)(cdA->tetDetJ), (floatL)(cdB->tetDetJ), c.isB);
+  }
+  c.tauConst = select((floatL)(cdA->tauConst), (floatL)(cdB->tauConst), c.isB);
+  c.tauWide = select((intL)(cdA->tauWide ? -1 : 0), (intL)(cdB->tauWide ? -1 : 0), c.isB);
+  c.tauSeg = SegmentsOf(&cdA->tauSeg, &cdB->tauSeg, c.isB);
+  c.colSeg = SegmentsOf(&cdA->colSeg, &cdB->colSeg, c.isB);
+  c.bound = select((floatL)(bA->bound), (floatL)(bB->bound), c.isB);
+  c.wMax = select((floatL)(bA->wMax), (floatL)(bB->wMax), c.isB);
+  RngStream rA = RngStart(bA->seed, bA->block * PBVR_PASS_BLOCK, bA->gid, 0u, PBVR_TAG_PARTICLE);
+  RngStream rB = RngStart(bB->seed, bB->block * PBVR_PASS_BLOCK, bB->gid, 0u, PBVR_TAG_PARTICLE);
+  c.key0 = rB.key.v[0];  // the seed: one per frame
+  c.key1 = select((uintL)(rA.key.v[1]), (uintL)(rB.key.v[1]), c.isB);
+  c.ctr0 = select((uintL)(rA.ctr.v[0]), (uintL)(rB.ctr.v[0]), c.isB);
+  c.ctr1 = select((uintL)(rA.ctr.v[1]), (uintL)(rB.ctr.v[1]), c.isB);
+  c.ctr3 = (uintL)(rB.ctr.v[3]);
+  c.qoff = select((intL)(bA->qoff), (intL)(bB->qoff), c.isB);
+  c.stride = bB->stride;  // the batch's passes: one per visit
+  return c;
+}
+
+// The batch's Philox streams (lanes past n take lane 0's pass and index: valid uniforms, never
+// splatted) and their first blocks' uniforms: RngBlock of RngStart(seed, pass, cell, m,
+// PBVR_TAG_PARTICLE) per lane.
+PBVR_FN UniformBlockLanes UniformLanes(const LaneCells* c, const CandidateBatch* cb, int n) {
   intL live = PBVR_LANE_INDEX < n;
-  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK, b->gid, 0u, PBVR_TAG_PARTICLE);  // lane-invariant words
-  uintL key[2] = {(uintL)(r.key.v[0]), (uintL)(r.key.v[1]) + as_uintL(select((intL)(cb->g[0]), vloadL(0, cb->g), live))};
-  uintL ctr[4] = {(uintL)(r.ctr.v[0]), (uintL)(r.ctr.v[1]), select((uintL)(cb->m[0]), vloadL(0, cb->m), live),
-                  (uintL)(r.ctr.v[3])};
+  uintL key[2] = {(uintL)(c->key0), c->key1 + as_uintL(select((intL)(cb->g[0]), vloadL(0, cb->g), live))};
+  uintL ctr[4] = {c->ctr0, c->ctr1, select((uintL)(cb->m[0]), vloadL(0, cb->m), live), c->ctr3};
   return RngBlockLanes(key, ctr);
 }
 
@@ -203,83 +254,84 @@ typedef struct {  // a batch's sampled points in lanes
   floatL x0, x1, x2, s, detJ;
 } SampleLanes;
 
-PBVR_FN SampleLanes SampleTetraLanes(const CellData* cd, floatL u0, floatL u1, floatL u2) {
+PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, floatL u2) {
   floatL b[4];
   SampleUniformTetrahedronLanes(u0, u1, u2, b);
   SampleLanes r;
   r.x0 = r.x1 = r.x2 = r.s = (floatL)(0.0f);
   #pragma unroll
   for (int i = 0; i < 4; ++i) {
-    r.x0 += b[i] * cd->v[3 * i]; r.x1 += b[i] * cd->v[3 * i + 1]; r.x2 += b[i] * cd->v[3 * i + 2];
-    r.s += b[i] * cd->sv[i];
+    r.x0 += b[i] * c->v[3 * i]; r.x1 += b[i] * c->v[3 * i + 1]; r.x2 += b[i] * c->v[3 * i + 2];
+    r.s += b[i] * c->sv[i];
   }
-  r.detJ = (floatL)(cd->tetDetJ);
+  r.detJ = c->detJ;
   return r;
 }
 
-PBVR_FN SampleLanes SampleCellLanes(const CellData* cd, const floatL uL[3]) {
-  if (cd->kind == PBVR_KIND_TETRA) return SampleTetraLanes(cd, uL[0], uL[1], uL[2]);
+// Other kinds (or a batch of a tet and another kind): each lane's cell, lane by lane.
+PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3]) {
+  if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
   float u[3][PBVR_CANDIDATE_BATCH], x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
   for (int i = 0; i < 3; ++i) vstoreL(uL[i], 0, u[i]);
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
     float xk[3];
-    SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
+    SampleCell(k < c->nA ? c->cdA : c->cdB, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
     x[0][k] = xk[0]; x[1][k] = xk[1]; x[2][k] = xk[2];
   }
   SampleLanes r = {vloadL(0, x[0]), vloadL(0, x[1]), vloadL(0, x[2]), vloadL(0, s), vloadL(0, detJ)};
   return r;
 }
 
-// tau~ of the lanes: the cell's tau segment in lanes, the full lookup in lanes where one is outside it.
-PBVR_FN floatL TauLanes(const CellData* cd, Tables t, floatL s) {
-  if (cd->tauConst >= 0.0f) return (floatL)(cd->tauConst);
-  if (cd->tauWide) return PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s);
-  intL in = InSegmentLanes(&cd->tauSeg, s);
-  floatL tau = SegmentLerpLanes(&cd->tauSeg, SegmentWeightLanes(&cd->tauSeg, s));
-  if (all(in)) return tau;
-  return select(PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s), tau, in);
+// tau~ of the lanes: the lane's cell value (cell data), else its cell's tau segment, and the full
+// lookup in lanes outside it (or whose cell reaches past it).
+PBVR_FN floatL TauLanes(const LaneCells* c, Tables t, floatL s) {
+  intL given = c->tauConst >= 0.0f;
+  if (all(given)) return c->tauConst;
+  intL in = InSegmentLanes(&c->tauSeg, s) & ~c->tauWide;
+  floatL tau = SegmentLerpLanes(&c->tauSeg, SegmentWeightLanes(&c->tauSeg, s));
+  if (!all(in | given)) tau = select(PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s), tau, in);
+  return select(tau, c->tauConst, given);
 }
 
-// The fragments' colour codes: the cell's colour segment in lanes, the full lookup in lanes where a
-// lane with a pixel is outside it (the others are never used), quantization in lanes.
-PBVR_FN void ColourCodes(Tables t, const CellData* cd, floatL s, intL pixel,
-                         const floatL dither[3], uintL rgb[3]) {
-  intL in = InSegmentLanes(&cd->colSeg, s) | (pixel < 0);
-  floatL col[3], w = SegmentWeightLanes(&cd->colSeg, s);
+// The fragments' colour codes: the lane's colour segment, the full lookup in lanes where a lane with
+// a pixel is outside it (the others are never used), quantization in lanes.
+PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, const floatL dither[3], uintL rgb[3]) {
+  intL in = InSegmentLanes(&c->colSeg, s) | (pixel < 0);
+  floatL col[3], w = SegmentWeightLanes(&c->colSeg, s);
   #pragma unroll
-  for (int c = 0; c < 3; ++c) col[c] = SegmentLerpRGBLanes(&cd->colSeg, w, c);
+  for (int k = 0; k < 3; ++k) col[k] = SegmentLerpRGBLanes(&c->colSeg, w, k);
   if (!all(in)) {
     floatL full[3];
     PiecewiseLinearRGBAtLanes(t.col, t.colRGB, s, full);
     #pragma unroll
-    for (int c = 0; c < 3; ++c) col[c] = select(full[c], col[c], in);
+    for (int k = 0; k < 3; ++k) col[k] = select(full[k], col[k], in);
   }
   #pragma unroll
-  for (int c = 0; c < 3; ++c) rgb[c] = Quantize10Lanes(col[c], dither[c]);
+  for (int k = 0; k < 3; ++k) rgb[k] = Quantize10Lanes(col[k], dither[k]);
 }
 
-PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                                   int hardCore, __global ulong* zbuf, const CandidateBatch* cb, int n,
-                                   Splats* splats) {
-  UniformBlockLanes u = UniformLanes(b, cb, n);
-  SampleLanes x = SampleCellLanes(cd, u.u);
+// Samples, projects, thins and splats the batch's first n candidates.
+PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCells* c, int hardCore,
+                        __global ulong* zbuf, const CandidateBatch* cb, int n, Splats* splats) {
+  UniformBlockLanes u = UniformLanes(c, cb, n);
+  SampleLanes x = SampleCellLanes(c, u.u);
   ProjectionLanes p = ProjectPointLanes(vp, x.x0, x.x1, x.x2);
   intL pixelL = SplatPixelLanes(vp, p);
   // Kept with probability tau*w*|J| / (tau|J|max * wMax).
-  floatL tw = TauLanes(cd, t, x.s) * p.weight;
+  floatL tw = TauLanes(c, t, x.s) * p.weight;
   if (hardCore) tw = fmin(tw, HardCoreWeightLanes(vp, p.depth));
   intL keep = (PBVR_LANE_INDEX < n) & (pixelL >= 0) &
-              (u.u[3] * b->bound * b->wMax < tw * x.detJ);  // thinning, on the image
+              (u.u[3] * c->bound * c->wMax < tw * x.detJ);  // thinning, on the image
   pixelL = select((intL)(-1), pixelL, keep);
   // Every lane gets a slot, prefetched now, its depth test one batch later (FlushDepthTests): a
   // dropped lane's is the batch's first slot (pixel 0, pass 0), tested with the empty fragment.
-  intL passL = select((intL)(0), vloadL(0, cb->g) + b->qoff, keep);  // kept: in [0, stride)
+  intL passL = select((intL)(0), vloadL(0, cb->g) + c->qoff, keep);  // kept: in [0, stride)
   long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
-  vstoreL(convert_longL(max(pixelL, 0)) * (long)b->stride + convert_longL(passL), 0, index);
+  vstoreL(convert_longL(max(pixelL, 0)) * (long)c->stride + convert_longL(passL), 0, index);
   #pragma unroll
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) PBVR_PREFETCH(zbuf + index[k]);
   uintL rgb[3];
-  ColourCodes(t, cd, x.s, pixelL, u.dither, rgb);
+  ColourCodes(t, c, x.s, pixelL, u.dither, rgb);
   uint hi[PBVR_CANDIDATE_BATCH], lo[PBVR_CANDIDATE_BATCH];
   int kept[PBVR_CANDIDATE_BATCH];
   vstoreL(DepthKeyLanes(p.depth), 0, hi);
@@ -295,37 +347,81 @@ PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, co
   CountSplats(splats, keep, pixelL);
 }
 
+// A batch of one cell (its data broadcast) and a batch of two: two copies of the lane code.
+PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                                   int hardCore, __global ulong* zbuf, const CandidateBatch* cb, int n,
+                                   Splats* splats) {
+  LaneCells c = LaneCellsOf(cd, b, cd, b, 0);
+  FlushLanes(vp, t, &c, hardCore, zbuf, cb, n, splats);
+}
+
+PBVR_NOINLINE void FlushTwoCells(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                                 int hardCore, __global ulong* zbuf, const CandidateBatch* cb, int n,
+                                 Splats* splats) {
+  LaneCells c = LaneCellsOf(cb->cdA, &cb->bA, cd, b, cb->nA);
+  FlushLanes(vp, t, &c, hardCore, zbuf, cb, n, splats);
+}
+
+// The candidates waiting in the batch, flushed before their cell's data goes away.
+PBVR_FN void FlushPending(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
+                          CandidateBatch* cb, Splats* splats) {
+  if (cb->n > 0) FlushCandidates(vp, t, cb->cdA, &cb->bA, hardCore, zbuf, cb, cb->n, splats);
+  cb->n = cb->nA = 0;
+}
+
+// Adds candidate (g, m) of cell B = (cd, b) at lane n; a full batch is processed at once. n and nA
+// are the enumerators' copies of cb->n and cb->nA (registers, not memory).
 PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, int* n, int g, uint m,
+                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, int* n, int* nA, int g, uint m,
                           Splats* kept) {
   cb->g[*n] = g;
   cb->m[*n] = m;
   if (++*n < PBVR_CANDIDATE_BATCH) return;
-  FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb, PBVR_CANDIDATE_BATCH, kept);
-  *n = 0;
+  if (*nA > 0) {
+    cb->nA = *nA;
+    FlushTwoCells(vp, t, cd, b, hardCore, zbuf, cb, PBVR_CANDIDATE_BATCH, kept);
+  } else {
+    FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb, PBVR_CANDIDATE_BATCH, kept);
+  }
+  *n = *nA = 0;
+}
+
+// The end of a block of cell B: its lanes wait for the next cell's (they become cell A), unless
+// the batch already holds another cell's, when it is processed now.
+PBVR_FN void EndBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+                      int hardCore, __global ulong* zbuf, CandidateBatch* cb, int n, int nA, Splats* kept) {
+  cb->n = n; cb->nA = nA;
+  if (n == nA) return;  // none of this block's: what waits, waits on
+  if (nA > 0) {
+    FlushTwoCells(vp, t, cd, b, hardCore, zbuf, cb, n, kept);
+    cb->n = cb->nA = 0;
+    return;
+  }
+  cb->cdA = cd;
+  cb->bA = *b;
+  cb->nA = n;
 }
 
 // Means of 10 and more (both schemes): each pass's count by PTRS, independently.
 PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                           int hardCore, __global ulong* zbuf, Splats* kept) {
+                           int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
   uint n = 0;
-  CandidateBatch cb;
-  int batched = 0;
+  int batched = cb->n, nA = cb->nA;
   for (int g = (int)b->w0; g < (int)b->w1; ++g) {
     RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
     uint count = SamplePoisson((double)b->lambda, &rc);
     for (uint m = b->j0; m < min(count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, &batched, g, m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &nA, g, m, kept);
       ++n;
     }
   }
-  if (batched > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, batched, kept);
+  EndBlock(vp, t, cd, b, hardCore, zbuf, cb, batched, nA, kept);
   return n;
 }
 
 // Stratified counts, mean below 10: candidate m exists in the passes whose grid value exceeds F(m).
 PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                            int hardCore, __global ulong* zbuf, Splats* kept) {
+                            int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
   float s = b->s;
   if (s < 0.0f) {
     RngStream rs = RngStart(b->seed, b->block, b->gid, 0u, PBVR_TAG_BLOCK_COUNT);
@@ -334,49 +430,48 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
   PoissonCdf c = PoissonCdfStart(b->lambda);
   while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
   uint n = 0;
-  CandidateBatch cb;
-  int batched = 0;
+  int batched = cb->n, nA = cb->nA;
   for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
     PassRanges r = StratifiedPassesAbove(c.F, s);
     ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots;
     if (!bits) break;  // the slots above F(m) only shrink as m grows: none of the batch's passes is left
     for (; bits; bits &= bits - 1ul) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, &batched, PassSlot(LowestBit(bits)), c.m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &nA, PassSlot(LowestBit(bits)), c.m, kept);
       ++n;
     }
   }
-  if (batched > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, batched, kept);
+  EndBlock(vp, t, cd, b, hardCore, zbuf, cb, batched, nA, kept);
   return n;
 }
 
 // Independent counts, mean below 10: passes with candidates by geometric gaps.
 PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                             int hardCore, __global ulong* zbuf, Splats* kept) {
+                             int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
   uint n = 0;
-  CandidateBatch cb;
-  int batched = 0;
+  int batched = cb->n, nA = cb->nA;
   for (PassGaps it = PassGapsStart(b->seed, b->block, b->gid, b->lambda); it.g < (int)b->w1;
        PassGapsNext(&it, it.g + 1)) {
     if (it.g < (int)b->w0) continue;
     for (uint m = b->j0; m < min(it.count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, &cb, &batched, it.g, m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &nA, it.g, m, kept);
       ++n;
     }
   }
-  if (batched > 0) FlushCandidates(vp, t, cd, b, hardCore, zbuf, &cb, batched, kept);
+  EndBlock(vp, t, cd, b, hardCore, zbuf, cb, batched, nA, kept);
   return n;
 }
 
 // Thinning: each pass's candidates ~ Poisson(majorant), each kept with probability rho|J| / majorant.
 PBVR_FN uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, CellBlock* b,
-                         float majorant, int stratified, int hardCore, __global ulong* zbuf, Splats* kept) {
+                         float majorant, int stratified, int hardCore, __global ulong* zbuf, CandidateBatch* cb,
+                         Splats* kept) {
   double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)b->wMax * (double)majorant;
   if (!(lambda > 0.0)) return 0u;
   b->lambda = (float)lambda;
   b->bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
-  if (lambda >= 10.0) return LargeMeanBlock(vp, t, cd, b, hardCore, zbuf, kept);
-  if (stratified) return StratifiedBlock(vp, t, cd, b, hardCore, zbuf, kept);
-  return IndependentBlock(vp, t, cd, b, hardCore, zbuf, kept);
+  if (lambda >= 10.0) return LargeMeanBlock(vp, t, cd, b, hardCore, zbuf, cb, kept);
+  if (stratified) return StratifiedBlock(vp, t, cd, b, hardCore, zbuf, cb, kept);
+  return IndependentBlock(vp, t, cd, b, hardCore, zbuf, cb, kept);
 }
 
 // The paper's scheme: n = eq. 9 rounding of the expected count, positions by rejection against the
@@ -416,7 +511,7 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
 PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
                        float majorant, float tauIntegral, float childU, uint seed, uint firstPass, uint passCount,
                        ulong2 edgeSlots, uint j0, uint j1, int countMode, int stratified, int hardCore,
-                       __global ulong* zbuf, uint* candidates, Splats* kept) {
+                       __global ulong* zbuf, CandidateBatch* cb, uint* candidates, Splats* kept) {
   uint end = firstPass + passCount;
   for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
     uint base = block * PBVR_PASS_BLOCK;
@@ -429,7 +524,7 @@ PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellDat
       b.s = x - floor(x);
     }
     if (countMode == PBVR_COUNT_POISSON) {
-      *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, kept);
+      *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, cb, kept);
       continue;
     }
     for (int g = (int)b.w0; g < (int)b.w1; ++g)
@@ -460,10 +555,11 @@ PBVR_FN int StratifiedChildMayEmit(__constant const ViewParams* vp, float wMax, 
 PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const CellData* parent, ulong gid,
                             float wMax, int opaque, int levels, uint c0, uint c1, uint seed, uint firstPass,
                             uint passCount, ulong2 edgeSlots,
-                            int stratified, int hardCore, __global ulong* zbuf, uint* candidates, Splats* kept) {
+                            int stratified, int hardCore, __global ulong* zbuf, CandidateBatch* cb, uint* candidates,
+                            Splats* kept) {
   uint culled = 0;
-  CellData cd = *parent;
-  cd.tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
+  CellData kids[2] = {*parent, *parent};  // alternately: a child's tail may wait in the batch for the next
+  kids[0].tetDetJ = kids[1].tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
   RefinementStack st;
   RefinementStart(&st, parent->v, parent->sv);
   // tau~ > 0 on the parent's whole range: no child can be culled, and the parent's tau_max bounds
@@ -484,18 +580,21 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
       RefineTo(&st, ch, levels);
       float lo = fmin(fmin(st.s[levels][0], st.s[levels][1]), fmin(st.s[levels][2], st.s[levels][3]));
       float hi = fmax(fmax(st.s[levels][0], st.s[levels][1]), fmax(st.s[levels][2], st.s[levels][3]));
-      tauMax = cd.tauConst >= 0.0f ? cd.tauConst : MaxTauOverAt(t.tau, t.tauV, t.tauMax, lo, hi);
+      tauMax = parent->tauConst >= 0.0f ? parent->tauConst : MaxTauOverAt(t.tau, t.tauV, t.tauMax, lo, hi);
       if (!(tauMax > 0.0f)) { ++culled; continue; }
     }
-    float majorant = tauMax * cd.tetDetJ * ReferenceVolume(PBVR_KIND_TETRA);
+    float majorant = tauMax * kids[0].tetDetJ * ReferenceVolume(PBVR_KIND_TETRA);
     // Most children of a fine subdivision have no candidate in any pass: skip them before deriving them.
     if (stratified && !StratifiedChildMayEmit(vp, wMax, majorant, quad.u[ch & 3u], firstPass, passCount)) continue;
     if (opaque) RefineTo(&st, ch, levels);
-    for (int i = 0; i < 12; ++i) cd.v[i] = st.v[levels][i];
-    for (int i = 0; i < 4; ++i) cd.sv[i] = st.s[levels][i];
-    CellPasses(vp, t, &cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], seed, firstPass,
-               passCount, edgeSlots, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, candidates, kept);
+    CellData* cd = cb->n > 0 && cb->cdA == &kids[0] ? &kids[1] : &kids[0];
+    for (int i = 0; i < 12; ++i) cd->v[i] = st.v[levels][i];
+    for (int i = 0; i < 4; ++i) cd->sv[i] = st.s[levels][i];
+    CellPasses(vp, t, cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], seed, firstPass,
+               passCount, edgeSlots, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, cb, candidates,
+               kept);
   }
+  if (cb->n > 0 && (cb->cdA == &kids[0] || cb->cdA == &kids[1])) FlushPending(vp, t, hardCore, zbuf, cb, kept);
   return culled;
 }
 
@@ -562,20 +661,24 @@ __kernel void GenerateProject(
   uint candidates = 0, culled = 0;
   Splats kept;  // the last batch's depth tests run on into the next entry
   kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0;
+  CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
+  cb.n = cb.nA = 0;
+  CellData cells[2];  // alternately, so that the waiting cell's data stay put
   for (uint i = first; i < end; ++i) {
     PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, i, nWork);
     uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
-    CellData cd;
-    LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, &cd);
+    CellData* cd = cb.n > 0 && cb.cdA == &cells[0] ? &cells[1] : &cells[0];
+    LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, cd);
     float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
     ulong gid = globalIds[c];
-    if (subdivide > 0 && cd.kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
-      culled += SubdividedTetra(vp, t, &cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
-                                edgeSlots, stratified, hardCore, zbuf, &candidates, &kept);
+    if (subdivide > 0 && cd->kind == PBVR_KIND_TETRA)  // j0, j1: a range of children
+      culled += SubdividedTetra(vp, t, cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
+                                edgeSlots, stratified, hardCore, zbuf, &cb, &candidates, &kept);
     else
-      CellPasses(vp, t, &cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, edgeSlots,
-                 j0, j1, countMode, stratified, hardCore, zbuf, &candidates, &kept);
+      CellPasses(vp, t, cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, edgeSlots,
+                 j0, j1, countMode, stratified, hardCore, zbuf, &cb, &candidates, &kept);
   }
+  FlushPending(vp, t, hardCore, zbuf, &cb, &kept);
   FlushDepthTests(&kept);
   AddStats(stats + get_group_id(0) * PBVR_STATS_PER_GROUP, candidates, &kept, culled);
 }
