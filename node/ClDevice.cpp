@@ -1,6 +1,7 @@
 #include "node/ClDevice.h"
 
 #include <cstdlib>
+#include <initializer_list>
 #include <stdexcept>
 #include <vector>
 
@@ -33,15 +34,29 @@ cl::Device PickDevice(std::string& description) {
   throw std::runtime_error("no OpenCL device found (is pocl-opencl-icd installed?)");
 }
 
+// $NAME as one of `allowed`, or 0 when unset.
+uint32_t KernelOverride(const char* name, std::initializer_list<uint32_t> allowed) {
+  const char* env = std::getenv(name);
+  if (!env) return 0;
+  std::string list;
+  for (uint32_t a : allowed) {
+    if (std::to_string(a) == env) return a;
+    list += (list.empty() ? "" : ", ") + std::to_string(a);
+  }
+  throw UsageError(std::string(name) + " must be one of " + list + ", not '" + env + "'");
+}
+
 // PBVR_LANES for the device, or $PBVR_KERNEL_LANES.
 uint32_t KernelLanes(const cl::Device& device) {
-  if (const char* env = std::getenv("PBVR_KERNEL_LANES")) {
-    const std::string v = env;
-    if (v == "8" || v == "16") return uint32_t(std::stoi(v));
-    throw UsageError("PBVR_KERNEL_LANES must be 8 or 16, not '" + v + "'");
-  }
+  if (uint32_t v = KernelOverride("PBVR_KERNEL_LANES", {8, 16})) return v;
   const bool cpu = device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU;
   return cpu && device.getInfo<CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT>() >= 16 ? 16u : 8u;
+}
+
+// PBVR_ITEMS_PER_WORK for the device, or $PBVR_KERNEL_ITEMS.
+uint32_t KernelItemsPerWorkItem(const cl::Device& device) {
+  if (uint32_t v = KernelOverride("PBVR_KERNEL_ITEMS", {1, 16})) return v;
+  return device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU ? kCpuItemsPerWorkItem : 1u;
 }
 
 }  // namespace
@@ -62,7 +77,7 @@ ClDevice OpenClDevice() {
   if (pocl && d.device.getInfo<CL_DEVICE_TYPE>() == CL_DEVICE_TYPE_CPU &&
       d.device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>() == 1)
     options += " -DPBVR_SINGLE_WRITER";
-  if (d.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) d.itemsPerWorkItem = kCpuItemsPerWorkItem;
+  d.itemsPerWorkItem = KernelItemsPerWorkItem(d.device);
   options += " -DPBVR_ITEMS_PER_WORK=" + std::to_string(d.itemsPerWorkItem);
   d.lanes = KernelLanes(d.device);
   options += " -DPBVR_LANES=" + std::to_string(d.lanes);

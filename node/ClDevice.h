@@ -15,7 +15,7 @@ struct ClDevice {
   std::string description;  // "platform / device"
   // Plan entries per GenerateProject work item: kCpuItemsPerWorkItem on CPU devices, where a
   // thread runs a group's items in turn and an item's pending depth tests and prefetches then
-  // overlap the next entry; 1 elsewhere.
+  // overlap the next entry; 1 elsewhere. $PBVR_KERNEL_ITEMS (1 or 16) overrides.
   uint32_t itemsPerWorkItem = 1;
   // Candidates per vector batch in GenerateProject (PBVR_LANES): 16 on CPU devices with 16-float
   // vectors (AVX-512), else 8; $PBVR_KERNEL_LANES (8 or 16) overrides. The image is the same.

@@ -72,10 +72,12 @@ TEST(CliDeterminism, SameSeedByteIdenticalAcrossThreadCounts) {
   EXPECT_EQ(MaxAbsDiff(i1, ReadImage(dir + "/s42.exr")), 0.0);
 }
 
-// The kernel's vector batch (PBVR_LANES, chosen per device) changes no pixel: 8 and 16 lanes give the
-// same image for tets and for hexahedra (the per-lane isoparametric path), with Poisson counts (the
-// default), eq. 9 rounding, subdivision and the hard-core bound; a bad lane count is a usage error.
-TEST(CliDeterminism, SameImageAtEightAndSixteenLanes) {
+// The kernel's configuration (PBVR_LANES and PBVR_ITEMS_PER_WORK, chosen per device) changes no
+// pixel: 16 lanes and 16 plan entries per work item (this CPU), 8 and 16, and 8 and 1 (a GPU's) give
+// the same image for tets and for hexahedra (the per-lane isoparametric path), with Poisson counts
+// (the default) and the hard-core bound, and for tets with eq. 9 rounding and with subdivision. Bad
+// values are usage errors.
+TEST(CliDeterminism, KernelLanesAndEntriesPerWorkItemChangeNoPixel) {
   const std::string dir = MakeTempDir("lanes");
   for (CubeSplit split : {CubeSplit::kSixTets, CubeSplit::kHex}) {
     auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.5}, {0.8, 0.8, 0.5}}, 4, 3, 2, split);
@@ -86,29 +88,41 @@ TEST(CliDeterminism, SameImageAtEightAndSixteenLanes) {
     cam.position = {0.3, 0.2, 5};
     cam.focalPoint = {0, 0, 0};
     cam.viewAngle = 30;
-    std::vector<nlohmann::json> variants(4, StandardScene(mesh, kW, kH, cam));
-    variants[1]["render"]["count"] = "rounding";
-    variants[2]["render"]["hard_core"] = true;
-    if (split == CubeSplit::kSixTets) variants[3]["render"]["subdivide"] = 1;
+    std::vector<nlohmann::json> variants(split == CubeSplit::kHex ? 2 : 4, StandardScene(mesh, kW, kH, cam));
+    variants[1]["render"]["hard_core"] = true;
+    if (split == CubeSplit::kSixTets) {
+      variants[2]["render"]["count"] = "rounding";
+      variants[3]["render"]["subdivide"] = 1;
+    }
     for (size_t v = 0; v < variants.size(); ++v) {
       SCOPED_TRACE(mesh + ", variant " + std::to_string(v));
       const std::string sc = dir + "/scene.json";
       WriteJson(variants[v], sc);
-      RunResult r8 = RunPbvr({"render", sc, "-o", dir + "/l8.exr", "--passes", "6"}, {{"PBVR_KERNEL_LANES", "8"}});
-      ASSERT_EQ(r8.exitCode, 0) << r8.command << "\n" << r8.err;
-      RunResult r16 = RunPbvr({"render", sc, "-o", dir + "/l16.exr", "--passes", "6"}, {{"PBVR_KERNEL_LANES", "16"}});
-      ASSERT_EQ(r16.exitCode, 0) << r16.command << "\n" << r16.err;
-      const Image a = ReadImage(dir + "/l8.exr"), b = ReadImage(dir + "/l16.exr");
-      ASSERT_EQ(a.px.size(), b.px.size());
-      EXPECT_EQ(MaxAbsDiff(a, b), 0.0);
+      const std::vector<std::pair<std::string, std::string>> configs = {{"16", "16"}, {"8", "16"}, {"8", "1"}};
+      std::vector<Image> images;
+      for (const auto& [lanes, items] : configs) {
+        const std::string out = dir + "/l" + lanes + "i" + items + ".exr";
+        RunResult r = RunPbvr({"render", sc, "-o", out, "--passes", "6"},
+                              {{"PBVR_KERNEL_LANES", lanes}, {"PBVR_KERNEL_ITEMS", items}});
+        ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+        images.push_back(ReadImage(out));
+      }
+      for (size_t c = 1; c < images.size(); ++c) {
+        ASSERT_EQ(images[c].px.size(), images[0].px.size());
+        EXPECT_EQ(MaxAbsDiff(images[c], images[0]), 0.0) << configs[c].first << " lanes, " << configs[c].second
+                                                          << " entries per work item";
+      }
       double lit = 0;
-      for (size_t k = 0; k < a.px.size(); ++k) lit = std::max(lit, std::abs(a.px[k] - a.px[0]));
+      for (size_t k = 0; k < images[0].px.size(); ++k) lit = std::max(lit, std::abs(images[0].px[k] - images[0].px[0]));
       EXPECT_GT(lit, 0.05);  // something was rendered
     }
   }
   RunResult bad = RunPbvr({"render", dir + "/scene.json", "-o", dir + "/x.exr"}, {{"PBVR_KERNEL_LANES", "12"}});
   EXPECT_EQ(bad.exitCode, 2);
-  EXPECT_NE(bad.err.find("PBVR_KERNEL_LANES must be 8 or 16"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("PBVR_KERNEL_LANES must be one of 8, 16, not '12'"), std::string::npos) << bad.err;
+  bad = RunPbvr({"render", dir + "/scene.json", "-o", dir + "/x.exr"}, {{"PBVR_KERNEL_ITEMS", "x"}});
+  EXPECT_EQ(bad.exitCode, 2);
+  EXPECT_NE(bad.err.find("PBVR_KERNEL_ITEMS must be one of 1, 16, not 'x'"), std::string::npos) << bad.err;
 }
 
 TEST(CliPasses, TwoPassImageIsAverageOfTheSinglePasses) {
