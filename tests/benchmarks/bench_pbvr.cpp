@@ -102,11 +102,27 @@ void BM_CellRanges(benchmark::State& state) {
 }
 BENCHMARK(BM_CellRanges)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The shell's opacity and colour in 64 breakpoints each across it (a transfer function edited
+// point by point): many cells straddle a breakpoint.
+TransferFunctionSpec FineShellTransferFunction() {
+  TransferFunctionSpec tf = ShellTransferFunction(0.3);
+  tf.points.clear();
+  tf.rgbPoints.clear();
+  for (int i = 0; i < 64; ++i) {
+    const double x = 0.4 + 0.35 * i / 63.0, wave = 0.5 + 0.5 * std::sin(i * 0.7);
+    tf.points.insert(tf.points.end(), {x, i == 0 || i == 63 ? 0.0 : 0.3 * wave, 0.5, 0});
+    tf.rgbPoints.insert(tf.rgbPoints.end(), {x, wave, 0.3, 1 - wave});
+  }
+  return tf;
+}
+
 // The frame the plan and generate+project benchmarks render: the 40^3-cube box with a shell
 // transfer function, seen from a corner at 512 x 512.
 struct ShellFrame {
+  explicit ShellFrame(const TransferFunctionSpec& spec = ShellTransferFunction(0.3))
+      : tf(spec, mesh.scalarRange[0], mesh.scalarRange[1]) {}
   MeshPartition mesh = MakeTetBox(40);
-  TransferFunction tf{ShellTransferFunction(0.3), mesh.scalarRange[0], mesh.scalarRange[1]};
+  TransferFunction tf;
   CellSetup cells = PrepareCells(mesh, tf, false);
   device::ViewParams view = CornerView(mesh);
 
@@ -129,8 +145,7 @@ void BM_PlanWork(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanWork)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-void BM_GenerateProject(benchmark::State& state) {
-  const ShellFrame f;
+void GenerateProject(benchmark::State& state, const ShellFrame& f) {
   const device::ViewParams& view = f.view;
   ClDevice cl = OpenClDevice();
   ParticleRenderer renderer(cl, f.mesh, f.tf, f.cells);
@@ -145,7 +160,14 @@ void BM_GenerateProject(benchmark::State& state) {
   state.SetItemsProcessed(int64_t(stats.particles));
   state.counters["candidates/s"] = benchmark::Counter(double(stats.candidates), benchmark::Counter::kIsRate);
 }
+void BM_GenerateProject(benchmark::State& state) { GenerateProject(state, ShellFrame()); }
 BENCHMARK(BM_GenerateProject)->Arg(2)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same frame with FineShellTransferFunction: the lookups of cells that straddle a breakpoint.
+void BM_GenerateProjectFineTable(benchmark::State& state) {
+  GenerateProject(state, ShellFrame(FineShellTransferFunction()));
+}
+BENCHMARK(BM_GenerateProjectFineTable)->Arg(16)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_PassAveraging(benchmark::State& state) {
   const size_t pixels = 512 * 512;
