@@ -69,8 +69,9 @@ ClDevice OpenClDevice() {
   d.program = cl::Program(d.context, std::string(kKernelSource));
   std::string options = std::string("-I ") + RANDOM123_INC + " -cl-std=CL1.2";
   const bool pocl = d.description.find("Portable Computing Language") != std::string::npos;
-  // PoCL's prefetch() is empty; clang's builtin becomes a real cache prefetch on CPUs.
-  if (pocl) options += " -DPBVR_CLANG_PREFETCH";
+  // PoCL's prefetch() is empty; clang's builtin becomes a real cache prefetch on CPUs. PoCL's
+  // compiler is clang, so its bit builtins are there too.
+  if (pocl) options += " -DPBVR_CLANG_PREFETCH -DPBVR_CLANG_BUILTINS";
   // PoCL on one CPU thread runs the work items one after another (the kernel's calls keep it from
   // vectorising across them), so the depth test needs no atomic. Other CPU runtimes may run work
   // items in SIMD lanes, where two lanes could hit one slot: they keep the atomic.

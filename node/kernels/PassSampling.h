@@ -89,12 +89,13 @@ PBVR_FN pbvr_u64 PassSlotMask(int w0, int w1) {
   return m;
 }
 
-// Index of the lowest set bit of x != 0.
+// Index of the lowest set bit of x != 0 (clang's builtin where the OpenCL compiler is clang, as
+// PoCL's: one instruction; OpenCL 1.2 has no ctz).
 PBVR_FN int LowestBit(pbvr_u64 x) {
-#ifdef __OPENCL_VERSION__
-  return 63 - (int)clz(x & (0u - x));
-#else
+#if !defined(__OPENCL_VERSION__) || defined(PBVR_CLANG_BUILTINS)
   return __builtin_ctzll(x);
+#else
+  return 63 - (int)clz(x & (0u - x));
 #endif
 }
 
