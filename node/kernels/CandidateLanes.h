@@ -45,24 +45,13 @@ typedef PBVR_LANE_TYPE(ulong) ulongL;
 #define PBVR_TO_EIGHT(f, v) (v)
 #endif
 PBVR_FN int8 AddInt8(int8 a, int8 b) { return a + b; }
-PBVR_FN uint MinOfLanes(uintL v) {
-  uint8 a = PBVR_TO_EIGHT(min, v);
-  uint4 b = min(a.lo, a.hi);
-  uint2 c = min(b.lo, b.hi);
-  return min(c.x, c.y);
-}
 PBVR_FN uint MaxOfLanes(uintL v) {
   uint8 a = PBVR_TO_EIGHT(max, v);
   uint4 b = max(a.lo, a.hi);
   uint2 c = max(b.lo, b.hi);
   return max(c.x, c.y);
 }
-PBVR_FN int MaxIntOfLanes(intL v) {
-  int8 a = PBVR_TO_EIGHT(max, v);
-  int4 b = max(a.lo, a.hi);
-  int2 c = max(b.lo, b.hi);
-  return max(c.x, c.y);
-}
+PBVR_FN uint MinOfLanes(uintL v) { return ~MaxOfLanes(~v); }  // ~ reverses the unsigned order
 PBVR_FN int SumOfLanes(intL v) {
   int8 a = PBVR_TO_EIGHT(AddInt8, v);
   int4 b = a.lo + a.hi;
@@ -188,7 +177,7 @@ PBVR_FN intL FindSegmentLanes(Breakpoints b, floatL s) {
     floatL x = fmin(fmax((s - b.lo) * b.invH, 0.0f), (float)(b.cells - 1));  // GridCell; NaN: cell 0
     intL word = GatherIntLanes(b.grid, convert_intL(x));
     intL base = word & PBVR_GRID_BASE_MASK, m = as_intL(as_uintL(word) >> 24u), i = base;
-    for (int t = 1, most = MaxIntOfLanes(m); t <= most; ++t)  // select: -1 is true
+    for (int t = 1, most = (int)MaxOfLanes(as_uintL(m)); t <= most; ++t)  // m >= 0; select: -1 is true
       i -= (t <= m) & (GatherLanes(b.xs, base + min(m, t)) <= s);
     return select(i, (intL)(0), isnan(s));
   }
