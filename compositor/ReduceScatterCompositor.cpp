@@ -1,8 +1,8 @@
-// The default min-z strategy: a reduce-scatter of packed pixel-major fragments (direct send with
-// MPI_Alltoallv, then a local min), so each rank receives the merged passes of one image tile (a
-// contiguous pixel range), averages them, and MPI_Gatherv brings the averaged tiles to rank 0. A rank
-// sends only the part of its non-empty pixel range (FragmentBatch) inside each other rank's tile, so
-// empty image regions cost nothing; no rank receives whole images.
+// The default min-z strategy: a reduce-scatter of packed pixel-major fragments (direct sends, each
+// owner merging into its own tile of its batch in place), so each rank holds the merged passes of one
+// image tile (a contiguous pixel range), averages them, and MPI_Gatherv brings the averaged tiles to
+// rank 0. A rank sends only the part of its non-empty pixel range (FragmentBatch) inside each other
+// rank's tile, so empty image regions cost nothing; no rank receives whole images.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -43,7 +43,7 @@ class ReduceScatterCompositor final : public Compositor {
     stats_.bytesSent += ReduceScatter(local, passes);
     const double t1 = Now();
     stats_.compositeSeconds += t1 - t0;
-    averager_->Add(Recv(), int(passes));
+    averager_->Add(local.fragments + TileFirst(rank_) * passes, int(passes));
     stats_.averageSeconds += Now() - t1;
   }
 
@@ -87,13 +87,13 @@ class ReduceScatterCompositor final : public Compositor {
   size_t TileFirst(int r) const { return std::min(pixels_, tile_ * size_t(r)); }
   size_t TileSize(int r) const { return std::min(pixels_, TileFirst(r) + tile_) - TileFirst(r); }
 
-  // Direct send: every rank sends each owner the part of its non-empty pixel range [First, End) in
-  // that owner's tile (MPI_Alltoallv, counted in pixels of `passes` fragments); the ranges are agreed
-  // first (MPI_Allgather). The first other rank with a part sends it straight to its place in the
-  // merged tile, the rest land past the tile; the owner fills the tile's other pixels with empty
-  // fragments and takes the minimum with its own part and the rest (with 2 ranks: no extra buffer,
-  // one fresh buffer less per process, whose first touch costs more than the merge here).
-  // Open MPI's own MPI_Reduce_scatter(MPI_MIN) measured 20x slower here (0.7 s vs 0.03 s for 2 x 100 MB).
+  // Pairwise rounds (round k: send to rank + k, receive from rank - k) of direct sends: each rank
+  // sends each owner the part of its non-empty pixel range [First, End) in that owner's tile, the
+  // ranges agreed first (MPI_Allgather). A part travels in chunks of at most kChunkBytes; the owner
+  // receives them into two reused staging halves (one fills while the other is merged) and takes the
+  // minimum into its own tile of `local`, in place. No buffer the size of a tile is touched fresh per
+  // frame: in a VM, fresh memory (a host page fault per page) cost up to 0.05 s per 18 MB here.
+  // Open MPI's own MPI_Reduce_scatter(MPI_MIN) measured 20x slower (0.7 s vs 0.03 s for 2 x 100 MB).
   // Returns the bytes this rank sent to others.
   size_t ReduceScatter(const FragmentBatch& local, size_t passes) {
     uint64_t mineRange[2] = {local.First(), local.End()};
@@ -104,52 +104,47 @@ class ReduceScatterCompositor final : public Compositor {
       const size_t b = std::min<size_t>(ranges[2 * from + 1], TileFirst(to) + TileSize(to));
       return std::pair<size_t, size_t>{a, std::max(a, b)};
     };
-    MPI_Datatype pixel;
-    MPI_Type_contiguous(int(passes), MPI_UINT64_T, &pixel);
-    MPI_Type_commit(&pixel);
-    std::vector<int> sendCount(size_), sendAt(size_), recvCount(size_), recvAt(size_);
-    const size_t first = TileFirst(rank_);
-    size_t sent = 0, past = mine_;  // pixels: received parts after the first go past the tile
-    int direct = -1;                 // the rank whose part is received in place
-    for (int r = 0; r < size_; ++r) {  // this rank's own part is merged from where it lies, not sent
-      if (r == rank_) continue;
-      const auto [a, b] = part(rank_, r);
-      sendCount[r] = int(b - a);
-      sendAt[r] = int(a);
+    const size_t chunk = std::max<size_t>(1, kChunkBytes / (passes * sizeof(uint64_t)));  // pixels
+    staging_.Reserve(2 * chunk * passes * sizeof(uint64_t));
+    size_t sent = 0;
+    std::vector<MPI_Request> sends;
+    for (int k = 1; k < size_; ++k) {
+      const int to = (rank_ + k) % size_, from = (rank_ + size_ - k) % size_;
+      const auto [a, b] = part(rank_, to);
+      sends.clear();
+      for (size_t p = a; p < b; p += chunk)
+        MPI_Isend(local.fragments + p * passes, int(std::min(chunk, b - p) * passes), MPI_UINT64_T, to, 0, comm_,
+                  &sends.emplace_back());
       sent += b - a;
-      const auto [c, d] = part(r, rank_);
-      recvCount[r] = int(d - c);
-      if (d > c && direct < 0) {
-        direct = r;
-        recvAt[r] = int(c - first);
-      } else {
-        recvAt[r] = int(past);
-        past += d - c;
-      }
-    }
-    recv_.Reserve(past * passes * sizeof(uint64_t));
-    uint64_t* out = Recv();
-    MPI_Alltoallv(local.fragments, sendCount.data(), sendAt.data(), pixel, out, recvCount.data(), recvAt.data(), pixel,
-                  comm_);
-    MPI_Type_free(&pixel);
-    const size_t c0 = direct < 0 ? 0 : size_t(recvAt[direct]), c1 = direct < 0 ? 0 : c0 + size_t(recvCount[direct]);
-    std::fill(out, out + c0 * passes, kEmptyFragment);
-    std::fill(out + c1 * passes, out + mine_ * passes, kEmptyFragment);
-    for (int r = 0; r < size_; ++r) {
-      if (r == direct) continue;
-      const auto [c, d] = part(r, rank_);
-      const uint64_t* from = r == rank_ ? local.fragments + c * passes : out + size_t(recvAt[r]) * passes;
-      MinInto(from, (d - c) * passes, out + (c - first) * passes);
+      MergeFrom(from, part(from, rank_), chunk, local.fragments, passes);
+      MPI_Waitall(int(sends.size()), sends.data(), MPI_STATUSES_IGNORE);
     }
     return sent * passes * sizeof(uint64_t);
   }
 
+  // Receives rank `from`'s part [c, d) of this tile chunk by chunk, merging each into `fragments`.
+  void MergeFrom(int from, std::pair<size_t, size_t> cd, size_t chunk, uint64_t* fragments, size_t passes) {
+    const auto [c, d] = cd;
+    uint64_t* half[2] = {Staging(), Staging() + chunk * passes};
+    MPI_Request pending = MPI_REQUEST_NULL;
+    auto post = [&](size_t p, int h) {
+      MPI_Irecv(half[h], int(std::min(chunk, d - p) * passes), MPI_UINT64_T, from, 0, comm_, &pending);
+    };
+    if (c < d) post(c, 0);
+    for (size_t p = c, i = 0; p < d; p += chunk, ++i) {
+      MPI_Wait(&pending, MPI_STATUS_IGNORE);
+      if (p + chunk < d) post(p + chunk, int((i + 1) % 2));
+      MinInto(half[i % 2], std::min(chunk, d - p) * passes, fragments + p * passes);
+    }
+  }
+
+  static constexpr size_t kChunkBytes = size_t(1) << 20;
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1, width_, height_;
   size_t pixels_, tile_ = 0, mine_ = 0;
   std::unique_ptr<PassAverager> averager_;
-  uint64_t* Recv() const { return static_cast<uint64_t*>(recv_.data()); }
-  HugePageBuffer recv_;  // this rank's merged tile, then the other ranks' parts of it but the first
+  uint64_t* Staging() const { return static_cast<uint64_t*>(staging_.data()); }
+  HugePageBuffer staging_;  // two chunks of received fragments
   CompositeStats stats_;
 };
 

@@ -147,8 +147,8 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   }
   std::vector<uint64_t> s(groups * kStatsPerGroup);
   q.enqueueReadBuffer(stats_, CL_FALSE, 0, statBytes, s.data());
-  mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ, 0, bytes);
-  FragmentBatch batch{int(view.width), int(view.height), int(count), static_cast<const uint64_t*>(mapped_)};
+  mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ | CL_MAP_WRITE, 0, bytes);  // merged in place
+  FragmentBatch batch{int(view.width), int(view.height), int(count), static_cast<uint64_t*>(mapped_)};
   uint64_t lo = pixels, hi = 0;  // the kernel stores 2^32 - 1 - the lowest pixel index, and the highest
   for (size_t g = 0; g < groups; ++g) {
     const uint64_t* line = &s[g * kStatsPerGroup];

@@ -33,7 +33,8 @@ class ParticleRenderer {
   // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
   // (pass q of pixel i at [i * count + q]), row 0 = top, PBVR_EMPTY_FRAGMENT where no particle;
   // pixels outside the batch's [firstPixel, endPixel) got none. The memory is the mapped device
-  // buffer (zero-copy on CPU devices), valid until the next call.
+  // buffer (zero-copy on CPU devices), writable (the compositor merges in place), valid until the
+  // next call.
   FragmentBatch RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
                              uint32_t count, GenerateStats& stats);
 
