@@ -40,7 +40,8 @@ nlohmann::json FrameSummary(const RenderSession& session, const FrameReport& fra
   const uint64_t tets = SumOverRanks(CountTetrahedra(session.Mesh()), comm);
   const uint64_t cells = session.GlobalCells() + tets * ((uint64_t(1) << (3 * scene.render.subdivide)) - 1);
   return {{"ranks", size}, {"passes", frame.passes}, {"width", scene.width}, {"height", scene.height},
-          {"device", session.DeviceName()}, {"stages_seconds", stages}, {"cells", cells},
+          {"device", session.DeviceName()}, {"kernel_binary_cached", session.KernelFromCache()},
+          {"stages_seconds", stages}, {"cells", cells},
           {"cells_culled_transfer_function", SumOverRanks(uint64_t(session.Cells().culledByTransferFunction), comm)},
           {"cells_degenerate", SumOverRanks(uint64_t(session.Cells().degenerate), comm)},
           {"cells_outside_view", SumOverRanks(gen.cellsOutsideView, comm)},

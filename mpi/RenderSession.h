@@ -64,6 +64,7 @@ class RenderSession {
   const CellSetup& Cells() const { return cells_; }
   uint64_t GlobalCells() const { return globalCells_; }
   const std::string& DeviceName() const { return cl_->description; }
+  bool KernelFromCache() const { return cl_->programFromCache; }
 
  private:
   void SetTransferFunction(const Scene& scene);

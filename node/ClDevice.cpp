@@ -2,10 +2,12 @@
 
 #include <cstdlib>
 #include <initializer_list>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
 #include "node/Error.h"
+#include "node/KernelBinaryCache.h"
 
 namespace pbvr {
 
@@ -59,6 +61,46 @@ uint32_t KernelItemsPerWorkItem(const cl::Device& device) {
   return device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU ? kCpuItemsPerWorkItem : 1u;
 }
 
+// What the binary depends on besides source and options: platform, device and driver versions.
+std::string DeviceStamp(const ClDevice& d) {
+  const cl::Platform platform(d.device.getInfo<CL_DEVICE_PLATFORM>());
+  return d.description + " | " + platform.getInfo<CL_PLATFORM_VERSION>() + " | " +
+         d.device.getInfo<CL_DEVICE_VERSION>() + " | " + d.device.getInfo<CL_DRIVER_VERSION>();
+}
+
+cl::Program BuildFromSource(const ClDevice& d, const std::string& source, const std::string& options) {
+  cl::Program program(d.context, source);
+  try {
+    program.build({d.device}, options.c_str());
+  } catch (const cl::BuildError& e) {
+    std::string log;
+    for (auto& l : e.getBuildLog()) log += l.second;
+    throw std::runtime_error("OpenCL kernel build failed on " + d.description + ":\n" + log);
+  }
+  return program;
+}
+
+// The particle program from the binary cache (node/KernelBinaryCache.h) when it holds this source,
+// options and device, else built from source and stored. Used with PoCL, where it was measured.
+cl::Program BuildProgram(ClDevice& d, const std::string& options, bool useCache) {
+  const std::string source(kKernelSource);
+  const std::optional<std::string> dir = useCache ? KernelCacheDir() : std::nullopt;
+  if (!dir) return BuildFromSource(d, source, options);
+  const std::string key = KernelCacheKey(source, options, DeviceStamp(d));
+  if (std::optional<KernelBinary> binary = LoadKernelBinary(*dir, key)) {
+    try {
+      cl::Program program(d.context, {d.device}, cl::Program::Binaries{*binary});
+      program.build({d.device}, options.c_str());
+      d.programFromCache = true;
+      return program;
+    } catch (const cl::Error&) {  // a binary the runtime refuses: build from source and replace it
+    }
+  }
+  cl::Program program = BuildFromSource(d, source, options);
+  StoreKernelBinary(*dir, key, program.getInfo<CL_PROGRAM_BINARIES>().at(0));
+  return program;
+}
+
 }  // namespace
 
 ClDevice OpenClDevice() {
@@ -66,7 +108,6 @@ ClDevice OpenClDevice() {
   d.device = PickDevice(d.description);
   d.context = cl::Context(d.device);
   d.queue = cl::CommandQueue(d.context, d.device);
-  d.program = cl::Program(d.context, std::string(kKernelSource));
   std::string options = std::string("-I ") + RANDOM123_INC + " -cl-std=CL1.2";
   const bool pocl = d.description.find("Portable Computing Language") != std::string::npos;
   // PoCL's prefetch() is empty; clang's builtin becomes a real cache prefetch on CPUs. PoCL's
@@ -82,13 +123,7 @@ ClDevice OpenClDevice() {
   options += " -DPBVR_ITEMS_PER_WORK=" + std::to_string(d.itemsPerWorkItem);
   d.lanes = KernelLanes(d.device);
   options += " -DPBVR_LANES=" + std::to_string(d.lanes);
-  try {
-    d.program.build({d.device}, options.c_str());
-  } catch (const cl::BuildError& e) {
-    std::string log;
-    for (auto& l : e.getBuildLog()) log += l.second;
-    throw std::runtime_error("OpenCL kernel build failed on " + d.description + ":\n" + log);
-  }
+  d.program = BuildProgram(d, options, pocl);
   return d;
 }
 

@@ -20,12 +20,15 @@ struct ClDevice {
   // Candidates per vector batch in GenerateProject (PBVR_LANES): 16 on CPU devices with 16-float
   // vectors (AVX-512), else 8; $PBVR_KERNEL_LANES (8 or 16) overrides. The image is the same.
   uint32_t lanes = 8;
+  // The program came from pbvr's binary cache (node/KernelBinaryCache.h), not from source.
+  bool programFromCache = false;
 };
 
 constexpr uint32_t kCpuItemsPerWorkItem = 16;
 
 // Picks the first device of the platform whose name contains $PBVR_OPENCL_PLATFORM (any platform
-// when unset; GPUs before CPUs) and builds the embedded kernels. PoCL's kernel cache stays on.
+// when unset; GPUs before CPUs) and builds the embedded kernels: on PoCL from pbvr's binary cache
+// when it holds them (node/KernelBinaryCache.h), else from source; PoCL's own kernel cache stays on.
 // Throws std::runtime_error with the build log on failure.
 ClDevice OpenClDevice();
 

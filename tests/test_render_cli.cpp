@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <regex>
 #include <set>
@@ -215,6 +216,46 @@ TEST(CliOutput, TimingsFileIsJson) {
   nlohmann::json t;
   EXPECT_NO_THROW(t = nlohmann::json::parse(ReadBytes(dir + "/t.json")));
   EXPECT_FALSE(t.is_null());
+}
+
+// The kernel binary cache (node/KernelBinaryCache.h): the first render builds from source and
+// stores the program, the second loads it and gives the same bytes; a damaged entry (a flipped byte,
+// a truncated file) is ignored, the image unchanged, and replaced; "0" turns the cache off.
+TEST(CliKernelCache, StoredBinaryGivesTheSameImageAndDamageIsIgnored) {
+  nlohmann::json scene;
+  const std::string dir = MakeStandardDir("kcache", scene);
+  WriteJson(scene, dir + "/scene.json");
+  const std::string cache = dir + "/cache";
+  auto render = [&](const std::string& name, const std::string& cacheDir) {
+    RunResult r = RunPbvr({"render", dir + "/scene.json", "-o", dir + "/" + name + ".exr", "--passes", "3",
+                           "--timings", dir + "/" + name + ".json"},
+                          {{"PBVR_KERNEL_CACHE", cacheDir}});
+    EXPECT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+    return nlohmann::json::parse(ReadBytes(dir + "/" + name + ".json"))["kernel_binary_cached"].get<bool>();
+  };
+  auto entries = [&] {
+    std::vector<std::filesystem::path> files;
+    for (const auto& e : std::filesystem::directory_iterator(cache)) files.push_back(e.path());
+    return files;
+  };
+  EXPECT_FALSE(render("source", cache));
+  ASSERT_EQ(entries().size(), 1u);
+  EXPECT_TRUE(render("cached", cache));
+  const Image reference = ReadImage(dir + "/source.exr");
+  EXPECT_EQ(MaxAbsDiff(ReadImage(dir + "/cached.exr"), reference), 0.0);
+  const std::filesystem::path entry = entries()[0];
+  const std::string whole = ReadBytes(entry.string());
+  for (const std::string& damaged : {whole.substr(0, whole.size() - 1) + char(whole.back() ^ 1),
+                                     whole.substr(0, whole.size() / 2)}) {
+    std::ofstream(entry, std::ios::binary | std::ios::trunc) << damaged;
+    EXPECT_FALSE(render("damaged", cache));
+    EXPECT_EQ(MaxAbsDiff(ReadImage(dir + "/damaged.exr"), reference), 0.0);
+    EXPECT_TRUE(render("again", cache));  // replaced by the rebuilt program
+  }
+  EXPECT_EQ(entries().size(), 1u);
+  EXPECT_FALSE(render("off", "0"));
+  EXPECT_FALSE(render("off", "0"));
+  EXPECT_EQ(MaxAbsDiff(ReadImage(dir + "/off.exr"), reference), 0.0);
 }
 
 // Looking down -z, parallel, the image spanning [-1, 1] in y.
