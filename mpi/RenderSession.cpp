@@ -40,12 +40,29 @@ double StageClock::Seconds(const std::string& name) const {
 
 namespace {
 
-uint32_t ScenePassesPerBatch(const Scene& s, bool manyFrames) {
+double BytesPerPass(const Scene& s) {
   const int l = s.render.subpixelLevel;
-  const double perPass = double(s.width) * s.height * l * l * sizeof(uint64_t);
+  return double(s.width) * s.height * l * l * sizeof(uint64_t);
+}
+
+uint32_t ScenePassesPerBatch(const Scene& s, bool manyFrames) {
   const double budget = s.render.BatchMemoryMB(manyFrames) * 1024.0 * 1024.0;
   const uint32_t passes = uint32_t(std::max(s.render.passes, 1));
-  return PassesPerBatch(passes, uint32_t(std::clamp(budget / perPass, 1.0, double(passes))));
+  return PassesPerBatch(passes, uint32_t(std::clamp(budget / BytesPerPass(s), 1.0, double(passes))));
+}
+
+// OpenCL start-up (loading the ICD's compiler, fetching the cached kernel) and, on CPU devices,
+// the first batch's empty z-buffers: the work that need not wait for the mesh, done during its read.
+struct DeviceStart {
+  ClDevice cl;
+  HugePageBuffer emptyZbuffers;
+};
+
+DeviceStart StartDevice(size_t zbufferBytes) {
+  DeviceStart s{OpenClDevice(), {}};
+  if (s.cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU)
+    s.emptyZbuffers = ParticleRenderer::EmptyHostZBuffers(zbufferBytes);
+  return s;
 }
 
 // A single file read whole by every rank, cut into ranges of equal estimated work (node/WorkBalance.h).
@@ -171,8 +188,8 @@ RenderSession::RenderSession(const Scene& scene, std::optional<MeshPartition> me
     : comm_(comm), manyFrames_(manyFrames), scene_(scene) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
-  // OpenCL start-up (loading the ICD's compiler, fetching the cached kernel) overlaps the mesh read.
-  std::future<ClDevice> device = std::async(std::launch::async, OpenClDevice);
+  const size_t zbufferBytes = size_t(BytesPerPass(scene)) * ScenePassesPerBatch(scene, manyFrames);
+  std::future<DeviceStart> device = std::async(std::launch::async, StartDevice, zbufferBytes);
   RunAgreed(comm_, [&] {
     if (meshIn) mesh_ = KeepCellRange(*meshIn, rank_, size_);
     else if (size_ > 1 && !IsPartitionedFile(scene.meshPath)) mesh_ = ReadBalanced(scene, rank_, size_);
@@ -187,7 +204,9 @@ RenderSession::RenderSession(const Scene& scene, std::optional<MeshPartition> me
   const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
   RunAgreed(comm_, [&] {
     ranges_ = ComputeCellRanges(mesh_);
-    cl_.emplace(device.get());
+    DeviceStart started = device.get();
+    cl_.emplace(std::move(started.cl));
+    emptyZbuffers_ = std::move(started.emptyZbuffers);
   });
   SetTransferFunction(scene);
   compositor_ = compositor == "reduce" ? MakeReduceToRootCompositor(comm_, fineW, fineH, scene.background)
@@ -207,7 +226,7 @@ void RenderSession::SetTransferFunction(const Scene& scene) {
     tfSpec_.reset();
     tf_.emplace(scene.transferFunction, scalarRange_[0], scalarRange_[1]);
     cells_ = PrepareCells(mesh_, ranges_, *tf_, withIntegral);
-    renderer_.emplace(*cl_, mesh_, *tf_, cells_);
+    renderer_.emplace(*cl_, mesh_, *tf_, cells_, std::move(emptyZbuffers_));
     tfSpec_ = scene.transferFunction;
     withIntegral_ = withIntegral;
   });

@@ -84,6 +84,7 @@ class RenderSession {
   CellSetup cells_;
   std::optional<ClDevice> cl_;
   std::optional<ParticleRenderer> renderer_;
+  HugePageBuffer emptyZbuffers_;  // made during the read, for the first renderer (CPU devices)
   std::unique_ptr<Compositor> compositor_;
   StageClock setupClock_;
 };

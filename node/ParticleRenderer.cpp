@@ -31,7 +31,7 @@ cl_ulong2 EdgeBlockSlots(uint32_t firstPass, uint32_t count) {
 }  // namespace
 
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
-                                   const CellSetup& cells)
+                                   const CellSetup& cells, HugePageBuffer emptyZbuffers)
     : cl_(cl), mesh_(mesh), cells_(cells), tables_(tf.Tables()), kernel_(cl.program, "GenerateProject"),
       cpu_((cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0) {
   auto& ctx = cl_.context;
@@ -56,6 +56,18 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   nCol_ = static_cast<int>(t.colS.size());
   cellScalars_ = mesh.cellScalars ? 1 : 0;
   view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
+  if (cpu_ && emptyZbuffers.size() > 0) {
+    hostZbuf_ = std::move(emptyZbuffers);
+    zbufBytes_ = hostZbuf_.size();
+    zbuf_ = cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, zbufBytes_, hostZbuf_.data());
+    zbufEmpty_ = true;
+  }
+}
+
+HugePageBuffer ParticleRenderer::EmptyHostZBuffers(size_t bytes) {
+  HugePageBuffer memory(bytes);
+  std::fill_n(static_cast<uint64_t*>(memory.data()), memory.size() / sizeof(uint64_t), uint64_t(PBVR_EMPTY_FRAGMENT));
+  return memory;
 }
 
 void ParticleRenderer::SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g) {
@@ -104,11 +116,13 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
       zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes);
     }
     zbufBytes_ = bytes;
+    zbufEmpty_ = false;
   }
   Plan(view, spec.count, spec.subdivide);
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
-  q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
+  if (!zbufEmpty_) q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
+  zbufEmpty_ = false;
   // Counters: one cache line per work group (no contention between the threads running groups).
   const size_t workItems = RoundUpToGroup((std::max<uint32_t>(workCount_, 1) + cl_.itemsPerWorkItem - 1) /
                                            cl_.itemsPerWorkItem);

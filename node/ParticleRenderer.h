@@ -26,8 +26,13 @@ struct GenerateStats {
 class ParticleRenderer {
  public:
   // mesh, tf and cells must outlive the renderer and stay unchanged (CPU devices read them in place).
+  // `emptyZbuffers` (CPU devices; ignored elsewhere): memory from EmptyHostZBuffers for the first
+  // batches, which then neither first-touch fresh pages nor fill them.
   ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
-                   const CellSetup& cells);
+                   const CellSetup& cells, HugePageBuffer emptyZbuffers = {});
+  // Z-buffer memory of at least `bytes`, every fragment empty: made ahead, while the mesh is read
+  // (fresh pages cost up to 2 ms per MB to touch in a VM).
+  static HugePageBuffer EmptyHostZBuffers(size_t bytes);
 
   ~ParticleRenderer();
   // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
@@ -58,6 +63,7 @@ class ParticleRenderer {
   cl::Buffer tauS_, tauV_, tauMax_, tauGrid_, colS_, colRGB_, colGrid_, view_, stats_, zbuf_;
   void SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g);
   size_t zbufBytes_ = 0, statsBytes_ = 0;
+  bool zbufEmpty_ = false;  // every fragment of zbuf_ is empty: the next batch needs no fill
   static constexpr size_t kStatsPerGroup = 8;  // = PBVR_STATS_PER_GROUP: one 64-byte line
   void* mapped_ = nullptr;
   void Unmap();
