@@ -74,8 +74,8 @@ void StoreBesideScalarLookups(Breakpoints b, __global const float* tau, __global
 )CL";
 
 // Segment lerps against the table lookups, on the lanes InSegmentLanes accepts: tau (1 channel) and
-// RGB (3) from one breakpoint table, two segments per group (SegmentsOf: even lanes one, odd lanes the
-// other); out: per lane 4 words, scalar then lane, and the acceptance.
+// RGB (3) from one breakpoint table, two segments per group (cell slots, SegmentSlotLanes: even lanes
+// one, odd lanes the other); out: per lane 4 words, scalar then lane, and the acceptance.
 const char* const kCompareSegments = R"CL(
 __kernel void CompareSegments(__global const float* xs, int n, __global const float* tau,
                               __global const float* rgb, __global const float* s,
@@ -86,8 +86,11 @@ __kernel void CompareSegments(__global const float* xs, int n, __global const fl
   float mid = s[PBVR_LANES * g + (g % PBVR_LANES)], other = s[PBVR_LANES * g + (g + 3) % PBVR_LANES];
   TableSegment tsA = SegmentAt(b, tau, 1, mid), csA = SegmentAt(b, rgb, 3, mid);
   TableSegment tsB = SegmentAt(b, tau, 1, other), csB = SegmentAt(b, rgb, 3, other);
-  intL odd = (PBVR_LANE_INDEX & 1) != 0;  // a batch of two cells: odd lanes take the other segment
-  SegmentLanes ts = SegmentsOf(&tsA, &tsB, odd), cs = SegmentsOf(&csA, &csB, odd);
+  float tSlots[10][PBVR_LANES], cSlots[10][PBVR_LANES];  // a batch of two cells: odd lanes take slot 1
+  StoreSegment(tSlots, 0, &tsA); StoreSegment(tSlots, 1, &tsB);
+  StoreSegment(cSlots, 0, &csA); StoreSegment(cSlots, 1, &csB);
+  intL slot = PBVR_LANE_INDEX & 1;
+  SegmentLanes ts = SegmentSlotLanes(tSlots, 0, slot), cs = SegmentSlotLanes(cSlots, 0, slot);
   intL inTau = InSegmentLanes(&ts, sL), inCol = InSegmentLanes(&cs, sL);
   floatL wt = SegmentWeightLanes(&ts, sL), wc = SegmentWeightLanes(&cs, sL);
   floatL lane[4] = {SegmentLerpLanes(&ts, wt), SegmentLerpRGBLanes(&cs, wc, 0), SegmentLerpRGBLanes(&cs, wc, 1),
@@ -138,10 +141,10 @@ __kernel void CompareLookups(__global const float* xs, int n, __global const int
 }
 )CL";
 
-cl::Program BuildTestProgram(const ClDevice& cl, const char* source, int lanes) {
+cl::Program BuildTestProgram(const ClDevice& cl, const char* source, int lanes, const std::string& extra = "") {
   cl::Program prog(cl.context, std::string(source));
   const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/kernels -I " + RANDOM123_INC +
-                              " -cl-std=CL1.2 -DPBVR_LANES=" + std::to_string(lanes);
+                              " -cl-std=CL1.2 -DPBVR_LANES=" + std::to_string(lanes) + extra;
   try {
     prog.build({cl.device}, options.c_str());
   } catch (const cl::BuildError& e) {
@@ -315,6 +318,61 @@ void ExpectPhiloxLanesMatchRngBlock(int L) {
 
 TEST(CandidateLanes, PhiloxLanesGiveRngBlockBits) {
   for (int lanes : kLaneCounts) ExpectPhiloxLanesMatchRngBlock(lanes);
+}
+
+const char* const kComparePermutes = R"CL(
+#include "CandidateLanes.h"
+__kernel void ComparePermutes(__global const float* x, __global const int* idx, __global float* f, __global int* i) {
+  size_t g = get_global_id(0);
+  floatL v = vloadL(g, x);
+  intL k = vloadL(g, idx);
+  vstoreL(PermuteLanes(v, k), g, f);
+  vstoreL(PermuteIntLanes(as_intL(v), k), g, i);
+}
+)CL";
+
+// PermuteLanes and PermuteIntLanes (the gathers of a batch's cell slots) give lane k the bits of
+// lane idx[k], through clang's x86 permutes (PoCL) and through OpenCL's shuffle.
+void ExpectPermutesPickTheNamedLanes(int L, const std::string& extra) {
+  SCOPED_TRACE(std::to_string(L) + " lanes" + extra);
+  ClDevice cl = OpenClDevice();
+  cl::Program prog = BuildTestProgram(cl, kComparePermutes, L, extra);
+  const int groups = 512;
+  std::mt19937 gen{uint32_t(L)};
+  std::vector<float> x(size_t(groups) * L);
+  std::vector<int> idx(x.size());
+  for (size_t k = 0; k < x.size(); ++k) {
+    x[k] = std::uniform_real_distribution<float>(-1e3f, 1e3f)(gen);
+    idx[k] = k / L % 4 == 0 ? 0 : int(gen() % uint32_t(L));  // every fourth group: a broadcast
+  }
+  x[5] = NAN;
+  const size_t bytes = x.size() * 4;
+  cl::Buffer xb(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, x.data());
+  cl::Buffer ib(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, idx.data());
+  cl::Buffer fo(cl.context, CL_MEM_WRITE_ONLY, bytes), io(cl.context, CL_MEM_WRITE_ONLY, bytes);
+  cl::Kernel k(prog, "ComparePermutes");
+  k.setArg(0, xb); k.setArg(1, ib); k.setArg(2, fo); k.setArg(3, io);
+  cl.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(groups), cl::NullRange);
+  std::vector<uint32_t> f(x.size()), i(x.size());
+  cl.queue.enqueueReadBuffer(fo, CL_TRUE, 0, bytes, f.data());
+  cl.queue.enqueueReadBuffer(io, CL_TRUE, 0, bytes, i.data());
+  size_t mismatches = 0;
+  for (size_t k = 0; k < x.size(); ++k) {
+    uint32_t want;
+    std::memcpy(&want, &x[k / L * L + size_t(idx[k])], 4);
+    if ((f[k] != want || i[k] != want) && mismatches++ < 10)
+      ADD_FAILURE() << "lane " << k % L << " of group " << k / L << " from lane " << idx[k] << ": want " << want
+                    << ", float " << f[k] << ", int " << i[k];
+  }
+  EXPECT_EQ(mismatches, 0u);
+}
+
+TEST(CandidateLanes, PermutesPickTheNamedLanes) {
+  const bool pocl = OpenClDevice().description.find("Portable Computing Language") != std::string::npos;
+  for (int lanes : kLaneCounts) {
+    ExpectPermutesPickTheNamedLanes(lanes, "");
+    if (pocl) ExpectPermutesPickTheNamedLanes(lanes, " -DPBVR_CLANG_BUILTINS");
+  }
 }
 
 // Tables of 1, 2 and 300 breakpoints (the last with repeated ones, as refined tau~ tables have) and

@@ -59,6 +59,45 @@ PBVR_FN int SumOfLanes(intL v) {
   return c.x + c.y;
 }
 
+// Lane k of the result is x's lane idx[k] (0 <= idx < PBVR_LANES): one vpermps / vpermd where the
+// compiler is clang on x86 with AVX-512 (16 lanes) or AVX2 (8); else OpenCL's shuffle, which PoCL
+// expands element by element.
+#if defined(PBVR_CLANG_BUILTINS) && PBVR_LANES == 16 && defined(__AVX512F__)
+typedef float PbvrPermF __attribute__((__vector_size__(64)));
+typedef int PbvrPermI __attribute__((__vector_size__(64)));
+#define PBVR_PERMUTE_F __builtin_ia32_permvarsf512
+#define PBVR_PERMUTE_I __builtin_ia32_permvarsi512
+#elif defined(PBVR_CLANG_BUILTINS) && PBVR_LANES == 8 && defined(__AVX2__)
+typedef float PbvrPermF __attribute__((__vector_size__(32)));
+typedef int PbvrPermI __attribute__((__vector_size__(32)));
+#define PBVR_PERMUTE_F __builtin_ia32_permvarsf256
+#define PBVR_PERMUTE_I __builtin_ia32_permvarsi256
+#endif
+#ifdef PBVR_PERMUTE_F
+PBVR_FN floatL PermuteLanes(floatL x, intL idx) {
+  PbvrPermF xv, r;
+  PbvrPermI iv;
+  __builtin_memcpy(&xv, &x, sizeof xv);
+  __builtin_memcpy(&iv, &idx, sizeof iv);
+  r = PBVR_PERMUTE_F(xv, iv);
+  floatL out;
+  __builtin_memcpy(&out, &r, sizeof out);
+  return out;
+}
+PBVR_FN intL PermuteIntLanes(intL x, intL idx) {
+  PbvrPermI xv, iv, r;
+  __builtin_memcpy(&xv, &x, sizeof xv);
+  __builtin_memcpy(&iv, &idx, sizeof iv);
+  r = PBVR_PERMUTE_I(xv, iv);
+  intL out;
+  __builtin_memcpy(&out, &r, sizeof out);
+  return out;
+}
+#else
+PBVR_FN floatL PermuteLanes(floatL x, intL idx) { return shuffle(x, as_uintL(idx)); }
+PBVR_FN intL PermuteIntLanes(intL x, intL idx) { return shuffle(x, as_uintL(idx)); }
+#endif
+
 // Philox4x32-10 (Random123's philox4x32, Salmon et al. 2011) on PBVR_LANES streams: each 32-bit word
 // rides in the low half of a 64-bit lane, so each of a round's two multiplies is one 32x32->64
 // product per lane. The high halves collect garbage that no multiply and no output reads.
@@ -223,23 +262,38 @@ PBVR_FN void PiecewiseLinearRGBAtLanes(Breakpoints b, const __global float* rgb,
   }
 }
 
-// A table segment per lane (TableSegment): a batch may hold two cells' candidates.
+// A table segment per lane (TableSegment): a batch may hold several cells' candidates.
 typedef struct {
   floatL x0, x1, lo, hi, y0[3], y1[3];
 } SegmentLanes;
 
-// Segment a in lanes where isB is 0 (false), b where it is -1 (true).
-PBVR_FN SegmentLanes SegmentsOf(const TableSegment* a, const TableSegment* b, intL isB) {
-  SegmentLanes g;
-  g.x0 = select((floatL)(a->x0), (floatL)(b->x0), isB);
-  g.x1 = select((floatL)(a->x1), (floatL)(b->x1), isB);
-  g.lo = select((floatL)(a->lo), (floatL)(b->lo), isB);
-  g.hi = select((floatL)(a->hi), (floatL)(b->hi), isB);
+// A batch's cells sit in slots: slot s of a field is element s of an array of PBVR_LANES, and a
+// lane takes its cell's slot by one permute per field.
+// Segment g into slot s of the ten arrays f (x0, x1, lo, hi, y0[3], y1[3]).
+PBVR_FN void StoreSegment(float f[10][PBVR_LANES], int s, const TableSegment* g) {
+  f[0][s] = g->x0; f[1][s] = g->x1; f[2][s] = g->lo; f[3][s] = g->hi;
 #pragma unroll
-  for (int c = 0; c < 3; ++c) {
-    g.y0[c] = select((floatL)(a->y0[c]), (floatL)(b->y0[c]), isB);
-    g.y1[c] = select((floatL)(a->y1[c]), (floatL)(b->y1[c]), isB);
-  }
+  for (int c = 0; c < 3; ++c) { f[4 + c][s] = g->y0[c]; f[7 + c][s] = g->y1[c]; }
+}
+
+// Slot field f in the lanes: broadcast of slot 0 (one cell), or lane k from slot slot[k].
+PBVR_FN floatL SlotLanes(const float* f, int one, intL idx) {
+  return one ? (floatL)(f[0]) : PermuteLanes(vloadL(0, f), idx);
+}
+PBVR_FN intL SlotIntLanes(const int* f, int one, intL idx) {
+  return one ? (intL)(f[0]) : PermuteIntLanes(vloadL(0, f), idx);
+}
+PBVR_FN uintL SlotUintLanes(const uint* f, int one, intL idx) {
+  return one ? (uintL)(f[0]) : as_uintL(PermuteIntLanes(as_intL(vloadL(0, f)), idx));
+}
+
+// The segments of the lanes' slots (StoreSegment's arrays).
+PBVR_FN SegmentLanes SegmentSlotLanes(const float f[10][PBVR_LANES], int one, intL idx) {
+  SegmentLanes g;
+  g.x0 = SlotLanes(f[0], one, idx); g.x1 = SlotLanes(f[1], one, idx);
+  g.lo = SlotLanes(f[2], one, idx); g.hi = SlotLanes(f[3], one, idx);
+#pragma unroll
+  for (int c = 0; c < 3; ++c) { g.y0[c] = SlotLanes(f[4 + c], one, idx); g.y1[c] = SlotLanes(f[7 + c], one, idx); }
   return g;
 }
 

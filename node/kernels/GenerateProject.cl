@@ -182,22 +182,63 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
 
 // Candidates are gathered in batches of PBVR_CANDIDATE_BATCH and then processed stage by stage
 // (sample, project, thin, splat), lane-parallel (CandidateLanes.h) where the stage allows. Same
-// arithmetic, same bytes. A batch holds at most two cells: the tail of one block of a cell (A,
-// pending) and the head of the next (B), so that a cell's last few candidates do not take a batch
-// of their own.
+// arithmetic, same bytes. A batch holds the candidates of up to PBVR_CANDIDATE_BATCH cell blocks
+// (each lane names its block's slot), so that cells with few candidates share batches: when a
+// block's first candidate joins, the cell's data are copied into the next slot (lane s of each
+// field below), and a batch of several cells takes its lanes' data by one permute per field.
 typedef struct {
-  int g[PBVR_CANDIDATE_BATCH];   // pass within the block
-  uint m[PBVR_CANDIDATE_BATCH];  // candidate index within the pass
-  int n, nA;                     // lanes filled; lanes [0, nA) are cell A's
-  const CellData* cdA;           // cell A: it lives until the batch is flushed (FlushPending)
-  CellBlock bA;
+  float v[12][PBVR_LANES], sv[4][PBVR_LANES], detJ[PBVR_LANES];  // tetrahedra
+  float tauConst[PBVR_LANES];
+  int tauWide[PBVR_LANES];
+  float tauSeg[10][PBVR_LANES], colSeg[10][PBVR_LANES];  // TableSegment: x0, x1, lo, hi, y0[3], y1[3]
+  float bound[PBVR_LANES], wMax[PBVR_LANES];
+  uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by block
+  int qoff[PBVR_LANES];
+} CellSlots;
+
+typedef struct {
+  int g[PBVR_CANDIDATE_BATCH];     // pass within the block
+  uint m[PBVR_CANDIDATE_BATCH];    // candidate index within the pass
+  int slot[PBVR_CANDIDATE_BATCH];  // the lane's cell block
+  int n, cells, tets;              // lanes filled, slots filled, all slots' cells are tetrahedra
+  uint key0, ctr3, stride;         // one seed, tag and pass count per visit
+  CellSlots f;
+  CellData cd[PBVR_CANDIDATE_BATCH];  // the slots' cells, kinds other than tetrahedra (sampled lane by lane)
 } CandidateBatch;
 
-// A batch's cell data per lane: lanes [0, nA) from cell A, the others from cell B.
+// Copies cell block (cd, b) into the batch's next slot (the first when no lane is filled).
+PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const CellBlock* b) {
+  if (n == 0) cb->cells = 0;
+  int s = cb->cells++;
+  int tet = cd->kind == PBVR_KIND_TETRA;
+  cb->tets = (s == 0 || cb->tets) && tet;
+  CellSlots* f = &cb->f;
+  if (tet) {
+#pragma unroll
+    for (int i = 0; i < 12; ++i) f->v[i][s] = cd->v[i];
+#pragma unroll
+    for (int i = 0; i < 4; ++i) f->sv[i][s] = cd->sv[i];
+    f->detJ[s] = cd->tetDetJ;
+  } else {
+    cb->cd[s] = *cd;
+  }
+  f->tauConst[s] = cd->tauConst;
+  f->tauWide[s] = cd->tauWide ? -1 : 0;
+  StoreSegment(f->tauSeg, s, &cd->tauSeg);
+  StoreSegment(f->colSeg, s, &cd->colSeg);
+  f->bound[s] = b->bound;
+  f->wMax[s] = b->wMax;
+  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK, b->gid, 0u, PBVR_TAG_PARTICLE);
+  f->key1[s] = r.key.v[1]; f->ctr0[s] = r.ctr.v[0]; f->ctr1[s] = r.ctr.v[1];
+  f->qoff[s] = b->qoff;
+  cb->key0 = r.key.v[0]; cb->ctr3 = r.ctr.v[3]; cb->stride = b->stride;
+  return s;
+}
+
+// A batch's cell data per lane.
 typedef struct {
-  const CellData* cdA; const CellData* cdB;
-  int nA, tets;         // tets: both cells are tetrahedra (v, sv, detJ hold them)
-  intL isB;
+  const CandidateBatch* cb;
+  int tets;             // every lane's cell is a tetrahedron (v, sv, detJ hold them)
   floatL v[12], sv[4], detJ;
   floatL tauConst;      // >= 0: the lane's tau~ (cell data); else looked up
   intL tauWide;         // the lane's cell reaches past its tau segment: the full lookup
@@ -209,34 +250,33 @@ typedef struct {
   uint stride;
 } LaneCells;
 
-PBVR_FN LaneCells LaneCellsOf(const CellData* cdA, const CellBlock* bA, const CellData* cdB, const CellBlock* bB,
-                              int nA) {
+// The lanes' cell data from the slots; `one`: the batch holds one slot (broadcast, no permutes).
+PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   LaneCells c;
-  c.cdA = cdA; c.cdB = cdB; c.nA = nA;
-  c.isB = PBVR_LANE_INDEX >= nA;
-  c.tets = cdA->kind == PBVR_KIND_TETRA && cdB->kind == PBVR_KIND_TETRA;
+  const CellSlots* f = &cb->f;
+  intL idx = select((intL)(0), vloadL(0, cb->slot), PBVR_LANE_INDEX < n);  // lanes past n: slot 0
+  c.cb = cb;
+  c.tets = cb->tets;
   if (c.tets) {
 #pragma unroll
-    for (int i = 0; i < 12; ++i) c.v[i] = select((floatL)(cdA->v[i]), (floatL)(cdB->v[i]), c.isB);
+    for (int i = 0; i < 12; ++i) c.v[i] = SlotLanes(f->v[i], one, idx);
 #pragma unroll
-    for (int i = 0; i < 4; ++i) c.sv[i] = select((floatL)(cdA->sv[i]), (floatL)(cdB->sv[i]), c.isB);
-    c.detJ = select((floatL)(cdA->tetDetJ), (floatL)(cdB->tetDetJ), c.isB);
+    for (int i = 0; i < 4; ++i) c.sv[i] = SlotLanes(f->sv[i], one, idx);
+    c.detJ = SlotLanes(f->detJ, one, idx);
   }
-  c.tauConst = select((floatL)(cdA->tauConst), (floatL)(cdB->tauConst), c.isB);
-  c.tauWide = select((intL)(cdA->tauWide ? -1 : 0), (intL)(cdB->tauWide ? -1 : 0), c.isB);
-  c.tauSeg = SegmentsOf(&cdA->tauSeg, &cdB->tauSeg, c.isB);
-  c.colSeg = SegmentsOf(&cdA->colSeg, &cdB->colSeg, c.isB);
-  c.bound = select((floatL)(bA->bound), (floatL)(bB->bound), c.isB);
-  c.wMax = select((floatL)(bA->wMax), (floatL)(bB->wMax), c.isB);
-  RngStream rA = RngStart(bA->seed, bA->block * PBVR_PASS_BLOCK, bA->gid, 0u, PBVR_TAG_PARTICLE);
-  RngStream rB = RngStart(bB->seed, bB->block * PBVR_PASS_BLOCK, bB->gid, 0u, PBVR_TAG_PARTICLE);
-  c.key0 = rB.key.v[0];  // the seed: one per frame
-  c.key1 = select((uintL)(rA.key.v[1]), (uintL)(rB.key.v[1]), c.isB);
-  c.ctr0 = select((uintL)(rA.ctr.v[0]), (uintL)(rB.ctr.v[0]), c.isB);
-  c.ctr1 = select((uintL)(rA.ctr.v[1]), (uintL)(rB.ctr.v[1]), c.isB);
-  c.ctr3 = (uintL)(rB.ctr.v[3]);
-  c.qoff = select((intL)(bA->qoff), (intL)(bB->qoff), c.isB);
-  c.stride = bB->stride;  // the batch's passes: one per visit
+  c.tauConst = SlotLanes(f->tauConst, one, idx);
+  c.tauWide = SlotIntLanes(f->tauWide, one, idx);
+  c.tauSeg = SegmentSlotLanes(f->tauSeg, one, idx);
+  c.colSeg = SegmentSlotLanes(f->colSeg, one, idx);
+  c.bound = SlotLanes(f->bound, one, idx);
+  c.wMax = SlotLanes(f->wMax, one, idx);
+  c.key0 = cb->key0;
+  c.key1 = SlotUintLanes(f->key1, one, idx);
+  c.ctr0 = SlotUintLanes(f->ctr0, one, idx);
+  c.ctr1 = SlotUintLanes(f->ctr1, one, idx);
+  c.ctr3 = (uintL)(cb->ctr3);
+  c.qoff = SlotIntLanes(f->qoff, one, idx);
+  c.stride = cb->stride;
   return c;
 }
 
@@ -269,13 +309,13 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
 }
 
 // Other kinds (or a batch of a tet and another kind): each lane's cell, lane by lane.
-PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3]) {
+PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
   if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
   float u[3][PBVR_CANDIDATE_BATCH], x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
   for (int i = 0; i < 3; ++i) vstoreL(uL[i], 0, u[i]);
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
     float xk[3];
-    SampleCell(k < c->nA ? c->cdA : c->cdB, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
+    SampleCell(&c->cb->cd[k < n ? c->cb->slot[k] : 0], u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
     x[0][k] = xk[0]; x[1][k] = xk[1]; x[2][k] = xk[2];
   }
   SampleLanes r = {vloadL(0, x[0]), vloadL(0, x[1]), vloadL(0, x[2]), vloadL(0, s), vloadL(0, detJ)};
@@ -314,7 +354,7 @@ PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, con
 PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCells* c, int hardCore,
                         __global ulong* zbuf, const CandidateBatch* cb, int n, Splats* splats) {
   UniformBlockLanes u = UniformLanes(c, cb, n);
-  SampleLanes x = SampleCellLanes(c, u.u);
+  SampleLanes x = SampleCellLanes(c, u.u, n);
   ProjectionLanes p = ProjectPointLanes(vp, x.x0, x.x1, x.x2);
   intL pixelL = SplatPixelLanes(vp, p);
   // Kept with probability tau*w*|J| / (tau|J|max * wMax).
@@ -347,75 +387,64 @@ PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCel
   CountSplats(splats, keep, pixelL);
 }
 
-// A batch of one cell (its data broadcast) and a batch of two: two copies of the lane code.
-PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                                   int hardCore, __global ulong* zbuf, const CandidateBatch* cb, int n,
-                                   Splats* splats) {
-  LaneCells c = LaneCellsOf(cd, b, cd, b, 0);
+// A batch of one cell (its data broadcast) and a batch of several: two copies of the lane code.
+PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
+                                   const CandidateBatch* cb, int n, Splats* splats) {
+  LaneCells c = LaneCellsOf(cb, n, 1);
   FlushLanes(vp, t, &c, hardCore, zbuf, cb, n, splats);
 }
 
-PBVR_NOINLINE void FlushTwoCells(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                                 int hardCore, __global ulong* zbuf, const CandidateBatch* cb, int n,
-                                 Splats* splats) {
-  LaneCells c = LaneCellsOf(cb->cdA, &cb->bA, cd, b, cb->nA);
+PBVR_NOINLINE void FlushCells(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
+                              const CandidateBatch* cb, int n, Splats* splats) {
+  LaneCells c = LaneCellsOf(cb, n, 0);
   FlushLanes(vp, t, &c, hardCore, zbuf, cb, n, splats);
 }
 
-// The candidates waiting in the batch, flushed before their cell's data goes away.
+PBVR_FN void FlushBatch(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
+                        const CandidateBatch* cb, int n, Splats* splats) {
+  if (cb->cells == 1) FlushCandidates(vp, t, hardCore, zbuf, cb, n, splats);
+  else FlushCells(vp, t, hardCore, zbuf, cb, n, splats);
+}
+
+// The candidates left in the batch (the end of a work item).
 PBVR_FN void FlushPending(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
                           CandidateBatch* cb, Splats* splats) {
-  if (cb->n > 0) FlushCandidates(vp, t, cb->cdA, &cb->bA, hardCore, zbuf, cb, cb->n, splats);
-  cb->n = cb->nA = 0;
+  if (cb->n > 0) FlushBatch(vp, t, hardCore, zbuf, cb, cb->n, splats);
+  cb->n = cb->cells = 0;
 }
 
-// Adds candidate (g, m) of cell B = (cd, b) at lane n; a full batch is processed at once. n and nA
-// are the enumerators' copies of cb->n and cb->nA (registers, not memory).
+// Adds candidate (g, m) of cell block (cd, b) at lane n, the block taking a slot at its first
+// candidate (*slot < 0 until then); a full batch is processed at once, and the block keeps slot 0
+// if it had it (else it takes a slot again at its next candidate). n and slot are the enumerators'
+// registers.
 PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, int* n, int* nA, int g, uint m,
+                          int hardCore, __global ulong* zbuf, CandidateBatch* cb, int* n, int* slot, int g, uint m,
                           Splats* kept) {
+  if (*slot < 0) *slot = InsertCell(cb, *n, cd, b);
   cb->g[*n] = g;
   cb->m[*n] = m;
+  cb->slot[*n] = *slot;
   if (++*n < PBVR_CANDIDATE_BATCH) return;
-  if (*nA > 0) {
-    cb->nA = *nA;
-    FlushTwoCells(vp, t, cd, b, hardCore, zbuf, cb, PBVR_CANDIDATE_BATCH, kept);
-  } else {
-    FlushCandidates(vp, t, cd, b, hardCore, zbuf, cb, PBVR_CANDIDATE_BATCH, kept);
-  }
-  *n = *nA = 0;
-}
-
-// The end of a block of cell B: its lanes wait for the next cell's (they become cell A), unless
-// the batch already holds another cell's, when it is processed now.
-PBVR_FN void EndBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                      int hardCore, __global ulong* zbuf, CandidateBatch* cb, int n, int nA, Splats* kept) {
-  cb->n = n; cb->nA = nA;
-  if (n == nA) return;  // none of this block's: what waits, waits on
-  if (nA > 0) {
-    FlushTwoCells(vp, t, cd, b, hardCore, zbuf, cb, n, kept);
-    cb->n = cb->nA = 0;
-    return;
-  }
-  cb->cdA = cd;
-  cb->bA = *b;
-  cb->nA = n;
+  FlushBatch(vp, t, hardCore, zbuf, cb, PBVR_CANDIDATE_BATCH, kept);
+  *n = 0;
+  if (*slot == 0) cb->cells = 1;
+  else *slot = -1;
 }
 
 // Means of 10 and more (both schemes): each pass's count by PTRS, independently.
 PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                            int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
   uint n = 0;
-  int batched = cb->n, nA = cb->nA;
+  int batched = cb->n, slot = -1;
   for (int g = (int)b->w0; g < (int)b->w1; ++g) {
     RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
     uint count = SamplePoisson((double)b->lambda, &rc);
     for (uint m = b->j0; m < min(count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &nA, g, m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &slot, g, m, kept);
       ++n;
     }
   }
-  EndBlock(vp, t, cd, b, hardCore, zbuf, cb, batched, nA, kept);
+  cb->n = batched;  // the block's lanes wait in the batch for the next cells'
   return n;
 }
 
@@ -430,17 +459,17 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
   PoissonCdf c = PoissonCdfStart(b->lambda);
   while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
   uint n = 0;
-  int batched = cb->n, nA = cb->nA;
+  int batched = cb->n, slot = -1;
   for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
     PassRanges r = StratifiedPassesAbove(c.F, s);
     ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots;
     if (!bits) break;  // the slots above F(m) only shrink as m grows: none of the batch's passes is left
     for (; bits; bits &= bits - 1ul) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &nA, PassSlot(LowestBit(bits)), c.m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &slot, PassSlot(LowestBit(bits)), c.m, kept);
       ++n;
     }
   }
-  EndBlock(vp, t, cd, b, hardCore, zbuf, cb, batched, nA, kept);
+  cb->n = batched;  // the block's lanes wait in the batch for the next cells'
   return n;
 }
 
@@ -448,16 +477,16 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
 PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                              int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
   uint n = 0;
-  int batched = cb->n, nA = cb->nA;
+  int batched = cb->n, slot = -1;
   for (PassGaps it = PassGapsStart(b->seed, b->block, b->gid, b->lambda); it.g < (int)b->w1;
        PassGapsNext(&it, it.g + 1)) {
     if (it.g < (int)b->w0) continue;
     for (uint m = b->j0; m < min(it.count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &nA, it.g, m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &slot, it.g, m, kept);
       ++n;
     }
   }
-  EndBlock(vp, t, cd, b, hardCore, zbuf, cb, batched, nA, kept);
+  cb->n = batched;  // the block's lanes wait in the batch for the next cells'
   return n;
 }
 
@@ -558,8 +587,8 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
                             int stratified, int hardCore, __global ulong* zbuf, CandidateBatch* cb, uint* candidates,
                             Splats* kept) {
   uint culled = 0;
-  CellData kids[2] = {*parent, *parent};  // alternately: a child's tail may wait in the batch for the next
-  kids[0].tetDetJ = kids[1].tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
+  CellData kid = *parent;  // the batch copies what its candidates need
+  kid.tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
   RefinementStack st;
   RefinementStart(&st, parent->v, parent->sv);
   // tau~ > 0 on the parent's whole range: no child can be culled, and the parent's tau_max bounds
@@ -583,18 +612,17 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
       tauMax = parent->tauConst >= 0.0f ? parent->tauConst : MaxTauOverAt(t.tau, t.tauV, t.tauMax, lo, hi);
       if (!(tauMax > 0.0f)) { ++culled; continue; }
     }
-    float majorant = tauMax * kids[0].tetDetJ * ReferenceVolume(PBVR_KIND_TETRA);
+    float majorant = tauMax * kid.tetDetJ * ReferenceVolume(PBVR_KIND_TETRA);
     // Most children of a fine subdivision have no candidate in any pass: skip them before deriving them.
     if (stratified && !StratifiedChildMayEmit(vp, wMax, majorant, quad.u[ch & 3u], firstPass, passCount)) continue;
     if (opaque) RefineTo(&st, ch, levels);
-    CellData* cd = cb->n > 0 && cb->cdA == &kids[0] ? &kids[1] : &kids[0];
+    CellData* cd = &kid;
     for (int i = 0; i < 12; ++i) cd->v[i] = st.v[levels][i];
     for (int i = 0; i < 4; ++i) cd->sv[i] = st.s[levels][i];
     CellPasses(vp, t, cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], seed, firstPass,
                passCount, edgeSlots, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, cb, candidates,
                kept);
   }
-  if (cb->n > 0 && (cb->cdA == &kids[0] || cb->cdA == &kids[1])) FlushPending(vp, t, hardCore, zbuf, cb, kept);
   return culled;
 }
 
@@ -662,12 +690,12 @@ __kernel void GenerateProject(
   Splats kept;  // the last batch's depth tests run on into the next entry
   kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0;
   CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
-  cb.n = cb.nA = 0;
-  CellData cells[2];  // alternately, so that the waiting cell's data stay put
+  cb.n = cb.cells = 0;
+  CellData cell;  // the batch copies what its candidates need
   for (uint i = first; i < end; ++i) {
     PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, i, nWork);
     uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
-    CellData* cd = cb.n > 0 && cb.cdA == &cells[0] ? &cells[1] : &cells[0];
+    CellData* cd = &cell;
     LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, cd);
     float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
     ulong gid = globalIds[c];
