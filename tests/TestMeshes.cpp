@@ -56,6 +56,7 @@ class BoxBuilder {
         Wedge({c[0], c[1], c[2], c[4], c[5], c[6]});
         return Wedge({c[1], c[3], c[2], c[5], c[7], c[6]});
       case CubeSplit::kSixPyramids: return SixPyramids(c, i, j, k);
+      case CubeSplit::kMixed: break;  // resolved per cube by MakeBoxMesh
     }
   }
 
@@ -251,7 +252,11 @@ vtkSmartPointer<vtkUnstructuredGrid> MakeBoxMesh(const Box& box, int nx, int ny,
   BoxBuilder builder(box, nx, ny, nz);
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) builder.AddCube(i, j, k, split);
+      for (int i = 0; i < nx; ++i) {
+        constexpr CubeSplit kCycle[] = {CubeSplit::kHex, CubeSplit::kSixTets, CubeSplit::kTwoWedges,
+                                        CubeSplit::kSixPyramids};
+        builder.AddCube(i, j, k, split == CubeSplit::kMixed ? kCycle[(i + j + k) % 4] : split);
+      }
   return builder.Finish();
 }
 

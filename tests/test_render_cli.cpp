@@ -75,21 +75,22 @@ TEST(CliDeterminism, SameSeedByteIdenticalAcrossThreadCounts) {
 
 // The kernel's configuration (PBVR_LANES and PBVR_ITEMS_PER_WORK, chosen per device) changes no
 // pixel: 16 lanes and 16 plan entries per work item (this CPU), 8 and 16, and 8 and 1 (a GPU's) give
-// the same image for tets and for hexahedra (the per-lane isoparametric path), with Poisson counts
+// the same image for tets, for hexahedra (the per-lane isoparametric path) and for a mesh of mixed
+// kinds (batches mixing tets with other cells), with Poisson counts
 // (the default) and the hard-core bound, and for tets with eq. 9 rounding and with subdivision. Bad
 // values are usage errors.
 TEST(CliDeterminism, KernelLanesAndEntriesPerWorkItemChangeNoPixel) {
   const std::string dir = MakeTempDir("lanes");
-  for (CubeSplit split : {CubeSplit::kSixTets, CubeSplit::kHex}) {
+  for (CubeSplit split : {CubeSplit::kSixTets, CubeSplit::kHex, CubeSplit::kMixed}) {
     auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.5}, {0.8, 0.8, 0.5}}, 4, 3, 2, split);
     AddLinearPointField(grid, "f", 0.0, {0.5, 0.3, 1.0});
-    const std::string mesh = split == CubeSplit::kHex ? "hex.vtu" : "tet.vtu";
+    const std::string mesh = split == CubeSplit::kHex ? "hex.vtu" : split == CubeSplit::kMixed ? "mixed.vtu" : "tet.vtu";
     WriteMesh(grid, dir + "/" + mesh);
     CameraModel cam;
     cam.position = {0.3, 0.2, 5};
     cam.focalPoint = {0, 0, 0};
     cam.viewAngle = 30;
-    std::vector<nlohmann::json> variants(split == CubeSplit::kHex ? 2 : 4, StandardScene(mesh, kW, kH, cam));
+    std::vector<nlohmann::json> variants(split == CubeSplit::kSixTets ? 4 : 2, StandardScene(mesh, kW, kH, cam));
     variants[1]["render"]["hard_core"] = true;
     if (split == CubeSplit::kSixTets) {
       variants[2]["render"]["count"] = "rounding";

@@ -45,6 +45,7 @@ std::string SplitName(CubeSplit s) {
     case CubeSplit::kSixTets: return "SixTets";
     case CubeSplit::kTwoWedges: return "TwoWedges";
     case CubeSplit::kSixPyramids: return "SixPyramids";
+    case CubeSplit::kMixed: return "Mixed";
   }
   return "?";
 }

@@ -194,6 +194,7 @@ typedef struct {
   float bound[PBVR_LANES], wMax[PBVR_LANES];
   uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by block
   int qoff[PBVR_LANES];
+  int kind[PBVR_LANES];
 } CellSlots;
 
 typedef struct {
@@ -222,6 +223,7 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
   } else {
     cb->cd[s] = *cd;
   }
+  f->kind[s] = cd->kind;
   f->tauConst[s] = cd->tauConst;
   f->tauWide[s] = cd->tauWide ? -1 : 0;
   StoreSegment(f->tauSeg, s, &cd->tauSeg);
@@ -308,6 +310,16 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
   return r;
 }
 
+// Slot s's cell: the copy (kinds other than tetrahedra), or a tetrahedron rebuilt in `tet` from the slots.
+PBVR_FN const CellData* SlotCell(const CandidateBatch* cb, int s, CellData* tet) {
+  if (cb->f.kind[s] != PBVR_KIND_TETRA) return &cb->cd[s];
+  tet->kind = PBVR_KIND_TETRA;
+  for (int i = 0; i < 12; ++i) tet->v[i] = cb->f.v[i][s];
+  for (int i = 0; i < 4; ++i) tet->sv[i] = cb->f.sv[i][s];
+  tet->tetDetJ = cb->f.detJ[s];
+  return tet;
+}
+
 // Other kinds (or a batch of a tet and another kind): each lane's cell, lane by lane.
 PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
   if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
@@ -315,7 +327,9 @@ PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int 
   for (int i = 0; i < 3; ++i) vstoreL(uL[i], 0, u[i]);
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
     float xk[3];
-    SampleCell(&c->cb->cd[k < n ? c->cb->slot[k] : 0], u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
+    CellData tet;
+    const CellData* cd = SlotCell(c->cb, k < n ? c->cb->slot[k] : c->cb->slot[0], &tet);
+    SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
     x[0][k] = xk[0]; x[1][k] = xk[1]; x[2][k] = xk[2];
   }
   SampleLanes r = {vloadL(0, x[0]), vloadL(0, x[1]), vloadL(0, x[2]), vloadL(0, s), vloadL(0, detJ)};
@@ -427,8 +441,12 @@ PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const Cell
   if (++*n < PBVR_CANDIDATE_BATCH) return;
   FlushBatch(vp, t, hardCore, zbuf, cb, PBVR_CANDIDATE_BATCH, kept);
   *n = 0;
-  if (*slot == 0) cb->cells = 1;
-  else *slot = -1;
+  if (*slot == 0) {
+    cb->cells = 1;
+    cb->tets = cb->f.kind[0] == PBVR_KIND_TETRA;
+  } else {
+    *slot = -1;
+  }
 }
 
 // Means of 10 and more (both schemes): each pass's count by PTRS, independently.
