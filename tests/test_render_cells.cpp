@@ -1,6 +1,6 @@
-// End-to-end: one unit cube split five ways (1 hex, 5 tets, 6 tets, 2 wedges, 6 pyramids), seen
-// obliquely so rays cross the internal faces; all five must agree with each other and with the
-// analytic emission-absorption integral.
+// End-to-end: one unit cube split six ways (1 hex, 5 tets, 6 tets, 2 wedges, 6 pyramids, and 2^3
+// cubes of mixed kinds), seen obliquely so rays cross the internal faces; all six must agree with
+// each other and with the analytic emission-absorption integral.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -26,7 +26,8 @@ const std::vector<std::pair<CubeSplit, std::string>> kSplits = {{CubeSplit::kHex
                                                                 {CubeSplit::kFiveTets, "5 tets"},
                                                                 {CubeSplit::kSixTets, "6 tets"},
                                                                 {CubeSplit::kTwoWedges, "2 wedges"},
-                                                                {CubeSplit::kSixPyramids, "6 pyramids"}};
+                                                                {CubeSplit::kSixPyramids, "6 pyramids"},
+                                                                {CubeSplit::kMixed, "mixed kinds"}};
 
 CameraModel ObliqueCamera(bool parallel) {
   CameraModel cam;
@@ -53,7 +54,8 @@ void RenderCube(CubeSplit split, const std::string& tag, double a, std::array<do
                 const TfModel& tf, const CameraModel& cam, std::array<double, 3> bg, int passes, int seed,
                 const std::vector<int>& pixels, CaseResult& out) {
   const std::string dir = MakeTempDir("cube_" + tag);
-  auto grid = MakeBoxMesh(Box{kLo, kHi}, 1, 1, 1, split);
+  const int n = split == CubeSplit::kMixed ? 2 : 1;  // 2^3 cubes: every kind of kMixed's cycle
+  auto grid = MakeBoxMesh(Box{kLo, kHi}, n, n, n, split);
   AddLinearPointField(grid, "f", a, grad);
   WriteMesh(grid, dir + "/cube.vtu");
   const nlohmann::json scene = {{"mesh", "cube.vtu"},
