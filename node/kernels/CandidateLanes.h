@@ -32,6 +32,7 @@ typedef PBVR_LANE_TYPE(ulong) ulongL;
 #define vstoreL PBVR_LANE_TYPE(vstore)
 #define as_intL PBVR_LANE_TYPE(as_int)
 #define as_uintL PBVR_LANE_TYPE(as_uint)
+#define as_floatL PBVR_LANE_TYPE(as_float)
 #define convert_floatL PBVR_LANE_TYPE(convert_float)
 #define convert_intL PBVR_LANE_TYPE(convert_int)
 #define convert_uintL PBVR_LANE_TYPE(convert_uint)
@@ -59,32 +60,18 @@ PBVR_FN int SumOfLanes(intL v) {
   return c.x + c.y;
 }
 
-// Lane k of the result is x's lane idx[k] (0 <= idx < PBVR_LANES): one vpermps / vpermd where the
-// compiler is clang on x86 with AVX-512 (16 lanes) or AVX2 (8); else OpenCL's shuffle, which PoCL
-// expands element by element.
+// Lane k of the result is x's lane idx[k] (0 <= idx < PBVR_LANES): one vpermd where the compiler
+// is clang on x86 with AVX-512 (16 lanes) or AVX2 (8); else OpenCL's shuffle, which PoCL expands
+// element by element. Floats permute as their bits.
 #if defined(PBVR_CLANG_BUILTINS) && PBVR_LANES == 16 && defined(__AVX512F__)
-typedef float PbvrPermF __attribute__((__vector_size__(64)));
 typedef int PbvrPermI __attribute__((__vector_size__(64)));
-#define PBVR_PERMUTE_F __builtin_ia32_permvarsf512
 #define PBVR_PERMUTE_I __builtin_ia32_permvarsi512
 #elif defined(PBVR_CLANG_BUILTINS) && PBVR_LANES == 8 && defined(__AVX2__)
-typedef float PbvrPermF __attribute__((__vector_size__(32)));
 typedef int PbvrPermI __attribute__((__vector_size__(32)));
-#define PBVR_PERMUTE_F __builtin_ia32_permvarsf256
 #define PBVR_PERMUTE_I __builtin_ia32_permvarsi256
 #endif
-#ifdef PBVR_PERMUTE_F
-PBVR_FN floatL PermuteLanes(floatL x, intL idx) {
-  PbvrPermF xv, r;
-  PbvrPermI iv;
-  __builtin_memcpy(&xv, &x, sizeof xv);
-  __builtin_memcpy(&iv, &idx, sizeof iv);
-  r = PBVR_PERMUTE_F(xv, iv);
-  floatL out;
-  __builtin_memcpy(&out, &r, sizeof out);
-  return out;
-}
 PBVR_FN intL PermuteIntLanes(intL x, intL idx) {
+#ifdef PBVR_PERMUTE_I
   PbvrPermI xv, iv, r;
   __builtin_memcpy(&xv, &x, sizeof xv);
   __builtin_memcpy(&iv, &idx, sizeof iv);
@@ -92,11 +79,11 @@ PBVR_FN intL PermuteIntLanes(intL x, intL idx) {
   intL out;
   __builtin_memcpy(&out, &r, sizeof out);
   return out;
-}
 #else
-PBVR_FN floatL PermuteLanes(floatL x, intL idx) { return shuffle(x, as_uintL(idx)); }
-PBVR_FN intL PermuteIntLanes(intL x, intL idx) { return shuffle(x, as_uintL(idx)); }
+  return shuffle(x, as_uintL(idx));
 #endif
+}
+PBVR_FN floatL PermuteLanes(floatL x, intL idx) { return as_floatL(PermuteIntLanes(as_intL(x), idx)); }
 
 // Philox4x32-10 (Random123's philox4x32, Salmon et al. 2011) on PBVR_LANES streams: each 32-bit word
 // rides in the low half of a 64-bit lane, so each of a round's two multiplies is one 32x32->64
