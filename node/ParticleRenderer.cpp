@@ -57,11 +57,17 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   cellScalars_ = mesh.cellScalars ? 1 : 0;
   view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
   if (cpu_ && emptyZbuffers.size() > 0) {
-    hostZbuf_ = std::move(emptyZbuffers);
-    zbufBytes_ = hostZbuf_.size();
-    zbuf_ = cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, zbufBytes_, hostZbuf_.data());
+    UseHostZbuffers(std::move(emptyZbuffers));
     zbufEmpty_ = true;
   }
+}
+
+// CPU devices: z-buffers in `memory` (zero-copy, few TLB misses), the old ones released first.
+void ParticleRenderer::UseHostZbuffers(HugePageBuffer memory) {
+  zbuf_ = cl::Buffer();
+  hostZbuf_ = std::move(memory);
+  zbufBytes_ = hostZbuf_.size();
+  zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, zbufBytes_, hostZbuf_.data());
 }
 
 HugePageBuffer ParticleRenderer::EmptyHostZBuffers(size_t bytes) {
@@ -108,14 +114,12 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   const size_t pixels = static_cast<size_t>(view.width) * view.height;
   const size_t bytes = pixels * count * sizeof(uint64_t);
   if (bytes > zbufBytes_) {
-    zbuf_ = cl::Buffer();
-    if (cpu_) {  // zero-copy, few TLB misses
-      hostZbuf_ = HugePageBuffer(bytes);
-      zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, bytes, hostZbuf_.data());
+    if (cpu_) {
+      UseHostZbuffers(HugePageBuffer(bytes));
     } else {
       zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes);
+      zbufBytes_ = bytes;
     }
-    zbufBytes_ = bytes;
     zbufEmpty_ = false;
   }
   Plan(view, spec.count, spec.subdivide);

@@ -45,6 +45,7 @@ class ParticleRenderer {
 
  private:
   void Plan(const device::ViewParams& view, CountMode mode, int subdivide);
+  void UseHostZbuffers(HugePageBuffer memory);
 
   ClDevice& cl_;
   const MeshPartition& mesh_;
