@@ -13,6 +13,7 @@ KS=${KS:-"0 1 2 3 4"}; NP=${NP:-2}; PASSES=${PASSES:-49}; SIZE=${SIZE:-512x512};
 mkdir -p "$OUT"
 [ -x build/pbvr ] || { bash scripts/setup.sh; cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build build -j"$(nproc)" >/dev/null; }
 source scripts/mpi-env.sh "$NP"
+bash scripts/warm-kernels.sh "$NP"  # the machine's first kernel compile is no frame's
 scene_dir=$(cd "$(dirname "$SCENE")" && pwd)
 csv="$OUT/scale.csv"
 echo "subdivide,cells,visible_parent_cells,frame_s,generate_s,setup_s,composite_s,particles,peak_rss_mb_max" > "$csv"

@@ -12,6 +12,8 @@ mkdir -p "$OUT"
 [ -x build/pbvr ] && [ -x build/pbvr_bench ] || { bash scripts/setup.sh; cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build build -j"$(nproc)" >/dev/null; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_mpi_yield_when_idle=1
 cores=$(nproc)
+# The first run on a machine compiles the kernel (seconds): not part of any frame below.
+for np in 1 2; do bash scripts/warm-kernels.sh "$np"; done
 printf '%-6s %-6s %10s %10s %10s %12s %12s %10s %10s\n' ranks passes frame_s gen_s comp_s Mparticles/s Mcells/s culled read_s
 for np in 1 2; do
   for passes in $PASSES_LIST; do

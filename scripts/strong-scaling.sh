@@ -60,6 +60,7 @@ for p in "${ranks[@]}"; do
   threads=$(( cores / p ))
   (( threads >= 1 )) || threads=1
   best=""
+  POCL_MAX_PTHREAD_COUNT=$threads PBVR=$pbvr bash "$root/scripts/warm-kernels.sh" "$p" >&2  # no frame pays the first compile
   for ((r = 1; r <= repeats; ++r)); do
     json="$tmp/timings-$p-$r.json"
     echo "P=$p run $r/$repeats (POCL_MAX_PTHREAD_COUNT=$threads)" >&2
