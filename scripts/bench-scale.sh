@@ -6,11 +6,26 @@
 #
 #   scripts/bench-scale.sh [SCENE]   env: KS ("0 1 2 3 4"), NP (2), PASSES (49), SIZE (512x512),
 #                                    OUT (bench-scale)
+#   scripts/bench-scale.sh --billion   past 1 G tets: scenes/generated_blobs.json on a generated
+#                                    70^3-cube box (2.06 M tets, made once in $OUT), KS "0 1 2 3"
+#                                    (k = 3: 1.05 G tets)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-SCENE=${1:-scenes/lox_post_tet.json}
-KS=${KS:-"0 1 2 3 4"}; NP=${NP:-2}; PASSES=${PASSES:-49}; SIZE=${SIZE:-512x512}; OUT=${OUT:-bench-scale}
+OUT=${OUT:-bench-scale}
 mkdir -p "$OUT"
+if [ "${1:-}" = "--billion" ]; then
+  [ -f "$OUT/blobs70.vtu" ] || /usr/bin/python3 scripts/make-test-mesh.py "$OUT/blobs70.vtu" 70
+  /usr/bin/python3 - "$OUT" > "$OUT/blobs70.json" <<'PY'
+import json, os, sys
+s = json.load(open("scenes/generated_blobs.json"))
+s["mesh"] = os.path.abspath(os.path.join(sys.argv[1], "blobs70.vtu"))
+print(json.dumps(s))
+PY
+  set -- "$OUT/blobs70.json"
+  KS=${KS:-"0 1 2 3"}
+fi
+SCENE=${1:-scenes/lox_post_tet.json}
+KS=${KS:-"0 1 2 3 4"}; NP=${NP:-2}; PASSES=${PASSES:-49}; SIZE=${SIZE:-512x512}
 [ -x build/pbvr ] || { bash scripts/setup.sh; cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build build -j"$(nproc)" >/dev/null; }
 source scripts/mpi-env.sh "$NP"
 bash scripts/warm-kernels.sh "$NP"  # the machine's first kernel compile is no frame's
