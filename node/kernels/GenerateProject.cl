@@ -454,9 +454,10 @@ PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, con
                            int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
   uint n = 0;
   int batched = cb->n, slot = -1;
+  PtrsParams q = PtrsStart((double)b->lambda);  // as SamplePoisson's, once for the block's passes
   for (int g = (int)b->w0; g < (int)b->w1; ++g) {
     RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
-    uint count = SamplePoisson((double)b->lambda, &rc);
+    uint count = SamplePoissonPtrsWith(&q, &rc);
     for (uint m = b->j0; m < min(count, b->j1); ++m) {
       PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &slot, g, m, kept);
       ++n;

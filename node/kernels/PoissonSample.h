@@ -12,20 +12,38 @@ PBVR_FN pbvr_u32 SamplePoissonSmall(float lambda, RngStream* rng) {
   return k;
 }
 
-PBVR_NOINLINE pbvr_u32 SamplePoissonPtrs(double lambda, RngStream* rng) {
-  double slam = sqrt(lambda), loglam = log(lambda);
-  double b = 0.931 + 2.53 * slam, a = -0.059 + 0.02483 * b;
-  double invalpha = 1.1239 + 1.1328 / (b - 3.4), vr = 0.9277 - 3.6224 / (b - 2.0);
+// PTRS's constants for one mean (a cell draws many counts of the same mean: one per pass).
+typedef struct {
+  double lambda, loglam, a, b, invalpha, vr, logInvalpha;
+} PtrsParams;
+
+PBVR_FN PtrsParams PtrsStart(double lambda) {
+  PtrsParams q;
+  double slam = sqrt(lambda);
+  q.lambda = lambda; q.loglam = log(lambda);
+  q.b = 0.931 + 2.53 * slam; q.a = -0.059 + 0.02483 * q.b;
+  q.invalpha = 1.1239 + 1.1328 / (q.b - 3.4); q.vr = 0.9277 - 3.6224 / (q.b - 2.0);
+  q.logInvalpha = log(q.invalpha);
+  return q;
+}
+
+PBVR_NOINLINE pbvr_u32 SamplePoissonPtrsWith(const PtrsParams* q, RngStream* rng) {
+  double lambda = q->lambda, a = q->a, b = q->b;
   for (int attempt = 0; attempt < 1000; ++attempt) {
     double U = (double)RngUniform(rng) - 0.5, V = (double)RngUniform(rng);
     double us = 0.5 - fabs(U);
     double k = floor((2.0 * a / us + b) * U + lambda + 0.43);
-    if (us >= 0.07 && V <= vr) return (pbvr_u32)k;
+    if (us >= 0.07 && V <= q->vr) return (pbvr_u32)k;
     if (k < 0.0 || (us < 0.013 && V > us)) continue;
-    if (log(V) + log(invalpha) - log(a / (us * us) + b) <= -lambda + k * loglam - lgamma(k + 1.0))
+    if (log(V) + q->logInvalpha - log(a / (us * us) + b) <= -lambda + k * q->loglam - lgamma(k + 1.0))
       return (pbvr_u32)k;
   }
   return (pbvr_u32)(lambda + 0.5);
+}
+
+PBVR_FN pbvr_u32 SamplePoissonPtrs(double lambda, RngStream* rng) {
+  PtrsParams q = PtrsStart(lambda);
+  return SamplePoissonPtrsWith(&q, rng);
 }
 
 // Poisson(lambda); lambda <= 0 or NaN gives 0.
