@@ -48,6 +48,8 @@ nlohmann::json FrameSummary(const RenderSession& session, const FrameReport& fra
           {"candidates", SumOverRanks(gen.candidates, comm)}, {"subdivide", scene.render.subdivide},
           {"mesh_cells", session.GlobalCells()},
           {"subdivided_children_culled", SumOverRanks(gen.childrenCulled, comm)},
+          {"cell_visits", SumOverRanks(gen.visits, comm)},
+          {"cell_visits_skipped", SumOverRanks(gen.visitsSkipped, comm)},
           {"particles", SumOverRanks(gen.particles, comm)}, {"bytes_sent", SumOverRanks(cs.bytesSent, comm)},
           {"target_error", scene.render.targetError}, {"estimated_error", frame.estimatedError}};
 }

@@ -173,6 +173,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
     stats.candidates += line[0];
     stats.particles += line[1];
     stats.childrenCulled += line[2];
+    stats.visitsSkipped += line[5];
     if (line[1] == 0) continue;
     lo = std::min<uint64_t>(lo, 0xFFFFFFFFu - line[3]);
     hi = std::max<uint64_t>(hi, line[4] + 1);
@@ -180,6 +181,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   batch.firstPixel = lo < hi ? size_t(lo) : 0;
   batch.endPixel = lo < hi ? size_t(hi) : 0;
   stats.cellsOutsideView = outsideView_;
+  stats.visits += workCount_;
   return batch;
 }
 

@@ -21,6 +21,8 @@ struct GenerateStats {
   uint64_t particles = 0;    // particles written to a z-buffer
   uint64_t cellsOutsideView = 0;   // of the last plan (per frame, not per pass)
   uint64_t childrenCulled = 0;     // subdivided children culled by their own scalar range, summed over batches
+  uint64_t visits = 0;             // plan entries visited, summed over batches
+  uint64_t visitsSkipped = 0;      // of which found to have no candidate before loading the cell
 };
 
 class ParticleRenderer {

@@ -127,6 +127,49 @@ TEST(CliDeterminism, KernelLanesAndEntriesPerWorkItemChangeNoPixel) {
   EXPECT_NE(bad.err.find("PBVR_KERNEL_ITEMS must be one of 1, 16, not 'x'"), std::string::npos) << bad.err;
 }
 
+// Cells far smaller than the image's pixels at a low opacity: most visits have no candidate, and
+// the kernel drops them before loading the cell (VisitFilter.h). Dropping must change no pixel: the
+// images equal those of one entry per work item, where nothing is dropped; batches of 2 passes
+// (1 MB) start inside a block of passes, and one crosses a block's end (pass 64: not filtered).
+TEST(CliDeterminism, EmptyVisitsSkippedBeforeLoadingChangeNoPixel) {
+  const std::string dir = MakeTempDir("skip");
+  auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.5}, {0.8, 0.8, 0.5}}, 24, 24, 16, CubeSplit::kSixTets);
+  AddLinearPointField(grid, "f", 0.0, {0.5, 0.3, 1.0});
+  WriteMesh(grid, dir + "/fine.vtu");
+  CameraModel cam;
+  cam.position = {0.3, 0.2, 5};
+  cam.focalPoint = {0, 0, 0};
+  cam.viewAngle = 30;
+  nlohmann::json scene = StandardScene("fine.vtu", 256, 256, cam);
+  scene["transfer_function"]["Points"] = {0, 0.002, 0.5, 0, 1, 0.02, 0.5, 0};
+  scene["render"]["batch_memory_mb"] = 1;
+  const std::string sc = dir + "/scene.json";
+  WriteJson(scene, sc);
+  for (const char* firstPass : {"0", "59"}) {
+    SCOPED_TRACE(std::string("first pass ") + firstPass);
+    std::vector<Image> images;
+    std::vector<nlohmann::json> timings;
+    const std::vector<std::pair<std::string, std::string>> configs = {{"16", "16"}, {"8", "16"}, {"16", "1"}};
+    for (const auto& [lanes, items] : configs) {
+      const std::string out = dir + "/l" + lanes + "i" + items + ".exr", t = dir + "/t" + lanes + items + ".json";
+      RunResult r = RunPbvr({"render", sc, "-o", out, "--passes", "7", "--first-pass", firstPass, "--timings", t},
+                            {{"PBVR_KERNEL_LANES", lanes}, {"PBVR_KERNEL_ITEMS", items}});
+      ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+      images.push_back(ReadImage(out));
+      timings.push_back(nlohmann::json::parse(ReadBytes(t)));
+    }
+    const uint64_t visits = timings[0]["cell_visits"], skipped = timings[0]["cell_visits_skipped"];
+    for (size_t c = 1; c < configs.size(); ++c) {
+      EXPECT_EQ(MaxAbsDiff(images[c], images[0]), 0.0) << configs[c].first << " lanes, " << configs[c].second << " entries";
+      EXPECT_EQ(timings[c]["cell_visits"].get<uint64_t>(), visits);
+    }
+    EXPECT_GT(timings[1]["cell_visits_skipped"].get<uint64_t>(), visits / 3);  // the same test, 8 lanes at a time
+    EXPECT_EQ(timings[2]["cell_visits_skipped"].get<uint64_t>(), 0u);       // one entry per work item: no filter
+    EXPECT_GT(skipped, visits / 3) << skipped << " of " << visits << " visits skipped";
+    EXPECT_GT(timings[0]["particles"].get<uint64_t>(), 1000u);
+  }
+}
+
 TEST(CliPasses, TwoPassImageIsAverageOfTheSinglePasses) {
   nlohmann::json scene;
   const std::string dir = MakeStandardDir("passes", scene);

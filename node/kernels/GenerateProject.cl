@@ -16,6 +16,7 @@
 #include "TetraRefinement.h"
 #include "TransferLookup.h"
 #include "ViewParams.h"
+#include "VisitFilter.h"
 
 #define PBVR_COUNT_POISSON 0
 #define PBVR_COUNT_ROUNDING 1
@@ -555,9 +556,11 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
 }
 
 // All blocks of passes [firstPass, firstPass + passCount) of one cell (or subdivided child).
-// childU >= 0: the cell's own uniform for stratified counts (subdivided children), else drawn per block.
+// childU >= 0: the cell's own uniform for stratified counts (subdivided children), else drawn per
+// block; firstS >= 0: the first block's, drawn already (LiveEntries).
 PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
-                       float majorant, float tauIntegral, float childU, uint seed, uint firstPass, uint passCount,
+                       float majorant, float tauIntegral, float childU, float firstS, uint seed, uint firstPass,
+                       uint passCount,
                        ulong2 edgeSlots, uint j0, uint j1, int countMode, int stratified, int hardCore,
                        __global ulong* zbuf, CandidateBatch* cb, uint* candidates, Splats* kept) {
   uint end = firstPass + passCount;
@@ -570,6 +573,8 @@ PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellDat
     if (childU >= 0.0f) {
       float x = childU + (float)block * 0.61803399f;
       b.s = x - floor(x);
+    } else if (firstS >= 0.0f && block == firstPass / PBVR_PASS_BLOCK) {
+      b.s = firstS;
     }
     if (countMode == PBVR_COUNT_POISSON) {
       *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, cb, kept);
@@ -638,22 +643,23 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
     CellData* cd = &kid;
     for (int i = 0; i < 12; ++i) cd->v[i] = st.v[levels][i];
     for (int i = 0; i < 4; ++i) cd->sv[i] = st.s[levels][i];
-    CellPasses(vp, t, cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], seed, firstPass,
-               passCount, edgeSlots, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, cb, candidates,
-               kept);
+    CellPasses(vp, t, cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], -1.0f, seed,
+               firstPass, passCount, edgeSlots, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, cb,
+               candidates, kept);
   }
   return culled;
 }
 
 // A work item's counts into its group's line of counters (zero-initialised; lo as the maximum of
-// its complement). Atomic unless the device runs one thread.
-PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept, uint culled) {
+// its complement; skipped: visits LiveEntries dropped). Atomic unless the device runs one thread.
+PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept, uint culled, uint skipped) {
 #ifdef PBVR_SINGLE_WRITER
   line[0] += candidates;
   line[1] += kept->kept;
   line[2] += culled;
   line[3] = max(line[3], (ulong)(0xFFFFFFFFu - kept->lo));
   line[4] = max(line[4], (ulong)kept->hi);
+  line[5] += skipped;
 #else
   if (candidates) atom_add(&line[0], (ulong)candidates);
   if (kept->kept) {
@@ -662,26 +668,79 @@ PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept,
     atom_max(&line[4], (ulong)kept->hi);
   }
   if (culled) atom_add(&line[2], (ulong)culled);
+  if (skipped) atom_add(&line[5], (ulong)skipped);
 #endif
 }
 
-// The cell data of the next work items, one link of the chain cell -> offset -> connectivity ->
-// vertices per item ahead (a CPU device runs a group's items in order; elsewhere a hint).
+// The plan entries a work item visits: all of [first, end), or, where VisitFilter.h applies (CPU
+// devices: a work item runs PBVR_LANES entries or more; stratified Poisson counts in one block of
+// passes, no subdivision), those whose visit may have candidates, with their first block's uniform
+// (sGiven; < 0: drawn in StratifiedBlock). Returns how many.
+typedef struct {
+  uint entry[PBVR_ITEMS_PER_WORK];
+  float sGiven[PBVR_ITEMS_PER_WORK];
+  int n;
+} WorkEntries;
+
+PBVR_FN void LiveEntries(__constant const ViewParams* vp, __global const ulong* globalIds, __global const uint* workCell,
+                         __global const float* workWMax, __global const float* majorant, uint seed, uint firstPass,
+                         uint passCount, ulong2 edgeSlots, int filter, uint first, uint end, WorkEntries* w) {
+  w->n = 0;
+#if PBVR_ITEMS_PER_WORK >= PBVR_LANES
+  if (filter) {
+    uint block = firstPass / PBVR_PASS_BLOCK;
+    float k2 = vp->pixelScale * vp->pixelScale;
+    for (uint base = first; base < end; base += PBVR_LANES) {
+      float lambda[PBVR_LANES];
+      uint lo[PBVR_LANES], hi[PBVR_LANES];
+      for (int k = 0; k < PBVR_LANES; ++k) {
+        uint e = min(base + (uint)k, end - 1u), c = workCell[e];
+        ulong gid = globalIds[c];
+        lambda[k] = k2 * workWMax[e] * majorant[c];
+        lo[k] = (uint)(gid & 0xFFFFFFFFul); hi[k] = (uint)(gid >> 32);
+      }
+      uintL key[2] = {(uintL)(seed), (uintL)(block)};
+      uintL ctr[4] = {vloadL(0, lo), vloadL(0, hi), (uintL)(0u), (uintL)(PBVR_TAG_BLOCK_COUNT << 24)};
+      floatL sL = RngBlockLanes(key, ctr).u[0];  // RngUniform of RngStart(seed, block, gid, 0, tag)
+      int live[PBVR_LANES];
+      float sk[PBVR_LANES];
+      vstoreL(StratifiedVisitsMayEmit(vloadL(0, lambda), sL, edgeSlots.x), 0, live);
+      vstoreL(sL, 0, sk);
+      for (int k = 0; k < PBVR_LANES && base + (uint)k < end; ++k)
+        if (live[k]) { w->entry[w->n] = base + (uint)k; w->sGiven[w->n] = sk[k]; ++w->n; }
+    }
+    return;
+  }
+#endif
+  for (uint e = first; e < end; ++e) { w->entry[w->n] = e; w->sGiven[w->n] = -1.0f; ++w->n; }
+}
+
+// Entry k of the work item's visits, and past its last the next work item's first entries (a CPU
+// device runs a group's items in order); nWork past the plan's end.
+PBVR_FN uint EntryAhead(const WorkEntries* w, int k, uint end, uint nWork) {
+  return k < w->n ? w->entry[k] : min(end + (uint)(k - w->n), nWork);
+}
+
+// The cell data of the next visits, one link of the chain cell -> offset -> connectivity -> vertices
+// per visit ahead (a hint where the device does not run a group's items in order).
 PBVR_FN void PrefetchNextCells(__global const float* points, __global const float* scalars, int cellScalars,
                                __global const long* offsets, __global const int* conn,
                                __global const uchar* kinds, __global const ulong* globalIds,
-                               __global const float* majorant, __global const uint* workCell, uint i, uint nWork) {
-  if (i + 3 < nWork) {
-    uint c = workCell[i + 3];
+                               __global const float* majorant, __global const uint* workCell, const WorkEntries* w,
+                               int k, uint end, uint nWork) {
+  uint e3 = EntryAhead(w, k + 3, end, nWork), e2 = EntryAhead(w, k + 2, end, nWork),
+       e1 = EntryAhead(w, k + 1, end, nWork);
+  if (e3 < nWork) {
+    uint c = workCell[e3];
     PBVR_PREFETCH_READ(&offsets[c]); PBVR_PREFETCH_READ(&kinds[c]);
     PBVR_PREFETCH_READ(&globalIds[c]); PBVR_PREFETCH_READ(&majorant[c]);
   }
-  if (i + 2 < nWork) PBVR_PREFETCH_READ(&conn[offsets[workCell[i + 2]]]);
-  if (i + 1 < nWork) {
-    uint c = workCell[i + 1];
+  if (e2 < nWork) PBVR_PREFETCH_READ(&conn[offsets[workCell[e2]]]);
+  if (e1 < nWork) {
+    uint c = workCell[e1];
     long o = offsets[c];
-    for (int k = 0, n = CellNodeCount(kinds[c]); k < n; ++k) {
-      int p = conn[o + k];
+    for (int j = 0, n = CellNodeCount(kinds[c]); j < n; ++j) {
+      int p = conn[o + j];
       PBVR_PREFETCH_READ(&points[3 * p]);
       if (!cellScalars) PBVR_PREFETCH_READ(&scalars[p]);
     }
@@ -711,9 +770,14 @@ __kernel void GenerateProject(
   CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
   cb.n = cb.cells = 0;
   CellData cell;  // the batch copies what its candidates need
-  for (uint i = first; i < end; ++i) {
-    PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, i, nWork);
-    uint c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
+  WorkEntries w;
+  int oneBlock = firstPass / PBVR_PASS_BLOCK == (firstPass + passCount - 1u) / PBVR_PASS_BLOCK;
+  LiveEntries(vp, globalIds, workCell, workWMax, majorant, seed, firstPass, passCount, edgeSlots,
+              countMode == PBVR_COUNT_POISSON && stratified && subdivide == 0 && oneBlock, first, end, &w);
+  for (int k = 0; k < w.n; ++k) {
+    PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, &w, k, end,
+                      nWork);
+    uint i = w.entry[k], c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
     CellData* cd = &cell;
     LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, cd);
     float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
@@ -722,10 +786,10 @@ __kernel void GenerateProject(
       culled += SubdividedTetra(vp, t, cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
                                 edgeSlots, stratified, hardCore, zbuf, &cb, &candidates, &kept);
     else
-      CellPasses(vp, t, cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, seed, firstPass, passCount, edgeSlots,
-                 j0, j1, countMode, stratified, hardCore, zbuf, &cb, &candidates, &kept);
+      CellPasses(vp, t, cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, w.sGiven[k], seed, firstPass, passCount,
+                 edgeSlots, j0, j1, countMode, stratified, hardCore, zbuf, &cb, &candidates, &kept);
   }
   FlushPending(vp, t, hardCore, zbuf, &cb, &kept);
   FlushDepthTests(&kept);
-  AddStats(stats + get_group_id(0) * PBVR_STATS_PER_GROUP, candidates, &kept, culled);
+  AddStats(stats + get_group_id(0) * PBVR_STATS_PER_GROUP, candidates, &kept, culled, end - first - (uint)w.n);
 }
