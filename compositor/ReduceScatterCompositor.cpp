@@ -57,11 +57,14 @@ class ReduceScatterCompositor final : public Compositor {
       displs[r] = int(4 * first);
     }
     AveragedImage img;
-    if (rank_ == 0) {
-      img.width = width_;
-      img.height = height_;
-      img.rgba.resize(4 * pixels_);
+    img.width = width_;
+    img.height = height_;
+    if (size_ == 1) {  // the one tile is the image: no copy into fresh memory
+      img.rgba = std::move(tile);
+      stats_.gatherSeconds += Now() - t0;
+      return img;
     }
+    if (rank_ == 0) img.rgba.resize(4 * pixels_);
     MPI_Gatherv(tile.data(), int(tile.size()), MPI_FLOAT, img.rgba.data(), counts.data(), displs.data(),
                 MPI_FLOAT, 0, comm_);
     if (rank_ != 0) stats_.bytesSent += tile.size() * sizeof(float);
