@@ -14,28 +14,31 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_
 cores=$(nproc)
 # The first run on a machine compiles the kernel (seconds): not part of any frame below.
 for np in 1 2; do bash scripts/warm-kernels.sh "$np"; done
-printf '%-6s %-6s %10s %10s %10s %12s %12s %10s %10s\n' ranks passes frame_s gen_s comp_s Mparticles/s Mcells/s culled read_s
+printf '%-6s %-6s %10s %10s %10s %12s %10s %12s %10s %10s\n' ranks passes frame_s gen_s comp_s Mparticles/s per_core Mcells/s culled read_s
 for np in 1 2; do
   for passes in $PASSES_LIST; do
     t="$OUT/np${np}_p${passes}.json"
-    POCL_MAX_PTHREAD_COUNT=$(( cores / np > 0 ? cores / np : 1 )) \
+    threads=$(( cores / np > 0 ? cores / np : 1 ))
+    POCL_MAX_PTHREAD_COUNT=$threads \
       mpirun --bind-to none -np "$np" build/pbvr render "$SCENE" -o "$OUT/np${np}_p${passes}.png" \
       --passes "$passes" --timings "$t" 2>/dev/null
-    /usr/bin/python3 - "$t" "$np" "$passes" <<'PY'
+    /usr/bin/python3 - "$t" "$np" "$passes" $(( np * threads )) <<'PY'
 import json, sys
 t = json.load(open(sys.argv[1])); s = t["stages_seconds"]
 mx = lambda k: s[k]["max"] if k in s else 0.0
 frame = t["frame_seconds"]  # wall, end of read to written file, slowest rank
 gen = mx("generate+project")
+rate = t["particles"] / gen / 1e6 if gen else 0
 print(f'{sys.argv[2]:<6} {sys.argv[3]:<6} {frame:10.3f} {gen:10.3f} {mx("composite+average"):10.3f} '
-      f'{t["particles"] / gen / 1e6 if gen else 0:12.2f} {t["cells"] * t["passes"] / gen / 1e6 if gen else 0:12.2f} '
+      f'{rate:12.2f} {rate / int(sys.argv[4]):10.2f} {t["cells"] * t["passes"] / gen / 1e6 if gen else 0:12.2f} '
       f'{t["cells_culled_transfer_function"]:10d} {mx("read"):10.3f}')
 PY
   done
 done
 echo "frame_s: wall seconds from the end of the file read to the written image on the slowest rank (it includes"
 echo "cell setup; OpenCL start-up overlaps the read, on a machine with spare cores; with one core per rank it slows"
-echo "the read instead). The stage columns are maxima over ranks and overlap (a rank waits for the slowest). Mcells/s counts"
+echo "the read instead). The stage columns are maxima over ranks and overlap (a rank waits for the slowest). per_core: Mparticles/s"
+echo "over ranks x PoCL threads per rank (cores / ranks). Mcells/s counts"
 echo "cell visits (cells x passes) per second of generate+project."
 echo
 # In situ / interactive: one `pbvr serve` session, FRAMES frames orbiting the scene camera by 10 degrees
