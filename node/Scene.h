@@ -36,7 +36,7 @@ struct RenderSpec {
   // visits); many frames (`serve`) keep their buffers, so bigger batches and fewer visits win; with
   // subdivision every batch re-derives all children, so fewer and bigger batches win.
   double BatchMemoryMB(bool manyFrames = false) const {
-    return batchMemoryMB > 0 ? batchMemoryMB : subdivide > 0 ? 256 : manyFrames ? 128 : 32;
+    return batchMemoryMB > 0 ? batchMemoryMB : subdivide > 0 ? 256 : manyFrames ? 128 : 64;
   }
 };
 
