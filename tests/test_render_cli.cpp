@@ -4,6 +4,7 @@
 
 #include <sys/stat.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -22,17 +23,19 @@ namespace {
 
 constexpr int kW = 48, kH = 48;
 
-// A small scene with structure: linear field through a slab, varying colour, moderate opacity.
-std::string MakeStandardDir(const std::string& tag, nlohmann::json& scene) {
+// A small scene with structure: linear field through a slab, varying colour, moderate opacity
+// (a box of nx x ny x nz cubes of six tets each).
+std::string MakeStandardDir(const std::string& tag, nlohmann::json& scene, std::array<int, 3> cubes = {3, 3, 2},
+                            int width = kW, int height = kH) {
   const std::string dir = MakeTempDir(tag);
-  auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.5}, {0.8, 0.8, 0.5}}, 3, 3, 2, CubeSplit::kSixTets);
+  auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.5}, {0.8, 0.8, 0.5}}, cubes[0], cubes[1], cubes[2], CubeSplit::kSixTets);
   AddLinearPointField(grid, "f", 0.0, {0.5, 0.3, 1.0});
   WriteMesh(grid, dir + "/mesh.vtu");
   CameraModel cam;
   cam.position = {0.3, 0.2, 5};
   cam.focalPoint = {0, 0, 0};
   cam.viewAngle = 30;
-  scene = StandardScene("mesh.vtu", kW, kH, cam);
+  scene = StandardScene("mesh.vtu", width, height, cam);
   return dir;
 }
 
@@ -132,15 +135,8 @@ TEST(CliDeterminism, KernelLanesAndEntriesPerWorkItemChangeNoPixel) {
 // images equal those of one entry per work item, where nothing is dropped; batches of 2 passes
 // (1 MB) start inside a block of passes, and one crosses a block's end (pass 64: not filtered).
 TEST(CliDeterminism, EmptyVisitsSkippedBeforeLoadingChangeNoPixel) {
-  const std::string dir = MakeTempDir("skip");
-  auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.5}, {0.8, 0.8, 0.5}}, 24, 24, 16, CubeSplit::kSixTets);
-  AddLinearPointField(grid, "f", 0.0, {0.5, 0.3, 1.0});
-  WriteMesh(grid, dir + "/fine.vtu");
-  CameraModel cam;
-  cam.position = {0.3, 0.2, 5};
-  cam.focalPoint = {0, 0, 0};
-  cam.viewAngle = 30;
-  nlohmann::json scene = StandardScene("fine.vtu", 256, 256, cam);
+  nlohmann::json scene;
+  const std::string dir = MakeStandardDir("skip", scene, {24, 24, 16}, 256, 256);
   scene["transfer_function"]["Points"] = {0, 0.002, 0.5, 0, 1, 0.02, 0.5, 0};
   scene["render"]["batch_memory_mb"] = 1;
   const std::string sc = dir + "/scene.json";
@@ -160,7 +156,8 @@ TEST(CliDeterminism, EmptyVisitsSkippedBeforeLoadingChangeNoPixel) {
     }
     const uint64_t visits = timings[0]["cell_visits"], skipped = timings[0]["cell_visits_skipped"];
     for (size_t c = 1; c < configs.size(); ++c) {
-      EXPECT_EQ(MaxAbsDiff(images[c], images[0]), 0.0) << configs[c].first << " lanes, " << configs[c].second << " entries";
+      EXPECT_EQ(MaxAbsDiff(images[c], images[0]), 0.0)
+          << configs[c].first << " lanes, " << configs[c].second << " entries";
       EXPECT_EQ(timings[c]["cell_visits"].get<uint64_t>(), visits);
     }
     EXPECT_GT(timings[1]["cell_visits_skipped"].get<uint64_t>(), visits / 3);  // the same test, 8 lanes at a time

@@ -675,16 +675,16 @@ PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept,
 // The plan entries a work item visits: all of [first, end), or, where VisitFilter.h applies (CPU
 // devices: a work item runs PBVR_LANES entries or more; stratified Poisson counts in one block of
 // passes, no subdivision), those whose visit may have candidates, with their first block's uniform
-// (sGiven; < 0: drawn in StratifiedBlock). Returns how many.
+// (sGiven; < 0: drawn in StratifiedBlock), w->n of them.
 typedef struct {
   uint entry[PBVR_ITEMS_PER_WORK];
   float sGiven[PBVR_ITEMS_PER_WORK];
   int n;
 } WorkEntries;
 
-PBVR_FN void LiveEntries(__constant const ViewParams* vp, __global const ulong* globalIds, __global const uint* workCell,
-                         __global const float* workWMax, __global const float* majorant, uint seed, uint firstPass,
-                         uint passCount, ulong2 edgeSlots, int filter, uint first, uint end, WorkEntries* w) {
+PBVR_FN void LiveEntries(__constant const ViewParams* vp, __global const ulong* globalIds,
+                         __global const uint* workCell, __global const float* workWMax, __global const float* majorant,
+                         uint seed, uint firstPass, ulong2 edgeSlots, int filter, uint first, uint end, WorkEntries* w) {
   w->n = 0;
 #if PBVR_ITEMS_PER_WORK >= PBVR_LANES
   if (filter) {
@@ -772,7 +772,7 @@ __kernel void GenerateProject(
   CellData cell;  // the batch copies what its candidates need
   WorkEntries w;
   int oneBlock = firstPass / PBVR_PASS_BLOCK == (firstPass + passCount - 1u) / PBVR_PASS_BLOCK;
-  LiveEntries(vp, globalIds, workCell, workWMax, majorant, seed, firstPass, passCount, edgeSlots,
+  LiveEntries(vp, globalIds, workCell, workWMax, majorant, seed, firstPass, edgeSlots,
               countMode == PBVR_COUNT_POISSON && stratified && subdivide == 0 && oneBlock, first, end, &w);
   for (int k = 0; k < w.n; ++k) {
     PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, &w, k, end,
