@@ -14,7 +14,8 @@ source "$root/scripts/mpi-env.sh" "$np"
 img=$(mktemp --suffix=.png); log=$(mktemp)
 trap 'rm -f "$img" "$log"' EXIT
 start=$(date +%s%N)
-mpirun --bind-to none -np "$np" "$pbvr" demo -o "$img" --size 64x64 --passes 2 >"$log" 2>&1 || { cat "$log" >&2; exit 1; }
+mpirun --bind-to none -np "$np" "$pbvr" demo -o "$img" --size 64x64 --passes 2 >"$log" 2>&1 ||
+  { cat "$log" >&2; exit 1; }
 ms=$(( ($(date +%s%N) - start) / 1000000 ))
 printf 'warm-kernels: %d rank(s), %d PoCL thread(s) each: %d.%03d s (several seconds only on the first run)\n' \
   "$np" "$POCL_MAX_PTHREAD_COUNT" $((ms / 1000)) $((ms % 1000))

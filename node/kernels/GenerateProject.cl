@@ -2,7 +2,7 @@
 // batch per visit, enumerated per block of PBVR_PASS_BLOCK passes in work proportional to the
 // candidates (PassSampling.h). A plan entry is a cell and a range [j0, j1) of its per-pass candidate
 // indices (the host splits big cells so work is balanced per particle); a work item runs
-// PBVR_ITEMS_PER_WORK consecutive entries. Particles are never stored: PBVR_LANES at a time they
+// PBVR_ITEMS_PER_WORK consecutive entries, less those VisitFilter.h finds without candidates. Particles are never stored: PBVR_LANES at a time they
 // are sampled and projected in vector lanes (CandidateLanes.h), and each goes to its pass's z-buffer
 // with a 64-bit min (atomic unless the device runs one thread), one batch later, so that its
 // prefetched slot has arrived.
