@@ -10,6 +10,7 @@ int ExitCodeOf(const std::exception& e) {
   if (auto* c = dynamic_cast<const CollectiveFailure*>(&e)) return c->exitCode;
   if (dynamic_cast<const UsageError*>(&e) || dynamic_cast<const std::invalid_argument*>(&e)) return kExitUsage;
   if (dynamic_cast<const DataError*>(&e)) return kExitData;
+  if (dynamic_cast<const DeviceError*>(&e)) return kExitDevice;
   return kExitInternal;
 }
 

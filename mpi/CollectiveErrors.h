@@ -14,7 +14,7 @@ struct CollectiveFailure : std::runtime_error {
   int exitCode;
 };
 
-// Exit code of an exception (UsageError 2, DataError 3, else 1) and its message.
+// Exit code of an exception (UsageError 2, DataError 3, DeviceError 4, else 1) and its message.
 int ExitCodeOf(const std::exception& e);
 
 // Runs `stage` on every rank; if it throws on any rank, throws CollectiveFailure on all ranks

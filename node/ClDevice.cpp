@@ -22,7 +22,12 @@ bool Wanted(const cl::Platform& p) {
 
 cl::Device PickDevice(std::string& description) {
   std::vector<cl::Platform> platforms;
-  cl::Platform::get(&platforms);
+  try {
+    cl::Platform::get(&platforms);
+  } catch (const cl::Error& e) {  // the ICD loader found no vendor library (CL_PLATFORM_NOT_FOUND_KHR)
+    throw DeviceError("no OpenCL platform found (clGetPlatformIDs: error " + std::to_string(e.err()) +
+                      "): install pocl-opencl-icd or a vendor's ICD");
+  }
   for (cl_device_type type : {cl_device_type(CL_DEVICE_TYPE_GPU), cl_device_type(CL_DEVICE_TYPE_ALL)}) {
     for (auto& p : platforms) {
       if (!Wanted(p)) continue;
@@ -33,7 +38,9 @@ cl::Device PickDevice(std::string& description) {
       return devices[0];
     }
   }
-  throw std::runtime_error("no OpenCL device found (is pocl-opencl-icd installed?)");
+  const char* want = std::getenv("PBVR_OPENCL_PLATFORM");
+  throw DeviceError(want ? std::string("no OpenCL device on a platform named like PBVR_OPENCL_PLATFORM='") + want + "'"
+                         : std::string("no OpenCL device found (is pocl-opencl-icd installed?)"));
 }
 
 // $NAME as one of `allowed`, or 0 when unset.
@@ -125,6 +132,11 @@ ClDevice OpenClDevice() {
   options += " -DPBVR_LANES=" + std::to_string(d.lanes);
   d.program = BuildProgram(d, options, pocl);
   return d;
+}
+
+void LoadOpenClRuntime() {
+  cl_uint count = 0;
+  clGetPlatformIDs(0, nullptr, &count);
 }
 
 }  // namespace pbvr

@@ -29,8 +29,14 @@ constexpr uint32_t kCpuItemsPerWorkItem = 16;
 // Picks the first device of the platform whose name contains $PBVR_OPENCL_PLATFORM (any platform
 // when unset; GPUs before CPUs) and builds the embedded kernels: on PoCL from pbvr's binary cache
 // when it holds them (node/KernelBinaryCache.h), else from source; PoCL's own kernel cache stays on.
-// Throws std::runtime_error with the build log on failure.
+// Throws DeviceError when there is no platform or device, std::runtime_error with the build log
+// when the kernels do not build.
 ClDevice OpenClDevice();
+
+// Loads the OpenCL runtime: the ICD loader reads its vendor list and loads each library (PoCL brings
+// LLVM: about 0.08 s here). It starts no thread, so it may run before MPI_Init; OpenClDevice() then
+// finds it loaded. Errors are ignored here and reported by OpenClDevice().
+void LoadOpenClRuntime();
 
 constexpr size_t kWorkGroupSize = 64;  // fixed: PoCL compiles one specialisation per local size
 

@@ -15,9 +15,15 @@ struct DataError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// No OpenCL platform or device (no ICD installed, or none that $PBVR_OPENCL_PLATFORM names): exit code 4.
+struct DeviceError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 constexpr int kExitOk = 0;
 constexpr int kExitInternal = 1;
 constexpr int kExitUsage = 2;
 constexpr int kExitData = 3;
+constexpr int kExitDevice = 4;
 
 }  // namespace pbvr

@@ -33,9 +33,9 @@ std::string Quote(const std::string& s) {
 }
 
 // Runs `mpiexec -n ranks pbvr args...` under `timeout`, one PoCL thread per rank, capturing
-// stdout/stderr in files under `dir`, standard input from `stdinPath`.
+// stdout/stderr in files under `dir`, standard input from `stdinPath`; `extraEnv`: more NAME=VALUE words.
 RunResult RunMpi(const std::string& dir, int ranks, const std::vector<std::string>& args,
-                 const std::string& stdinPath = "/dev/null") {
+                 const std::string& stdinPath = "/dev/null", const std::string& extraEnv = "") {
   static int counter = 0;
   const std::string tag = dir + "/mpirun" + std::to_string(counter++);
   RunResult r;
@@ -46,7 +46,7 @@ RunResult RunMpi(const std::string& dir, int ranks, const std::vector<std::strin
   r.command = cmd.str();
   const std::string env =
       "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
-      "POCL_MAX_PTHREAD_COUNT=1 ";
+      "POCL_MAX_PTHREAD_COUNT=1 " + extraEnv + " ";
   const int status = std::system((env + r.command + " <" + Quote(stdinPath) + " >" + tag + ".out 2>" + tag + ".err").c_str());
   r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   r.out = ReadBytes(tag + ".out");
@@ -181,6 +181,24 @@ TEST(Mpi, TruncatedOrMissingPieceEndsAllRanks) {
   ExpectOneDataError(RunMpi(dir, 4, {"render", scene, "-o", dir + "/t.exr"}), "four_2.vtu");
   std::filesystem::remove(piece);
   ExpectOneDataError(RunMpi(dir, 3, {"render", scene, "-o", dir + "/m.exr"}), "four_2.vtu");
+}
+
+// The OpenCL runtime is loaded before MPI_Init; a machine with no ICD still gets one typed error.
+TEST(Mpi, NoOpenClPlatformIsOneDeviceErrorOnAllRanks) {
+  const std::string dir = MakeTempDir("mpi-noicd");
+  std::filesystem::create_directories(dir + "/no-vendors");
+  for (const char* command : {"demo", "serve"}) {
+    std::vector<std::string> args{command};
+    if (std::string(command) == "serve") args.push_back(WriteScene(dir, WriteStandardMesh(dir)));
+    else args.insert(args.end(), {"-o", dir + "/d.png"});
+    RunResult r = RunMpi(dir, 2, args, "/dev/null", "OCL_ICD_VENDORS=" + Quote(dir + "/no-vendors"));
+    EXPECT_EQ(r.exitCode, 4) << r.command << "\n" << r.err;
+    const std::vector<std::string> lines = LinesWith(r.err, "pbvr: error:");
+    ASSERT_EQ(lines.size(), 1u) << r.err;
+    EXPECT_NE(lines[0].find("no OpenCL platform found"), std::string::npos) << lines[0];
+    EXPECT_EQ(r.err.find("internal"), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(FileExists(dir + "/d.png"));
 }
 
 TEST(Mpi, TimingsCoverAllRanksAndReduceCompositorMatches) {
