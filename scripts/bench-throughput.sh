@@ -36,8 +36,8 @@ PY
   done
 done
 echo "frame_s: wall seconds from the end of the file read to the written image on the slowest rank (it includes"
-echo "cell setup; OpenCL start-up overlaps the read, on a machine with spare cores; with one core per rank it slows"
-echo "the read instead). The stage columns are maxima over ranks and overlap (a rank waits for the slowest). per_core: Mparticles/s"
+echo "cell setup; the OpenCL runtime loads before MPI_Init and the rest of the OpenCL start-up overlaps the read,"
+echo "with one core per rank slowing it). The stage columns are maxima over ranks and overlap (a rank waits for the slowest). per_core: Mparticles/s"
 echo "over ranks x PoCL threads per rank (cores / ranks). Mcells/s counts"
 echo "cell visits (cells x passes) per second of generate+project."
 echo
