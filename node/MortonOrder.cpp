@@ -26,6 +26,26 @@ uint64_t MortonCode(const std::array<uint64_t, 3>& q) {
   return SpreadBits(q[0]) | SpreadBits(q[1]) << 1 | SpreadBits(q[2]) << 2;
 }
 
+// Indices 0..n-1 ordered by key, ties in index order (what sorting (key, index) pairs gives): an LSD
+// radix sort, 11 bits per pass, skipping digits that all keys share.
+std::vector<size_t> OrderByKey(const std::vector<uint64_t>& key) {
+  const size_t n = key.size();
+  std::vector<size_t> order(n), next(n);
+  std::iota(order.begin(), order.end(), size_t(0));
+  constexpr int kDigitBits = 11;
+  constexpr size_t kBuckets = size_t(1) << kDigitBits;
+  std::vector<size_t> count(kBuckets);
+  for (int shift = 0; shift < 3 * kMortonBits; shift += kDigitBits) {
+    std::fill(count.begin(), count.end(), size_t(0));
+    for (size_t i = 0; i < n; ++i) ++count[(key[i] >> shift) & (kBuckets - 1)];
+    if (n == 0 || count[(key[0] >> shift) & (kBuckets - 1)] == n) continue;  // one digit value: order kept
+    for (size_t b = 0, sum = 0; b < kBuckets; ++b) sum += std::exchange(count[b], sum);
+    for (size_t i : order) next[count[(key[i] >> shift) & (kBuckets - 1)]++] = i;
+    order.swap(next);
+  }
+  return order;
+}
+
 }  // namespace
 
 std::vector<size_t> MortonOrder(const std::vector<double>& xyz) {
@@ -42,16 +62,13 @@ std::vector<size_t> MortonOrder(const std::vector<double>& xyz) {
   const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
   const double top = double((1u << kMortonBits) - 1);
   const double scale = extent > 0 ? top / extent : 0.0;
-  std::vector<std::pair<uint64_t, size_t>> keyed(n);  // (code, index): ties keep their input order
+  std::vector<uint64_t> code(n);
   for (size_t i = 0; i < n; ++i) {
     std::array<uint64_t, 3> q;
     for (int d = 0; d < 3; ++d) q[d] = uint64_t(std::clamp((xyz[3 * i + d] - lo[d]) * scale, 0.0, top));
-    keyed[i] = {MortonCode(q), i};
+    code[i] = MortonCode(q);
   }
-  std::sort(keyed.begin(), keyed.end());
-  std::vector<size_t> order(n);
-  for (size_t i = 0; i < n; ++i) order[i] = keyed[i].second;
-  return order;
+  return OrderByKey(code);
 }
 
 }  // namespace pbvr
