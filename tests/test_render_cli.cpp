@@ -130,6 +130,26 @@ TEST(CliDeterminism, KernelLanesAndEntriesPerWorkItemChangeNoPixel) {
   EXPECT_NE(bad.err.find("PBVR_KERNEL_ITEMS must be one of 1, 16, not 'x'"), std::string::npos) << bad.err;
 }
 
+// Batches (render.batch_memory_mb) change how often each cell is visited, never a pixel: a batch's
+// z-buffers are emptied again before the next batch draws into the same memory.
+TEST(CliDeterminism, BatchMemoryDoesNotChangeTheImage) {
+  nlohmann::json scene;
+  const std::string dir = MakeStandardDir("batches", scene, {3, 3, 2}, 256, 256);
+  std::vector<Image> images;
+  std::vector<uint64_t> visits;
+  for (int mb : {64, 1}) {  // 7 passes of 0.5 MB: one batch, then 2 + 2 + 3
+    scene["render"]["batch_memory_mb"] = mb;
+    const std::string sc = dir + "/scene" + std::to_string(mb) + ".json", out = dir + "/b" + std::to_string(mb) + ".exr";
+    WriteJson(scene, sc);
+    RunResult r = RunPbvr({"render", sc, "-o", out, "--passes", "7", "--timings", dir + "/t.json"});
+    ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+    images.push_back(ReadImage(out));
+    visits.push_back(nlohmann::json::parse(ReadBytes(dir + "/t.json"))["cell_visits"]);
+  }
+  EXPECT_GE(visits[1], 3 * visits[0]) << "1 MB should cut 7 passes into at least 3 batches";
+  EXPECT_EQ(MaxAbsDiff(images[0], images[1]), 0.0);
+}
+
 // Cells far smaller than the image's pixels at a low opacity: most visits have no candidate, and
 // the kernel drops them before loading the cell (VisitFilter.h). Dropping must change no pixel: the
 // images equal those of one entry per work item, where nothing is dropped; batches of 2 passes
