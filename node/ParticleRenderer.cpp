@@ -28,6 +28,11 @@ cl_ulong2 EdgeBlockSlots(uint32_t firstPass, uint32_t count) {
   return s;
 }
 
+// Every fragment of the z-buffers empty.
+void FillEmpty(void* zbuffers, size_t bytes) {
+  std::fill_n(static_cast<uint64_t*>(zbuffers), bytes / sizeof(uint64_t), uint64_t(PBVR_EMPTY_FRAGMENT));
+}
+
 }  // namespace
 
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
@@ -72,7 +77,7 @@ void ParticleRenderer::UseHostZbuffers(HugePageBuffer memory) {
 
 HugePageBuffer ParticleRenderer::EmptyHostZBuffers(size_t bytes) {
   HugePageBuffer memory(bytes);
-  std::fill_n(static_cast<uint64_t*>(memory.data()), memory.size() / sizeof(uint64_t), uint64_t(PBVR_EMPTY_FRAGMENT));
+  FillEmpty(memory.data(), memory.size());
   return memory;
 }
 
@@ -125,7 +130,10 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   Plan(view, spec.count, spec.subdivide);
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
-  if (!zbufEmpty_) q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
+  // CPU devices: the host fills its own memory (the queue is idle after Unmap), 3-4x faster than
+  // PoCL's pattern fill (103 MB: 2.8 ms).
+  if (!zbufEmpty_ && cpu_) FillEmpty(hostZbuf_.data(), bytes);
+  else if (!zbufEmpty_) q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
   zbufEmpty_ = false;
   // Counters: one cache line per work group (no contention between the threads running groups).
   const size_t workItems = RoundUpToGroup((std::max<uint32_t>(workCount_, 1) + cl_.itemsPerWorkItem - 1) /
