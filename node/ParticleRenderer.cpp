@@ -132,8 +132,10 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   // CPU devices: the host fills its own memory (the queue is idle after Unmap), 3-4x faster than
   // PoCL's pattern fill (103 MB: 2.8 ms).
-  if (!zbufEmpty_ && cpu_) FillEmpty(hostZbuf_.data(), bytes);
-  else if (!zbufEmpty_) q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
+  if (!zbufEmpty_) {
+    if (cpu_) FillEmpty(hostZbuf_.data(), bytes);
+    else q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
+  }
   zbufEmpty_ = false;
   // Counters: one cache line per work group (no contention between the threads running groups).
   const size_t workItems = RoundUpToGroup((std::max<uint32_t>(workCount_, 1) + cl_.itemsPerWorkItem - 1) /

@@ -2,8 +2,9 @@
 // batch per visit, enumerated per block of PBVR_PASS_BLOCK passes in work proportional to the
 // candidates (PassSampling.h). A plan entry is a cell and a range [j0, j1) of its per-pass candidate
 // indices (the host splits big cells so work is balanced per particle); a work item runs
-// PBVR_ITEMS_PER_WORK consecutive entries, less those VisitFilter.h finds without candidates. Particles are never stored: PBVR_LANES at a time they
-// are sampled and projected in vector lanes (CandidateLanes.h), and each goes to its pass's z-buffer
+// PBVR_ITEMS_PER_WORK consecutive entries, less those VisitFilter.h finds without candidates.
+// Particles are never stored: PBVR_LANES at a time they are sampled and projected in vector lanes
+// (CandidateLanes.h), and each goes to its pass's z-buffer
 // with a 64-bit min (atomic unless the device runs one thread), one batch later, so that its
 // prefetched slot has arrived.
 #include "CellShape.h"
@@ -559,9 +560,8 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
 // childU >= 0: the cell's own uniform for stratified counts (subdivided children), else drawn per
 // block; firstS >= 0: the first block's, drawn already (LiveEntries).
 PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
-                       float majorant, float tauIntegral, float childU, float firstS, uint seed, uint firstPass,
-                       uint passCount,
-                       ulong2 edgeSlots, uint j0, uint j1, int countMode, int stratified, int hardCore,
+                       float majorant, float tauIntegral, float childU, float firstS, uint seed,
+                       uint firstPass, uint passCount, ulong2 edgeSlots, uint j0, uint j1, int countMode, int stratified, int hardCore,
                        __global ulong* zbuf, CandidateBatch* cb, uint* candidates, Splats* kept) {
   uint end = firstPass + passCount;
   for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
