@@ -46,8 +46,8 @@ double BytesPerPass(const Scene& s) {
 }
 
 uint32_t ScenePassesPerBatch(const Scene& s, bool manyFrames) {
-  const double budget = s.render.BatchMemoryMB(manyFrames) * 1024.0 * 1024.0;
   const uint32_t passes = uint32_t(std::max(s.render.passes, 1));
+  const double mb = 1024.0 * 1024.0, budget = s.render.BatchMemoryMB(passes * BytesPerPass(s) / mb, manyFrames) * mb;
   return PassesPerBatch(passes, uint32_t(std::clamp(budget / BytesPerPass(s), 1.0, double(passes))));
 }
 

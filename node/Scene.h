@@ -1,5 +1,6 @@
 // The scene file (docs/scene.md): mesh, field, image, camera, transfer function, render settings.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -33,10 +34,14 @@ struct RenderSpec {
   int subpixelLevel = 1;        // Algorithm 1: l x l sub-pixel z-buffers per pixel, averaged
   int subdivide = 0;            // each tet split into 8^subdivide children while streaming (Table 3)
   // One frame: small batches reuse memory already touched (fresh pages cost more than the extra cell
-  // visits); many frames (`serve`) keep their buffers, so bigger batches and fewer visits win; with
-  // subdivision every batch re-derives all children, so fewer and bigger batches win.
-  double BatchMemoryMB(bool manyFrames = false) const {
-    return batchMemoryMB > 0 ? batchMemoryMB : subdivide > 0 ? 256 : manyFrames ? 128 : 64;
+  // visits), so the default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at
+  // least 64 MB, at most 256 (8 visits of each cell, until many passes reach the cap). Many frames
+  // (`serve`) keep their buffers, so at least 128 MB; with subdivision every batch re-derives all
+  // children, so fewer and bigger batches win: 256.
+  double BatchMemoryMB(double allPassesMB, bool manyFrames = false) const {
+    if (batchMemoryMB > 0) return batchMemoryMB;
+    if (subdivide > 0) return 256;
+    return std::clamp(allPassesMB / 8, manyFrames ? 128.0 : 64.0, 256.0);
   }
 };
 
