@@ -32,6 +32,14 @@ TEST(KernelMath, UniformTetrahedronIsUniform) {
   EXPECT_NEAR(double(nearVertex0) / n, 0.125, 0.003);
 }
 
+// PTRS's log k! (k >= 10, Stirling's series) against the C library's lgamma.
+TEST(KernelMath, LogFactorialMatchesLgamma) {
+  for (double k = 10; k < 2e6; k = std::floor(k * 1.1) + 1) {
+    const double want = std::lgamma(k + 1.0);
+    ASSERT_NEAR(LogFactorial(k), want, 1e-12 * want) << "k = " << k;
+  }
+}
+
 TEST(KernelMath, PoissonMeanAndVariance) {
   for (double lambda : {0.05, 0.7, 4.0, 9.9, 10.1, 37.0, 2500.0, 1e6}) {
     const int n = 40000;

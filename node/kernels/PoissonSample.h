@@ -27,6 +27,13 @@ PBVR_FN PtrsParams PtrsStart(double lambda) {
   return q;
 }
 
+// log k! for k >= 10 by Stirling's series (error below 1e-12; Hormann's PTRS uses the same).
+PBVR_FN double LogFactorial(double k) {
+  double x = k + 1.0, r = 1.0 / x, r2 = r * r;
+  return (x - 0.5) * log(x) - x + 0.91893853320467274178 +
+         r * (1.0 / 12.0 - r2 * (1.0 / 360.0 - r2 * (1.0 / 1260.0 - r2 * (1.0 / 1680.0))));
+}
+
 PBVR_NOINLINE pbvr_u32 SamplePoissonPtrsWith(const PtrsParams* q, RngStream* rng) {
   double lambda = q->lambda, a = q->a, b = q->b;
   for (int attempt = 0; attempt < 1000; ++attempt) {
@@ -35,7 +42,7 @@ PBVR_NOINLINE pbvr_u32 SamplePoissonPtrsWith(const PtrsParams* q, RngStream* rng
     double k = floor((2.0 * a / us + b) * U + lambda + 0.43);
     if (us >= 0.07 && V <= q->vr) return (pbvr_u32)k;
     if (k < 0.0 || (us < 0.013 && V > us)) continue;
-    if (log(V) + q->logInvalpha - log(a / (us * us) + b) <= -lambda + k * q->loglam - lgamma(k + 1.0))
+    if (log(V) + q->logInvalpha - log(a / (us * us) + b) <= -lambda + k * q->loglam - LogFactorial(k))
       return (pbvr_u32)k;
   }
   return (pbvr_u32)(lambda + 0.5);
