@@ -75,6 +75,17 @@ std::string DeviceStamp(const ClDevice& d) {
          d.device.getInfo<CL_DEVICE_VERSION>() + " | " + d.device.getInfo<CL_DRIVER_VERSION>();
 }
 
+}  // namespace
+
+std::string FirstBuildError(const std::string& log) {
+  size_t at = log.find("error");
+  if (at == std::string::npos) return log.empty() ? "(empty build log)" : log.substr(0, log.find('\n'));
+  const size_t start = log.rfind('\n', at) == std::string::npos ? 0 : log.rfind('\n', at) + 1;
+  return log.substr(start, log.find('\n', at) - start);
+}
+
+namespace {
+
 cl::Program BuildFromSource(const ClDevice& d, const std::string& source, const std::string& options) {
   cl::Program program(d.context, source);
   try {
@@ -82,7 +93,7 @@ cl::Program BuildFromSource(const ClDevice& d, const std::string& source, const 
   } catch (const cl::BuildError& e) {
     std::string log;
     for (auto& l : e.getBuildLog()) log += l.second;
-    throw std::runtime_error("OpenCL kernel build failed on " + d.description + ":\n" + log);
+    throw DeviceError("OpenCL kernel build failed on " + d.description + ": " + FirstBuildError(log));
   }
   return program;
 }

@@ -29,9 +29,12 @@ constexpr uint32_t kCpuItemsPerWorkItem = 16;
 // Picks the first device of the platform whose name contains $PBVR_OPENCL_PLATFORM (any platform
 // when unset; GPUs before CPUs) and builds the embedded kernels: on PoCL from pbvr's binary cache
 // when it holds them (node/KernelBinaryCache.h), else from source; PoCL's own kernel cache stays on.
-// Throws DeviceError when there is no platform or device, std::runtime_error with the build log
-// when the kernels do not build.
+// Throws DeviceError when there is no platform or device, or when the kernels do not build (with
+// the build log's first error, FirstBuildError).
 ClDevice OpenClDevice();
+
+// The first line of an OpenCL build log that names an error (else its first line): errors are one line.
+std::string FirstBuildError(const std::string& log);
 
 // Loads the OpenCL runtime: the ICD loader reads its vendor list and loads each library (PoCL brings
 // LLVM: about 0.08 s here). It starts no thread, so it may run before MPI_Init; OpenClDevice() then
