@@ -184,32 +184,32 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
 
 // Candidates are gathered in batches of PBVR_CANDIDATE_BATCH and then processed stage by stage
 // (sample, project, thin, splat), lane-parallel (CandidateLanes.h) where the stage allows. Same
-// arithmetic, same bytes. A batch holds the candidates of up to PBVR_CANDIDATE_BATCH cell blocks
-// (each lane names its block's slot), so that cells with few candidates share batches: when a
-// block's first candidate joins, the cell's data are copied into the next slot (lane s of each
-// field below), and a batch of several cells takes its lanes' data by one permute per field.
+// arithmetic, same bytes. A batch holds the candidates of up to PBVR_CANDIDATE_BATCH cells (each
+// lane names its cell's slot), so that cells with few candidates share batches: when a cell's first
+// candidate joins, its data are copied into the next slot (lane s of each field below), and a batch
+// of several cells takes its lanes' data by one permute per field.
 typedef struct {
   float v[12][PBVR_LANES], sv[4][PBVR_LANES], detJ[PBVR_LANES];  // tetrahedra
   float tauConst[PBVR_LANES];
   int tauWide[PBVR_LANES];
   float tauSeg[10][PBVR_LANES], colSeg[10][PBVR_LANES];  // TableSegment: x0, x1, lo, hi, y0[3], y1[3]
   float bound[PBVR_LANES], wMax[PBVR_LANES];
-  uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by block
-  int qoff[PBVR_LANES];
+  uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by cell
   int kind[PBVR_LANES];
 } CellSlots;
 
 typedef struct {
-  int g[PBVR_CANDIDATE_BATCH];     // pass within the block
+  int g[PBVR_CANDIDATE_BATCH];     // pass within the batch
   uint m[PBVR_CANDIDATE_BATCH];    // candidate index within the pass
-  int slot[PBVR_CANDIDATE_BATCH];  // the lane's cell block
+  int slot[PBVR_CANDIDATE_BATCH];  // the lane's cell's slot
   int n, cells, tets;              // lanes filled, slots filled, all slots' cells are tetrahedra
   uint key0, ctr3, stride;         // one seed, tag and pass count per visit
   CellSlots f;
   CellData cd[PBVR_CANDIDATE_BATCH];  // the slots' cells, kinds other than tetrahedra (sampled lane by lane)
 } CandidateBatch;
 
-// Copies cell block (cd, b) into the batch's next slot (the first when no lane is filled).
+// Copies cell (cd, b) into the batch's next slot (the first when no lane is filled). Nothing in a slot
+// depends on the block of passes, so a cell keeps its slot from block to block of a visit.
 PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const CellBlock* b) {
   if (n == 0) cb->cells = 0;
   int s = cb->cells++;
@@ -232,9 +232,8 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
   StoreSegment(f->colSeg, s, &cd->colSeg);
   f->bound[s] = b->bound;
   f->wMax[s] = b->wMax;
-  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK, b->gid, 0u, PBVR_TAG_PARTICLE);
+  RngStream r = RngStart(b->seed, b->block * PBVR_PASS_BLOCK - (uint)b->qoff, b->gid, 0u, PBVR_TAG_PARTICLE);
   f->key1[s] = r.key.v[1]; f->ctr0[s] = r.ctr.v[0]; f->ctr1[s] = r.ctr.v[1];
-  f->qoff[s] = b->qoff;
   cb->key0 = r.key.v[0]; cb->ctr3 = r.ctr.v[3]; cb->stride = b->stride;
   return s;
 }
@@ -248,9 +247,8 @@ typedef struct {
   intL tauWide;         // the lane's cell reaches past its tau segment: the full lookup
   SegmentLanes tauSeg, colSeg;
   floatL bound, wMax;   // tau|J| bound, perspective bound
-  uintL key1, ctr0, ctr1, ctr3;  // the Philox words of RngStart(seed, block * B, gid, m, tag) but g and m
+  uintL key1, ctr0, ctr1, ctr3;  // the Philox words of RngStart(seed, firstPass, gid, m, tag) but g and m
   uint key0;
-  intL qoff;
   uint stride;
 } LaneCells;
 
@@ -279,7 +277,6 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   c.ctr0 = SlotUintLanes(f->ctr0, one, idx);
   c.ctr1 = SlotUintLanes(f->ctr1, one, idx);
   c.ctr3 = (uintL)(cb->ctr3);
-  c.qoff = SlotIntLanes(f->qoff, one, idx);
   c.stride = cb->stride;
   return c;
 }
@@ -381,7 +378,7 @@ PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCel
   pixelL = select((intL)(-1), pixelL, keep);
   // Every lane gets a slot, prefetched now, its depth test one batch later (FlushDepthTests): a
   // dropped lane's is the batch's first slot (pixel 0, pass 0), tested with the empty fragment.
-  intL passL = select((intL)(0), vloadL(0, cb->g) + c->qoff, keep);  // kept: in [0, stride)
+  intL passL = select((intL)(0), vloadL(0, cb->g), keep);  // kept: in [0, stride)
   long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
   vstoreL(convert_longL(max(pixelL, 0)) * (long)c->stride + convert_longL(passL), 0, index);
   #pragma unroll
@@ -429,15 +426,15 @@ PBVR_FN void FlushPending(__constant const ViewParams* vp, Tables t, int hardCor
   cb->n = cb->cells = 0;
 }
 
-// Adds candidate (g, m) of cell block (cd, b) at lane n, the block taking a slot at its first
-// candidate (*slot < 0 until then); a full batch is processed at once, and the block keeps slot 0
-// if it had it (else it takes a slot again at its next candidate). n and slot are the enumerators'
-// registers.
+// Adds candidate (g, m) of cell block (cd, b) at lane n (g: the pass within the block), the cell
+// taking a slot at its first candidate (*slot < 0 until then; it keeps it for its next blocks); a
+// full batch is processed at once, and the cell keeps slot 0 if it had it (else it takes a slot
+// again at its next candidate). n and slot are the enumerators' registers.
 PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                           int hardCore, __global ulong* zbuf, CandidateBatch* cb, int* n, int* slot, int g, uint m,
                           Splats* kept) {
   if (*slot < 0) *slot = InsertCell(cb, *n, cd, b);
-  cb->g[*n] = g;
+  cb->g[*n] = g + b->qoff;
   cb->m[*n] = m;
   cb->slot[*n] = *slot;
   if (++*n < PBVR_CANDIDATE_BATCH) return;
@@ -453,15 +450,15 @@ PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const Cell
 
 // Means of 10 and more (both schemes): each pass's count by PTRS, independently.
 PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                           int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
+                           int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept, int* slot) {
   uint n = 0;
-  int batched = cb->n, slot = -1;
+  int batched = cb->n;
   PtrsParams q = PtrsStart((double)b->lambda);  // as SamplePoisson's, once for the block's passes
   for (int g = (int)b->w0; g < (int)b->w1; ++g) {
     RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
     uint count = SamplePoissonPtrsWith(&q, &rc);
     for (uint m = b->j0; m < min(count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &slot, g, m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, g, m, kept);
       ++n;
     }
   }
@@ -471,7 +468,7 @@ PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, con
 
 // Stratified counts, mean below 10: candidate m exists in the passes whose grid value exceeds F(m).
 PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                            int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
+                            int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept, int* slot) {
   float s = b->s;
   if (s < 0.0f) {
     RngStream rs = RngStart(b->seed, b->block, b->gid, 0u, PBVR_TAG_BLOCK_COUNT);
@@ -480,13 +477,13 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
   PoissonCdf c = PoissonCdfStart(b->lambda);
   while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
   uint n = 0;
-  int batched = cb->n, slot = -1;
+  int batched = cb->n;
   for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
     PassRanges r = StratifiedPassesAbove(c.F, s);
     ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots;
     if (!bits) break;  // the slots above F(m) only shrink as m grows: none of the batch's passes is left
     for (; bits; bits &= bits - 1ul) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &slot, PassSlot(LowestBit(bits)), c.m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, PassSlot(LowestBit(bits)), c.m, kept);
       ++n;
     }
   }
@@ -496,14 +493,14 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
 
 // Independent counts, mean below 10: passes with candidates by geometric gaps.
 PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
-                             int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept) {
+                             int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept, int* slot) {
   uint n = 0;
-  int batched = cb->n, slot = -1;
+  int batched = cb->n;
   for (PassGaps it = PassGapsStart(b->seed, b->block, b->gid, b->lambda); it.g < (int)b->w1;
        PassGapsNext(&it, it.g + 1)) {
     if (it.g < (int)b->w0) continue;
     for (uint m = b->j0; m < min(it.count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, &slot, it.g, m, kept);
+      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, it.g, m, kept);
       ++n;
     }
   }
@@ -514,14 +511,14 @@ PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, c
 // Thinning: each pass's candidates ~ Poisson(majorant), each kept with probability rho|J| / majorant.
 PBVR_FN uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, CellBlock* b,
                          float majorant, int stratified, int hardCore, __global ulong* zbuf, CandidateBatch* cb,
-                         Splats* kept) {
+                         Splats* kept, int* slot) {
   double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)b->wMax * (double)majorant;
   if (!(lambda > 0.0)) return 0u;
   b->lambda = (float)lambda;
   b->bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
-  if (lambda >= 10.0) return LargeMeanBlock(vp, t, cd, b, hardCore, zbuf, cb, kept);
-  if (stratified) return StratifiedBlock(vp, t, cd, b, hardCore, zbuf, cb, kept);
-  return IndependentBlock(vp, t, cd, b, hardCore, zbuf, cb, kept);
+  if (lambda >= 10.0) return LargeMeanBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
+  if (stratified) return StratifiedBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
+  return IndependentBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
 }
 
 // The paper's scheme: n = eq. 9 rounding of the expected count, positions by rejection against the
@@ -564,6 +561,7 @@ PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellDat
                        uint firstPass, uint passCount, ulong2 edgeSlots, uint j0, uint j1, int countMode, int stratified, int hardCore,
                        __global ulong* zbuf, CandidateBatch* cb, uint* candidates, Splats* kept) {
   uint end = firstPass + passCount;
+  int slot = -1;  // the cell's slot in the candidate batch, kept from block to block
   for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
     uint base = block * PBVR_PASS_BLOCK;
     CellBlock b = {gid, seed, block, firstPass > base ? firstPass - base : 0u, min(end - base, (uint)PBVR_PASS_BLOCK),
@@ -577,7 +575,7 @@ PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellDat
       b.s = firstS;
     }
     if (countMode == PBVR_COUNT_POISSON) {
-      *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, cb, kept);
+      *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, cb, kept, &slot);
       continue;
     }
     for (int g = (int)b.w0; g < (int)b.w1; ++g)
