@@ -1,5 +1,5 @@
 // The local step of min-z compositing: the element-wise minimum of received copies of (parts of) one
-// tile of packed fragments (depth in the high bits, so min is the z-test).
+// tile of packed fragments (batch tag and depth in the high bits, so min is the z-test).
 #pragma once
 #include <algorithm>
 #include <cstddef>

@@ -13,8 +13,9 @@ class PassAverager {
  public:
   PassAverager(size_t pixels, std::array<double, 3> background);
 
-  // Adds `passes` fragment images of `pixels` pixels each, pass-major.
-  void Add(const uint64_t* fragments, int passes);
+  // Adds `passes` fragment images of `pixels` pixels each, pixel-major (pass p of pixel i at
+  // [i * passes + p]), of the batch of epoch `epoch`: other values are no particle (FragmentOfEpoch).
+  void Add(const uint64_t* fragments, int passes, uint32_t epoch);
   // RGBA floats, 4 per pixel: RGB over the background, A = fraction of passes with a particle.
   std::vector<float> Finish() const;
   int passes() const { return passes_; }

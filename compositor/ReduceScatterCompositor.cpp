@@ -35,7 +35,7 @@ class ReduceScatterCompositor final : public Compositor {
     const double t0 = Now();
     const size_t passes = size_t(local.passes);
     if (size_ == 1) {  // one rank owns the whole image: nothing to merge
-      averager_->Add(local.fragments, local.passes);
+      averager_->Add(local.fragments, local.passes, local.epoch);
       stats_.averageSeconds += Now() - t0;
       return;
     }
@@ -43,7 +43,7 @@ class ReduceScatterCompositor final : public Compositor {
     stats_.bytesSent += ReduceScatter(local, passes);
     const double t1 = Now();
     stats_.compositeSeconds += t1 - t0;
-    averager_->Add(local.fragments + TileFirst(rank_) * passes, int(passes));
+    averager_->Add(local.fragments + TileFirst(rank_) * passes, int(passes), local.epoch);
     stats_.averageSeconds += Now() - t1;
   }
 

@@ -1,4 +1,4 @@
-// The naive min-z strategy: packed (depth << 32 | colour) fragments reduced with MPI_MIN on rank 0.
+// The naive min-z strategy: packed (tag, depth, colour) fragments reduced with MPI_MIN on rank 0.
 #include <algorithm>
 #include <chrono>
 #include <climits>
@@ -39,7 +39,7 @@ class ReduceToRootCompositor final : public Compositor {
     }
     double t1 = Now();
     stats_.compositeSeconds += t1 - t0;
-    if (rank_ == 0) averager_.Add(merged, local.passes);
+    if (rank_ == 0) averager_.Add(merged, local.passes, local.epoch);
     stats_.averageSeconds += Now() - t1;
   }
 

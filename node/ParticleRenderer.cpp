@@ -63,7 +63,7 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
   if (cpu_ && emptyZbuffers.size() > 0) {
     UseHostZbuffers(std::move(emptyZbuffers));
-    zbufEmpty_ = true;
+    nextEpoch_ = 0;
   }
 }
 
@@ -125,18 +125,21 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
       zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes);
       zbufBytes_ = bytes;
     }
-    zbufEmpty_ = false;
+    nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
   }
   Plan(view, spec.count, spec.subdivide);
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
-  // CPU devices: the host fills its own memory (the queue is idle after Unmap), 3-4x faster than
-  // PoCL's pattern fill (103 MB: 2.8 ms).
-  if (!zbufEmpty_) {
+  // Emptied once in PBVR_FRAGMENT_EPOCHS batches; the batches between tag their fragments past the
+  // older ones (FragmentPack.h): lox_post_tet, 1024 passes in 8 batches of 256 MB, two ranks: 3-8 %
+  // less generate+project time than a fill per batch. CPU devices: the host fills its own memory
+  // (the queue is idle after Unmap), 3-4x faster than PoCL's pattern fill (103 MB: 2.8 ms).
+  if (nextEpoch_ >= PBVR_FRAGMENT_EPOCHS) {
     if (cpu_) FillEmpty(hostZbuf_.data(), bytes);
     else q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
+    nextEpoch_ = 0;
   }
-  zbufEmpty_ = false;
+  const uint32_t epoch = nextEpoch_++;
   // Counters: one cache line per work group (no contention between the threads running groups).
   const size_t workItems = RoundUpToGroup((std::max<uint32_t>(workCount_, 1) + cl_.itemsPerWorkItem - 1) /
                                            cl_.itemsPerWorkItem);
@@ -169,6 +172,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
     kernel_.setArg(a++, spec.passSampling == PassSampling::kStratified ? 1 : 0);
     kernel_.setArg(a++, spec.hardCore ? 1 : 0);
     kernel_.setArg(a++, spec.subdivide);
+    kernel_.setArg(a++, epoch);
     kernel_.setArg(a++, zbuf_);
     kernel_.setArg(a++, stats_);
     q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(workItems), cl::NDRange(kWorkGroupSize));
@@ -177,6 +181,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   q.enqueueReadBuffer(stats_, CL_FALSE, 0, statBytes, s.data());
   mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ | CL_MAP_WRITE, 0, bytes);  // merged in place
   FragmentBatch batch{int(view.width), int(view.height), int(count), static_cast<uint64_t*>(mapped_)};
+  batch.epoch = epoch;
   uint64_t lo = pixels, hi = 0;  // the kernel stores 2^32 - 1 - the lowest pixel index, and the highest
   for (size_t g = 0; g < groups; ++g) {
     const uint64_t* line = &s[g * kStatsPerGroup];

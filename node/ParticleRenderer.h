@@ -38,8 +38,9 @@ class ParticleRenderer {
 
   ~ParticleRenderer();
   // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
-  // (pass q of pixel i at [i * count + q]), row 0 = top, PBVR_EMPTY_FRAGMENT where no particle;
-  // pixels outside the batch's [firstPixel, endPixel) got none. The memory is the mapped device
+  // (pass q of pixel i at [i * count + q]), row 0 = top; a slot holds a particle of this batch
+  // where FragmentOfEpoch(f, batch.epoch) (compositor/Image.h), else none (empty, or left by one of the 3 batches since
+  // the last fill); pixels outside the batch's [firstPixel, endPixel) got none. The memory is the mapped device
   // buffer (zero-copy on CPU devices), writable (the compositor merges in place), valid until the
   // next call.
   FragmentBatch RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
@@ -66,7 +67,9 @@ class ParticleRenderer {
   cl::Buffer tauS_, tauV_, tauMax_, tauGrid_, colS_, colRGB_, colGrid_, view_, stats_, zbuf_;
   void SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g);
   size_t zbufBytes_ = 0, statsBytes_ = 0;
-  bool zbufEmpty_ = false;  // every fragment of zbuf_ is empty: the next batch needs no fill
+  // The next batch's epoch (FragmentPack.h) if zbuf_ is not filled; PBVR_FRAGMENT_EPOCHS: it must be
+  // (0 after a fill: every fragment empty).
+  uint32_t nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
   static constexpr size_t kStatsPerGroup = 8;  // = PBVR_STATS_PER_GROUP: one 64-byte line
   void* mapped_ = nullptr;
   void Unmap();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "compositor/Image.h"
 #include "node/Camera.h"
 #include "node/DeviceMath.h"
 
@@ -74,12 +75,24 @@ TEST(KernelMath, RngIsDeterministicAndOpen) {
 TEST(KernelMath, DepthKeyPreservesOrder) {
   std::vector<float> z = {-1e30f, -5.0f, -1e-20f, -0.0f, 0.0f, 1e-30f, 0.5f, 1.0f, 3.0f, 1e30f};
   for (size_t i = 1; i < z.size(); ++i) EXPECT_LE(DepthKey(z[i - 1]), DepthKey(z[i])) << z[i];
-  EXPECT_LT(PackFragment(1.0f, 1023, 1023, 1023), PackFragment(1.5f, 0, 0, 0));
-  EXPECT_LT(PackFragment(1e30f, 1023, 1023, 1023), PBVR_EMPTY_FRAGMENT);
-  pbvr_u64 f = PackFragment(2.0f, 1, 512, 1023);
+  EXPECT_LT(PackFragment(0, 1.0f, 1023, 1023, 1023), PackFragment(0, 1.5f, 0, 0, 0));
+  EXPECT_LT(PackFragment(0, 1e30f, 1023, 1023, 1023), PBVR_EMPTY_FRAGMENT);
+  pbvr_u64 f = PackFragment(3, 2.0f, 1, 512, 1023);
   EXPECT_FLOAT_EQ(FragmentChannel(f, 0), 1.0f / 1023);
   EXPECT_FLOAT_EQ(FragmentChannel(f, 1), 512.0f / 1023);
   EXPECT_FLOAT_EQ(FragmentChannel(f, 2), 1.0f);
+}
+
+// A batch's fragments beat those left by every earlier batch since the fill (min-z keeps its own),
+// and the averager's test (compositor/Image.h) tells them apart.
+TEST(KernelMath, LaterEpochsWinTheDepthTest) {
+  static_assert(kFragmentEpochs == PBVR_FRAGMENT_EPOCHS, "compositor and kernels agree");
+  for (pbvr_u32 e = 0; e + 1 < PBVR_FRAGMENT_EPOCHS; ++e)
+    EXPECT_LT(PackFragment(e + 1, 1e30f, 1023, 1023, 1023), PackFragment(e, -1e30f, 0, 0, 0)) << e;
+  for (pbvr_u32 e = 0; e < PBVR_FRAGMENT_EPOCHS; ++e)
+    for (pbvr_u32 a = 0; a < PBVR_FRAGMENT_EPOCHS; ++a)
+      EXPECT_EQ(FragmentOfEpoch(PackFragment(a, 0.5f, 7, 8, 9), e), a == e) << a << " " << e;
+  EXPECT_FALSE(FragmentOfEpoch(PBVR_EMPTY_FRAGMENT, 0));
 }
 
 TEST(KernelMath, DitheredQuantizationIsUnbiased) {

@@ -130,23 +130,24 @@ TEST(CliDeterminism, KernelLanesAndEntriesPerWorkItemChangeNoPixel) {
   EXPECT_NE(bad.err.find("PBVR_KERNEL_ITEMS must be one of 1, 16, not 'x'"), std::string::npos) << bad.err;
 }
 
-// Batches (render.batch_memory_mb) change how often each cell is visited, never a pixel: a batch's
-// z-buffers are emptied again before the next batch draws into the same memory.
+// Batches (render.batch_memory_mb) change how often each cell is visited, never a pixel: a batch
+// drawing into memory the earlier ones used counts only its own fragments (emptied every 4 batches,
+// tagged between: node/kernels/FragmentPack.h).
 TEST(CliDeterminism, BatchMemoryDoesNotChangeTheImage) {
   nlohmann::json scene;
   const std::string dir = MakeStandardDir("batches", scene, {3, 3, 2}, 256, 256);
   std::vector<Image> images;
   std::vector<uint64_t> visits;
-  for (int mb : {64, 1}) {  // 7 passes of 0.5 MB: one batch, then 2 + 2 + 3
+  for (int mb : {64, 1}) {  // 11 passes of 0.5 MB: one batch, then 5 x 2 + 1 (a fill before the 5th)
     scene["render"]["batch_memory_mb"] = mb;
     const std::string sc = dir + "/scene" + std::to_string(mb) + ".json", out = dir + "/b" + std::to_string(mb) + ".exr";
     WriteJson(scene, sc);
-    RunResult r = RunPbvr({"render", sc, "-o", out, "--passes", "7", "--timings", dir + "/t.json"});
+    RunResult r = RunPbvr({"render", sc, "-o", out, "--passes", "11", "--timings", dir + "/t.json"});
     ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
     images.push_back(ReadImage(out));
     visits.push_back(nlohmann::json::parse(ReadBytes(dir + "/t.json"))["cell_visits"]);
   }
-  EXPECT_GE(visits[1], 3 * visits[0]) << "1 MB should cut 7 passes into at least 3 batches";
+  EXPECT_GE(visits[1], 6 * visits[0]) << "1 MB should cut 11 passes into 6 batches";
   EXPECT_EQ(MaxAbsDiff(images[0], images[1]), 0.0);
 }
 

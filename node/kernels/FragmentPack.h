@@ -1,10 +1,14 @@
-// A fragment is 64 bits: a sortable depth key in the high word, 30-bit RGB (10 bits each, dithered)
-// in the low word. Unsigned min is then the depth test, with deterministic ties.
+// A fragment is 64 bits: a 2-bit batch tag on top, a sortable 32-bit depth key below it, 30-bit RGB
+// (10 bits each, dithered) at the bottom. Unsigned min is then the depth test, with deterministic
+// ties. The tag lets reused z-buffers skip their emptying for 3 of 4 batches: the batch of epoch e
+// (0-3 since the last fill) tags its fragments 3 - e, so they beat every older batch's and the
+// averager counts only its own (FragmentOfEpoch, compositor/Image.h).
 #ifndef PBVR_FRAGMENT_PACK_H
 #define PBVR_FRAGMENT_PACK_H
 #include "Portable.h"
 
 #define PBVR_EMPTY_FRAGMENT 0xFFFFFFFFFFFFFFFFul
+#define PBVR_FRAGMENT_EPOCHS 4  // batches between fills of a reused z-buffer
 
 // Float bits mapped so unsigned order equals numeric order (negative depths too).
 PBVR_FN pbvr_u32 DepthKey(float z) {
@@ -18,8 +22,11 @@ PBVR_FN pbvr_u32 Quantize10(float c, float u) {
   return (pbvr_u32)fmin(fmax(q, 0.0f), 1023.0f);
 }
 
-PBVR_FN pbvr_u64 PackFragment(float depth, pbvr_u32 r, pbvr_u32 g, pbvr_u32 b) {
-  return ((pbvr_u64)DepthKey(depth) << 32) | (pbvr_u64)((r << 20) | (g << 10) | b);
+// The tag bits of epoch e (0 <= e < PBVR_FRAGMENT_EPOCHS).
+PBVR_FN pbvr_u64 EpochTag(pbvr_u32 e) { return (pbvr_u64)(PBVR_FRAGMENT_EPOCHS - 1u - e) << 62; }
+
+PBVR_FN pbvr_u64 PackFragment(pbvr_u32 epoch, float depth, pbvr_u32 r, pbvr_u32 g, pbvr_u32 b) {
+  return EpochTag(epoch) | ((pbvr_u64)DepthKey(depth) << 30) | (pbvr_u64)((r << 20) | (g << 10) | b);
 }
 
 PBVR_FN float FragmentChannel(pbvr_u64 f, int c) {

@@ -104,6 +104,7 @@ typedef struct {
 // and the last batch's depth tests, held back one batch so that their prefetched slots arrive meanwhile.
 typedef struct {
   uint kept, lo, hi;
+  uint epoch;  // the batch's epoch since the z-buffers' last fill (FragmentPack.h)
   int n;
   __global ulong* slot[PBVR_CANDIDATE_BATCH];
   ulong frag[PBVR_CANDIDATE_BATCH];
@@ -124,12 +125,12 @@ PBVR_FN void CountSplats(Splats* s, intL keep, intL pixel) {
 
 PBVR_FN __global ulong* PixelSlot(PassTarget z, int pixel) { return &z.zbuf[(long)pixel * z.stride + z.q]; }
 
-PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dither[3]) {
+PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dither[3], uint epoch) {
   float col[3];
   PiecewiseLinearRGBAt(t.col, t.colRGB, s, col);
   uint rgb[3];
   for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(col[c], dither[c]);
-  return PackFragment(p.depth, rgb[0], rgb[1], rgb[2]);
+  return PackFragment(epoch, p.depth, rgb[0], rgb[1], rgb[2]);
 }
 
 // The z-test: values only decrease, so a plain read skips most lost tests before the atomic.
@@ -159,7 +160,7 @@ PBVR_FN void Splat(__constant const ViewParams* vp, Tables t, Projection p, floa
   int pixel = SplatPixel(vp, p);
   if (pixel < 0) return;
   __global ulong* slot = PixelSlot(z, pixel);
-  DepthTest(slot, ParticleFragment(t, p, s, dither), *slot);
+  DepthTest(slot, ParticleFragment(t, p, s, dither, splats->epoch), *slot);
   CountSplat(splats, pixel);
 }
 
@@ -385,17 +386,13 @@ PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCel
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) PBVR_PREFETCH(zbuf + index[k]);
   uintL rgb[3];
   ColourCodes(t, c, x.s, pixelL, u.dither, rgb);
-  uint hi[PBVR_CANDIDATE_BATCH], lo[PBVR_CANDIDATE_BATCH];
-  int kept[PBVR_CANDIDATE_BATCH];
-  vstoreL(DepthKeyLanes(p.depth), 0, hi);
-  vstoreL((rgb[0] << 20) | (rgb[1] << 10) | rgb[2], 0, lo);
-  vstoreL(keep, 0, kept);
+  ulongL frag = (ulongL)(EpochTag(splats->epoch)) | (convert_ulongL(DepthKeyLanes(p.depth)) << 30) |
+                convert_ulongL((rgb[0] << 20) | (rgb[1] << 10) | rgb[2]);  // PackFragment in lanes
+  frag = select((ulongL)(PBVR_EMPTY_FRAGMENT), frag, convert_longL(keep));
   FlushDepthTests(splats);  // the previous batch's slots have had this batch's time to arrive
+  vstoreL(frag, 0, splats->frag);
   #pragma unroll
-  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
-    splats->slot[k] = zbuf + index[k];
-    splats->frag[k] = kept[k] ? ((ulong)hi[k] << 32) | (ulong)lo[k] : PBVR_EMPTY_FRAGMENT;
-  }
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) splats->slot[k] = zbuf + index[k];
   splats->n = PBVR_CANDIDATE_BATCH;
   CountSplats(splats, keep, pixelL);
 }
@@ -756,7 +753,7 @@ __kernel void GenerateProject(
     __global const float* colS, __global const float* colRGB, int nCol,
     __global const int* colGrid, int colCells, float colLo, float colInvH,
     __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, ulong2 edgeSlots, int countMode,
-    int stratified, int hardCore, int subdivide, __global ulong* zbuf, __global ulong* stats) {
+    int stratified, int hardCore, int subdivide, uint epoch, __global ulong* zbuf, __global ulong* stats) {
   uint first = get_global_id(0) * PBVR_ITEMS_PER_WORK;  // plan entries [first, end)
   if (first >= nWork) return;
   uint end = min(first + PBVR_ITEMS_PER_WORK, nWork);
@@ -764,7 +761,7 @@ __kernel void GenerateProject(
               {colS, nCol, colGrid, colCells, colLo, colInvH}, colRGB};
   uint candidates = 0, culled = 0;
   Splats kept;  // the last batch's depth tests run on into the next entry
-  kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0;
+  kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0; kept.epoch = epoch;
   CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
   cb.n = cb.cells = 0;
   CellData cell;  // the batch copies what its candidates need

@@ -173,9 +173,9 @@ void BM_PassAveraging(benchmark::State& state) {
   const size_t pixels = 512 * 512;
   const int passes = 16;
   std::vector<uint64_t> fragments(pixels * passes);
-  for (size_t i = 0; i < fragments.size(); ++i) fragments[i] = (i % 3 == 0) ? ~0ull : (0x3F800000ull << 32) | (i & 0x3FFFFFFF);
+  for (size_t i = 0; i < fragments.size(); ++i) fragments[i] = (i % 3 == 0) ? ~0ull : (3ull << 62) | (0xBF800000ull << 30) | (i & 0x3FFFFFFF);
   PassAverager averager(pixels, {0, 0, 0});
-  for (auto _ : state) averager.Add(fragments.data(), passes);
+  for (auto _ : state) averager.Add(fragments.data(), passes, 0);
   state.SetItemsProcessed(state.iterations() * int64_t(pixels) * passes);
 }
 BENCHMARK(BM_PassAveraging)->Unit(benchmark::kMillisecond);
