@@ -39,10 +39,10 @@ class ParticleRenderer {
   ~ParticleRenderer();
   // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
   // (pass q of pixel i at [i * count + q]), row 0 = top; a slot holds a particle of this batch
-  // where FragmentOfEpoch(f, batch.epoch) (compositor/Image.h), else none (empty, or left by one of the 3 batches since
-  // the last fill); pixels outside the batch's [firstPixel, endPixel) got none. The memory is the mapped device
-  // buffer (zero-copy on CPU devices), writable (the compositor merges in place), valid until the
-  // next call.
+  // where FragmentOfEpoch(f, batch.epoch) (compositor/Image.h), else none (empty, or left by one
+  // of the 3 batches since the last fill); pixels outside the batch's [firstPixel, endPixel) got
+  // none. The memory is the mapped device buffer (zero-copy on CPU devices), writable (the
+  // compositor merges in place), valid until the next call.
   FragmentBatch RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
                              uint32_t count, GenerateStats& stats);
 
