@@ -47,8 +47,9 @@ double BytesPerPass(const Scene& s) {
 
 uint32_t ScenePassesPerBatch(const Scene& s, bool manyFrames) {
   const uint32_t passes = uint32_t(std::max(s.render.passes, 1));
-  const double mb = 1024.0 * 1024.0, budget = s.render.BatchMemoryMB(passes * BytesPerPass(s) / mb, manyFrames) * mb;
-  return PassesPerBatch(passes, uint32_t(std::clamp(budget / BytesPerPass(s), 1.0, double(passes))));
+  const double perPass = BytesPerPass(s), mb = 1024.0 * 1024.0;
+  const double budget = s.render.BatchMemoryMB(passes * perPass / mb, manyFrames) * mb;
+  return PassesPerBatch(passes, uint32_t(std::clamp(budget / perPass, 1.0, double(passes))));
 }
 
 // OpenCL start-up (loading the ICD's compiler, fetching the cached kernel) and, on CPU devices,

@@ -78,9 +78,9 @@ std::string DeviceStamp(const ClDevice& d) {
 }  // namespace
 
 std::string FirstBuildError(const std::string& log) {
-  size_t at = log.find("error");
+  const size_t at = log.find("error");
   if (at == std::string::npos) return log.empty() ? "(empty build log)" : log.substr(0, log.find('\n'));
-  const size_t start = log.rfind('\n', at) == std::string::npos ? 0 : log.rfind('\n', at) + 1;
+  const size_t newline = log.rfind('\n', at), start = newline == std::string::npos ? 0 : newline + 1;
   return log.substr(start, log.find('\n', at) - start);
 }
 
