@@ -13,12 +13,12 @@ constexpr uint64_t kEmptyFragment = ~uint64_t(0);
 constexpr uint32_t kFragmentEpochs = 4;  // = PBVR_FRAGMENT_EPOCHS
 
 // Whether f is a particle of the batch of epoch e: tagged 3 - e on top (the kernel's EpochTag,
-// node/kernels/FragmentPack.h), not by one of the earlier batches since the last fill, and not all
-// ones below the tag (the empty fragment; no particle's depth key is all ones). One subtraction and
-// one compare, so the averager's loop stays vectorised.
+// node/kernels/FragmentPack.h), not by one of the earlier batches since the last fill, and its high
+// word not all ones below the tag (the empty fragment; only a NaN depth has its key's top 30 bits
+// set). One 32-bit subtraction and compare, so the averager's loop stays vectorised.
 inline bool FragmentOfEpoch(uint64_t f, uint32_t e) {
-  constexpr uint64_t kBelowTag = (uint64_t(1) << 62) - 1;
-  return f - (uint64_t(kFragmentEpochs - 1 - e) << 62) < kBelowTag;
+  constexpr uint32_t kBelowTag = (uint32_t(1) << 30) - 1;
+  return uint32_t(f >> 32) - ((kFragmentEpochs - 1 - e) << 30) < kBelowTag;
 }
 
 // A view of `passes` packed z-buffers (node/kernels/FragmentPack.h), pixel-major: pass p of pixel i
