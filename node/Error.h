@@ -15,7 +15,8 @@ struct DataError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// No OpenCL platform or device (no ICD installed, or none that $PBVR_OPENCL_PLATFORM names): exit code 4.
+// No OpenCL platform or device (no ICD installed, or none that $PBVR_OPENCL_PLATFORM names), or the
+// device's compiler rejects the kernels: exit code 4.
 struct DeviceError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
