@@ -45,10 +45,10 @@ double BytesPerPass(const Scene& s) {
   return double(s.width) * s.height * l * l * sizeof(uint64_t);
 }
 
-uint32_t ScenePassesPerBatch(const Scene& s, bool manyFrames) {
+uint32_t ScenePassesPerBatch(const Scene& s) {
   const uint32_t passes = uint32_t(std::max(s.render.passes, 1));
   const double perPass = BytesPerPass(s), mb = 1024.0 * 1024.0;
-  const double budget = s.render.BatchMemoryMB(passes * perPass / mb, manyFrames) * mb;
+  const double budget = s.render.BatchMemoryMB(passes * perPass / mb) * mb;
   return PassesPerBatch(passes, uint32_t(std::clamp(budget / perPass, 1.0, double(passes))));
 }
 
@@ -185,11 +185,11 @@ uint64_t SumOverRanks(uint64_t v, MPI_Comm comm) {
 }
 
 RenderSession::RenderSession(const Scene& scene, std::optional<MeshPartition> meshIn, const std::string& compositor,
-                             MPI_Comm comm, bool manyFrames)
-    : comm_(comm), manyFrames_(manyFrames), scene_(scene) {
+                             MPI_Comm comm)
+    : comm_(comm), scene_(scene) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
-  const size_t zbufferBytes = size_t(BytesPerPass(scene)) * ScenePassesPerBatch(scene, manyFrames);
+  const size_t zbufferBytes = size_t(BytesPerPass(scene)) * ScenePassesPerBatch(scene);
   std::future<DeviceStart> device = std::async(std::launch::async, StartDevice, zbufferBytes);
   RunAgreed(comm_, [&] {
     if (meshIn) mesh_ = KeepCellRange(*meshIn, rank_, size_);
@@ -255,7 +255,7 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
 
   const int maxPasses = scene.render.passes;
   const double target = scene.render.targetError;
-  const uint32_t budget = ScenePassesPerBatch(scene, manyFrames_);
+  const uint32_t budget = ScenePassesPerBatch(scene);
   const bool progress = request.progress && rank_ == 0;
   int done = 0;
   double estimate = 0;

@@ -53,9 +53,8 @@ struct FrameReport {
 class RenderSession {
  public:
   // Reads the partition (or keeps this rank's range of `mesh`) and sets up `scene`'s transfer function.
-  // `manyFrames`: buffers will be reused (the default batch memory is larger, RenderSpec::BatchMemoryMB).
   RenderSession(const Scene& scene, std::optional<MeshPartition> mesh, const std::string& compositor,
-                MPI_Comm comm, bool manyFrames = false);
+                MPI_Comm comm);
   ~RenderSession();
   FrameReport RenderFrame(const FrameRequest& request);
 
@@ -70,7 +69,6 @@ class RenderSession {
   void SetTransferFunction(const Scene& scene);
 
   MPI_Comm comm_;
-  bool manyFrames_;
   int rank_ = 0, size_ = 1;
   Scene scene_;  // the scene the session was opened with (mesh, field, image size)
   MeshPartition mesh_;

@@ -48,7 +48,7 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
     if (dir.empty()) dir = ".";
     scene = ParseScene(text, dir, scenePath);
   });
-  RenderSession session(scene, std::nullopt, opt.compositor, comm, true);
+  RenderSession session(scene, std::nullopt, opt.compositor, comm);
   nlohmann::json ready = FrameSummary(session, FrameReport{}, scene, &session.SetupClock(), comm);
   if (rank == 0) Answer({{"ready", true}, {"stages_seconds", ready["stages_seconds"]}, {"cells", ready["cells"]}});
   std::string line;

@@ -33,15 +33,15 @@ struct RenderSpec {
   double targetError = 0;       // > 0: stop once the estimated eq. 17 error is below it (passes = max)
   int subpixelLevel = 1;        // Algorithm 1: l x l sub-pixel z-buffers per pixel, averaged
   int subdivide = 0;            // each tet split into 8^subdivide children while streaming (Table 3)
-  // One frame: small batches reuse memory already touched (fresh pages cost more than the extra cell
-  // visits), so the default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at
-  // least 64 MB, at most 256 (8 visits of each cell, until many passes reach the cap). Many frames
-  // (`serve`) keep their buffers, so at least 128 MB; with subdivision every batch re-derives all
+  // The default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at least 128 MB
+  // (the paper's 49 passes at 512^2 in one visit of each cell: the first batch's memory is filled
+  // during the mesh read), at most 256 (8 visits of each cell, until many passes reach the cap:
+  // fresh pages cost more than the visits saved). With subdivision every batch re-derives all
   // children, so fewer and bigger batches win: 256.
-  double BatchMemoryMB(double allPassesMB, bool manyFrames = false) const {
+  double BatchMemoryMB(double allPassesMB) const {
     if (batchMemoryMB > 0) return batchMemoryMB;
     if (subdivide > 0) return 256;
-    return std::clamp(allPassesMB / 8, manyFrames ? 128.0 : 64.0, 256.0);
+    return std::clamp(allPassesMB / 8, 128.0, 256.0);
   }
 };
 

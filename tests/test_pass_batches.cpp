@@ -32,22 +32,21 @@ TEST(PassBatches, ATailBatchIsFoldedIntoTheOthers) {
   EXPECT_EQ(PassesPerBatch(0, 16), 1u);
 }
 
-// The default batch memory (RenderSpec::BatchMemoryMB): 1/8 of all passes' z-buffers within 64-256 MB
-// for one frame, at least 128 MB for many, 256 with subdivision; a set value always wins.
+// The default batch memory (RenderSpec::BatchMemoryMB): 1/8 of all passes' z-buffers within 128-256 MB,
+// 256 with subdivision; a set value always wins.
 TEST(PassBatches, DefaultBatchMemoryGrowsWithTheFrame) {
   RenderSpec r;
   const double perPass = 2.0;  // MB: 512 x 512 x 8 bytes
-  EXPECT_EQ(r.BatchMemoryMB(49 * perPass), 64.0);      // 2 batches of 25 at 512^2
-  EXPECT_EQ(r.BatchMemoryMB(100 * perPass), 64.0);
+  EXPECT_EQ(r.BatchMemoryMB(49 * perPass), 128.0);     // the paper's 49 passes at 512^2 in one batch
+  EXPECT_EQ(PassesPerBatch(49, uint32_t(r.BatchMemoryMB(49 * perPass) / perPass)), 49u);
+  EXPECT_EQ(r.BatchMemoryMB(100 * perPass), 128.0);    // 2 batches of 50
   EXPECT_EQ(r.BatchMemoryMB(512 * perPass), 128.0);    // 8 batches of 64
   EXPECT_EQ(r.BatchMemoryMB(1024 * perPass), 256.0);   // 8 batches of 128
   EXPECT_EQ(r.BatchMemoryMB(4096 * perPass), 256.0);   // capped
-  EXPECT_EQ(r.BatchMemoryMB(49 * perPass, true), 128.0);
-  EXPECT_EQ(r.BatchMemoryMB(1024 * perPass, true), 256.0);
   r.subdivide = 2;
   EXPECT_EQ(r.BatchMemoryMB(49 * perPass), 256.0);
   r.batchMemoryMB = 10;
-  EXPECT_EQ(r.BatchMemoryMB(1024 * perPass, true), 10.0);
+  EXPECT_EQ(r.BatchMemoryMB(1024 * perPass), 10.0);
 }
 
 }  // namespace
