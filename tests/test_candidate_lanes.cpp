@@ -454,5 +454,70 @@ TEST(CandidateLanes, LookupLanesGiveTheLookupBitsByBinarySearch) {
   }
 }
 
+// PTRS for L passes at once (node/kernels/PoissonLanes.h): per group one mean and cell, lane k pass
+// firstPass + k; out per lane: the first attempt in lanes (-1: rejected) and the scalar count.
+const char* const kComparePtrs = R"CL(
+#include "PoissonLanes.h"
+__kernel void ComparePtrs(__global const double* lambda, __global const uint* cell, __global int* laneOut,
+                          __global uint* scalarOut) {
+  const int L = PBVR_LANES;
+  size_t g = get_global_id(0);
+  PtrsParams q = PtrsStart(lambda[g]);
+  ulong id = ((ulong)cell[3 * g + 1] << 32) | cell[3 * g];
+  vstoreL(PtrsFirstAttemptLanes(&q, 7u, cell[3 * g + 2], id), g, laneOut);
+  for (int k = 0; k < L; ++k) {
+    RngStream r = RngStart(7u, cell[3 * g + 2] + (uint)k, id, 0u, PBVR_TAG_COUNT);
+    scalarOut[g * L + k] = SamplePoissonPtrsWith(&q, &r);
+  }
+}
+)CL";
+
+// Every count the lanes accept is the scalar sampler's; they reject a few (the scalar redraw then
+// runs) but accept most, at small and large means.
+void ExpectPtrsLanesMatchScalar(int L) {
+  SCOPED_TRACE(std::to_string(L) + " lanes");
+  ClDevice cl = OpenClDevice();
+  cl::Program prog = BuildTestProgram(cl, kComparePtrs, L);
+  const int groups = 6000;
+  std::mt19937 gen(11);
+  const double means[] = {10.0, 10.5, 13.0, 31.0, 250.0, 1e4, 3e6};
+  std::vector<double> lambda(groups);
+  std::vector<uint32_t> cell(size_t(groups) * 3);
+  for (int g = 0; g < groups; ++g) {
+    lambda[size_t(g)] = means[g % 7] * (1.0 + 1e-3 * (g / 7));
+    for (int i = 0; i < 3; ++i) cell[size_t(g) * 3 + size_t(i)] = gen();
+  }
+  cl::Buffer lamBuf(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, lambda.size() * sizeof(double), lambda.data());
+  cl::Buffer cellBuf(cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, cell.size() * sizeof(uint32_t), cell.data());
+  const size_t n = size_t(groups) * L;
+  cl::Buffer laneBuf(cl.context, CL_MEM_WRITE_ONLY, n * sizeof(int32_t));
+  cl::Buffer scalarBuf(cl.context, CL_MEM_WRITE_ONLY, n * sizeof(uint32_t));
+  cl::Kernel k(prog, "ComparePtrs");
+  k.setArg(0, lamBuf); k.setArg(1, cellBuf); k.setArg(2, laneBuf); k.setArg(3, scalarBuf);
+  cl.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(groups), cl::NullRange);
+  std::vector<int32_t> lane(n);
+  std::vector<uint32_t> scalar(n);
+  cl.queue.enqueueReadBuffer(laneBuf, CL_TRUE, 0, n * sizeof(int32_t), lane.data());
+  cl.queue.enqueueReadBuffer(scalarBuf, CL_TRUE, 0, n * sizeof(uint32_t), scalar.data());
+  size_t rejected[7] = {}, mismatches = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (lane[i] < 0) { ++rejected[i / L % 7]; continue; }
+    if (uint32_t(lane[i]) != scalar[i] && mismatches++ < 10)
+      ADD_FAILURE() << "lane " << i % L << " of group " << i / L << " (mean " << lambda[i / L] << "): lanes "
+                    << lane[i] << ", scalar " << scalar[i];
+  }
+  EXPECT_EQ(mismatches, 0u);
+  for (int m = 0; m < 7; ++m) {
+    SCOPED_TRACE("mean " + std::to_string(means[m]));
+    const double share = double(rejected[m]) / double(n / 7);
+    EXPECT_GT(share, 0.0) << "the scalar redraw is exercised";
+    EXPECT_LT(share, 0.3);  // PTRS accepts 75-89 % at its first attempt for means of 10 and more
+  }
+}
+
+TEST(CandidateLanes, PtrsLanesGiveTheScalarCounts) {
+  for (int lanes : kLaneCounts) ExpectPtrsLanesMatchScalar(lanes);
+}
+
 }  // namespace
 }  // namespace pbvr

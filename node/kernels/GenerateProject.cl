@@ -12,6 +12,7 @@
 #include "CellView.h"
 #include "FragmentPack.h"
 #include "PassSampling.h"
+#include "PoissonLanes.h"
 #include "PoissonSample.h"
 #include "Random.h"
 #include "TetraRefinement.h"
@@ -445,18 +446,27 @@ PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const Cell
   }
 }
 
-// Means of 10 and more (both schemes): each pass's count by PTRS, independently.
+// Means of 10 and more (both schemes): each pass's count by PTRS, independently, PBVR_LANES passes
+// at a time (PoissonLanes.h).
 PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                            int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept, int* slot) {
   uint n = 0;
   int batched = cb->n;
   PtrsParams q = PtrsStart((double)b->lambda);  // as SamplePoisson's, once for the block's passes
-  for (int g = (int)b->w0; g < (int)b->w1; ++g) {
-    RngStream rc = RngStart(b->seed, b->block * PBVR_PASS_BLOCK + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
-    uint count = SamplePoissonPtrsWith(&q, &rc);
-    for (uint m = b->j0; m < min(count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, g, m, kept);
-      ++n;
+  uint base = b->block * PBVR_PASS_BLOCK;
+  for (int g0 = (int)b->w0; g0 < (int)b->w1; g0 += PBVR_LANES) {
+    int first[PBVR_LANES];
+    vstoreL(PtrsFirstAttemptLanes(&q, b->seed, base + (uint)g0, b->gid), 0, first);
+    for (int g = g0; g < min(g0 + PBVR_LANES, (int)b->w1); ++g) {
+      uint count = (uint)first[g - g0];
+      if (first[g - g0] < 0) {
+        RngStream rc = RngStart(b->seed, base + (uint)g, b->gid, 0u, PBVR_TAG_COUNT);
+        count = SamplePoissonPtrsWith(&q, &rc);
+      }
+      for (uint m = b->j0; m < min(count, b->j1); ++m) {
+        PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, g, m, kept);
+        ++n;
+      }
     }
   }
   cb->n = batched;  // the block's lanes wait in the batch for the next cells'
