@@ -84,18 +84,27 @@ __kernel void CompareSegments(__global const float* xs, int n, __global const fl
   Breakpoints b = PlainBreakpoints(xs, n);
   floatL sL = vloadL(g, s);
   float mid = s[PBVR_LANES * g + (g % PBVR_LANES)], other = s[PBVR_LANES * g + (g + 3) % PBVR_LANES];
-  TableSegment tsA = SegmentAt(b, tau, 1, mid), csA = SegmentAt(b, rgb, 3, mid);
-  TableSegment tsB = SegmentAt(b, tau, 1, other), csB = SegmentAt(b, rgb, 3, other);
-  float tSlots[10][PBVR_LANES], cSlots[10][PBVR_LANES];  // a batch of two cells: odd lanes take slot 1
-  StoreSegment(tSlots, 0, &tsA); StoreSegment(tSlots, 1, &tsB);
+  // tau: the pair of a cell spanning the lanes' spread around its value (one segment or two)
+  TablePair tpA = PairAt(b, tau, mid, mid - 0.03f, mid + 0.03f), tpB = PairAt(b, tau, other, other - 0.03f, other);
+  TableSegment csA = SegmentAt(b, rgb, 3, mid), csB = SegmentAt(b, rgb, 3, other);
+  float tSlots[8][PBVR_LANES], cSlots[10][PBVR_LANES];  // a batch of two cells: odd lanes take slot 1
+  StorePair(tSlots, 0, &tpA); StorePair(tSlots, 1, &tpB);
   StoreSegment(cSlots, 0, &csA); StoreSegment(cSlots, 1, &csB);
   intL slot = PBVR_LANE_INDEX & 1;
-  SegmentLanes ts = SegmentSlotLanes(tSlots, 0, slot), cs = SegmentSlotLanes(cSlots, 0, slot);
-  intL inTau = InSegmentLanes(&ts, sL), inCol = InSegmentLanes(&cs, sL);
-  floatL wt = SegmentWeightLanes(&ts, sL), wc = SegmentWeightLanes(&cs, sL);
-  floatL lane[4] = {SegmentLerpLanes(&ts, wt), SegmentLerpRGBLanes(&cs, wc, 0), SegmentLerpRGBLanes(&cs, wc, 1),
+  PairLanes tp = PairSlotLanes(tSlots, 0, slot);
+  SegmentLanes cs = SegmentSlotLanes(cSlots, 0, slot);
+  intL inTau = InPairLanes(&tp, sL), inCol = InSegmentLanes(&cs, sL);
+  floatL wc = SegmentWeightLanes(&cs, sL);
+  floatL lane[4] = {PairLerpLanes(&tp, sL), SegmentLerpRGBLanes(&cs, wc, 0), SegmentLerpRGBLanes(&cs, wc, 1),
                     SegmentLerpRGBLanes(&cs, wc, 2)};
-  vstoreL(inTau & inCol, g, accepted);
+  TableSegment tsA = SegmentAt(b, tau, 1, mid), tsB = SegmentAt(b, tau, 1, other);
+  float sSlots[10][PBVR_LANES];
+  StoreSegment(sSlots, 0, &tsA); StoreSegment(sSlots, 1, &tsB);
+  SegmentLanes ts = SegmentSlotLanes(sSlots, 0, slot);
+  size_t lanes = get_global_size(0) * PBVR_LANES;
+  vstoreL(inTau, g, accepted);
+  vstoreL(inCol, g, accepted + lanes);
+  vstoreL(InSegmentLanes(&ts, sL), g, accepted + 2 * lanes);  // what tau's segment alone would cover
   StoreBesideScalarLookups(b, tau, rgb, s, g, lane, scalarOut, laneOut);
 }
 )CL";
@@ -229,8 +238,9 @@ TEST(CandidateLanes, ParallelLanesGiveTheScalarBits) {
   for (int lanes : kLaneCounts) ExpectLanesMatchScalars(cam, lanes);
 }
 
-// Breakpoints with a repeated one (a step) and values on and off them: wherever InSegmentLanes
-// accepts a lane, the lerp over the cell's segment is the lookup's bits.
+// Breakpoints with a repeated one (a step) and values on and off them: wherever InPairLanes
+// (tau) or InSegmentLanes (colour) accepts a lane, the lerp over the cell's pair or segment is the
+// lookup's bits; the pairs take more lanes than their segments would.
 void ExpectSegmentLerpsMatchLookups(int L) {
   SCOPED_TRACE(std::to_string(L) + " lanes");
   ClDevice cl = OpenClDevice();
@@ -256,28 +266,30 @@ void ExpectSegmentLerpsMatchLookups(int L) {
   cl::Buffer xsBuf = in(xs), tauBuf = in(tau), rgbBuf = in(rgb), sBuf = in(s);
   cl::Buffer scalarBuf(cl.context, CL_MEM_WRITE_ONLY, n * 4 * sizeof(uint32_t));
   cl::Buffer laneBuf(cl.context, CL_MEM_WRITE_ONLY, n * 4 * sizeof(uint32_t));
-  cl::Buffer acceptedBuf(cl.context, CL_MEM_WRITE_ONLY, n * sizeof(int32_t));
+  cl::Buffer acceptedBuf(cl.context, CL_MEM_WRITE_ONLY, 3 * n * sizeof(int32_t));
   cl::Kernel k(prog, "CompareSegments");
   k.setArg(0, xsBuf); k.setArg(1, int(xs.size())); k.setArg(2, tauBuf); k.setArg(3, rgbBuf); k.setArg(4, sBuf);
   k.setArg(5, scalarBuf); k.setArg(6, laneBuf); k.setArg(7, acceptedBuf);
   cl.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(groups), cl::NullRange);
   std::vector<uint32_t> scalar(n * 4), lane(n * 4);
-  std::vector<int32_t> accepted(n);
+  std::vector<int32_t> accepted(3 * n);
   cl.queue.enqueueReadBuffer(scalarBuf, CL_TRUE, 0, n * 4 * sizeof(uint32_t), scalar.data());
   cl.queue.enqueueReadBuffer(laneBuf, CL_TRUE, 0, n * 4 * sizeof(uint32_t), lane.data());
-  cl.queue.enqueueReadBuffer(acceptedBuf, CL_TRUE, 0, n * sizeof(int32_t), accepted.data());
-  size_t used = 0, mismatches = 0;
+  cl.queue.enqueueReadBuffer(acceptedBuf, CL_TRUE, 0, 3 * n * sizeof(int32_t), accepted.data());
+  size_t used[3] = {}, mismatches = 0;
   for (size_t i = 0; i < n; ++i) {
-    if (!accepted[i]) continue;
-    ++used;
+    for (int a = 0; a < 3; ++a) used[a] += accepted[a * n + i] != 0;
     for (int r = 0; r < 4; ++r)
-      if (scalar[i * 4 + r] != lane[i * 4 + r] && mismatches++ < 10)
+      if (accepted[(r == 0 ? 0 : n) + i] && scalar[i * 4 + r] != lane[i * 4 + r] && mismatches++ < 10)
         ADD_FAILURE() << "s = " << s[i] << ", result " << r << ": lookup " << scalar[i * 4 + r] << ", lerp "
                       << lane[i * 4 + r];
   }
   EXPECT_EQ(mismatches, 0u);
-  EXPECT_GT(used, n / 2);      // most lanes take the fast path ...
-  EXPECT_LT(used, n - n / 20);  // ... and the breakpoints, ends and outside values do not
+  for (int a = 0; a < 2; ++a) {
+    EXPECT_GT(used[a], n / 2);      // most lanes take the fast path ...
+    EXPECT_LT(used[a], n - n / 20);  // ... and the breakpoints, ends and outside values do not
+  }
+  EXPECT_GT(used[0], used[2] + n / 100) << "the pairs cover lanes across a breakpoint";
 }
 
 TEST(CandidateLanes, SegmentLerpsGiveTheLookupBits) {

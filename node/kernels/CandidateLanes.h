@@ -284,6 +284,38 @@ PBVR_FN SegmentLanes SegmentSlotLanes(const float f[10][PBVR_LANES], int one, in
   return g;
 }
 
+// A table pair per lane (TablePair), its slots as for segments: xa, xb, xc, lo, hi, ya, yb, yc.
+typedef struct {
+  floatL xa, xb, xc, lo, hi, ya, yb, yc;
+} PairLanes;
+
+PBVR_FN void StorePair(float f[8][PBVR_LANES], int s, const TablePair* p) {
+  f[0][s] = p->xa; f[1][s] = p->xb; f[2][s] = p->xc; f[3][s] = p->lo;
+  f[4][s] = p->hi; f[5][s] = p->ya; f[6][s] = p->yb; f[7][s] = p->yc;
+}
+
+PBVR_FN PairLanes PairSlotLanes(const float f[8][PBVR_LANES], int one, intL idx) {
+  PairLanes p;
+  p.xa = SlotLanes(f[0], one, idx); p.xb = SlotLanes(f[1], one, idx); p.xc = SlotLanes(f[2], one, idx);
+  p.lo = SlotLanes(f[3], one, idx); p.hi = SlotLanes(f[4], one, idx);
+  p.ya = SlotLanes(f[5], one, idx); p.yb = SlotLanes(f[6], one, idx); p.yc = SlotLanes(f[7], one, idx);
+  return p;
+}
+
+// Which lanes' s lie inside their pair and strictly inside the table (TablePair).
+PBVR_FN intL InPairLanes(const PairLanes* p, floatL s) {
+  return (s >= p->xa) & (s < p->xc) & (s > p->lo) & (s < p->hi);
+}
+
+// PiecewiseLinearAt on the lanes inside p (InPairLanes): the lerp over the pair's segment holding s.
+PBVR_FN floatL PairLerpLanes(const PairLanes* p, floatL s) {
+  intL upper = s >= p->xb;
+  floatL x0 = select(p->xa, p->xb, upper), x1 = select(p->xb, p->xc, upper);
+  floatL y0 = select(p->ya, p->yb, upper), y1 = select(p->yb, p->yc, upper);
+  floatL w = (s - x0) / (x1 - x0);
+  return y0 + w * (y1 - y0);
+}
+
 // Which lanes' s lie inside their segment and strictly inside the table, where the lerp over the
 // segment is the table lookup exactly (TableSegment).
 PBVR_FN intL InSegmentLanes(const SegmentLanes* g, floatL s) {

@@ -40,8 +40,9 @@ typedef struct {
   int kind, n;
   float tauConst;   // cell data: tau~ of the cell's value; else -1
   float tetDetJ;
-  TableSegment tauSeg, colSeg;  // the tables' segments at the cell's mean value (most samples fall there)
-  int tauWide;                  // the cell's values reach past tauSeg: its lanes take the full lookup
+  TablePair tauPair;    // tau~'s segment at the cell's mean value, with its neighbour where the cell reaches it
+  TableSegment colSeg;  // the colour table's segment at the cell's mean value (most samples fall there)
+  int tauWide;          // the cell's values reach past tauPair: its lanes take the full lookup
 } CellData;
 
 typedef struct {
@@ -65,12 +66,12 @@ PBVR_FN void LoadCell(__global const float* points, __global const float* scalar
   float mean = 0.0f;
   for (int i = 0; i < cd->n; ++i) mean += cd->sv[i];
   mean /= (float)cd->n;
-  cd->tauSeg = SegmentAt(t.tau, t.tauV, 1, mean);
-  cd->colSeg = SegmentAt(t.col, t.colRGB, 3, mean);
   float lo = cd->sv[0], hi = cd->sv[0];
   for (int i = 1; i < cd->n; ++i) { lo = fmin(lo, cd->sv[i]); hi = fmax(hi, cd->sv[i]); }
-  const TableSegment* g = &cd->tauSeg;
-  cd->tauWide = !(lo >= g->x0 && hi < g->x1 && lo > g->lo && hi < g->hi);
+  cd->tauPair = PairAt(t.tau, t.tauV, mean, lo, hi);
+  cd->colSeg = SegmentAt(t.col, t.colRGB, 3, mean);
+  const TablePair* g = &cd->tauPair;
+  cd->tauWide = !(lo >= g->xa && hi < g->xc && lo > g->lo && hi < g->hi);
 }
 
 // A uniform reference point -> world position, field value, |det J|.
@@ -194,7 +195,8 @@ typedef struct {
   float v[12][PBVR_LANES], sv[4][PBVR_LANES], detJ[PBVR_LANES];  // tetrahedra
   float tauConst[PBVR_LANES];
   int tauWide[PBVR_LANES];
-  float tauSeg[10][PBVR_LANES], colSeg[10][PBVR_LANES];  // TableSegment: x0, x1, lo, hi, y0[3], y1[3]
+  float tauPair[8][PBVR_LANES];  // TablePair: xa, xb, xc, lo, hi, ya, yb, yc
+  float colSeg[10][PBVR_LANES];  // TableSegment: x0, x1, lo, hi, y0[3], y1[3]
   float bound[PBVR_LANES], wMax[PBVR_LANES];
   uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by cell
   int kind[PBVR_LANES];
@@ -230,7 +232,7 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
   f->kind[s] = cd->kind;
   f->tauConst[s] = cd->tauConst;
   f->tauWide[s] = cd->tauWide ? -1 : 0;
-  StoreSegment(f->tauSeg, s, &cd->tauSeg);
+  StorePair(f->tauPair, s, &cd->tauPair);
   StoreSegment(f->colSeg, s, &cd->colSeg);
   f->bound[s] = b->bound;
   f->wMax[s] = b->wMax;
@@ -246,8 +248,9 @@ typedef struct {
   int tets;             // every lane's cell is a tetrahedron (v, sv, detJ hold them)
   floatL v[12], sv[4], detJ;
   floatL tauConst;      // >= 0: the lane's tau~ (cell data); else looked up
-  intL tauWide;         // the lane's cell reaches past its tau segment: the full lookup
-  SegmentLanes tauSeg, colSeg;
+  intL tauWide;         // the lane's cell reaches past its tau pair: the full lookup
+  PairLanes tauPair;
+  SegmentLanes colSeg;
   floatL bound, wMax;   // tau|J| bound, perspective bound
   uintL key1, ctr0, ctr1, ctr3;  // the Philox words of RngStart(seed, firstPass, gid, m, tag) but g and m
   uint key0;
@@ -270,7 +273,7 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   }
   c.tauConst = SlotLanes(f->tauConst, one, idx);
   c.tauWide = SlotIntLanes(f->tauWide, one, idx);
-  c.tauSeg = SegmentSlotLanes(f->tauSeg, one, idx);
+  c.tauPair = PairSlotLanes(f->tauPair, one, idx);
   c.colSeg = SegmentSlotLanes(f->colSeg, one, idx);
   c.bound = SlotLanes(f->bound, one, idx);
   c.wMax = SlotLanes(f->wMax, one, idx);
@@ -337,13 +340,13 @@ PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int 
   return r;
 }
 
-// tau~ of the lanes: the lane's cell value (cell data), else its cell's tau segment, and the full
+// tau~ of the lanes: the lane's cell value (cell data), else its cell's tau pair, and the full
 // lookup in lanes outside it (or whose cell reaches past it).
 PBVR_FN floatL TauLanes(const LaneCells* c, Tables t, floatL s) {
   intL given = c->tauConst >= 0.0f;
   if (all(given)) return c->tauConst;
-  intL in = InSegmentLanes(&c->tauSeg, s) & ~c->tauWide;
-  floatL tau = SegmentLerpLanes(&c->tauSeg, SegmentWeightLanes(&c->tauSeg, s));
+  intL in = InPairLanes(&c->tauPair, s) & ~c->tauWide;
+  floatL tau = PairLerpLanes(&c->tauPair, s);
   if (!all(in | given)) tau = select(PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s), tau, in);
   return select(tau, c->tauConst, given);
 }

@@ -112,6 +112,32 @@ PBVR_FN TableSegment SegmentAt(Breakpoints b, const PBVR_GLOBAL float* ys, int c
   return g;
 }
 
+// Two adjacent segments [xa, xb) and [xb, xc) of a one-channel table with the values at their
+// ends (one segment: xc = xb, yc = yb), and the table's own ends: where lo < s < hi and
+// xa <= s < xc, PiecewiseLinearAt is exactly the lerp over the one of them that holds s.
+typedef struct {
+  float xa, xb, xc, lo, hi, ya, yb, yc;
+} TablePair;
+
+// The segment of s (clamped to the table's first and last segments) and, where [lo, hi] reaches
+// past its upper or else its lower end, the neighbour there: a cell that straddles one breakpoint
+// (a fifth of lox_post_tet's visible cells) is covered by its pair.
+PBVR_FN TablePair PairAt(Breakpoints b, const PBVR_GLOBAL float* ys, float s, float lo, float hi) {
+  TablePair p;
+  p.lo = b.xs[0]; p.hi = b.xs[b.n - 1];
+  if (b.n < 2) {
+    p.xa = p.xb = p.xc = b.xs[0];
+    p.ya = p.yb = p.yc = ys[0];
+    return p;
+  }
+  int i = FindSegmentIn(b, s), two = 0;
+  if (hi >= b.xs[i + 1] && i + 2 < b.n) two = 1;
+  else if (lo < b.xs[i] && i > 0) { --i; two = 1; }
+  p.xa = b.xs[i]; p.xb = b.xs[i + 1]; p.xc = b.xs[i + 1 + two];
+  p.ya = ys[i]; p.yb = ys[i + 1]; p.yc = ys[i + 1 + two];
+  return p;
+}
+
 // First i with xs[i] >= s (upper = 0) or xs[i] > s (upper = 1); n when none.
 PBVR_FN int BreakpointBoundIn(Breakpoints b, float s, int upper) {
   const PBVR_GLOBAL float* xs = b.xs;
