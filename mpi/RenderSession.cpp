@@ -45,11 +45,16 @@ double BytesPerPass(const Scene& s) {
   return double(s.width) * s.height * l * l * sizeof(uint64_t);
 }
 
-uint32_t ScenePassesPerBatch(const Scene& s) {
+// The frame's batches of passes from `firstPass` (PassBatches.h).
+std::vector<uint32_t> SceneBatches(const Scene& s, uint32_t firstPass) {
   const uint32_t passes = uint32_t(std::max(s.render.passes, 1));
   const double perPass = BytesPerPass(s), mb = 1024.0 * 1024.0;
   const double budget = s.render.BatchMemoryMB(passes * perPass / mb) * mb;
-  return PassesPerBatch(passes, uint32_t(std::clamp(budget / perPass, 1.0, double(passes))));
+  return CutPasses(firstPass, passes, uint32_t(std::clamp(budget / perPass, 1.0, double(passes))));
+}
+
+uint32_t LargestBatch(const std::vector<uint32_t>& batches) {
+  return *std::max_element(batches.begin(), batches.end());
 }
 
 // OpenCL start-up (loading the ICD's compiler, fetching the cached kernel) and, on CPU devices,
@@ -189,7 +194,7 @@ RenderSession::RenderSession(const Scene& scene, std::optional<MeshPartition> me
     : comm_(comm), scene_(scene) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
-  const size_t zbufferBytes = size_t(BytesPerPass(scene)) * ScenePassesPerBatch(scene);
+  const size_t zbufferBytes = size_t(BytesPerPass(scene)) * LargestBatch(SceneBatches(scene, 0));
   std::future<DeviceStart> device = std::async(std::launch::async, StartDevice, zbufferBytes);
   RunAgreed(comm_, [&] {
     if (meshIn) mesh_ = KeepCellRange(*meshIn, rank_, size_);
@@ -255,11 +260,13 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
 
   const int maxPasses = scene.render.passes;
   const double target = scene.render.targetError;
-  const uint32_t budget = ScenePassesPerBatch(scene);
+  const std::vector<uint32_t> batches = SceneBatches(scene, request.firstPass);
+  const uint32_t budget = LargestBatch(batches);
   const bool progress = request.progress && rank_ == 0;
   int done = 0;
   double estimate = 0;
-  for (uint32_t next = target > 0 ? std::min<uint32_t>(budget, 8) : budget; done < maxPasses;) {
+  size_t batch = 0;
+  for (uint32_t next = target > 0 ? std::min<uint32_t>(budget, 8) : batches[0]; done < maxPasses;) {
     const uint32_t n = std::min<uint32_t>(next, uint32_t(maxPasses - done));
     FragmentBatch local;
     RunAgreed(comm_, [&] {
@@ -273,6 +280,8 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
       if (estimate <= target) break;
       const double needed = std::isfinite(estimate) ? done * (estimate / target) * (estimate / target) : 2.0 * done;
       next = uint32_t(std::clamp(needed - done, 1.0, double(budget)));
+    } else if (++batch < batches.size()) {
+      next = batches[batch];
     }
     report.clock.Lap("composite+average");
     Progress(progress, done, maxPasses);

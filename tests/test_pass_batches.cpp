@@ -1,6 +1,8 @@
 // The cut of a frame's passes into batches (mpi/PassBatches.h).
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "mpi/PassBatches.h"
 #include "node/Scene.h"
 
@@ -30,6 +32,38 @@ TEST(PassBatches, ATailBatchIsFoldedIntoTheOthers) {
   EXPECT_EQ(PassesPerBatch(49, 64), 49u);
   EXPECT_EQ(PassesPerBatch(49, 0), 1u);      // at least one pass per batch
   EXPECT_EQ(PassesPerBatch(0, 16), 1u);
+}
+
+// CutPasses: the same number of batches as PassesPerBatch's, covering the passes, none larger than
+// the budget or PassesPerBatch's size, from any first pass.
+TEST(PassBatches, CutPassesKeepsTheVisitsAndTheMemory) {
+  for (uint32_t first : {0u, 10u, 63u, 64u, 100u})
+    for (uint32_t n = 1; n <= 300; ++n)
+      for (uint32_t b = 1; b <= 140; b += 3) {
+        const std::vector<uint32_t> cut = CutPasses(first, n, b);
+        const uint32_t even = PassesPerBatch(n, b), cap = std::max(even, std::min(b, n));
+        ASSERT_EQ(cut.size(), Batches(n, even)) << first << " + " << n << " passes, budget " << b;
+        uint32_t sum = 0;
+        for (uint32_t k : cut) {
+          ASSERT_GE(k, 1u);
+          ASSERT_LE(k, cap) << first << " + " << n << " passes, budget " << b;
+          sum += k;
+        }
+        ASSERT_EQ(sum, n);
+      }
+}
+
+// Batch ends move to blocks of PBVR_PASS_BLOCK (64) passes where the budget or the batches left allow.
+TEST(PassBatches, CutPassesEndsBatchesOnBlocks) {
+  EXPECT_EQ(CutPasses(0, 100, 64), (std::vector<uint32_t>{64, 36}));  // not 50 + 50
+  EXPECT_EQ(CutPasses(10, 100, 64), (std::vector<uint32_t>{54, 46}));  // passes 10-63, 64-109
+  EXPECT_EQ(CutPasses(0, 300, 128), (std::vector<uint32_t>{128, 128, 44}));
+  EXPECT_EQ(CutPasses(0, 1024, 128), std::vector<uint32_t>(8, 128));
+  EXPECT_EQ(CutPasses(0, 49, 64), (std::vector<uint32_t>{49}));
+  EXPECT_EQ(CutPasses(0, 49, 16), (std::vector<uint32_t>{17, 16, 16}));  // within block 0 anyway
+  EXPECT_EQ(CutPasses(40, 60, 36), (std::vector<uint32_t>{24, 36}));    // back: passes 40-63, 64-99
+  EXPECT_EQ(CutPasses(40, 60, 32), (std::vector<uint32_t>{30, 30}));    // ... unless the rest would not fit
+  EXPECT_EQ(CutPasses(0, 200, 64), (std::vector<uint32_t>{67, 67, 66}));  // no room to move: 3 visits stay
 }
 
 // The default batch memory (RenderSpec::BatchMemoryMB): 1/8 of all passes' z-buffers within 128-256 MB,
