@@ -153,23 +153,25 @@ TEST(CliDeterminism, BatchMemoryDoesNotChangeTheImage) {
 
 // Cells far smaller than the image's pixels at a low opacity: most visits have no candidate, and
 // the kernel drops them before loading the cell (VisitFilter.h). Dropping must change no pixel: the
-// images equal those of one entry per work item, where nothing is dropped; batches of 2 passes
-// (1 MB) start inside a block of passes, and one crosses a block's end (pass 64: not filtered).
+// images equal those of one entry per work item, where nothing is dropped. Batches of 2 passes
+// (1 MB) start inside a block of passes, and one crosses a block's end (pass 64: tested in both
+// blocks); 100 passes in one batch span two blocks (0-63, 64-99).
 TEST(CliDeterminism, EmptyVisitsSkippedBeforeLoadingChangeNoPixel) {
   nlohmann::json scene;
   const std::string dir = MakeStandardDir("skip", scene, {24, 24, 16}, 256, 256);
   scene["transfer_function"]["Points"] = {0, 0.002, 0.5, 0, 1, 0.02, 0.5, 0};
-  scene["render"]["batch_memory_mb"] = 1;
-  const std::string sc = dir + "/scene.json";
-  WriteJson(scene, sc);
-  for (const char* firstPass : {"0", "59"}) {
-    SCOPED_TRACE(std::string("first pass ") + firstPass);
+  struct Case { const char *passes, *firstPass; int mb; uint64_t skippedShare; };  // at least 1/skippedShare
+  for (const Case& cs : {Case{"7", "0", 1, 3}, Case{"7", "59", 1, 3}, Case{"100", "0", 64, 5}}) {
+    SCOPED_TRACE(std::string(cs.passes) + " passes from " + cs.firstPass + " at " + std::to_string(cs.mb) + " MB");
+    scene["render"]["batch_memory_mb"] = cs.mb;
+    const std::string sc = dir + "/scene.json";
+    WriteJson(scene, sc);
     std::vector<Image> images;
     std::vector<nlohmann::json> timings;
     const std::vector<std::pair<std::string, std::string>> configs = {{"16", "16"}, {"8", "16"}, {"16", "1"}};
     for (const auto& [lanes, items] : configs) {
       const std::string out = dir + "/l" + lanes + "i" + items + ".exr", t = dir + "/t" + lanes + items + ".json";
-      RunResult r = RunPbvr({"render", sc, "-o", out, "--passes", "7", "--first-pass", firstPass, "--timings", t},
+      RunResult r = RunPbvr({"render", sc, "-o", out, "--passes", cs.passes, "--first-pass", cs.firstPass, "--timings", t},
                             {{"PBVR_KERNEL_LANES", lanes}, {"PBVR_KERNEL_ITEMS", items}});
       ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
       images.push_back(ReadImage(out));
@@ -181,9 +183,9 @@ TEST(CliDeterminism, EmptyVisitsSkippedBeforeLoadingChangeNoPixel) {
           << configs[c].first << " lanes, " << configs[c].second << " entries";
       EXPECT_EQ(timings[c]["cell_visits"].get<uint64_t>(), visits);
     }
-    EXPECT_GT(timings[1]["cell_visits_skipped"].get<uint64_t>(), visits / 3);  // the same test, 8 lanes at a time
+    EXPECT_GT(timings[1]["cell_visits_skipped"].get<uint64_t>(), visits / cs.skippedShare);  // 8 lanes at a time
     EXPECT_EQ(timings[2]["cell_visits_skipped"].get<uint64_t>(), 0u);       // one entry per work item: no filter
-    EXPECT_GT(skipped, visits / 3) << skipped << " of " << visits << " visits skipped";
+    EXPECT_GT(skipped, visits / cs.skippedShare) << skipped << " of " << visits << " visits skipped";
     EXPECT_GT(timings[0]["particles"].get<uint64_t>(), 1000u);
   }
 }
