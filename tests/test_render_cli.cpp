@@ -155,13 +155,13 @@ TEST(CliDeterminism, BatchMemoryDoesNotChangeTheImage) {
 // the kernel drops them before loading the cell (VisitFilter.h). Dropping must change no pixel: the
 // images equal those of one entry per work item, where nothing is dropped. Batches of 2 passes
 // (1 MB) start inside a block of passes, and one crosses a block's end (pass 64: tested in both
-// blocks); 100 passes in one batch span two blocks (0-63, 64-99).
+// blocks); 100 passes in one batch span two blocks (0-63, 64-99), passes 10-139 three.
 TEST(CliDeterminism, EmptyVisitsSkippedBeforeLoadingChangeNoPixel) {
   nlohmann::json scene;
   const std::string dir = MakeStandardDir("skip", scene, {24, 24, 16}, 256, 256);
   scene["transfer_function"]["Points"] = {0, 0.002, 0.5, 0, 1, 0.02, 0.5, 0};
   struct Case { const char *passes, *firstPass; int mb; uint64_t skippedShare; };  // at least 1/skippedShare
-  for (const Case& cs : {Case{"7", "0", 1, 3}, Case{"7", "59", 1, 3}, Case{"100", "0", 64, 5}}) {
+  for (const Case& cs : {Case{"7", "0", 1, 3}, Case{"7", "59", 1, 3}, Case{"100", "0", 64, 5}, Case{"130", "10", 128, 10}}) {
     SCOPED_TRACE(std::string(cs.passes) + " passes from " + cs.firstPass + " at " + std::to_string(cs.mb) + " MB");
     scene["render"]["batch_memory_mb"] = cs.mb;
     const std::string sc = dir + "/scene.json";

@@ -565,9 +565,9 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
 
 // All blocks of passes [firstPass, firstPass + passCount) of one cell (or subdivided child).
 // childU >= 0: the cell's own uniform for stratified counts (subdivided children), else drawn per
-// block; givenS (>= 0): the first two blocks', drawn already (LiveEntries).
+// block; givenS (>= 0): the first PBVR_FILTER_BLOCKS blocks', drawn already (LiveEntries).
 PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
-                       float majorant, float tauIntegral, float childU, float2 givenS, uint seed,
+                       float majorant, float tauIntegral, float childU, float4 givenS, uint seed,
                        uint firstPass, uint passCount, ulong2 edgeSlots, uint j0, uint j1, int countMode, int stratified, int hardCore,
                        __global ulong* zbuf, CandidateBatch* cb, uint* candidates, Splats* kept) {
   uint end = firstPass + passCount;
@@ -581,10 +581,10 @@ PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellDat
     if (childU >= 0.0f) {
       float x = childU + (float)block * 0.61803399f;
       b.s = x - floor(x);
-    } else if (block == firstPass / PBVR_PASS_BLOCK) {
-      b.s = givenS.x;
-    } else if (block == firstPass / PBVR_PASS_BLOCK + 1u) {
-      b.s = givenS.y;
+    } else if (block - firstPass / PBVR_PASS_BLOCK < PBVR_FILTER_BLOCKS) {
+      float given[PBVR_FILTER_BLOCKS];
+      vstore4(givenS, 0, given);
+      b.s = given[block - firstPass / PBVR_PASS_BLOCK];
     }
     if (countMode == PBVR_COUNT_POISSON) {
       *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, cb, kept, &slot);
@@ -653,7 +653,7 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
     CellData* cd = &kid;
     for (int i = 0; i < 12; ++i) cd->v[i] = st.v[levels][i];
     for (int i = 0; i < 4; ++i) cd->sv[i] = st.s[levels][i];
-    CellPasses(vp, t, cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], (float2)(-1.0f, -1.0f), seed,
+    CellPasses(vp, t, cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], (float4)(-1.0f), seed,
                firstPass, passCount, edgeSlots, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, cb,
                candidates, kept);
   }
@@ -683,12 +683,12 @@ PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept,
 }
 
 // The plan entries a work item visits: all of [first, end), or, where VisitFilter.h applies (CPU
-// devices: a work item runs PBVR_LANES entries or more; stratified Poisson counts in `blocks` = 1
-// or 2 blocks of passes, no subdivision), those whose visit may have candidates in one of them,
-// with those blocks' uniforms (sGiven; < 0: drawn in StratifiedBlock), w->n of them.
+// devices: a work item runs PBVR_LANES entries or more; stratified Poisson counts in `blocks` =
+// 1 .. PBVR_FILTER_BLOCKS blocks of passes, no subdivision), those whose visit may have candidates
+// in one of them, with those blocks' uniforms (sGiven; < 0: drawn in StratifiedBlock), w->n of them.
 typedef struct {
   uint entry[PBVR_ITEMS_PER_WORK];
-  float2 sGiven[PBVR_ITEMS_PER_WORK];
+  float4 sGiven[PBVR_ITEMS_PER_WORK];
   int n;
 } WorkEntries;
 
@@ -697,7 +697,7 @@ PBVR_FN void LiveEntries(__constant const ViewParams* vp, __global const ulong* 
                          uint seed, uint firstPass, ulong2 edgeSlots, int blocks, uint first, uint end, WorkEntries* w) {
   w->n = 0;
 #if PBVR_ITEMS_PER_WORK >= PBVR_LANES
-  if (blocks == 1 || blocks == 2) {
+  if (blocks >= 1 && blocks <= PBVR_FILTER_BLOCKS) {
     uint block = firstPass / PBVR_PASS_BLOCK;
     float k2 = vp->pixelScale * vp->pixelScale;
     for (uint base = first; base < end; base += PBVR_LANES) {
@@ -712,26 +712,31 @@ PBVR_FN void LiveEntries(__constant const ViewParams* vp, __global const ulong* 
       uintL key[2] = {(uintL)(seed), (uintL)(block)};
       uintL ctr[4] = {vloadL(0, lo), vloadL(0, hi), (uintL)(0u), (uintL)(PBVR_TAG_BLOCK_COUNT << 24)};
       floatL lambdaL = vloadL(0, lambda);
-      floatL sL = RngBlockLanes(key, ctr).u[0];  // RngUniform of RngStart(seed, block, gid, 0, tag)
-      intL liveL = StratifiedVisitsMayEmit(lambdaL, sL, edgeSlots.x);
-      floatL sL1 = (floatL)(-1.0f);
-      if (blocks == 2) {  // the next block's, its slots the batch's last
+      intL liveL = (intL)(0);
+      float sk[PBVR_FILTER_BLOCKS][PBVR_LANES];
+      for (int j = 0; j < PBVR_FILTER_BLOCKS; ++j) {  // RngUniform of RngStart(seed, block + j, gid, 0, tag)
+        floatL sL = (floatL)(-1.0f);
+        if (j < blocks) {
+          sL = RngBlockLanes(key, ctr).u[0];
+          ulong slots = j == 0 ? edgeSlots.x : (j == blocks - 1 ? edgeSlots.y : ~0ul);
+          liveL |= StratifiedVisitsMayEmit(lambdaL, sL, slots);
+        }
+        vstoreL(sL, 0, sk[j]);
         key[1] += 1u;
-        sL1 = RngBlockLanes(key, ctr).u[0];
-        liveL |= StratifiedVisitsMayEmit(lambdaL, sL1, edgeSlots.y);
       }
       int live[PBVR_LANES];
-      float sk[PBVR_LANES], sk1[PBVR_LANES];
       vstoreL(liveL, 0, live);
-      vstoreL(sL, 0, sk);
-      vstoreL(sL1, 0, sk1);
       for (int k = 0; k < PBVR_LANES && base + (uint)k < end; ++k)
-        if (live[k]) { w->entry[w->n] = base + (uint)k; w->sGiven[w->n] = (float2)(sk[k], sk1[k]); ++w->n; }
+        if (live[k]) {
+          w->entry[w->n] = base + (uint)k;
+          w->sGiven[w->n] = (float4)(sk[0][k], sk[1][k], sk[2][k], sk[3][k]);
+          ++w->n;
+        }
     }
     return;
   }
 #endif
-  for (uint e = first; e < end; ++e) { w->entry[w->n] = e; w->sGiven[w->n] = (float2)(-1.0f, -1.0f); ++w->n; }
+  for (uint e = first; e < end; ++e) { w->entry[w->n] = e; w->sGiven[w->n] = (float4)(-1.0f); ++w->n; }
 }
 
 // Entry k of the work item's visits, and past its last the next work item's first entries (a CPU

@@ -1,5 +1,5 @@
 // Which cell visits of a batch can have candidates, PBVR_LANES visits at a time, before any cell is
-// loaded. Stratified counts in one block of passes, or two (the test per block; lox_post_tet, 1024
+// loaded. Stratified counts in 1 to PBVR_FILTER_BLOCKS blocks of passes (the test per block; lox_post_tet, 1024
 // passes in visits of 128: 37 % of visits skipped) (PassSampling.h): pass g has a candidate iff its
 // grid value frac(s + rev(g)/B) exceeds F(0) = exp(-lambda), so a visit with no slot above F(0) has
 // none (on real meshes most visits of small cells: lox_post_tet, 17 passes, 54 %). Conservative:
@@ -14,6 +14,7 @@
 
 #define PBVR_FILTER_MARGIN 1e-5f
 #define PBVR_FILTER_MAX_MEAN 9.99f  // means from 10 take PTRS counts (LargeMeanBlock): always visited
+#define PBVR_FILTER_BLOCKS 4        // batches of up to 4 blocks are filtered (their uniforms ride in a float4)
 
 // PassClamp and FloorSmall per lane.
 PBVR_FN intL PassClampLanes(floatL x) { return convert_intL(fmin(fmax(x, 0.0f), (float)PBVR_PASS_BLOCK)); }
