@@ -57,8 +57,9 @@ uint32_t LargestBatch(const std::vector<uint32_t>& batches) {
   return *std::max_element(batches.begin(), batches.end());
 }
 
-// OpenCL start-up (loading the ICD's compiler, fetching the cached kernel) and, on CPU devices,
-// the first batch's empty z-buffers: the work that need not wait for the mesh, done during its read.
+// OpenCL start-up (loading the ICD's compiler, fetching the cached kernel, one empty launch) and, on
+// CPU devices, the first batch's empty z-buffers: the work that need not wait for the mesh, done
+// during its read.
 struct DeviceStart {
   ClDevice cl;
   HugePageBuffer emptyZbuffers;
@@ -66,6 +67,7 @@ struct DeviceStart {
 
 DeviceStart StartDevice(size_t zbufferBytes) {
   DeviceStart s{OpenClDevice(), {}};
+  ParticleRenderer::WarmUp(s.cl);
   if (s.cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU)
     s.emptyZbuffers = ParticleRenderer::EmptyHostZBuffers(zbufferBytes);
   return s;

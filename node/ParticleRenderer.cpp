@@ -75,6 +75,21 @@ void ParticleRenderer::UseHostZbuffers(HugePageBuffer memory) {
   zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, zbufBytes_, hostZbuf_.data());
 }
 
+void ParticleRenderer::WarmUp(const ClDevice& cl) {
+  cl::Kernel kernel(cl.program, "GenerateProject");
+  const cl_uint args = kernel.getInfo<CL_KERNEL_NUM_ARGS>();
+  cl::Buffer dummy(cl.context, CL_MEM_READ_WRITE, 1024);  // more than ViewParams, for the __constant one
+  const cl_mem mem = dummy();
+  const uint64_t zeros[2] = {0, 0};  // nWork = 0: every work item returns at once
+  for (cl_uint a = 0; a < args; ++a)
+    if (clSetKernelArg(kernel(), a, sizeof(cl_uint), zeros) != CL_SUCCESS &&
+        clSetKernelArg(kernel(), a, sizeof(cl_mem), &mem) != CL_SUCCESS &&
+        clSetKernelArg(kernel(), a, sizeof zeros, zeros) != CL_SUCCESS)
+      return;  // an argument of another kind: no warm-up (the first frame loads the kernel)
+  cl.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(kWorkGroupSize), cl::NDRange(kWorkGroupSize));
+  cl.queue.finish();
+}
+
 HugePageBuffer ParticleRenderer::EmptyHostZBuffers(size_t bytes) {
   HugePageBuffer memory(bytes);
   FillEmpty(memory.data(), memory.size());

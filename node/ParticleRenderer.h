@@ -35,6 +35,10 @@ class ParticleRenderer {
   // Z-buffer memory of at least `bytes`, every fragment empty: made ahead, while the mesh is read
   // (fresh pages cost up to 2 ms per MB to touch in a VM).
   static HugePageBuffer EmptyHostZBuffers(size_t bytes);
+  // One GenerateProject launch with no plan entries (every argument a zero or a small buffer):
+  // PoCL loads a kernel's compiled work-group function at its first launch (about 5 ms in the
+  // VM), so a session does this while the mesh is read rather than in its first frame.
+  static void WarmUp(const ClDevice& cl);
 
   ~ParticleRenderer();
   // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
