@@ -328,11 +328,6 @@ PBVR_FN floatL SegmentWeightLanes(const SegmentLanes* g, floatL s) {
   return (s - g->x0) / h;
 }
 
-// PiecewiseLinearAt on the lanes inside g (InSegmentLanes), at weights w = SegmentWeightLanes(g, s).
-PBVR_FN floatL SegmentLerpLanes(const SegmentLanes* g, floatL w) {
-  return g->y0[0] + w * (g->y1[0] - g->y0[0]);
-}
-
 // PiecewiseLinearRGBAt's channel c on the lanes inside g, at weights w = SegmentWeightLanes(g, s).
 PBVR_FN floatL SegmentLerpRGBLanes(const SegmentLanes* g, floatL w, int c) {
   return select(g->y0[c], g->y0[c] + w * (g->y1[c] - g->y0[c]), w > 0.0f);

@@ -458,8 +458,9 @@ PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, con
   PtrsParams q = PtrsStart((double)b->lambda);  // as SamplePoisson's, once for the block's passes
   uint base = b->block * PBVR_PASS_BLOCK;
   for (int g0 = (int)b->w0; g0 < (int)b->w1; g0 += PBVR_LANES) {
-    int first[PBVR_LANES];
-    vstoreL(PtrsFirstAttemptLanes(&q, b->seed, base + (uint)g0, b->gid), 0, first);
+    int first[PBVR_LANES];  // < 0: the scalar sampler's
+    vstoreL(q.lambda < PBVR_PTRS_LANES_MAX_MEAN ? PtrsFirstAttemptLanes(&q, b->seed, base + (uint)g0, b->gid)
+                                                : (intL)(-1), 0, first);
     for (int g = g0; g < min(g0 + PBVR_LANES, (int)b->w1); ++g) {
       uint count = (uint)first[g - g0];
       if (first[g - g0] < 0) {

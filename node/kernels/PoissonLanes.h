@@ -16,8 +16,11 @@ PBVR_FN doubleL LogFactorialLanes(doubleL k) {  // LogFactorial per lane
          r * (1.0 / 12.0 - r2 * (1.0 / 360.0 - r2 * (1.0 / 1260.0 - r2 * (1.0 / 1680.0))));
 }
 
+#define PBVR_PTRS_LANES_MAX_MEAN 1e9  // counts fit an int lane with a wide margin
+
 // Lane k: the count PTRS accepts at its first attempt on the stream RngStart(seed, firstPass + k,
-// cellId, 0, PBVR_TAG_COUNT), or -1 where that attempt is rejected (means below 2^30).
+// cellId, 0, PBVR_TAG_COUNT), or -1 where that attempt is rejected (means below
+// PBVR_PTRS_LANES_MAX_MEAN).
 PBVR_FN intL PtrsFirstAttemptLanes(const PtrsParams* q, uint seed, uint firstPass, ulong cellId) {
   uintL key[2] = {(uintL)(seed), (uintL)(firstPass) + as_uintL(PBVR_LANE_INDEX)};
   uintL ctr[4] = {(uintL)((uint)(cellId & 0xFFFFFFFFul)), (uintL)((uint)(cellId >> 32)), (uintL)(0u),
