@@ -76,18 +76,22 @@ void ParticleRenderer::UseHostZbuffers(HugePageBuffer memory) {
 }
 
 void ParticleRenderer::WarmUp(const ClDevice& cl) {
-  cl::Kernel kernel(cl.program, "GenerateProject");
-  const cl_uint args = kernel.getInfo<CL_KERNEL_NUM_ARGS>();
-  cl::Buffer dummy(cl.context, CL_MEM_READ_WRITE, 1024);  // more than ViewParams, for the __constant one
-  const cl_mem mem = dummy();
-  const uint64_t zeros[2] = {0, 0};  // nWork = 0: every work item returns at once
-  for (cl_uint a = 0; a < args; ++a)
-    if (clSetKernelArg(kernel(), a, sizeof(cl_uint), zeros) != CL_SUCCESS &&
-        clSetKernelArg(kernel(), a, sizeof(cl_mem), &mem) != CL_SUCCESS &&
-        clSetKernelArg(kernel(), a, sizeof zeros, zeros) != CL_SUCCESS)
-      return;  // an argument of another kind: no warm-up (the first frame loads the kernel)
-  cl.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(kWorkGroupSize), cl::NDRange(kWorkGroupSize));
-  cl.queue.finish();
+  try {
+    cl::Kernel kernel(cl.program, "GenerateProject");
+    const cl_uint args = kernel.getInfo<CL_KERNEL_NUM_ARGS>();
+    cl::Buffer dummy(cl.context, CL_MEM_READ_WRITE, 1024);  // more than ViewParams, for the __constant one
+    const cl_mem mem = dummy();
+    const uint64_t zeros[2] = {0, 0};  // nWork = 0: every work item returns at once
+    for (cl_uint a = 0; a < args; ++a)
+      if (clSetKernelArg(kernel(), a, sizeof(cl_uint), zeros) != CL_SUCCESS &&
+          clSetKernelArg(kernel(), a, sizeof(cl_mem), &mem) != CL_SUCCESS &&
+          clSetKernelArg(kernel(), a, sizeof zeros, zeros) != CL_SUCCESS)
+        return;  // an argument of another kind: no warm-up
+    cl.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(kWorkGroupSize), cl::NDRange(kWorkGroupSize));
+    cl.queue.finish();
+  } catch (const cl::Error&) {
+    // Only a head start: a device that fails here fails the first frame with its DeviceError.
+  }
 }
 
 HugePageBuffer ParticleRenderer::EmptyHostZBuffers(size_t bytes) {

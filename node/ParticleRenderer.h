@@ -37,7 +37,7 @@ class ParticleRenderer {
   static HugePageBuffer EmptyHostZBuffers(size_t bytes);
   // One GenerateProject launch with no plan entries (every argument a zero or a small buffer):
   // PoCL loads a kernel's compiled work-group function at its first launch (about 5 ms in the
-  // VM), so a session does this while the mesh is read rather than in its first frame.
+  // VM), so a session does this while the mesh is read rather than in its first frame. Never throws.
   static void WarmUp(const ClDevice& cl);
 
   ~ParticleRenderer();
