@@ -7,7 +7,7 @@
 
 #include <mpi.h>
 
-#include "compositor/Image.h"
+#include "common/Image.h"
 
 namespace pbvr {
 

@@ -6,7 +6,7 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
-#include "node/Error.h"
+#include "pbvr/Error.hpp"
 
 namespace pbvr {
 namespace {

@@ -7,7 +7,7 @@
 
 #include <OpenImageIO/imagebuf.h>
 
-#include "node/Error.h"
+#include "pbvr/Error.hpp"
 
 namespace pbvr {
 namespace {

@@ -3,7 +3,7 @@
 #pragma once
 #include <string>
 
-#include "compositor/Image.h"
+#include "common/Image.h"
 
 namespace pbvr {
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "compositor/Image.h"
+#include "common/Image.h"
 
 #if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
 #define PBVR_AVX2_CLONE __attribute__((target_clones("avx2", "default")))

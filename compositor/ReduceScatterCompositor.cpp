@@ -9,7 +9,7 @@
 #include <cstring>
 
 #include "compositor/Compositor.h"
-#include "compositor/HugePageBuffer.h"
+#include "common/HugePageBuffer.h"
 #include "compositor/MinZMerge.h"
 #include "compositor/PassAverager.h"
 

@@ -1,17 +1,24 @@
 #include "mpi/CollectiveErrors.h"
 
+#include <stdexcept>
 #include <vector>
-
-#include "node/Error.h"
 
 namespace pbvr {
 
 int ExitCodeOf(const std::exception& e) {
-  if (auto* c = dynamic_cast<const CollectiveFailure*>(&e)) return c->exitCode;
   if (dynamic_cast<const UsageError*>(&e) || dynamic_cast<const std::invalid_argument*>(&e)) return kExitUsage;
   if (dynamic_cast<const DataError*>(&e)) return kExitData;
   if (dynamic_cast<const DeviceError*>(&e)) return kExitDevice;
   return kExitInternal;
+}
+
+void ThrowTyped(int code, const std::string& what, bool everyRank) {
+  switch (code) {
+    case kExitUsage: throw UsageError(what, everyRank);
+    case kExitData: throw DataError(what, everyRank);
+    case kExitDevice: throw DeviceError(what, everyRank);
+    default: throw InternalError(what, everyRank);
+  }
 }
 
 void RunAgreed(MPI_Comm comm, const std::function<void()>& stage) {
@@ -23,7 +30,9 @@ void RunAgreed(MPI_Comm comm, const std::function<void()>& stage) {
   } catch (const std::exception& e) {
     code = ExitCodeOf(e);
     message = e.what();
-    if (code == kExitInternal && !dynamic_cast<const CollectiveFailure*>(&e)) message = "internal: " + message;
+    const auto* typed = dynamic_cast<const Error*>(&e);
+    if (code == kExitInternal && !(typed && (typed->EveryRank() || dynamic_cast<const InternalError*>(&e))))
+      message = "internal: " + message;
   }
   int mine[2] = {code != 0 ? 0 : 1, rank}, first[2];
   MPI_Allreduce(mine, first, 1, MPI_2INT, MPI_MINLOC, comm);
@@ -34,7 +43,7 @@ void RunAgreed(MPI_Comm comm, const std::function<void()>& stage) {
   std::vector<char> text(size_t(header[1]) + 1, '\0');
   if (rank == root) message.copy(text.data(), message.size());
   MPI_Bcast(text.data(), header[1], MPI_CHAR, root, comm);
-  throw CollectiveFailure(header[0], text.data());
+  ThrowTyped(header[0], text.data(), true);
 }
 
 }  // namespace pbvr

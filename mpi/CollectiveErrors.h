@@ -1,24 +1,25 @@
-// Errors that end every rank: a stage runs on all ranks, then the ranks agree on the first failure
-// (lowest rank), so every rank exits with its code and rank 0 prints its one-line message once.
+// Errors that end a collective call on every rank: a stage runs on all ranks, then the ranks agree
+// on the first failure (lowest rank), so every rank raises the same typed error (EveryRank()).
 #pragma once
+#include <exception>
 #include <functional>
-#include <stdexcept>
 #include <string>
 
 #include <mpi.h>
 
+#include "pbvr/Error.hpp"
+
 namespace pbvr {
 
-struct CollectiveFailure : std::runtime_error {
-  CollectiveFailure(int code, const std::string& what) : std::runtime_error(what), exitCode(code) {}
-  int exitCode;
-};
-
-// Exit code of an exception (UsageError 2, DataError 3, DeviceError 4, else 1) and its message.
+// Exit code of an exception: UsageError (or std::invalid_argument) 2, DataError 3, DeviceError 4,
+// anything else 1.
 int ExitCodeOf(const std::exception& e);
 
-// Runs `stage` on every rank; if it throws on any rank, throws CollectiveFailure on all ranks
-// carrying the code and message of the lowest failing rank. Collective over `comm`.
+// The typed error (pbvr/Error.hpp) of an exit code.
+[[noreturn]] void ThrowTyped(int code, const std::string& what, bool everyRank);
+
+// Runs `stage` on every rank; if it throws on any rank, every rank throws the typed error of the
+// lowest failing rank (its kind and message), marked EveryRank(). Collective over `comm`.
 void RunAgreed(MPI_Comm comm, const std::function<void()>& stage);
 
 }  // namespace pbvr

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "node/DeviceMath.h"  // PBVR_PASS_BLOCK
+#include "node/device/DeviceMath.h"  // PBVR_PASS_BLOCK
 
 namespace pbvr {
 

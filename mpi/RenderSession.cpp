@@ -8,13 +8,14 @@
 
 #include <vtkCellTypes.h>
 
-#include "compositor/ImageWriter.h"
+#include <nlohmann/json.hpp>
+
 #include "mpi/CollectiveErrors.h"
 #include "mpi/PassBatches.h"
-#include "node/Camera.h"
-#include "node/Error.h"
-#include "node/MeshReader.h"
-#include "node/WorkBalance.h"
+#include "node/scene/Camera.h"
+#include "pbvr/Error.hpp"
+#include "node/mesh/MeshReader.h"
+#include "node/mesh/WorkBalance.h"
 
 namespace pbvr {
 
@@ -40,13 +41,13 @@ double StageClock::Seconds(const std::string& name) const {
 
 namespace {
 
-double BytesPerPass(const Scene& s) {
+double BytesPerPass(const FrameSettings& s) {
   const int l = s.render.subpixelLevel;
   return double(s.width) * s.height * l * l * sizeof(uint64_t);
 }
 
 // The frame's batches of passes from `firstPass` (PassBatches.h).
-std::vector<uint32_t> SceneBatches(const Scene& s, uint32_t firstPass) {
+std::vector<uint32_t> SceneBatches(const FrameSettings& s, uint32_t firstPass) {
   const uint32_t passes = uint32_t(std::max(s.render.passes, 1));
   const double perPass = BytesPerPass(s), mb = 1024.0 * 1024.0;
   const double budget = s.render.BatchMemoryMB(passes * perPass / mb) * mb;
@@ -60,30 +61,27 @@ uint32_t LargestBatch(const std::vector<uint32_t>& batches) {
 // OpenCL start-up (loading the ICD's compiler, fetching the cached kernel, one empty launch) and, on
 // CPU devices, the first batch's empty z-buffers: the work that need not wait for the mesh, done
 // during its read.
-struct DeviceStart {
-  ClDevice cl;
-  HugePageBuffer emptyZbuffers;
-};
-
-DeviceStart StartDevice(size_t zbufferBytes) {
-  DeviceStart s{OpenClDevice(), {}};
+template <typename Start>
+Start StartDevice(DeviceSelection selection, size_t zbufferBytes) {
+  Start s{OpenClDevice(selection), {}};
   ParticleRenderer::WarmUp(s.cl);
-  if (s.cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU)
+  if (zbufferBytes > 0 && (s.cl.device.template getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU))
     s.emptyZbuffers = ParticleRenderer::EmptyHostZBuffers(zbufferBytes);
   return s;
 }
 
-// A single file read whole by every rank, cut into ranges of equal estimated work (node/WorkBalance.h).
-MeshPartition ReadBalanced(const Scene& scene, int rank, int size) {
-  MeshPartition whole = ReadMesh(scene.meshPath, scene.field, rank, size, true);
+// A single file read whole by every rank, cut into ranges of equal estimated work (node/mesh/WorkBalance.h).
+MeshPartition ReadBalanced(const std::string& path, const FieldRequest& field, const FrameSettings& frame, int rank,
+                           int size) {
+  MeshPartition whole = ReadMesh(path, field, rank, size, true);
   if (whole.CellCount() == 0) return whole;
-  const TransferFunction tf(scene.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
-  const int level = scene.render.subpixelLevel;
+  const TransferFunction tf(frame.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
+  const int level = frame.render.subpixelLevel;
   WorkEstimate estimate;
-  estimate.view = MakeViewParams(scene.camera ? *scene.camera : FitCamera(whole.bounds), scene.width * level,
-                                 scene.height * level, whole.origin);
-  estimate.passes = scene.render.passes;
-  const auto [first, last] = CellRangeByWork(whole, tf, scene.render.subdivide, rank, size, &estimate);
+  estimate.view = MakeViewParams(frame.camera ? *frame.camera : FitCamera(whole.bounds), frame.width * level,
+                                 frame.height * level, whole.origin);
+  estimate.passes = frame.render.passes;
+  const auto [first, last] = CellRangeByWork(whole, tf, frame.render.subdivide, rank, size, &estimate);
   if (rank != 0) whole.skippedCellTypes.clear();  // counted once, by rank 0
   return KeepCells(whole, first, last);
 }
@@ -146,6 +144,14 @@ void WarnSkippedCells(const MeshPartition& mesh, const std::string& path, MPI_Co
                  (long long)sum, detail.c_str());
 }
 
+// The field's range over all ranks' cells ({+inf, -inf} where no rank has a cell).
+std::array<double, 2> AgreeOnRange(const MeshPartition& mesh, MPI_Comm comm) {
+  double r[2] = {-mesh.scalarRange[0], mesh.scalarRange[1]};
+  if (mesh.CellCount() == 0) r[0] = r[1] = -INFINITY;
+  MPI_Allreduce(MPI_IN_PLACE, r, 2, MPI_DOUBLE, MPI_MAX, comm);
+  return {-r[0], r[1]};
+}
+
 GlobalMesh AgreeOnGlobalMesh(MeshPartition& mesh, const std::string& path, MPI_Comm comm) {
   int size;
   MPI_Comm_size(comm, &size);
@@ -178,6 +184,20 @@ void Progress(bool on, int done, int total) {
 }
 
 
+nlohmann::json MinMeanMax(double v, MPI_Comm comm) {
+  int size;
+  MPI_Comm_size(comm, &size);
+  double mn, mx, sum;
+  MPI_Allreduce(&v, &mn, 1, MPI_DOUBLE, MPI_MIN, comm);
+  MPI_Allreduce(&v, &mx, 1, MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(&v, &sum, 1, MPI_DOUBLE, MPI_SUM, comm);
+  return {{"min", mn}, {"mean", sum / size}, {"max", mx}};
+}
+
+uint64_t CountTetrahedra(const MeshPartition& mesh) {
+  return uint64_t(std::count(mesh.kinds.begin(), mesh.kinds.end(), uint8_t(PBVR_KIND_TETRA)));
+}
+
 bool SameTransferFunction(const TransferFunctionSpec& a, const TransferFunctionSpec& b) {
   return a.rgbPoints == b.rgbPoints && a.points == b.points && a.range == b.range &&
          a.unitDistance == b.unitDistance && a.semantics == b.semantics && a.colorSpace == b.colorSpace;
@@ -191,66 +211,161 @@ uint64_t SumOverRanks(uint64_t v, MPI_Comm comm) {
   return s;
 }
 
-RenderSession::RenderSession(const Scene& scene, std::optional<MeshPartition> meshIn, const std::string& compositor,
-                             MPI_Comm comm)
-    : comm_(comm), scene_(scene) {
+RenderSession::RenderSession(MPI_Comm comm, SessionOptions options) : comm_(comm), options_(std::move(options)) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
-  const size_t zbufferBytes = size_t(BytesPerPass(scene)) * LargestBatch(SceneBatches(scene, 0));
-  std::future<DeviceStart> device = std::async(std::launch::async, StartDevice, zbufferBytes);
   RunAgreed(comm_, [&] {
-    if (meshIn) mesh_ = KeepCellRange(*meshIn, rank_, size_);
-    else if (size_ > 1 && !IsPartitionedFile(scene.meshPath)) mesh_ = ReadBalanced(scene, rank_, size_);
-    else mesh_ = ReadMesh(scene.meshPath, scene.field, rank_, size_);
+    if (options_.compositor != "reduce-scatter" && options_.compositor != "reduce")
+      throw UsageError("compositor: '" + options_.compositor + "' is not one of reduce-scatter, reduce");
+    if (!(options_.batchMemoryMB >= 0) || !std::isfinite(options_.batchMemoryMB))
+      throw UsageError("batch memory: must be a finite number of MB >= 0");
   });
-  meshIn.reset();
-  const GlobalMesh global = AgreeOnGlobalMesh(mesh_, scene.meshPath, comm_);
-  bounds_ = global.bounds;
-  scalarRange_ = global.scalarRange;
-  globalCells_ = global.cells;
-  setupClock_.Lap("read");
-  const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
-  RunAgreed(comm_, [&] {
-    ranges_ = ComputeCellRanges(mesh_);
-    DeviceStart started = device.get();
-    cl_.emplace(std::move(started.cl));
-    emptyZbuffers_ = std::move(started.emptyZbuffers);
-  });
-  SetTransferFunction(scene);
-  compositor_ = compositor == "reduce" ? MakeReduceToRootCompositor(comm_, fineW, fineH, scene.background)
-                                       : MakeReduceScatterCompositor(comm_, fineW, fineH, scene.background);
-  setupClock_.Lap("setup");
+  size_t zbufferBytes = 0;
+  if (options_.firstFrame) {
+    const FrameSettings first = WithSessionDefaults(*options_.firstFrame);
+    zbufferBytes = size_t(BytesPerPass(first)) * LargestBatch(SceneBatches(first, 0));
+  }
+  deviceStart_ = std::async(std::launch::async, StartDevice<DeviceStart>, options_.device, zbufferBytes);
 }
 
 RenderSession::~RenderSession() = default;
 
+FrameSettings RenderSession::WithSessionDefaults(const FrameSettings& frame) const {
+  FrameSettings f = frame;
+  if (f.render.batchMemoryMB == 0) f.render.batchMemoryMB = options_.batchMemoryMB;
+  return f;
+}
+
+void RenderSession::AwaitDevice() {
+  if (cl_) return;
+  if (!deviceStart_.valid()) throw DeviceError("the OpenCL device failed to start earlier");
+  DeviceStart started = deviceStart_.get();
+  cl_.emplace(std::move(started.cl));
+  emptyZbuffers_ = std::move(started.emptyZbuffers);
+}
+
+std::string RenderSession::DeviceName() {
+  RunAgreed(comm_, [&] { AwaitDevice(); });
+  return cl_->description;
+}
+
+bool RenderSession::KernelFromCache() {
+  RunAgreed(comm_, [&] { AwaitDevice(); });
+  return cl_->programFromCache;
+}
+
+StageClock RenderSession::TakeSetupClock() {
+  StageClock c = setupClock_;
+  setupClock_.stages.clear();
+  return c;
+}
+
+void RenderSession::ReadMesh(const std::string& path, const FieldRequest& field, const FrameSettings& balanceFor) {
+  if (!hasMesh_ && setupClock_.stages.empty() && !options_.firstFrame) setupClock_.mark = StageClock::Now();
+  RunAgreed(comm_, [&] {
+    renderer_.reset();
+    hasMesh_ = false;
+    if (size_ > 1 && !IsPartitionedFile(path)) mesh_ = ReadBalanced(path, field, WithSessionDefaults(balanceFor), rank_, size_);
+    else mesh_ = pbvr::ReadMesh(path, field, rank_, size_);
+  });
+  AfterMesh(path);
+}
+
+void RenderSession::SetMesh(MeshPartition mesh, const std::string& name) {
+  if (!hasMesh_ && setupClock_.stages.empty() && !options_.firstFrame) setupClock_.mark = StageClock::Now();
+  renderer_.reset();
+  hasMesh_ = false;
+  mesh_ = std::move(mesh);
+  AfterMesh(name);
+}
+
+// What follows a new partition: the ranks agree on bounds, field range and origin, then the
+// per-cell ranges; the transfer function's cell setup waits for the next frame (or is done now for
+// the session's known first frame).
+void RenderSession::AfterMesh(const std::string& name) {
+  tfSpec_.reset();
+  const GlobalMesh global = AgreeOnGlobalMesh(mesh_, name, comm_);
+  bounds_ = global.bounds;
+  scalarRange_ = global.scalarRange;
+  globalCells_ = global.cells;
+  meshName_ = name;
+  setupClock_.Lap("read");
+  RunAgreed(comm_, [&] {
+    ranges_ = ComputeCellRanges(mesh_);
+    AwaitDevice();
+  });
+  hasMesh_ = true;
+  if (options_.firstFrame) {
+    Prepare(*options_.firstFrame);
+    options_.firstFrame.reset();
+  }
+  setupClock_.Lap("setup");
+}
+
+void RenderSession::SetScalars(std::vector<float> scalars, std::array<double, 2> range) {
+  RunAgreed(comm_, [&] {
+    if (!hasMesh_) throw UsageError("update field: no mesh (set or read one first)");
+    if (scalars.size() != mesh_.scalars.size())
+      throw DataError("update field: " + std::to_string(scalars.size()) + " values, the mesh has " +
+                      std::to_string(mesh_.scalars.size()));
+    renderer_.reset();  // it reads mesh_.scalars in place
+    tfSpec_.reset();
+    mesh_.scalars = std::move(scalars);
+    mesh_.scalarRange = range;
+  });
+  scalarRange_ = AgreeOnRange(mesh_, comm_);
+  RunAgreed(comm_, [&] { ranges_ = ComputeCellRanges(mesh_); });
+}
+
 // Cell setup (culling, majorants, Morton order) for a new transfer function or count mode; the
 // per-cell ranges are kept.
-void RenderSession::SetTransferFunction(const Scene& scene) {
-  const bool withIntegral = scene.render.count == CountMode::kRounding;
-  if (tfSpec_ && SameTransferFunction(*tfSpec_, scene.transferFunction) && withIntegral_ == withIntegral) return;
+void RenderSession::SetTransferFunction(const FrameSettings& frame) {
+  const bool withIntegral = frame.render.count == CountMode::kRounding;
+  if (tfSpec_ && SameTransferFunction(*tfSpec_, frame.transferFunction) && withIntegral_ == withIntegral) return;
   RunAgreed(comm_, [&] {
     renderer_.reset();  // it reads tf_ and cells_ in place
     tfSpec_.reset();
-    tf_.emplace(scene.transferFunction, scalarRange_[0], scalarRange_[1]);
+    tf_.emplace(frame.transferFunction, scalarRange_[0], scalarRange_[1]);
     cells_ = PrepareCells(mesh_, ranges_, *tf_, withIntegral);
     renderer_.emplace(*cl_, mesh_, *tf_, cells_, std::move(emptyZbuffers_));
-    tfSpec_ = scene.transferFunction;
+    tfSpec_ = frame.transferFunction;
     withIntegral_ = withIntegral;
   });
 }
 
-FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
-  const Scene& scene = request.scene;
+// The compositor for the frame's fine image size and background (kept while they stay).
+void RenderSession::SetCompositor(const FrameSettings& frame) {
+  const int level = frame.render.subpixelLevel, fineW = frame.width * level, fineH = frame.height * level;
+  const std::array<double, 5> shape{double(fineW), double(fineH), frame.background[0], frame.background[1],
+                                    frame.background[2]};
+  if (compositor_ && shape == compositorShape_) return;
+  RunAgreed(comm_, [&] {
+    if (frame.width <= 0 || frame.height <= 0 || level < 1)
+      throw UsageError("image: width, height and subpixel level must be > 0");
+    compositor_.reset();
+    compositor_ = options_.compositor == "reduce" ? MakeReduceToRootCompositor(comm_, fineW, fineH, frame.background)
+                                                  : MakeReduceScatterCompositor(comm_, fineW, fineH, frame.background);
+    compositorShape_ = shape;
+  });
+}
+
+void RenderSession::Prepare(const FrameSettings& frame) {
+  RunAgreed(comm_, [&] {
+    if (!hasMesh_) throw UsageError("no mesh: set or read one before rendering");
+  });
+  SetTransferFunction(frame);
+  SetCompositor(frame);
+}
+
+FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
+  const FrameSettings scene = WithSessionDefaults(settings);
   FrameReport report;
   RunAgreed(comm_, [&] {
-    if (scene.meshPath != scene_.meshPath || scene.width != scene_.width || scene.height != scene_.height ||
-        scene.render.subpixelLevel != scene_.render.subpixelLevel || scene.background != scene_.background)
-      throw UsageError("a frame cannot change the mesh, image size, background or subpixel level of the session");
+    if (!hasMesh_) throw UsageError("no mesh: set or read one before rendering");
+    if (scene.render.passes < 1) throw UsageError("render.passes: must be >= 1");
     if (scene.render.subdivide > 0) CheckIdsLeaveRoomForChildren(mesh_);
-    CheckImagePath(request.output);
   });
-  SetTransferFunction(scene);
+  Prepare(scene);
   const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
   device::ViewParams view{};
   RunAgreed(comm_, [&] {
@@ -262,9 +377,9 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
 
   const int maxPasses = scene.render.passes;
   const double target = scene.render.targetError;
-  const std::vector<uint32_t> batches = SceneBatches(scene, request.firstPass);
+  const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass);
   const uint32_t budget = LargestBatch(batches);
-  const bool progress = request.progress && rank_ == 0;
+  const bool progress = options_.progress && rank_ == 0;
   int done = 0;
   double estimate = 0;
   size_t batch = 0;
@@ -272,7 +387,7 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
     const uint32_t n = std::min<uint32_t>(next, uint32_t(maxPasses - done));
     FragmentBatch local;
     RunAgreed(comm_, [&] {
-      local = renderer_->RenderPasses(view, scene.render, request.firstPass + uint32_t(done), n, report.generate);
+      local = renderer_->RenderPasses(view, scene.render, scene.firstPass + uint32_t(done), n, report.generate);
     });
     report.clock.Lap("generate+project");
     compositor_->AddPasses(local);
@@ -291,13 +406,44 @@ FrameReport RenderSession::RenderFrame(const FrameRequest& request) {
   report.clock.Lap("composite+average");
   report.passes = done;
   report.estimatedError = target > 0 ? estimate : compositor_->EstimatedError();
-  std::optional<AveragedImage> image = compositor_->Finish();
-  if (image && level > 1) *image = AverageSubpixels(*image, level);
+  report.image = compositor_->Finish();
+  if (report.image && level > 1) *report.image = AverageSubpixels(*report.image, level);
   report.clock.Lap("gather");
-  RunAgreed(comm_, [&] { if (rank_ == 0) WriteImage(*image, request.output); });
-  report.clock.Lap("write");
   report.composite = compositor_->Stats();
   return report;
+}
+
+std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, const FrameSettings& settings,
+                             const StageClock* setup) {
+  MPI_Comm comm = session.Comm();
+  int size;
+  MPI_Comm_size(comm, &size);
+  StageClock clock;
+  if (setup) clock.stages = setup->stages;
+  for (auto& [name, sec] : frame.clock.stages) clock.Add(name, sec);
+  nlohmann::json stages = nlohmann::json::object();
+  for (auto& [name, sec] : clock.stages) stages[name] = MinMeanMax(sec, comm);
+  const CompositeStats& cs = frame.composite;
+  stages["composite"] = MinMeanMax(cs.compositeSeconds, comm);
+  stages["average"] = MinMeanMax(cs.averageSeconds, comm);
+  const GenerateStats& gen = frame.generate;
+  const uint64_t tets = SumOverRanks(CountTetrahedra(session.Mesh()), comm);
+  const uint64_t cells = session.GlobalCells() + tets * ((uint64_t(1) << (3 * settings.render.subdivide)) - 1);
+  const nlohmann::json j = {
+      {"ranks", size}, {"passes", frame.passes}, {"width", settings.width}, {"height", settings.height},
+      {"device", session.DeviceName()}, {"kernel_binary_cached", session.KernelFromCache()},
+      {"stages_seconds", stages}, {"cells", cells},
+      {"cells_culled_transfer_function", SumOverRanks(uint64_t(session.Cells().culledByTransferFunction), comm)},
+      {"cells_degenerate", SumOverRanks(uint64_t(session.Cells().degenerate), comm)},
+      {"cells_outside_view", SumOverRanks(gen.cellsOutsideView, comm)},
+      {"candidates", SumOverRanks(gen.candidates, comm)}, {"subdivide", settings.render.subdivide},
+      {"mesh_cells", session.GlobalCells()},
+      {"subdivided_children_culled", SumOverRanks(gen.childrenCulled, comm)},
+      {"cell_visits", SumOverRanks(gen.visits, comm)},
+      {"cell_visits_skipped", SumOverRanks(gen.visitsSkipped, comm)},
+      {"particles", SumOverRanks(gen.particles, comm)}, {"bytes_sent", SumOverRanks(cs.bytesSent, comm)},
+      {"target_error", settings.render.targetError}, {"estimated_error", frame.estimatedError}};
+  return j.dump();
 }
 
 }  // namespace pbvr

@@ -1,8 +1,10 @@
-// What a render keeps from frame to frame (the request loop): this rank's partition and what the
-// ranks agreed on, the per-cell scalar ranges, the transfer function's cell setup, the OpenCL device
-// and renderer, and the compositor. A frame then costs its plan, particles, composite and write.
-// Every method is collective over the communicator.
+// The engine behind pbvr::Renderer: what a render keeps from frame to frame. This rank's
+// partition and what the ranks agreed on about it, the per-cell scalar ranges, the transfer
+// function's cell setup, the OpenCL device and renderer, and the compositor. A frame then costs
+// its plan, particles, composite and average. Every method is collective over the communicator
+// and raises the typed errors of pbvr/Error.hpp on every rank alike (RunAgreed).
 #pragma once
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -11,14 +13,16 @@
 
 #include <mpi.h>
 
+#include "common/HugePageBuffer.h"
+#include "common/Image.h"
 #include "compositor/Compositor.h"
-#include "node/CellRanges.h"
-#include "node/CellSetup.h"
-#include "node/ClDevice.h"
-#include "node/MeshPartition.h"
-#include "node/ParticleRenderer.h"
-#include "node/Scene.h"
-#include "node/TransferFunction.h"
+#include "node/device/ClDevice.h"
+#include "node/device/ParticleRenderer.h"
+#include "node/mesh/MeshPartition.h"
+#include "node/model/CellRanges.h"
+#include "node/model/CellSetup.h"
+#include "node/model/TransferFunction.h"
+#include "pbvr/Settings.hpp"
 
 namespace pbvr {
 
@@ -35,42 +39,68 @@ struct StageClock {
 // Sum of v over the ranks of comm. Collective.
 uint64_t SumOverRanks(uint64_t v, MPI_Comm comm);
 
-struct FrameRequest {
-  Scene scene;             // same mesh, field and image size as the session's
-  std::string output;      // image path (.png .exr .tif)
-  uint32_t firstPass = 0;
-  bool progress = false;   // passes done on stderr (rank 0)
+struct SessionOptions {
+  DeviceSelection device;
+  std::string compositor = "reduce-scatter";  // or "reduce"
+  double batchMemoryMB = 0;                   // for frames whose render.batchMemoryMB is 0
+  bool progress = false;                      // passes done on stderr (rank 0)
+  // The first frame, when known: its first batch's z-buffers are made while the mesh is read.
+  std::optional<FrameSettings> firstFrame;
 };
 
 struct FrameReport {
-  int passes = 0;            // rendered (fewer than asked when a target error was reached)
-  double estimatedError = 0; // eq. 17, 0-255
+  int passes = 0;             // rendered (fewer than asked when a target error was reached)
+  double estimatedError = 0;  // eq. 17, 0-255
   GenerateStats generate;
   CompositeStats composite;
-  StageClock clock;          // this frame's stages on this rank
+  StageClock clock;           // this frame's stages on this rank
+  std::optional<AveragedImage> image;  // rank 0
 };
 
 class RenderSession {
  public:
-  // Reads the partition (or keeps this rank's range of `mesh`) and sets up `scene`'s transfer function.
-  RenderSession(const Scene& scene, std::optional<MeshPartition> mesh, const std::string& compositor,
-                MPI_Comm comm);
+  RenderSession(MPI_Comm comm, SessionOptions options);
   ~RenderSession();
-  FrameReport RenderFrame(const FrameRequest& request);
 
-  const StageClock& SetupClock() const { return setupClock_; }  // read, setup
+  // Reads `path`: a .pvtu by pieces across the ranks, a single file whole on every rank and cut
+  // into ranges of equal estimated work for `balanceFor`.
+  void ReadMesh(const std::string& path, const FieldRequest& field, const FrameSettings& balanceFor);
+  // This rank's partition (already converted); `name` names it in messages.
+  void SetMesh(MeshPartition mesh, const std::string& name);
+  // New scalars of the same partition (mesh.scalars' layout) and their range on this rank.
+  void SetScalars(std::vector<float> scalars, std::array<double, 2> range);
+  // The frame's setup (transfer function, compositor) without rendering.
+  void Prepare(const FrameSettings& frame);
+  FrameReport RenderFrame(const FrameSettings& frame);
+
+  // Stages of the mesh read and setup since the last TakeSetupClock (read, setup).
+  StageClock TakeSetupClock();
+  bool HasMesh() const { return hasMesh_; }
   const MeshPartition& Mesh() const { return mesh_; }
   const CellSetup& Cells() const { return cells_; }
   uint64_t GlobalCells() const { return globalCells_; }
-  const std::string& DeviceName() const { return cl_->description; }
-  bool KernelFromCache() const { return cl_->programFromCache; }
+  const std::array<double, 6>& Bounds() const { return bounds_; }
+  const std::array<double, 2>& ScalarRange() const { return scalarRange_; }
+  std::string DeviceName();
+  bool KernelFromCache();
+  MPI_Comm Comm() const { return comm_; }
 
  private:
-  void SetTransferFunction(const Scene& scene);
+  struct DeviceStart {
+    ClDevice cl;
+    HugePageBuffer emptyZbuffers;
+  };
+  void AwaitDevice();
+  void AfterMesh(const std::string& name);
+  void SetTransferFunction(const FrameSettings& frame);
+  void SetCompositor(const FrameSettings& frame);
+  FrameSettings WithSessionDefaults(const FrameSettings& frame) const;
 
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;
-  Scene scene_;  // the scene the session was opened with (mesh, field, image size)
+  SessionOptions options_;
+  bool hasMesh_ = false;
+  std::string meshName_;
   MeshPartition mesh_;
   std::array<double, 6> bounds_{};
   std::array<double, 2> scalarRange_{};
@@ -80,11 +110,18 @@ class RenderSession {
   bool withIntegral_ = false;
   std::optional<TransferFunction> tf_;
   CellSetup cells_;
+  std::future<DeviceStart> deviceStart_;
   std::optional<ClDevice> cl_;
   std::optional<ParticleRenderer> renderer_;
   HugePageBuffer emptyZbuffers_;  // made during the read, for the first renderer (CPU devices)
   std::unique_ptr<Compositor> compositor_;
+  std::array<double, 5> compositorShape_{};  // fine width, height, background of compositor_
   StageClock setupClock_;
 };
+
+// The --timings JSON of one frame: per-stage seconds (min/mean/max over ranks; `setup`'s stages, if
+// given, first), particles, cells, culled cells, bytes sent. Collective; the same on every rank.
+std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, const FrameSettings& settings,
+                             const StageClock* setup);
 
 }  // namespace pbvr

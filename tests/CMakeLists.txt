@@ -1,7 +1,8 @@
 # One GoogleTest binary; every tests/*.cpp is part of it.
 file(GLOB PBVR_TEST_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(pbvr_tests ${PBVR_TEST_SRC})
-target_link_libraries(pbvr_tests PRIVATE pbvr_node pbvr_compositor GTest::gtest_main)
+target_link_libraries(pbvr_tests PRIVATE pbvr_library pbvr_internal GTest::gtest_main)
+vtk_module_autoinit(TARGETS pbvr_tests MODULES ${VTK_LIBRARIES})
 target_compile_definitions(pbvr_tests PRIVATE
   PBVR_BINARY="$<TARGET_FILE:pbvr>"
   PBVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

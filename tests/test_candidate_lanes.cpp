@@ -1,4 +1,4 @@
-// The kernel's lane-parallel candidate maths (node/kernels/CandidateLanes.h) against the scalar
+// The kernel's lane-parallel candidate maths (node/device/kernels/CandidateLanes.h) against the scalar
 // forms it mirrors, run on the OpenCL device at both lane counts (PBVR_LANES 8 and 16): every lane
 // must give the scalar bits, so the vectorised kernel renders the scalar kernel's image.
 #include <gtest/gtest.h>
@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "node/Camera.h"
-#include "node/ClDevice.h"
-#include "node/TransferFunction.h"
+#include "node/scene/Camera.h"
+#include "node/device/ClDevice.h"
+#include "node/model/TransferFunction.h"
 
 namespace pbvr {
 namespace {
@@ -466,7 +466,7 @@ TEST(CandidateLanes, LookupLanesGiveTheLookupBitsByBinarySearch) {
   }
 }
 
-// PTRS for L passes at once (node/kernels/PoissonLanes.h): per group one mean and cell, lane k pass
+// PTRS for L passes at once (node/device/kernels/PoissonLanes.h): per group one mean and cell, lane k pass
 // firstPass + k; out per lane: the first attempt in lanes (-1: rejected) and the scalar count.
 const char* const kComparePtrs = R"CL(
 #include "PoissonLanes.h"

@@ -1,7 +1,7 @@
-// Device start-up messages (node/ClDevice.h): a failed kernel build is reported in one line.
+// Device start-up messages (node/device/ClDevice.h): a failed kernel build is reported in one line.
 #include <gtest/gtest.h>
 
-#include "node/ClDevice.h"
+#include "node/device/ClDevice.h"
 
 namespace pbvr {
 namespace {

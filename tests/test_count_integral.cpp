@@ -10,9 +10,9 @@
 #include <random>
 #include <vector>
 
-#include "node/CountIntegral.h"
-#include "node/DeviceMath.h"
-#include "node/TransferFunction.h"
+#include "node/model/CountIntegral.h"
+#include "node/device/DeviceMath.h"
+#include "node/model/TransferFunction.h"
 
 namespace pbvr {
 namespace {

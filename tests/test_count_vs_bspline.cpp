@@ -8,7 +8,7 @@
 #include <cmath>
 #include <random>
 
-#include "node/CountIntegral.h"
+#include "node/model/CountIntegral.h"
 
 namespace pbvr {
 namespace {

@@ -1,10 +1,10 @@
-// HugePageBuffer (compositor/HugePageBuffer.h): a 2 MiB aligned mapping of its own, move-only.
+// HugePageBuffer (common/HugePageBuffer.h): a 2 MiB aligned mapping of its own, move-only.
 #include <gtest/gtest.h>
 
 #include <cstdint>
 #include <cstring>
 
-#include "compositor/HugePageBuffer.h"
+#include "common/HugePageBuffer.h"
 
 namespace pbvr {
 namespace {

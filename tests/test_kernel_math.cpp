@@ -1,13 +1,13 @@
-// The kernels' maths (node/kernels/*.h) compiled as C++: sampling, Poisson counts, fragment packing,
+// The kernels' maths (node/device/kernels/*.h) compiled as C++: sampling, Poisson counts, fragment packing,
 // projection and the density weight.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <vector>
 
-#include "compositor/Image.h"
-#include "node/Camera.h"
-#include "node/DeviceMath.h"
+#include "common/Image.h"
+#include "node/scene/Camera.h"
+#include "node/device/DeviceMath.h"
 
 namespace pbvr::device {
 namespace {
@@ -84,7 +84,7 @@ TEST(KernelMath, DepthKeyPreservesOrder) {
 }
 
 // A batch's fragments beat those left by every earlier batch since the fill (min-z keeps its own),
-// and the averager's test (compositor/Image.h) tells them apart.
+// and the averager's test (common/Image.h) tells them apart.
 TEST(KernelMath, LaterEpochsWinTheDepthTest) {
   static_assert(kFragmentEpochs == PBVR_FRAGMENT_EPOCHS, "compositor and kernels agree");
   for (pbvr_u32 e = 0; e + 1 < PBVR_FRAGMENT_EPOCHS; ++e)

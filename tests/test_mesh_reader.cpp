@@ -24,8 +24,8 @@
 #include <vtkUnstructuredGridWriter.h>
 #include <vtkXMLUnstructuredGridWriter.h>
 
-#include "node/Error.h"
-#include "node/MeshReader.h"
+#include "pbvr/Error.hpp"
+#include "node/mesh/MeshReader.h"
 #include "tests/TestMeshes.h"
 
 namespace pbvr {

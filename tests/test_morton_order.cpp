@@ -1,4 +1,4 @@
-// MortonOrder (node/MortonOrder.h): the Z curve of a grid, ties in input order, and the order of
+// MortonOrder (node/model/MortonOrder.h): the Z curve of a grid, ties in input order, and the order of
 // sorted (code, index) pairs on random points.
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <random>
 #include <utility>
 
-#include "node/MortonOrder.h"
+#include "node/model/MortonOrder.h"
 
 namespace pbvr {
 namespace {

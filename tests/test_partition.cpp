@@ -19,7 +19,7 @@
 #include <vtkUnstructuredGrid.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
-#include "node/MeshReader.h"
+#include "node/mesh/MeshReader.h"
 #include "tests/RenderHarness.h"
 #include "tests/TestMeshes.h"
 

@@ -7,13 +7,13 @@
 #include <random>
 #include <vector>
 
-#include "compositor/Image.h"
+#include "common/Image.h"
 #include "compositor/PassAverager.h"
 
 namespace pbvr {
 namespace {
 
-// A fragment of epoch e's batch (node/kernels/FragmentPack.h): tag 3 - e, 32-bit depth key, RGB codes.
+// A fragment of epoch e's batch (node/device/kernels/FragmentPack.h): tag 3 - e, 32-bit depth key, RGB codes.
 uint64_t Fragment(uint32_t epoch, uint32_t depthKey, uint32_t r, uint32_t g, uint32_t b) {
   return (uint64_t(kFragmentEpochs - 1 - epoch) << 62) | (uint64_t(depthKey) << 30) | (r << 20) | (g << 10) | b;
 }

@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "mpi/PassBatches.h"
-#include "node/Scene.h"
+#include "node/scene/Scene.h"
 
 namespace pbvr {
 namespace {

@@ -1,4 +1,4 @@
-// Pass sampling (node/kernels/PassSampling.h): every pass's count is exactly Poisson(lambda) in both
+// Pass sampling (node/device/kernels/PassSampling.h): every pass's count is exactly Poisson(lambda) in both
 // schemes; the stratified scheme's block totals vary far less; the enumeration matches direct inversion.
 #include <gtest/gtest.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "node/DeviceMath.h"
+#include "node/device/DeviceMath.h"
 
 namespace pbvr::device {
 namespace {

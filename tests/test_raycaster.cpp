@@ -20,14 +20,14 @@
 #include <vtkPointData.h>
 #include <vtkPoints.h>
 
-#include "node/Camera.h"
-#include "node/CellBvh.h"
-#include "node/DeviceMath.h"
-#include "node/Error.h"
-#include "node/MeshReader.h"
-#include "node/RayCaster.h"
-#include "node/RayCellInterval.h"
-#include "node/RayIntegrator.h"
+#include "node/scene/Camera.h"
+#include "node/reference/CellBvh.h"
+#include "node/device/DeviceMath.h"
+#include "pbvr/Error.hpp"
+#include "node/mesh/MeshReader.h"
+#include "node/reference/RayCaster.h"
+#include "node/reference/RayCellInterval.h"
+#include "node/reference/RayIntegrator.h"
 #include "tests/TestMeshes.h"
 
 namespace pbvr::test {

@@ -132,7 +132,7 @@ TEST(CliDeterminism, KernelLanesAndEntriesPerWorkItemChangeNoPixel) {
 
 // Batches (render.batch_memory_mb) change how often each cell is visited, never a pixel: a batch
 // drawing into memory the earlier ones used counts only its own fragments (emptied every 4 batches,
-// tagged between: node/kernels/FragmentPack.h).
+// tagged between: node/device/kernels/FragmentPack.h).
 TEST(CliDeterminism, BatchMemoryDoesNotChangeTheImage) {
   nlohmann::json scene;
   const std::string dir = MakeStandardDir("batches", scene, {3, 3, 2}, 256, 256);
@@ -282,7 +282,7 @@ TEST(CliOutput, TimingsFileIsJson) {
   EXPECT_FALSE(t.is_null());
 }
 
-// The kernel binary cache (node/KernelBinaryCache.h): the first render builds from source and
+// The kernel binary cache (node/device/KernelBinaryCache.h): the first render builds from source and
 // stores the program, the second loads it and gives the same bytes; a damaged entry (a flipped byte,
 // a truncated file) is ignored, the image unchanged, and replaced; "0" turns the cache off.
 TEST(CliKernelCache, StoredBinaryGivesTheSameImageAndDamageIsIgnored) {

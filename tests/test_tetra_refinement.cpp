@@ -1,4 +1,4 @@
-// Streaming tet subdivision (node/kernels/TetraRefinement.h): 8 children of 1/8 the volume that tile
+// Streaming tet subdivision (node/device/kernels/TetraRefinement.h): 8 children of 1/8 the volume that tile
 // the parent, a linear field unchanged, and the depth-first stack equal to direct refinement.
 #include <gtest/gtest.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <random>
 
-#include "node/DeviceMath.h"
+#include "node/device/DeviceMath.h"
 
 namespace pbvr::device {
 namespace {

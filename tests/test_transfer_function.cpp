@@ -14,9 +14,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "node/DeviceMath.h"
-#include "node/Error.h"
-#include "node/TransferFunction.h"
+#include "node/device/DeviceMath.h"
+#include "pbvr/Error.hpp"
+#include "node/model/TransferFunction.h"
 
 namespace pbvr {
 namespace {

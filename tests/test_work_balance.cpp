@@ -1,18 +1,18 @@
-// Ranks sharing one file split it by estimated work (node/WorkBalance.h), a partition outside the
-// view plans no work (node/WorkPlan.h), and the transfer tables' search grids give exactly the
-// binary search's answers (node/kernels/TransferLookup.h).
+// Ranks sharing one file split it by estimated work (node/mesh/WorkBalance.h), a partition outside the
+// view plans no work (node/device/WorkPlan.h), and the transfer tables' search grids give exactly the
+// binary search's answers (node/device/kernels/TransferLookup.h).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <random>
 
-#include "node/Camera.h"
-#include "node/CellSetup.h"
-#include "node/DeviceMath.h"
-#include "node/TransferFunction.h"
-#include "node/WorkBalance.h"
-#include "node/WorkPlan.h"
+#include "node/scene/Camera.h"
+#include "node/model/CellSetup.h"
+#include "node/device/DeviceMath.h"
+#include "node/model/TransferFunction.h"
+#include "node/mesh/WorkBalance.h"
+#include "node/device/WorkPlan.h"
 
 namespace pbvr {
 namespace {

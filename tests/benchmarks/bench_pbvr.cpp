@@ -5,17 +5,17 @@
 #include <algorithm>
 #include <cmath>
 
-#include "compositor/Image.h"
+#include "common/Image.h"
 #include "compositor/MinZMerge.h"
 #include "compositor/PassAverager.h"
-#include "node/Camera.h"
-#include "node/CellSetup.h"
-#include "node/CellRanges.h"
-#include "node/ClDevice.h"
-#include "node/ParallelFor.h"
-#include "node/DemoScene.h"
-#include "node/ParticleRenderer.h"
-#include "node/WorkPlan.h"
+#include "node/scene/Camera.h"
+#include "node/model/CellSetup.h"
+#include "node/model/CellRanges.h"
+#include "node/device/ClDevice.h"
+#include "common/ParallelFor.h"
+#include "node/scene/DemoScene.h"
+#include "node/device/ParticleRenderer.h"
+#include "node/device/WorkPlan.h"
 
 namespace pbvr {
 namespace {

@@ -1,0 +1,86 @@
+#include "cli/ServeJob.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "compositor/ImageWriter.h"
+#include "mpi/CollectiveErrors.h"
+#include "mpi/RenderSession.h"
+#include "pbvr/Error.hpp"
+
+namespace pbvr {
+namespace {
+
+// Rank 0's next non-blank line, on every rank; false at end of input.
+bool NextRequest(std::istream& in, std::string& line, MPI_Comm comm) {
+  int rank;
+  MPI_Comm_rank(comm, &rank);
+  long long length = -1;
+  if (rank == 0) {
+    while (std::getline(in, line))
+      if (line.find_first_not_of(" \t\r") != std::string::npos) {
+        length = (long long)line.size();
+        break;
+      }
+  }
+  MPI_Bcast(&length, 1, MPI_LONG_LONG, 0, comm);
+  if (length < 0) return false;
+  line.resize(size_t(length));
+  MPI_Bcast(line.data(), int(length), MPI_CHAR, 0, comm);
+  return true;
+}
+
+void Answer(const nlohmann::json& j) {
+  std::fputs((j.dump() + "\n").c_str(), stdout);
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istream& requests, MPI_Comm comm) {
+  int rank;
+  MPI_Comm_rank(comm, &rank);
+  std::string text, dir;
+  Scene scene;
+  RunAgreed(comm, [&] {
+    text = ReadSceneText(scenePath);
+    dir = std::filesystem::path(scenePath).parent_path().string();
+    if (dir.empty()) dir = ".";
+    scene = ParseScene(text, dir, scenePath);
+  });
+  RendererOptions ro;
+  ro.compositor = opt.compositor;
+  ro.progress = opt.progress;
+  ro.firstFrame = scene;
+  Renderer renderer(comm, ro);
+  renderer.ReadMesh(scene.meshPath, scene.field, scene);
+  const nlohmann::json ready = nlohmann::json::parse(renderer.Prepare(scene).json);
+  if (rank == 0) Answer({{"ready", true}, {"stages_seconds", ready["stages_seconds"]}, {"cells", ready["cells"]}});
+  std::string line;
+  for (int n = 1; NextRequest(requests, line, comm); ++n) {
+    SceneRequest req;
+    RunAgreed(comm, [&] {
+      const std::string origin = "request " + std::to_string(n);
+      req = ParseSceneRequest(text, line, dir, origin);
+      try {
+        CheckImagePath(req.output);
+      } catch (const UsageError& e) {
+        throw UsageError(origin + ": output: " + e.what());
+      }
+    });
+    const double t0 = StageClock::Now();
+    FrameSettings frame = req.scene;
+    frame.firstPass = req.firstPass;
+    const Frame f = renderer.Render(frame);
+    nlohmann::json t = WriteFrame(f, req.output, comm);
+    double seconds = StageClock::Now() - t0;
+    MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, comm);
+    t["request"] = n;
+    t["output"] = req.output;
+    t["frame_seconds"] = seconds;
+    if (rank == 0) Answer(t);
+  }
+}
+
+}  // namespace pbvr

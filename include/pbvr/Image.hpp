@@ -1,0 +1,20 @@
+// The image a frame produces.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace pbvr {
+
+// The averaged image: RGB composited over the background, A = fraction of passes with a particle
+// in the pixel (coverage). Row 0 is the top. Empty on ranks other than 0.
+struct Image {
+  int width = 0, height = 0;
+  std::vector<float> rgba;  // 4 floats per pixel
+  bool Empty() const { return rgba.empty(); }
+};
+
+// Writes `image` by its extension: .png 8-bit RGB, .tif 16-bit RGB, .exr float RGBA (A = coverage).
+// Throws UsageError for another extension or a file that cannot be written.
+void WriteImage(const Image& image, const std::string& path);
+
+}  // namespace pbvr

@@ -1,0 +1,82 @@
+// What a frame is rendered with: the scene file's "image", "camera", "transfer_function" and
+// "render" keys as plain structs (docs/scene.md says what each key means), and which field of a
+// mesh to render. A scene file is one way to fill them (pbvr::ParseFrameSettings); code may fill
+// them directly.
+#pragma once
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace pbvr {
+
+// Which scalar to render: a named array and a component ("" for a 1-component array, "magnitude",
+// or a decimal index "0", "1", ...).
+struct FieldRequest {
+  std::string name;
+  std::string component;
+};
+
+struct CameraSpec {
+  std::array<double, 3> position{0, 0, 1}, focalPoint{0, 0, 0}, viewUp{0, 1, 0};
+  double viewAngle = 30.0;              // vertical field of view, degrees
+  bool parallel = false;
+  std::optional<double> parallelScale;  // half image height in world units
+};
+
+enum class OpacitySemantics { kOpacity, kAttenuation };
+
+struct TransferFunctionSpec {
+  std::vector<double> rgbPoints;               // x r g b ...
+  std::vector<double> points;                  // x alpha midpoint sharpness ...
+  std::optional<std::array<double, 2>> range;  // maps the control points' x span onto [lo, hi]
+  double unitDistance = 1.0;                   // d, world units
+  OpacitySemantics semantics = OpacitySemantics::kOpacity;
+  std::string colorSpace = "RGB";              // RGB, Lab, Diverging, HSV (non-RGB resampled)
+};
+
+constexpr int kMaxSubdivide = 5;  // = PBVR_MAX_SUBDIVIDE (node/device/kernels/TetraRefinement.h)
+
+enum class CountMode { kPoisson = 0, kRounding = 1 };
+enum class PassSampling { kIndependent = 0, kStratified = 1 };
+
+struct RenderSpec {
+  int passes = 100;
+  uint32_t seed = 1;
+  CountMode count = CountMode::kPoisson;
+  PassSampling passSampling = PassSampling::kStratified;  // how counts and positions vary across passes
+  bool hardCore = false;        // eq. 7 density clamp
+  double batchMemoryMB = 0;     // z-buffers of one batch of passes; 0: BatchMemoryMB()'s default
+  double targetError = 0;       // > 0: stop once the estimated eq. 17 error is below it (passes = max)
+  int subpixelLevel = 1;        // Algorithm 1: l x l sub-pixel z-buffers per pixel, averaged
+  int subdivide = 0;            // each tet split into 8^subdivide children while streaming (Table 3)
+  // The default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at least 128 MB
+  // (the paper's 49 passes at 512^2 in one visit of each cell), at most 256. With subdivision every
+  // batch re-derives all children, so fewer and bigger batches win: 256.
+  double BatchMemoryMB(double allPassesMB) const {
+    if (batchMemoryMB > 0) return batchMemoryMB;
+    if (subdivide > 0) return 256;
+    return std::clamp(allPassesMB / 8, 128.0, 256.0);
+  }
+};
+
+// One frame: image size and background, camera (absent: fitted to the mesh bounds, looking down
+// -z), transfer function and render settings, and the index of its first pass (pass p is keyed by
+// (seed, p), so frames over disjoint pass ranges are independent and can be averaged).
+struct FrameSettings {
+  int width = 512, height = 512;
+  std::array<double, 3> background{0, 0, 0};
+  std::optional<CameraSpec> camera;
+  TransferFunctionSpec transferFunction;
+  RenderSpec render;
+  uint32_t firstPass = 0;
+};
+
+// Parses a JSON object with the scene file's "image", "camera", "transfer_function" and "render"
+// keys (docs/scene.md; other keys are errors). `baseDir` resolves a relative transfer-function
+// preset path. Throws UsageError naming the key at fault.
+FrameSettings ParseFrameSettings(const std::string& json, const std::string& baseDir = ".");
+
+}  // namespace pbvr

@@ -1,0 +1,32 @@
+// The kernel headers (node/device/kernels/*.h) compiled as C++ in namespace pbvr::device: the same maths the
+// OpenCL kernels run, for setup code and tests.
+#pragma once
+#include <Random123/philox.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+namespace pbvr::device {
+using std::ceil;
+using std::exp;
+using std::fabs;
+using std::floor;
+using std::fmax;
+using std::fmin;
+using std::lgamma;
+using std::log;
+using std::max;
+using std::min;
+using std::sqrt;
+#include "node/device/kernels/CellShape.h"
+#include "node/device/kernels/CellView.h"
+#include "node/device/kernels/FragmentPack.h"
+#include "node/device/kernels/PassSampling.h"
+#include "node/device/kernels/PoissonSample.h"
+#include "node/device/kernels/Random.h"
+#include "node/device/kernels/TetraRefinement.h"
+#include "node/device/kernels/TransferLookup.h"
+#include "node/device/kernels/ViewParams.h"
+}  // namespace pbvr::device

@@ -1,0 +1,222 @@
+#include "node/device/ParticleRenderer.h"
+
+#include <algorithm>
+#include <cstring>
+
+namespace pbvr {
+static_assert(kMaxSubdivide == PBVR_MAX_SUBDIVIDE);
+namespace {
+
+// zeroCopy (CPU devices): the kernel reads the host vector in place (it must outlive the buffer);
+// otherwise the data are copied to the device.
+template <typename T>
+cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v, bool zeroCopy) {
+  static const T kDummy{};
+  const void* data = v.empty() ? &kDummy : v.data();   // zero-size buffers are invalid in OpenCL
+  size_t bytes = v.empty() ? sizeof(T) : v.size() * sizeof(T);
+  return cl::Buffer(ctx, CL_MEM_READ_ONLY | (zeroCopy ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR), bytes,
+                    const_cast<void*>(data));
+}
+
+// The stratified grid slots of the batch's passes in its first block (.x) and, when it ends inside
+// another block, in its last (.y); blocks in between are whole.
+cl_ulong2 EdgeBlockSlots(uint32_t firstPass, uint32_t count) {
+  const uint32_t B = PBVR_PASS_BLOCK, end = firstPass + count, first = firstPass / B * B, last = (end - 1) / B * B;
+  cl_ulong2 s;
+  s.s[0] = device::PassSlotMask(int(firstPass - first), int(std::min(end - first, B)));
+  s.s[1] = device::PassSlotMask(0, int(end - last));
+  return s;
+}
+
+// Every fragment of the z-buffers empty.
+void FillEmpty(void* zbuffers, size_t bytes) {
+  std::fill_n(static_cast<uint64_t*>(zbuffers), bytes / sizeof(uint64_t), uint64_t(PBVR_EMPTY_FRAGMENT));
+}
+
+}  // namespace
+
+ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
+                                   const CellSetup& cells, HugePageBuffer emptyZbuffers)
+    : cl_(cl), mesh_(mesh), cells_(cells), tables_(tf.Tables()), kernel_(cl.program, "GenerateProject"),
+      cpu_((cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0) {
+  auto& ctx = cl_.context;
+  points_ = ReadOnly(ctx, mesh.points, cpu_);
+  scalars_ = ReadOnly(ctx, mesh.scalars, cpu_);
+  offsets_ = ReadOnly(ctx, mesh.offsets, cpu_);
+  conn_ = ReadOnly(ctx, mesh.connectivity, cpu_);
+  kinds_ = ReadOnly(ctx, mesh.kinds, cpu_);
+  globalIds_ = ReadOnly(ctx, mesh.globalCellIds, cpu_);
+  majorant_ = ReadOnly(ctx, cells.majorant, cpu_);
+  integral_ = ReadOnly(ctx, cells.tauIntegral.empty() ? cells.majorant : cells.tauIntegral, cpu_);
+  opaque_ = ReadOnly(ctx, cells.opaqueRange, cpu_);
+  const TransferTables& t = tf.Tables();
+  tauS_ = ReadOnly(ctx, t.tauS, cpu_);
+  tauV_ = ReadOnly(ctx, t.tauV, cpu_);
+  tauMax_ = ReadOnly(ctx, t.tauMaxSparse, cpu_);
+  colS_ = ReadOnly(ctx, t.colS, cpu_);
+  colRGB_ = ReadOnly(ctx, t.colRGB, cpu_);
+  tauGrid_ = ReadOnly(ctx, t.tauGrid.cells, cpu_);
+  colGrid_ = ReadOnly(ctx, t.colGrid.cells, cpu_);
+  nTau_ = static_cast<int>(t.tauS.size());
+  nCol_ = static_cast<int>(t.colS.size());
+  cellScalars_ = mesh.cellScalars ? 1 : 0;
+  view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
+  if (cpu_ && emptyZbuffers.size() > 0) {
+    UseHostZbuffers(std::move(emptyZbuffers));
+    nextEpoch_ = 0;
+  }
+}
+
+// CPU devices: z-buffers in `memory` (zero-copy, few TLB misses), the old ones released first.
+void ParticleRenderer::UseHostZbuffers(HugePageBuffer memory) {
+  zbuf_ = cl::Buffer();
+  hostZbuf_ = std::move(memory);
+  zbufBytes_ = hostZbuf_.size();
+  zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, zbufBytes_, hostZbuf_.data());
+}
+
+void ParticleRenderer::WarmUp(const ClDevice& cl) {
+  try {
+    cl::Kernel kernel(cl.program, "GenerateProject");
+    const cl_uint args = kernel.getInfo<CL_KERNEL_NUM_ARGS>();
+    cl::Buffer dummy(cl.context, CL_MEM_READ_WRITE, 1024);  // more than ViewParams, for the __constant one
+    const cl_mem mem = dummy();
+    const uint64_t zeros[2] = {0, 0};  // nWork = 0: every work item returns at once
+    for (cl_uint a = 0; a < args; ++a)
+      if (clSetKernelArg(kernel(), a, sizeof(cl_uint), zeros) != CL_SUCCESS &&
+          clSetKernelArg(kernel(), a, sizeof(cl_mem), &mem) != CL_SUCCESS &&
+          clSetKernelArg(kernel(), a, sizeof zeros, zeros) != CL_SUCCESS)
+        return;  // an argument of another kind: no warm-up
+    cl.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(kWorkGroupSize), cl::NDRange(kWorkGroupSize));
+    cl.queue.finish();
+  } catch (const cl::Error&) {
+    // Only a head start: a device that fails here fails the first frame with its DeviceError.
+  }
+}
+
+HugePageBuffer ParticleRenderer::EmptyHostZBuffers(size_t bytes) {
+  HugePageBuffer memory(bytes);
+  FillEmpty(memory.data(), memory.size());
+  return memory;
+}
+
+void ParticleRenderer::SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g) {
+  kernel_.setArg(a++, cells);
+  kernel_.setArg(a++, static_cast<int>(g.cells.size()));
+  kernel_.setArg(a++, g.lo);
+  kernel_.setArg(a++, g.invH);
+}
+
+void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int subdivide) {
+  if (plannedMode_ == int(mode) && plannedSubdivide_ == subdivide && std::memcmp(&plannedView_, &view, sizeof view) == 0)
+    return;
+  workCell_ = workFirst_ = workLast_ = workWMax_ = cl::Buffer();  // before the plan they may point into goes
+  plan_ = PlanWork(mesh_, cells_, view, mode, subdivide);
+  workCount_ = uint32_t(plan_.cell.size());
+  outsideView_ = plan_.cellsOutsideView;
+  workCell_ = ReadOnly(cl_.context, plan_.cell, cpu_);
+  workFirst_ = ReadOnly(cl_.context, plan_.first, cpu_);
+  workLast_ = ReadOnly(cl_.context, plan_.last, cpu_);
+  workWMax_ = ReadOnly(cl_.context, plan_.wMax, cpu_);
+  plannedView_ = view;
+  plannedMode_ = int(mode);
+  plannedSubdivide_ = subdivide;
+}
+
+ParticleRenderer::~ParticleRenderer() { Unmap(); }
+
+void ParticleRenderer::Unmap() {
+  if (!mapped_) return;
+  cl_.queue.enqueueUnmapMemObject(zbuf_, mapped_);
+  cl_.queue.finish();
+  mapped_ = nullptr;
+}
+
+FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, const RenderSpec& spec,
+                                             uint32_t firstPass, uint32_t count, GenerateStats& stats) {
+  Unmap();
+  const size_t pixels = static_cast<size_t>(view.width) * view.height;
+  const size_t bytes = pixels * count * sizeof(uint64_t);
+  if (bytes > zbufBytes_) {
+    if (cpu_) {
+      UseHostZbuffers(HugePageBuffer(bytes));
+    } else {
+      zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes);
+      zbufBytes_ = bytes;
+    }
+    nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
+  }
+  Plan(view, spec.count, spec.subdivide);
+  auto& q = cl_.queue;
+  q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
+  // Emptied once in PBVR_FRAGMENT_EPOCHS batches; the batches between tag their fragments past the
+  // older ones (FragmentPack.h): lox_post_tet, 1024 passes in 8 batches of 256 MB, two ranks: 3-8 %
+  // less generate+project time than a fill per batch. CPU devices: the host fills its own memory
+  // (the queue is idle after Unmap), 3-4x faster than PoCL's pattern fill (103 MB: 2.8 ms).
+  if (nextEpoch_ >= PBVR_FRAGMENT_EPOCHS) {
+    if (cpu_) FillEmpty(hostZbuf_.data(), bytes);
+    else q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
+    nextEpoch_ = 0;
+  }
+  const uint32_t epoch = nextEpoch_++;
+  // Counters: one cache line per work group (no contention between the threads running groups).
+  const size_t workItems = RoundUpToGroup((std::max<uint32_t>(workCount_, 1) + cl_.itemsPerWorkItem - 1) /
+                                           cl_.itemsPerWorkItem);
+  const size_t groups = workItems / kWorkGroupSize;
+  const size_t statBytes = groups * kStatsPerGroup * sizeof(uint64_t);
+  if (statBytes > statsBytes_) {
+    stats_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE, statBytes);
+    statsBytes_ = statBytes;
+  }
+  q.enqueueFillBuffer(stats_, static_cast<cl_ulong>(0), 0, statBytes);
+  if (workCount_ > 0) {
+    int a = 0;
+    for (cl::Buffer* b : {&points_, &scalars_}) kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, cellScalars_);
+    for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &workCell_, &workFirst_, &workLast_, &workWMax_})
+      kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, workCount_);
+    for (cl::Buffer* b : {&majorant_, &integral_, &opaque_, &tauS_, &tauV_, &tauMax_}) kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, nTau_);
+    SetGridArgs(a, tauGrid_, tables_.tauGrid);
+    for (cl::Buffer* b : {&colS_, &colRGB_}) kernel_.setArg(a++, *b);
+    kernel_.setArg(a++, nCol_);
+    SetGridArgs(a, colGrid_, tables_.colGrid);
+    kernel_.setArg(a++, view_);
+    kernel_.setArg(a++, spec.seed);
+    kernel_.setArg(a++, firstPass);
+    kernel_.setArg(a++, count);
+    kernel_.setArg(a++, EdgeBlockSlots(firstPass, count));
+    kernel_.setArg(a++, static_cast<int>(spec.count));
+    kernel_.setArg(a++, spec.passSampling == PassSampling::kStratified ? 1 : 0);
+    kernel_.setArg(a++, spec.hardCore ? 1 : 0);
+    kernel_.setArg(a++, spec.subdivide);
+    kernel_.setArg(a++, epoch);
+    kernel_.setArg(a++, zbuf_);
+    kernel_.setArg(a++, stats_);
+    q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(workItems), cl::NDRange(kWorkGroupSize));
+  }
+  std::vector<uint64_t> s(groups * kStatsPerGroup);
+  q.enqueueReadBuffer(stats_, CL_FALSE, 0, statBytes, s.data());
+  mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ | CL_MAP_WRITE, 0, bytes);  // merged in place
+  FragmentBatch batch{int(view.width), int(view.height), int(count), static_cast<uint64_t*>(mapped_)};
+  batch.epoch = epoch;
+  uint64_t lo = pixels, hi = 0;  // the kernel stores 2^32 - 1 - the lowest pixel index, and the highest
+  for (size_t g = 0; g < groups; ++g) {
+    const uint64_t* line = &s[g * kStatsPerGroup];
+    stats.candidates += line[0];
+    stats.particles += line[1];
+    stats.childrenCulled += line[2];
+    stats.visitsSkipped += line[5];
+    if (line[1] == 0) continue;
+    lo = std::min<uint64_t>(lo, 0xFFFFFFFFu - line[3]);
+    hi = std::max<uint64_t>(hi, line[4] + 1);
+  }
+  batch.firstPixel = lo < hi ? size_t(lo) : 0;
+  batch.endPixel = lo < hi ? size_t(hi) : 0;
+  stats.cellsOutsideView = outsideView_;
+  stats.visits += workCount_;
+  return batch;
+}
+
+}  // namespace pbvr

@@ -1,0 +1,83 @@
+// Host side of particle generation + projection: owns the device buffers of one partition and
+// schedules GenerateProject over batches of passes. Output: one packed z-buffer per pass.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "node/model/CellSetup.h"
+#include "node/device/ClDevice.h"
+#include "common/HugePageBuffer.h"
+#include "common/Image.h"
+#include "node/device/DeviceMath.h"
+#include "node/mesh/MeshPartition.h"
+#include "node/scene/Scene.h"
+#include "node/model/TransferFunction.h"
+#include "node/device/WorkPlan.h"
+
+namespace pbvr {
+
+struct GenerateStats {
+  uint64_t candidates = 0;   // particles drawn before thinning / rejection attempts
+  uint64_t particles = 0;    // particles written to a z-buffer
+  uint64_t cellsOutsideView = 0;   // of the last plan (per frame, not per pass)
+  uint64_t childrenCulled = 0;     // subdivided children culled by their own scalar range, summed over batches
+  uint64_t visits = 0;             // plan entries visited, summed over batches
+  uint64_t visitsSkipped = 0;      // of which found to have no candidate before loading the cell
+};
+
+class ParticleRenderer {
+ public:
+  // mesh, tf and cells must outlive the renderer and stay unchanged (CPU devices read them in place).
+  // `emptyZbuffers` (CPU devices; ignored elsewhere): memory from EmptyHostZBuffers for the first
+  // batches, which then neither first-touch fresh pages nor fill them.
+  ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
+                   const CellSetup& cells, HugePageBuffer emptyZbuffers = {});
+  // Z-buffer memory of at least `bytes`, every fragment empty: made ahead, while the mesh is read
+  // (fresh pages cost up to 2 ms per MB to touch in a VM).
+  static HugePageBuffer EmptyHostZBuffers(size_t bytes);
+  // One GenerateProject launch with no plan entries (every argument a zero or a small buffer):
+  // PoCL loads a kernel's compiled work-group function at its first launch (about 5 ms in the
+  // VM), so a session does this while the mesh is read rather than in its first frame. Never throws.
+  static void WarmUp(const ClDevice& cl);
+
+  ~ParticleRenderer();
+  // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
+  // (pass q of pixel i at [i * count + q]), row 0 = top; a slot holds a particle of this batch
+  // where FragmentOfEpoch(f, batch.epoch) (common/Image.h), else none (empty, or left by one
+  // of the 3 batches since the last fill); pixels outside the batch's [firstPixel, endPixel) got
+  // none. The memory is the mapped device buffer (zero-copy on CPU devices), writable (the
+  // compositor merges in place), valid until the next call.
+  FragmentBatch RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
+                             uint32_t count, GenerateStats& stats);
+
+ private:
+  void Plan(const device::ViewParams& view, CountMode mode, int subdivide);
+  void UseHostZbuffers(HugePageBuffer memory);
+
+  ClDevice& cl_;
+  const MeshPartition& mesh_;
+  const CellSetup& cells_;
+  const TransferTables& tables_;
+  device::ViewParams plannedView_{};
+  int plannedMode_ = -1, plannedSubdivide_ = -1;
+  uint32_t workCount_ = 0;
+  WorkPlan plan_;  // read in place by the kernel on CPU devices
+  uint64_t outsideView_ = 0;
+  cl::Buffer workCell_, workFirst_, workLast_, workWMax_;
+  cl::Kernel kernel_;
+  bool cpu_;  // CPU device: buffers alias host memory (mesh, cells, tables, plan, z-buffers)
+  HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages
+  cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_, opaque_;
+  cl::Buffer tauS_, tauV_, tauMax_, tauGrid_, colS_, colRGB_, colGrid_, view_, stats_, zbuf_;
+  void SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g);
+  size_t zbufBytes_ = 0, statsBytes_ = 0;
+  // The next batch's epoch (FragmentPack.h) if zbuf_ is not filled; PBVR_FRAGMENT_EPOCHS: it must be
+  // (0 after a fill: every fragment empty).
+  uint32_t nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
+  static constexpr size_t kStatsPerGroup = 8;  // = PBVR_STATS_PER_GROUP: one 64-byte line
+  void* mapped_ = nullptr;
+  void Unmap();
+  int nTau_ = 0, nCol_ = 0, cellScalars_ = 0;
+};
+
+}  // namespace pbvr

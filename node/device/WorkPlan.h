@@ -1,0 +1,31 @@
+// Balances particle work: each visible, in-view cell becomes one or more work items, each a range of
+// at most kCandidatesPerItem of its candidate indices (sized from the expected count plus a tail
+// margin; the last range is open so no candidate is lost). Cells outside the view are dropped here.
+// The plan holds work items, never subdivided children.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "node/model/CellSetup.h"
+#include "node/device/DeviceMath.h"
+#include "node/mesh/MeshPartition.h"
+#include "node/scene/Scene.h"
+
+namespace pbvr {
+
+constexpr uint32_t kCandidatesPerItem = 256;
+constexpr uint32_t kChildrenPerItem = 64;
+
+struct WorkPlan {
+  std::vector<uint32_t> cell, first, last;  // one entry per work item
+  std::vector<float> wMax;                   // per work item: the cell's perspective weight bound
+  uint64_t cellsOutsideView = 0;
+  double expectedCandidatesPerPass = 0;
+};
+
+// subdivide > 0: a tet's work items are ranges of its 8^subdivide children instead (at most
+// kChildrenPerItem each, and more when its expected candidates call for it).
+WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
+                  CountMode mode, int subdivide);
+
+}  // namespace pbvr

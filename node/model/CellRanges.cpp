@@ -1,0 +1,33 @@
+#include "node/model/CellRanges.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/ParallelFor.h"
+
+namespace pbvr {
+
+CellRanges ComputeCellRanges(const MeshPartition& mesh) {
+  const int64_t n = mesh.CellCount();
+  CellRanges r;
+  r.lo.resize(size_t(n));
+  r.hi.resize(size_t(n));
+  ParallelFor(n, [&](int64_t begin, int64_t end) {
+    for (int64_t c = begin; c < end; ++c) {
+      float lo = INFINITY, hi = -INFINITY;
+      if (mesh.cellScalars) {
+        lo = hi = mesh.scalars[size_t(c)];
+      } else {
+        for (int64_t o = mesh.offsets[c]; o < mesh.offsets[c + 1]; ++o) {
+          const float s = mesh.scalars[size_t(mesh.connectivity[o])];
+          lo = std::min(lo, s), hi = std::max(hi, s);
+        }
+      }
+      r.lo[size_t(c)] = lo;
+      r.hi[size_t(c)] = hi;
+    }
+  });
+  return r;
+}
+
+}  // namespace pbvr

@@ -1,0 +1,96 @@
+#include "node/model/CellSetup.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "node/model/CountIntegral.h"
+#include "node/device/DeviceMath.h"
+#include "node/model/MortonOrder.h"
+#include "common/ParallelFor.h"
+
+namespace pbvr {
+namespace {
+
+struct CellVertices {
+  float v[24];
+  float s[8];
+  int n;
+};
+
+CellVertices Gather(const MeshPartition& mesh, int64_t c) {
+  CellVertices cv{};
+  cv.n = NodesOf(mesh.kinds[c]);
+  const int64_t o = mesh.offsets[c];
+  for (int i = 0; i < cv.n; ++i) {
+    const int32_t p = mesh.connectivity[o + i];
+    for (int k = 0; k < 3; ++k) cv.v[3 * i + k] = mesh.points[3 * p + k];
+    cv.s[i] = mesh.cellScalars ? mesh.scalars[c] : mesh.scalars[p];
+  }
+  return cv;
+}
+
+// Also returns the cells' bounding box (xmin, xmax, ymin, ymax, zmin, zmax; partition coordinates).
+std::array<float, 6> SortAlongMortonCurve(const MeshPartition& mesh, std::vector<uint32_t>& cells) {
+  std::vector<double> centroid(3 * cells.size(), 0.0);
+  std::array<float, 6> box{INFINITY, -INFINITY, INFINITY, -INFINITY, INFINITY, -INFINITY};
+  for (size_t i = 0; i < cells.size(); ++i) {
+    const int n = NodesOf(mesh.kinds[cells[i]]);
+    const int64_t o = mesh.offsets[cells[i]];
+    for (int k = 0; k < n; ++k)
+      for (int d = 0; d < 3; ++d) {
+        const float x = mesh.points[3 * size_t(mesh.connectivity[o + k]) + d];
+        centroid[3 * i + d] += x / n;
+        box[2 * d] = std::min(box[2 * d], x);
+        box[2 * d + 1] = std::max(box[2 * d + 1], x);
+      }
+  }
+  const std::vector<size_t> order = MortonOrder(centroid);
+  std::vector<uint32_t> sorted(cells.size());
+  for (size_t i = 0; i < order.size(); ++i) sorted[i] = cells[order[i]];
+  cells.swap(sorted);
+  return box;
+}
+
+}  // namespace
+
+CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bool withIntegral) {
+  return PrepareCells(mesh, ComputeCellRanges(mesh), tf, withIntegral);
+}
+
+CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, const TransferFunction& tf,
+                       bool withIntegral) {
+  CellSetup out;
+  const int64_t n = mesh.CellCount();
+  out.majorant.assign(n, 0.0f);
+  if (withIntegral) out.tauIntegral.assign(n, 0.0f);
+  enum : uint8_t { kVisible, kCulled, kDegenerate };
+  std::vector<uint8_t> state(size_t(n), kCulled);
+  out.opaqueRange.assign(size_t(n), 0);
+  ParallelFor(n, [&](int64_t begin, int64_t end) {
+    for (int64_t c = begin; c < end; ++c) {
+      const float lo = ranges.lo[size_t(c)], hi = ranges.hi[size_t(c)];
+      if (!tf.MayBeVisible(lo, hi)) continue;  // the range check: all a culled cell costs
+      const double tauMax = tf.MaxTau(lo, hi);
+      if (!(tauMax > 0)) continue;
+      CellVertices cv = Gather(mesh, c);
+      const int kind = mesh.kinds[c];
+      const double jBound = device::CellAbsDetJBound(kind, cv.v);
+      if (!(jBound > 0)) { state[c] = kDegenerate; continue; }
+      out.majorant[c] = static_cast<float>(tauMax * jBound * device::ReferenceVolume(kind));
+      if (withIntegral)
+        out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(
+            tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
+      out.opaqueRange[size_t(c)] = tf.MinTau(lo, hi) > 0 ? 1 : 0;
+      state[c] = kVisible;
+    }
+  });
+  for (int64_t c = 0; c < n; ++c) {
+    if (state[c] == kVisible) out.visible.push_back(static_cast<uint32_t>(c));
+    out.culledByTransferFunction += state[c] == kCulled;
+    out.degenerate += state[c] == kDegenerate;
+  }
+  out.visibleBounds = SortAlongMortonCurve(mesh, out.visible);
+  return out;
+}
+
+}  // namespace pbvr

@@ -1,0 +1,40 @@
+// The scene file (docs/scene.md): mesh, field, image, camera, transfer function, render settings.
+#pragma once
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "pbvr/Settings.hpp"
+#include "node/model/TransferFunction.h"
+
+namespace pbvr {
+
+// A scene file: the mesh and field, and the frame settings.
+struct Scene : FrameSettings {
+  std::string meshPath;   // resolved against the scene file's directory
+  std::string sceneDir;
+  FieldRequest field;
+};
+
+// Reads and validates a scene file; throws UsageError naming the file and key at fault.
+Scene LoadScene(const std::string& path);
+// The text of a scene file (UsageError if it cannot be read).
+std::string ReadSceneText(const std::string& path);
+
+// One frame request of `pbvr serve` (docs/scene.md, "Requests"): the scene with "camera" and
+// "transfer_function" replaced and "render" keys overridden, the output image and first pass.
+struct SceneRequest {
+  Scene scene;
+  std::string output;
+  uint32_t firstPass = 0;
+};
+// `sceneText`: the scene file's JSON; `requestText`: one request object. Throws UsageError
+// prefixed with `origin` ("request 3: render.passes: ...").
+SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& requestText,
+                               const std::string& sceneDir, const std::string& origin);
+// Same from parsed JSON text (`origin` names the source in messages).
+Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin);
+
+}  // namespace pbvr
