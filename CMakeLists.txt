@@ -62,6 +62,9 @@ set_target_properties(pbvr_library PROPERTIES OUTPUT_NAME pbvr EXPORT_NAME pbvr
 target_include_directories(pbvr_library PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(pbvr_library PRIVATE pbvr_internal PUBLIC MPI::MPI_C)
+# The API takes an MPI_Comm, so its users need MPI's C interface only; the removed MPI-2 C++
+# bindings that <mpi.h> would pull in (and their library) are skipped.
+target_compile_definitions(pbvr_library INTERFACE OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
 target_compile_features(pbvr_library PUBLIC cxx_std_17)
 vtk_module_autoinit(TARGETS pbvr_library MODULES ${VTK_LIBRARIES})
 
@@ -81,6 +84,7 @@ install(TARGETS pbvr_library EXPORT pbvrTargets
 install(DIRECTORY include/pbvr DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h*")
 set(PBVR_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/pbvr)
 install(EXPORT pbvrTargets NAMESPACE pbvr:: DESTINATION ${PBVR_CMAKE_DIR})
+export(EXPORT pbvrTargets NAMESPACE pbvr:: FILE ${CMAKE_BINARY_DIR}/pbvrTargets.cmake)  # find_package(pbvr) from the build tree too
 configure_package_config_file(cmake/pbvrConfig.cmake.in ${CMAKE_BINARY_DIR}/pbvrConfig.cmake
   INSTALL_DESTINATION ${PBVR_CMAKE_DIR})
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/pbvrConfigVersion.cmake COMPATIBILITY SameMinorVersion)

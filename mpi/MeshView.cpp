@@ -21,8 +21,6 @@
 namespace pbvr {
 namespace {
 
-const char* const kView = "mesh view: ";
-
 bool Supported(uint8_t type) {
   switch (type) {
     case cell::kTetra: case cell::kVoxel: case cell::kHexahedron: case cell::kWedge: case cell::kPyramid:
@@ -52,7 +50,7 @@ vtkSmartPointer<vtkDataArray> WrapValues(const void* data, ValueType type, int64
 
 // Offsets and connectivity of one integer width, as vtkCellArray stores them; a view whose two
 // arrays differ in width has its offsets widened or narrowed (a copy of cellCount + 1 values).
-vtkSmartPointer<vtkCellArray> WrapCells(const MeshView& v) {
+vtkSmartPointer<vtkCellArray> WrapCells(const MeshView& v, const std::string& w) {
   auto cells = vtkSmartPointer<vtkCellArray>::New();
   const int64_t nOff = v.cellCount + 1;
   if (v.connectivityType == IndexType::kInt64) {
@@ -77,7 +75,7 @@ vtkSmartPointer<vtkCellArray> WrapCells(const MeshView& v) {
       for (int64_t i = 0; i < nOff; ++i) {
         const int64_t o = static_cast<const int64_t*>(v.offsets)[i];
         if (o < 0 || o > v.connectivitySize)
-          throw DataError(std::string(kView) + "offsets[" + std::to_string(i) + "] = " + std::to_string(o) +
+          throw DataError(w + "offsets[" + std::to_string(i) + "] = " + std::to_string(o) +
                           " is outside the connectivity (" + std::to_string(v.connectivitySize) + " entries)");
         off->SetValue(i, int32_t(o));
       }
@@ -87,8 +85,8 @@ vtkSmartPointer<vtkCellArray> WrapCells(const MeshView& v) {
   return cells;
 }
 
-void CheckFieldShape(const FieldView& f, int64_t points, int64_t cells) {
-  const std::string where = std::string(kView) + "field '" + f.name + "': ";
+void CheckFieldShape(const FieldView& f, int64_t points, int64_t cells, const std::string& w) {
+  const std::string where = w + "field '" + f.name + "': ";
   const int64_t expected = f.association == Association::kPoint ? points : cells;
   if (f.tuples != expected)
     throw DataError(where + std::to_string(f.tuples) + " tuples, expected " + std::to_string(expected) + " (one per " +
@@ -108,8 +106,7 @@ FieldRequest RequestOf(const FieldView& f) {
   return r;
 }
 
-void CheckView(const MeshView& v) {
-  const std::string w = kView;
+void CheckView(const MeshView& v, const std::string& w) {
   if (v.pointCount < 0 || v.cellCount < 0 || v.connectivitySize < 0)
     throw DataError(w + "negative count (points " + std::to_string(v.pointCount) + ", cells " +
                     std::to_string(v.cellCount) + ", connectivity " + std::to_string(v.connectivitySize) + ")");
@@ -120,18 +117,18 @@ void CheckView(const MeshView& v) {
     if (!Supported(v.cellTypes[c]))
       throw DataError(w + "cell " + std::to_string(c) + ": unsupported cell type " + std::to_string(v.cellTypes[c]) +
                       " (supported VTK types: 10, 11, 12, 13, 14, 24, 25, 29)");
-  CheckFieldShape(v.field, v.pointCount, v.cellCount);
+  CheckFieldShape(v.field, v.pointCount, v.cellCount, w);
 }
 
 // The view as a VTK grid over its own arrays (only mismatched offsets are copied).
-vtkSmartPointer<vtkUnstructuredGrid> WrapGrid(const MeshView& v, const FieldRequest& request) {
+vtkSmartPointer<vtkUnstructuredGrid> WrapGrid(const MeshView& v, const FieldRequest& request, const std::string& w) {
   auto grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
   vtkNew<vtkPoints> points;
   points->SetData(WrapValues(v.points, v.pointType, v.pointCount, 3, nullptr));
   grid->SetPoints(points);
   if (v.cellCount > 0) {
     auto types = Wrap<vtkUnsignedCharArray>(v.cellTypes, v.cellCount, 1);
-    grid->SetCells(types, WrapCells(v));
+    grid->SetCells(types, WrapCells(v, w));
   }
   vtkDataSetAttributes* attrs = v.field.association == Association::kPoint
                                     ? static_cast<vtkDataSetAttributes*>(grid->GetPointData())
@@ -158,14 +155,14 @@ ViewedMesh ConvertMeshView(const MeshView& view, MPI_Comm comm) {
   if (rank == 0) idBase = 0;  // MPI_Exscan leaves rank 0's result undefined
   ViewedMesh out;
   RunAgreed(comm, [&] {
-    CheckView(view);
+    const std::string name = size > 1 ? "mesh view (rank " + std::to_string(rank) + ")" : "mesh view";
+    CheckView(view, name + ": ");
     out.request = RequestOf(view.field);
     out.association = view.field.association;
     out.components = view.field.components;
     out.tuples = view.field.tuples;
-    vtkSmartPointer<vtkUnstructuredGrid> grid = WrapGrid(view, out.request);
-    out.partition = ConvertGrid(grid, size > 1 ? "mesh view (rank " + std::to_string(rank) + ")" : "mesh view",
-                                out.request, idBase, size > 1, &out.map);
+    vtkSmartPointer<vtkUnstructuredGrid> grid = WrapGrid(view, out.request, name + ": ");
+    out.partition = ConvertGrid(grid, name, out.request, idBase, size > 1, &out.map);
   });
   return out;
 }

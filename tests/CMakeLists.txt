@@ -12,3 +12,17 @@ add_dependencies(pbvr_tests pbvr)
 include(GoogleTest)
 gtest_discover_tests(pbvr_tests DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+
+# The public APIs under mpirun (tests/test_library.cpp): a simulation-like driver over a .vtu's arrays.
+add_executable(pbvr_api_driver api/api_driver.cpp)
+target_link_libraries(pbvr_api_driver PRIVATE pbvr::pbvr ${VTK_LIBRARIES})
+vtk_module_autoinit(TARGETS pbvr_api_driver MODULES ${VTK_LIBRARIES})
+target_compile_definitions(pbvr_tests PRIVATE PBVR_API_DRIVER="$<TARGET_FILE:pbvr_api_driver>")
+add_dependencies(pbvr_tests pbvr_api_driver)
+
+# The installed package from an unrelated project: install to a temporary prefix, configure and
+# build examples/ with find_package(pbvr), run both examples on 2 ranks at a tiny size.
+add_test(NAME Package.InstalledExamplesBuildAndRun
+  COMMAND bash ${CMAKE_SOURCE_DIR}/tests/package/check-installed-examples.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(Package.InstalledExamplesBuildAndRun PROPERTIES TIMEOUT 600 ENVIRONMENT
+  "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;POCL_MAX_PTHREAD_COUNT=1")

@@ -18,6 +18,10 @@
 #include <map>
 #include <memory>
 #include <sstream>
+
+#ifndef MPIEXEC_EXECUTABLE
+#define MPIEXEC_EXECUTABLE "/usr/bin/mpiexec"
+#endif
 #include <stdexcept>
 #include <thread>
 
@@ -161,6 +165,32 @@ RunResult RunPbvr(const std::vector<std::string>& args,
     r.exitCode = WEXITSTATUS(status);
   else if (WIFSIGNALED(status))
     r.exitCode = 128 + WTERMSIG(status);
+  return r;
+}
+
+std::string Quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+RunResult RunMpiBinary(const std::string& binary, const std::string& dir, int ranks, const std::vector<std::string>& args,
+                       const std::string& stdinPath, const std::string& extraEnv, int timeoutS) {
+  static int counter = 0;
+  const std::string tag = dir + "/mpirun" + std::to_string(counter++);
+  RunResult r;
+  std::ostringstream cmd;  // (not "literal" + std::string: GCC 12 warns falsely, -Wrestrict)
+  cmd << "timeout -k 10 " << timeoutS << " " << MPIEXEC_EXECUTABLE << " -n " << ranks
+      << " --bind-to none --oversubscribe " << Quote(binary);
+  for (const std::string& a : args) cmd << " " << Quote(a);
+  r.command = cmd.str();
+  const std::string env =
+      "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
+      "POCL_MAX_PTHREAD_COUNT=1 " + extraEnv + " ";
+  const int status = std::system((env + r.command + " <" + Quote(stdinPath) + " >" + tag + ".out 2>" + tag + ".err").c_str());
+  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = ReadBytes(tag + ".out");
+  r.err = ReadBytes(tag + ".err");
   return r;
 }
 

@@ -31,6 +31,15 @@ RunResult RunPbvr(const std::vector<std::string>& args,
                   const std::vector<std::pair<std::string, std::string>>& env = {},
                   const std::string& cwd = "", int timeoutS = 240, const std::string& stdinPath = "/dev/null");
 
+// `s` in single quotes for a POSIX shell.
+std::string Quote(const std::string& s);
+
+// Runs `mpiexec -n ranks binary args...` under `timeout` (one PoCL thread per rank, --bind-to none,
+// oversubscribed), capturing stdout/stderr in files under `dir`, standard input from `stdinPath`;
+// `extraEnv`: more NAME=VALUE words.
+RunResult RunMpiBinary(const std::string& binary, const std::string& dir, int ranks, const std::vector<std::string>& args,
+                       const std::string& stdinPath = "/dev/null", const std::string& extraEnv = "", int timeoutS = 120);
+
 // True when `err` is exactly one non-empty line (an optional trailing newline allowed).
 bool IsOneLine(const std::string& err);
 

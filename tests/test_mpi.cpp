@@ -17,41 +17,14 @@
 #include "tests/RenderHarness.h"
 #include "tests/TestMeshes.h"
 
-#ifndef MPIEXEC_EXECUTABLE
-#define MPIEXEC_EXECUTABLE "/usr/bin/mpiexec"
-#endif
-
 namespace pbvr::test {
 namespace {
 
 constexpr int kTimeoutS = 120;
 
-std::string Quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-// Runs `mpiexec -n ranks pbvr args...` under `timeout`, one PoCL thread per rank, capturing
-// stdout/stderr in files under `dir`, standard input from `stdinPath`; `extraEnv`: more NAME=VALUE words.
 RunResult RunMpi(const std::string& dir, int ranks, const std::vector<std::string>& args,
                  const std::string& stdinPath = "/dev/null", const std::string& extraEnv = "") {
-  static int counter = 0;
-  const std::string tag = dir + "/mpirun" + std::to_string(counter++);
-  RunResult r;
-  std::ostringstream cmd;  // (not "literal" + std::string: GCC 12 warns falsely, -Wrestrict)
-  cmd << "timeout -k 10 " << kTimeoutS << " " << MPIEXEC_EXECUTABLE << " -n " << ranks
-      << " --bind-to none --oversubscribe " << Quote(PBVR_BINARY);
-  for (const std::string& a : args) cmd << " " << Quote(a);
-  r.command = cmd.str();
-  const std::string env =
-      "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
-      "POCL_MAX_PTHREAD_COUNT=1 " + extraEnv + " ";
-  const int status = std::system((env + r.command + " <" + Quote(stdinPath) + " >" + tag + ".out 2>" + tag + ".err").c_str());
-  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = ReadBytes(tag + ".out");
-  r.err = ReadBytes(tag + ".err");
-  return r;
+  return RunMpiBinary(PBVR_BINARY, dir, ranks, args, stdinPath, extraEnv, kTimeoutS);
 }
 
 // A 4x4x2-cube box of tets (192 cells) with a linear point field f, in dir/mesh.vtu.
