@@ -3,13 +3,15 @@
 # `pbvr raycast` and seconds per frame, for pixel superimposing with L passes and for sub-pixel
 # processing at levels 1-7 -> CSV + log-log plot of E against time. Superimposing runs with
 # stratified passes (the default) and with independent passes, so the variance reduction is judged
-# at equal time. Usage: scripts/bench-accuracy.sh [SCENE...]
-# env: SIZE (256), RAYS (1), OUT (bench-accuracy), LS (pass counts), SUBPIXEL (1: levels 1-7)
+# at equal time. Usage: scripts/bench-accuracy.sh [--out DIR] [SCENE...]
+# Results (accuracy.csv, accuracy.png, images, logs) go to DIR, else $PBVR_RESULTS/bench-accuracy,
+# else build/results/bench-accuracy (scripts/results-dir.sh).
+# env: SIZE (256), RAYS (1), LS (pass counts), SUBPIXEL (1: levels 1-7)
 set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/results-dir.sh" bench-accuracy "$@"; set -- ${pbvr_args[@]+"${pbvr_args[@]}"}
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-SIZE=${SIZE:-256}; RAYS=${RAYS:-1}; OUT=${OUT:-bench-accuracy}
+SIZE=${SIZE:-256}; RAYS=${RAYS:-1}; OUT=$RESULTS
 LS=${LS:-"1 4 9 16 25 36 49 64 100 144 256 1024"}
-mkdir -p "$OUT"
 [ -x build/pbvr ] || { bash scripts/setup.sh; cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build build -j"$(nproc)" >/dev/null; }
 [ -f scenes/generated_blobs.vtu ] || /usr/bin/python3 scripts/make-test-mesh.py scenes/generated_blobs.vtu
 if [ $# -eq 0 ]; then

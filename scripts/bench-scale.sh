@@ -4,15 +4,17 @@
 # P ranks -> cells, seconds per frame (without the read) and per stage, peak RSS per rank, and a
 # least-squares fit seconds = a + b * cells.
 #
-#   scripts/bench-scale.sh [SCENE]   env: KS ("0 1 2 3 4"), NP (2), PASSES (49), SIZE (512x512),
-#                                    OUT (bench-scale)
-#   scripts/bench-scale.sh --billion   past 1 G tets: scenes/generated_blobs.json on a generated
-#                                    70^3-cube box (2.06 M tets, made once in $OUT), KS "0 1 2 3"
-#                                    (k = 3: 1.05 G tets)
+#   scripts/bench-scale.sh [--out DIR] [SCENE]   env: KS ("0 1 2 3 4"), NP (2), PASSES (49),
+#                                                SIZE (512x512)
+#   scripts/bench-scale.sh [--out DIR] --billion   past 1 G tets: scenes/generated_blobs.json on a
+#                                    generated 70^3-cube box (2.06 M tets, made once in the results
+#                                    folder), KS "0 1 2 3" (k = 3: 1.05 G tets)
+# Results (scale.csv, scenes, timings, images, logs) go to DIR, else $PBVR_RESULTS/bench-scale, else
+# build/results/bench-scale (scripts/results-dir.sh).
 set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/results-dir.sh" bench-scale "$@"; set -- ${pbvr_args[@]+"${pbvr_args[@]}"}
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-OUT=${OUT:-bench-scale}
-mkdir -p "$OUT"
+OUT=$RESULTS
 if [ "${1:-}" = "--billion" ]; then
   [ -f "$OUT/blobs70.vtu" ] || /usr/bin/python3 scripts/make-test-mesh.py "$OUT/blobs70.vtu" 70
   /usr/bin/python3 - "$OUT" > "$OUT/blobs70.json" <<'PY'

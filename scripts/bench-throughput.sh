@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # Throughput benchmark (issue 5): particles/s, cells/s, culled cells/s and frame seconds per stage
 # for lox_post_tet at 512x512 (49, 100, 1024 passes; 1 and 2 ranks), then the Google Benchmark
-# micro-benchmarks. Usage: scripts/bench-throughput.sh [SCENE]   env: OUT (dir for the JSON files),
-# PASSES_LIST ("49 100 1024"), FRAMES (6, frames of the serve orbit)
+# micro-benchmarks. Usage: scripts/bench-throughput.sh [--out DIR] [SCENE]
+# Results (JSON, images, request files) go to DIR, else $PBVR_RESULTS/bench-throughput, else
+# build/results/bench-throughput (scripts/results-dir.sh). env: PASSES_LIST ("49 100 1024"),
+# FRAMES (6, frames of the serve orbit)
 set -euo pipefail
+source "$(dirname "$0")/results-dir.sh" bench-throughput "$@"; set -- ${pbvr_args[@]+"${pbvr_args[@]}"}
 cd "$(dirname "$0")/.."
 SCENE=${1:-scenes/lox_post_tet.json}
-OUT=${OUT:-bench-throughput}
+OUT=$RESULTS
 PASSES_LIST=${PASSES_LIST:-"49 100 1024"}
-mkdir -p "$OUT"
 [ -x build/pbvr ] && [ -x build/pbvr_bench ] || { bash scripts/setup.sh; cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build build -j"$(nproc)" >/dev/null; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_mpi_yield_when_idle=1
 cores=$(nproc)

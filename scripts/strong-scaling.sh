@@ -1,23 +1,25 @@
 #!/usr/bin/env bash
 # Strong scaling of `pbvr render`: one mesh and scene, rendered on each rank count P.
 #
-#   scripts/strong-scaling.sh MESH SCENE P... [-- EXTRA RENDER ARGS]
+#   scripts/strong-scaling.sh [--out DIR] MESH SCENE P... [-- EXTRA RENDER ARGS]
 #   e.g. scripts/strong-scaling.sh mesh.vtu scenes/x.json 1 2 4 -- --size 256x256
 #
 # MESH replaces the scene's "mesh" (a temporary scene copy with its absolute path). Each P runs
 #   mpirun -np P --bind-to none --oversubscribe pbvr render SCENE -o IMG --timings JSON
-# with POCL_MAX_PTHREAD_COUNT = max(1, nproc / P). Writes $OUT/strong-scaling.csv (seconds, max over
+# with POCL_MAX_PTHREAD_COUNT = max(1, nproc / P). Writes strong-scaling.csv (seconds, max over
 # ranks, per stage; total = sum of the pipeline stages' maxima; speed-up and efficiency relative to
-# the first P), $OUT/timings-P.json and $OUT/strong-scaling.png (scripts/plot-strong-scaling.py).
-# Environment: OUT (default ./strong-scaling), PBVR (default build/pbvr), REPEATS (default 1: the
-# run with the smallest total is kept), PYTHON (default /usr/bin/python3, needs matplotlib).
+# the first P), timings-P.json and strong-scaling.png (scripts/plot-strong-scaling.py) into DIR, else
+# $PBVR_RESULTS/strong-scaling, else build/results/strong-scaling (scripts/results-dir.sh).
+# Environment: PBVR (default build/pbvr), REPEATS (default 1: the run with the smallest total is
+# kept), PYTHON (default /usr/bin/python3, needs matplotlib).
 set -euo pipefail
 
 usage() {
-  echo "usage: $0 MESH SCENE P... [-- EXTRA RENDER ARGS]" >&2
+  echo "usage: $0 [--out DIR] MESH SCENE P... [-- EXTRA RENDER ARGS]" >&2
   exit 2
 }
 
+source "$(dirname "${BASH_SOURCE[0]}")/results-dir.sh" strong-scaling "$@"; set -- ${pbvr_args[@]+"${pbvr_args[@]}"}
 [[ $# -ge 3 ]] || usage
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 mesh=$(realpath -e "$1")
@@ -33,13 +35,11 @@ done
 [[ $# -gt 0 ]] && shift  # the "--"
 extra=("$@")
 
-out=${OUT:-./strong-scaling}
+out=$RESULTS
 pbvr=${PBVR:-$root/build/pbvr}
 repeats=${REPEATS:-1}
 python=${PYTHON:-/usr/bin/python3}
 [[ -x $pbvr ]] || { echo "$0: no pbvr binary at $pbvr (build it, or set PBVR)" >&2; exit 2; }
-mkdir -p "$out"
-out=$(realpath "$out")
 tmp=$(mktemp -d /tmp/strong-scaling.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 
