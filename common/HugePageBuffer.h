@@ -1,6 +1,6 @@
 // Host memory for fragment batches (z-buffers, compositing buffers): aligned to 2 MiB and advised for
-// transparent huge pages (Linux), left uninitialised, so that a 100 MB batch costs a few hundred
-// page faults instead of 25,000 (measured in a VM: fresh small pages fill at 0.35 GB/s). Header-only:
+// transparent huge pages (Linux), left uninitialised, so that a batch takes far fewer page faults
+// than in small pages, which are slow to touch fresh in a VM (docs/performance.md). Header-only:
 // node/ (z-buffers) and compositor/ (receive buffers) both use it. Move-only.
 #pragma once
 #include <sys/mman.h>

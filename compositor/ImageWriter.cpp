@@ -47,8 +47,8 @@ void WriteImage(const AveragedImage& img, const std::string& path) {
   if (ext == ".png") {
     auto px = Quantize<uint8_t>(img, 255.0);
     spec = OIIO::ImageSpec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
-    // A preview: fast deflate (level 6 took 3x longer), no row filters (PBVR's pixel noise defeats
-    // them: lox_post_tet 512^2, 21 ms and 274 kB with libpng's adaptive filters, 12 ms and 252 kB without).
+    // A preview: fast deflate (higher levels take longer), no row filters (PBVR's pixel noise
+    // defeats them: without them the file is smaller and written faster; docs/performance.md).
     spec.attribute("png:compressionLevel", 1);
     spec.attribute("png:filter", 8);  // PNG_FILTER_NONE
     ok = OIIO::ImageBuf(spec, px.data()).write(path);

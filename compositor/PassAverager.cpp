@@ -28,8 +28,8 @@ void PassAverager::Reset() {
 
 // Branch-free: a slot without a particle of the batch adds nothing (its mask is 0). A pixel's sums
 // over at most kChunk passes fit 32 bits (1023^2 * 4096 < 2^32). An AVX2 clone, chosen at load time
-// where the CPU has it, vectorises the pass loop (BM_PassAveraging 0.55 -> 0.9-1.3 G fragments/s;
-// the batch-tag test costs 5-10 % of that, the fills it saves several times more).
+// where the CPU has it, vectorises the pass loop (BM_PassAveraging; the batch-tag test costs a
+// little of that, the fills it saves several times more: docs/performance.md).
 PBVR_AVX2_CLONE void PassAverager::Add(const uint64_t* fragments, int passes, uint32_t epoch) {
   constexpr int kChunk = 4096;
   const size_t pixels = hits_.size();

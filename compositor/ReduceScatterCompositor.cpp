@@ -95,8 +95,8 @@ class ReduceScatterCompositor final : public Compositor {
   // ranges agreed first (MPI_Allgather). A part travels in chunks of at most kChunkBytes; the owner
   // receives them into two reused staging halves (one fills while the other is merged) and takes the
   // minimum into its own tile of `local`, in place. No buffer the size of a tile is touched fresh per
-  // frame: in a VM, fresh memory (a host page fault per page) cost up to 0.05 s per 18 MB here.
-  // Open MPI's own MPI_Reduce_scatter(MPI_MIN) measured 20x slower (0.7 s vs 0.03 s for 2 x 100 MB).
+  // frame: in a VM, fresh memory costs a host page fault per page. Open MPI's own
+  // MPI_Reduce_scatter(MPI_MIN) was much slower (docs/performance.md, Compositing).
   // Returns the bytes this rank sent to others.
   size_t ReduceScatter(const FragmentBatch& local, size_t passes) {
     uint64_t mineRange[2] = {local.First(), local.End()};

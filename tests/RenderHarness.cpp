@@ -102,7 +102,7 @@ RunResult RunPbvr(const std::vector<std::string>& args,
   // Needed when run as root / on 2 cores; harmless otherwise.
   envMap.try_emplace("OMPI_ALLOW_RUN_AS_ROOT", "1");
   envMap.try_emplace("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
-  envMap.try_emplace("OMPI_MCA_ess_singleton_isolated", "1");  // singleton without orted: ~0.5 s less a run
+  envMap.try_emplace("OMPI_MCA_ess_singleton_isolated", "1");  // singleton without orted: starts faster
   for (const auto& [k, v] : env) {
     envMap[k] = v;
     r.command = k + "=" + v + " " + r.command;

@@ -45,7 +45,7 @@ ClDevice OpenClDevice(const DeviceSelection& selection = {});
 std::string FirstBuildError(const std::string& log);
 
 // Loads the OpenCL runtime: the ICD loader reads its vendor list and loads each library (PoCL brings
-// LLVM: about 0.08 s here). It starts no thread, so it may run before MPI_Init; OpenClDevice() then
+// LLVM, which takes a while). It starts no thread, so it may run before MPI_Init; OpenClDevice() then
 // finds it loaded. Errors are ignored here and reported by OpenClDevice().
 void LoadOpenClRuntime();
 

@@ -1,7 +1,7 @@
 // Built OpenCL program binaries kept on disk, so that a rank's start-up loads the particle program
 // instead of handing its source to the compiler again. PoCL's own cache still runs clang's
-// preprocessor over the source and the Random123 headers on every build (0.12-0.19 s per process
-// here, 0.2-0.3 s with two ranks on two cores); a binary loads in 0.03-0.06 s.
+// preprocessor over the source and the Random123 headers on every build; a binary loads several
+// times faster (docs/performance.md, Start-up).
 //
 // Where: $PBVR_KERNEL_CACHE (a directory; "0" turns the cache off), else $XDG_CACHE_HOME/pbvr, else
 // $HOME/.cache/pbvr. An entry is keyed by everything that shapes the binary: the source, the build

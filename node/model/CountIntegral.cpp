@@ -183,7 +183,7 @@ constexpr double kMildKink = 0.15;
 constexpr double kSeamFloor = 1e-4;
 constexpr double kSeamMerge = 1e-4;
 // A run is promoted while (area between tau~ and its cubic) / (mean tau~ * range) > kRunTolerance;
-// the integration error is 1-15% of that measure (measured on random small and unit cells).
+// the integration error is a fraction of that measure (docs/performance.md, Accuracy).
 constexpr double kRunTolerance = 3e-4;
 constexpr int kMaxPromoted = 32;
 constexpr int kMaxSeams = 64;  // the work grows as seams^2
