@@ -247,8 +247,8 @@ void DefaultPoclThreads() {
 
 }  // namespace
 
-// Freed memory stays in the process for the next allocations: first touch of fresh pages costs
-// about 3 ms per MB in a VM (0.35 GB/s, measured), more than the frame's own work on them, and a
+// Freed memory stays in the process for the next allocations: first touch of fresh pages is slow
+// in a VM (docs/performance.md), often more than the frame's own work on them, and a
 // frame's buffers can reuse what the mesh read freed. Allocations up to 32 MB come from the heap
 // (glibc's maximum for M_MMAP_THRESHOLD), and the heap is not trimmed; z-buffers and compositing
 // buffers are mapped apart (HugePageBuffer). Peak memory is unchanged.
@@ -259,7 +259,7 @@ void KeepFreedMemory() {
 
 // The subcommands that render load the OpenCL runtime before MPI_Init, while the process has one
 // thread (the libraries' constructors read the environment, which MPI_Init writes). The device
-// start that overlaps the mesh read is then 0.08 s shorter, and the frame seldom waits for it.
+// start that overlaps the mesh read is then shorter, and the frame seldom waits for it.
 void LoadOpenClRuntimeFor(int argc, char** argv) {
   if (argc < 2) return;
   const std::string command = argv[1];

@@ -25,8 +25,8 @@ inline uint32_t PassesPerBatch(uint32_t passes, uint32_t budget) {
 // as PassesPerBatch gives, each ending on a block of PBVR_PASS_BLOCK passes where it can (moved
 // forward within the budget, else back if the batches left can still take the rest), since a batch
 // within one block is enumerated once per cell and its cells without candidates are skipped before
-// they load (lox_post_tet, 100 passes, two ranks: 64 + 36 passes 12 % less generate+project time
-// than 50 + 50). Never more than max(budget, PassesPerBatch) passes per batch.
+// they load (100 passes: 64 + 36 rather than 50 + 50). Never more than max(budget, PassesPerBatch)
+// passes per batch.
 inline std::vector<uint32_t> CutPasses(uint32_t first, uint32_t passes, uint32_t budget) {
   passes = std::max<uint32_t>(passes, 1);
   const uint32_t even = PassesPerBatch(passes, budget);
