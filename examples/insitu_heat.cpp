@@ -7,11 +7,12 @@
 // Every `every` steps the ranks hand pbvr their arrays; rank 0 writes frame_%05d.png.
 //
 //   mpirun -np 2 insitu_heat [--size N] [--steps S] [--every K] [--passes P] [--image W] [--out DIR]
-//                            [--remesh]
+//                            [--remesh] [--zero-copy]
 //
 // --remesh sets the whole mesh before every frame instead of updating the field only (to compare
-// the cost of the two). Rank 0 prints one line per frame: seconds of the update (or set) and of
-// the render.
+// the cost of the two). --zero-copy lends pbvr the field array (FieldView::borrow: read in place)
+// instead of having it copied. Rank 0 prints one line per frame: seconds of the update (or set)
+// and of the render.
 #include <mpi.h>
 
 #include <chrono>
@@ -29,7 +30,7 @@ namespace {
 struct Args {
   int size = 24, steps = 60, every = 20, passes = 32, image = 256;
   std::string out = ".";
-  bool remesh = false;
+  bool remesh = false, zeroCopy = false;
 };
 
 Args Parse(int argc, char** argv) {
@@ -50,6 +51,7 @@ Args Parse(int argc, char** argv) {
     else if (k == "--image") a.image = std::atoi(next());
     else if (k == "--out") a.out = next();
     else if (k == "--remesh") a.remesh = true;
+    else if (k == "--zero-copy") a.zeroCopy = true;
     else {
       std::fprintf(stderr, "insitu_heat: unknown argument %s\n", k.c_str());
       std::exit(2);
@@ -107,7 +109,7 @@ Mesh MakeMesh(const Slab& s) {
   return m;
 }
 
-pbvr::MeshView ViewOf(const Mesh& m, const std::vector<double>& temperature) {
+pbvr::MeshView ViewOf(const Mesh& m, const std::vector<float>& temperature, bool borrow) {
   pbvr::MeshView v;
   v.points = m.xyz.data();
   v.pointType = pbvr::ValueType::kFloat64;
@@ -121,7 +123,8 @@ pbvr::MeshView ViewOf(const Mesh& m, const std::vector<double>& temperature) {
   v.cellCount = int64_t(m.types.size());
   v.globalCellIds = m.ids.data();
   v.field.values = temperature.data();
-  v.field.type = pbvr::ValueType::kFloat64;
+  v.field.type = pbvr::ValueType::kFloat32;
+  v.field.borrow = borrow;
   v.field.association = pbvr::Association::kPoint;
   v.field.tuples = v.pointCount;
   v.field.name = "temperature";
@@ -199,7 +202,7 @@ int main(int argc, char** argv) {
   const Mesh mesh = MakeMesh(s);
   const size_t plane = size_t(s.n) * s.n;
   std::vector<double> u((s.planes() + 2) * plane, 0.0), next(u.size(), 0.0);
-  std::vector<double> owned(size_t(s.planes()) * plane);  // the field pbvr sees: owned planes only
+  std::vector<float> owned(size_t(s.planes()) * plane);  // the field pbvr sees: owned planes only
   const double h = 1.0 / (s.n - 1), kappa = 0.02, dt = 0.15 * h * h / kappa;
 
   int code = 0;
@@ -211,8 +214,8 @@ int main(int argc, char** argv) {
       if (step % a.every == 0) {
         std::copy(u.begin() + plane, u.begin() + plane + owned.size(), owned.begin());
         const double t0 = Now();
-        if (!meshSet || a.remesh) renderer.SetMesh(ViewOf(mesh, owned));
-        else renderer.UpdateField(ViewOf(mesh, owned).field);
+        if (!meshSet || a.remesh) renderer.SetMesh(ViewOf(mesh, owned, a.zeroCopy));
+        else renderer.UpdateField(ViewOf(mesh, owned, a.zeroCopy).field);
         meshSet = true;
         const double t1 = Now();
         const pbvr::Frame f = renderer.Render(frame);

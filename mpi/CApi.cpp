@@ -87,6 +87,7 @@ pbvr::FieldView FieldOf(const pbvr_field_view& f) {
   v.components = f.components;
   v.component = f.component;
   if (f.name) v.name = f.name;
+  v.borrow = f.borrow != 0;
   return v;
 }
 

@@ -1,5 +1,7 @@
 #include "mpi/MeshView.h"
 
+#include <cmath>
+#include <limits>
 #include <string>
 
 #include <vtkCellArray.h>
@@ -163,12 +165,22 @@ ViewedMesh ConvertMeshView(const MeshView& view, MPI_Comm comm) {
     out.tuples = view.field.tuples;
     vtkSmartPointer<vtkUnstructuredGrid> grid = WrapGrid(view, out.request, name + ": ");
     out.partition = ConvertGrid(grid, name, out.request, idBase, size > 1, &out.map);
+    out.identity = int64_t(out.map.source.size()) == out.tuples;
+    for (size_t i = 0; out.identity && i < out.map.source.size(); ++i) out.identity = out.map.source[i] == int64_t(i);
+    if (Borrowable(out, view.field)) {
+      out.partition.scalars = {};
+      out.partition.borrowedScalars = static_cast<const float*>(view.field.values);
+    }
   });
   return out;
 }
 
+bool Borrowable(const ViewedMesh& mesh, const FieldView& field) {
+  return field.borrow && field.type == ValueType::kFloat32 && field.components == 1 && mesh.identity;
+}
+
 void MapFieldView(const ViewedMesh& mesh, const FieldView& field, std::vector<float>& scalars,
-                  std::array<double, 2>& range) {
+                  std::array<double, 2>& range, const float*& borrowed) {
   const std::string where = std::string("update field '") + field.name + "': ";
   if (field.association != mesh.association)
     throw DataError(where + "association differs from the mesh's field (point vs cell data)");
@@ -183,6 +195,22 @@ void MapFieldView(const ViewedMesh& mesh, const FieldView& field, std::vector<fl
   FieldRequest pick = RequestOf(request);
   if (pick.component != mesh.request.component)
     throw DataError(where + "component differs from the mesh's field");
+  borrowed = nullptr;
+  if (Borrowable(mesh, field)) {  // read in place: only the checks and the range
+    const float* v = static_cast<const float*>(field.values);
+    double lo = std::numeric_limits<double>::max(), hi = std::numeric_limits<double>::lowest();
+    for (int64_t i = 0; i < mesh.tuples; ++i) {
+      if (!std::isfinite(v[i]))
+        throw DataError(where + (mesh.association == Association::kPoint ? "point " : "cell ") + std::to_string(i) +
+                        ": non-finite value in array '" + mesh.request.name + "'");
+      lo = std::min(lo, double(v[i]));
+      hi = std::max(hi, double(v[i]));
+    }
+    range = {lo, hi};
+    borrowed = v;
+    scalars.clear();
+    return;
+  }
   MeshPartition m;
   MapField(mesh.map, field.values, field.type == ValueType::kFloat64, field.components, pick, m, where);
   scalars = std::move(m.scalars);

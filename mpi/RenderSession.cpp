@@ -302,15 +302,16 @@ void RenderSession::AfterMesh(const std::string& name) {
   setupClock_.Lap("setup");
 }
 
-void RenderSession::SetScalars(std::vector<float> scalars, std::array<double, 2> range) {
+void RenderSession::SetScalars(std::vector<float> scalars, std::array<double, 2> range, const float* borrowed) {
   RunAgreed(comm_, [&] {
     if (!hasMesh_) throw UsageError("update field: no mesh (set or read one first)");
-    if (scalars.size() != mesh_.scalars.size())
+    if (!borrowed && scalars.size() != mesh_.ScalarCount())
       throw DataError("update field: " + std::to_string(scalars.size()) + " values, the mesh has " +
-                      std::to_string(mesh_.scalars.size()));
-    renderer_.reset();  // it reads mesh_.scalars in place
+                      std::to_string(mesh_.ScalarCount()));
+    renderer_.reset();  // it reads the scalars in place
     tfSpec_.reset();
     mesh_.scalars = std::move(scalars);
+    mesh_.borrowedScalars = borrowed;
     mesh_.scalarRange = range;
   });
   scalarRange_ = AgreeOnRange(mesh_, comm_);

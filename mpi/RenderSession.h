@@ -67,8 +67,9 @@ class RenderSession {
   void ReadMesh(const std::string& path, const FieldRequest& field, const FrameSettings& balanceFor);
   // This rank's partition (already converted); `name` names it in messages.
   void SetMesh(MeshPartition mesh, const std::string& name);
-  // New scalars of the same partition (mesh.scalars' layout) and their range on this rank.
-  void SetScalars(std::vector<float> scalars, std::array<double, 2> range);
+  // New scalars of the same partition (mesh.scalars' layout) and their range on this rank; or,
+  // with `borrowed`, the caller's array of that layout, read in place until the next call.
+  void SetScalars(std::vector<float> scalars, std::array<double, 2> range, const float* borrowed = nullptr);
   // The frame's setup (transfer function, compositor) without rendering.
   void Prepare(const FrameSettings& frame);
   FrameReport RenderFrame(const FrameSettings& frame);

@@ -70,11 +70,12 @@ void Renderer::ReadMesh(const std::string& path, const FieldRequest& field, cons
 void Renderer::UpdateField(const FieldView& field) {
   std::vector<float> scalars;
   std::array<double, 2> range{};
+  const float* borrowed = nullptr;
   RunAgreed(impl_->comm, [&] {
     if (!impl_->viewed) throw UsageError("update field: the mesh was not set from a view (SetMesh)");
-    MapFieldView(*impl_->viewed, field, scalars, range);
+    MapFieldView(*impl_->viewed, field, scalars, range, borrowed);
   });
-  impl_->session.SetScalars(std::move(scalars), range);
+  impl_->session.SetScalars(std::move(scalars), range, borrowed);
 }
 
 FrameTimings Renderer::Prepare(const FrameSettings& frame) {

@@ -81,6 +81,18 @@ TEST(Library, UpdatingTheFieldEqualsSettingTheMeshWithIt) {
   }
 }
 
+// A borrowed float field (read in place) gives the bytes of the same field copied.
+TEST(Library, BorrowedFieldGivesTheCopiedFieldsBytes) {
+  const Case c = MakeCase("library-borrow");
+  RunResult copied = Drive(c, 1, "cpp-float", "float.exr");
+  ASSERT_EQ(copied.exitCode, 0) << copied.command << "\n" << copied.err;
+  RunResult borrowed = Drive(c, 1, "cpp-borrow", "borrow.exr");
+  ASSERT_EQ(borrowed.exitCode, 0) << borrowed.command << "\n" << borrowed.err;
+  const std::string reference = ReadBytes(c.dir + "/float.exr");
+  ASSERT_FALSE(reference.empty());
+  EXPECT_TRUE(ReadBytes(c.dir + "/borrow.exr") == reference) << c.dir;
+}
+
 // Each bad view, on the last of 2 ranks only, fails both ranks with DataError (exit 3), marked as
 // agreed by every rank, naming the defect, within the timeout.
 TEST(Library, BadViewOnOneRankIsATypedErrorOnEveryRank) {

@@ -48,6 +48,7 @@ typedef struct pbvr_field_view {
   int components;
   int component;     /* 0 .. components-1, or PBVR_MAGNITUDE */
   const char* name;  /* for messages; may be NULL */
+  int borrow;        /* 1: zero-copy, read in place until the next set_mesh/update_field (pbvr.hpp, FieldView::borrow) */
 } pbvr_field_view;
 
 /* One rank's partition over the caller's arrays (not copied into the handle: the arrays need to

@@ -53,7 +53,7 @@ constexpr int kMagnitude = -1;  // FieldView::component: the Euclidean norm of t
 
 // A field over the mesh: `tuples` tuples of `components` values, interleaved, one per point or
 // per cell. Non-owning: the caller's array must stay alive and unchanged during the call it is
-// passed to (SetMesh, UpdateField); pbvr keeps no pointer to it afterwards.
+// passed to (SetMesh, UpdateField); pbvr keeps no pointer to it afterwards, unless `borrow` is set.
 struct FieldView {
   const void* values = nullptr;
   ValueType type = ValueType::kFloat64;
@@ -62,6 +62,11 @@ struct FieldView {
   int components = 1;
   int component = 0;       // which component, or kMagnitude
   std::string name = "field";  // for messages
+  // Zero-copy: a float field of one component whose tuples are the partition's own (linear cells,
+  // every point used, no ghost cells) is then read in place, by the kernels too, until the next
+  // SetMesh or UpdateField: the caller keeps the array alive and unchanged until then (change the
+  // values only through UpdateField). Other fields are copied as without it.
+  bool borrow = false;
 };
 
 // One rank's partition of the mesh over the caller's arrays (non-owning, see FieldView).

@@ -10,12 +10,17 @@ namespace {
 // zeroCopy (CPU devices): the kernel reads the host vector in place (it must outlive the buffer);
 // otherwise the data are copied to the device.
 template <typename T>
-cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v, bool zeroCopy) {
+cl::Buffer ReadOnly(cl::Context& ctx, const T* v, size_t count, bool zeroCopy) {
   static const T kDummy{};
-  const void* data = v.empty() ? &kDummy : v.data();   // zero-size buffers are invalid in OpenCL
-  size_t bytes = v.empty() ? sizeof(T) : v.size() * sizeof(T);
+  const void* data = count == 0 ? &kDummy : v;   // zero-size buffers are invalid in OpenCL
+  size_t bytes = count == 0 ? sizeof(T) : count * sizeof(T);
   return cl::Buffer(ctx, CL_MEM_READ_ONLY | (zeroCopy ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR), bytes,
                     const_cast<void*>(data));
+}
+
+template <typename T>
+cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v, bool zeroCopy) {
+  return ReadOnly(ctx, v.data(), v.size(), zeroCopy);
 }
 
 // The stratified grid slots of the batch's passes in its first block (.x) and, when it ends inside
@@ -41,7 +46,7 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
       cpu_((cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0) {
   auto& ctx = cl_.context;
   points_ = ReadOnly(ctx, mesh.points, cpu_);
-  scalars_ = ReadOnly(ctx, mesh.scalars, cpu_);
+  scalars_ = ReadOnly(ctx, mesh.Scalars(), mesh.ScalarCount(), cpu_);
   offsets_ = ReadOnly(ctx, mesh.offsets, cpu_);
   conn_ = ReadOnly(ctx, mesh.connectivity, cpu_);
   kinds_ = ReadOnly(ctx, mesh.kinds, cpu_);

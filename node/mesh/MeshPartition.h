@@ -24,6 +24,9 @@ struct MeshPartition {
   std::vector<uint8_t> kinds;              // CellKind per cell
   std::vector<uint64_t> globalCellIds;     // per cell, independent of rank layout (RNG key)
   std::vector<float> scalars;              // the requested field: per point, or per cell
+  // When set, the field's values are the caller's own array (a borrowed mesh-view field, read in
+  // place: zero-copy) and `scalars` is empty.
+  const float* borrowedScalars = nullptr;
   bool cellScalars = false;                // true: scalars are cell data (constant per cell)
   std::array<double, 6> bounds{0, 0, 0, 0, 0, 0};  // world xmin,xmax,ymin,ymax,zmin,zmax
   std::array<double, 2> scalarRange{0, 0};         // of the requested field over used values
@@ -31,6 +34,8 @@ struct MeshPartition {
 
   int64_t CellCount() const { return static_cast<int64_t>(kinds.size()); }
   int64_t PointCount() const { return static_cast<int64_t>(points.size() / 3); }
+  const float* Scalars() const { return borrowedScalars ? borrowedScalars : scalars.data(); }
+  size_t ScalarCount() const { return size_t(cellScalars ? CellCount() : PointCount()); }
   // Cell c's node coordinates (x y z per node) into v[24]; returns the node count.
   int CellPoints(int64_t c, float v[24]) const {
     const int n = NodesOf(kinds[size_t(c)]);

@@ -16,10 +16,10 @@ CellRanges ComputeCellRanges(const MeshPartition& mesh) {
     for (int64_t c = begin; c < end; ++c) {
       float lo = INFINITY, hi = -INFINITY;
       if (mesh.cellScalars) {
-        lo = hi = mesh.scalars[size_t(c)];
+        lo = hi = mesh.Scalars()[size_t(c)];
       } else {
         for (int64_t o = mesh.offsets[c]; o < mesh.offsets[c + 1]; ++o) {
-          const float s = mesh.scalars[size_t(mesh.connectivity[o])];
+          const float s = mesh.Scalars()[size_t(mesh.connectivity[o])];
           lo = std::min(lo, s), hi = std::max(hi, s);
         }
       }

@@ -24,7 +24,7 @@ CellVertices Gather(const MeshPartition& mesh, int64_t c) {
   for (int i = 0; i < cv.n; ++i) {
     const int32_t p = mesh.connectivity[o + i];
     for (int k = 0; k < 3; ++k) cv.v[3 * i + k] = mesh.points[3 * p + k];
-    cv.s[i] = mesh.cellScalars ? mesh.scalars[c] : mesh.scalars[p];
+    cv.s[i] = mesh.Scalars()[mesh.cellScalars ? c : p];
   }
   return cv;
 }

@@ -352,7 +352,7 @@ CellNodes GatherCell(const MeshPartition& mesh, int64_t cell) {
       lo[a] = std::min(lo[a], c.x[i][a]);
       hi[a] = std::max(hi[a], c.x[i][a]);
     }
-    c.s[i] = mesh.cellScalars ? mesh.scalars[cell] : mesh.scalars[id];
+    c.s[i] = mesh.Scalars()[mesh.cellScalars ? cell : id];
   }
   for (int i = 0; i < c.count; ++i) c.centre = Add(c.centre, c.x[i]);
   c.centre = Scale(c.centre, 1.0 / c.count);

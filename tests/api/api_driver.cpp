@@ -5,7 +5,8 @@
 //   pbvr_api_driver MODE MESH.vtu FIELD FRAME.json OUT [BAD]
 //
 // MODE: cpp (C++ API), c (C API), cpp-update / c-update (set the mesh with the field scaled by 0.5,
-// then update it to the file's values before rendering).
+// then update it to the file's values before rendering), cpp-float (the field as float),
+// cpp-borrow (as float, borrowed: read in place; set with half the values, then updated).
 // BAD, applied on the last rank only: none, nan (a NaN in a used point's value), point-id (a
 // connectivity entry past the points), sizes (field tuples one short), cell-type (type 42),
 // offsets (offsets past the connectivity), null-points.
@@ -126,7 +127,21 @@ const char* KindOf(int code) {
 int RunCpp(const std::string& mode, const pbvr::MeshView& view, const std::vector<double>& half,
            const std::string& frameJson, const std::string& out, int rank) {
   pbvr::Renderer r(MPI_COMM_WORLD);
-  if (mode == "cpp-update") {
+  const size_t n = size_t(view.field.tuples);
+  std::vector<float> f32(n), half32(n);
+  for (size_t i = 0; i < n; ++i) {
+    f32[i] = float(static_cast<const double*>(view.field.values)[i]);
+    half32[i] = float(half[i]);
+  }
+  if (mode == "cpp-float" || mode == "cpp-borrow") {
+    pbvr::MeshView v = view;
+    v.field.type = pbvr::ValueType::kFloat32;
+    v.field.borrow = mode == "cpp-borrow";
+    v.field.values = v.field.borrow ? half32.data() : f32.data();
+    r.SetMesh(v);
+    v.field.values = f32.data();
+    if (v.field.borrow) r.UpdateField(v.field);
+  } else if (mode == "cpp-update") {
     pbvr::MeshView first = view;
     first.field.values = half.data();
     r.SetMesh(first);
