@@ -90,6 +90,7 @@ configure_package_config_file(cmake/pbvrConfig.cmake.in ${CMAKE_BINARY_DIR}/pbvr
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/pbvrConfigVersion.cmake COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/pbvrConfig.cmake ${CMAKE_BINARY_DIR}/pbvrConfigVersion.cmake
   DESTINATION ${PBVR_CMAKE_DIR})
+install(FILES fortran/pbvr.f90 fortran/insitu_fortran.f90 DESTINATION ${CMAKE_INSTALL_DATADIR}/pbvr/fortran)
 
 if(PBVR_BUILD_FORTRAN)
   enable_language(Fortran)

@@ -31,4 +31,14 @@ for d in cpp c; do
   /usr/bin/python3 -c "import sys; e=float('$e'); print('$d example: E(first, last frame) =', e); sys.exit(0 if e > 1.0 else 1)" ||
     { echo "FAIL: the $d example's frames do not change over time"; exit 1; }
 done
-echo "PASS: installed package builds and runs both examples"
+# Fortran, where a compiler is there: the installed module source with the example, -lpbvr.
+if command -v mpifort >/dev/null 2>&1; then
+  lib=$(dirname "$(find "$work/prefix" -name 'libpbvr.so' | head -n 1)")
+  mkdir -p "$work/fortran"
+  (cd "$work/fortran" && mpifort -O1 "$work/prefix/share/pbvr/fortran/pbvr.f90" \
+     "$work/prefix/share/pbvr/fortran/insitu_fortran.f90" -L"$lib" -lpbvr -Wl,-rpath,"$lib" -o insitu_fortran)
+  run "$work/fortran/insitu_fortran" "$work/fortran" >/dev/null
+  for s in 00000 00010 00020; do [ -s "$work/fortran/frame_$s.png" ] || { echo "FAIL: the Fortran example wrote no frame_$s.png"; exit 1; }; done
+  echo "Fortran example: 3 frames"
+fi
+echo "PASS: installed package builds and runs the examples"
