@@ -8,6 +8,7 @@
 
 #include "compositor/ImageWriter.h"
 #include "mpi/CollectiveErrors.h"
+#include "mpi/StageStats.h"
 #include "node/scene/DemoScene.h"
 
 namespace pbvr {
@@ -19,16 +20,6 @@ double StageSeconds(const FrameTimings& t, const std::string& name) {
   for (const auto& [stage, sec] : t.stages)
     if (stage == name) return sec;
   return 0;
-}
-
-nlohmann::json MinMeanMax(double v, MPI_Comm comm) {
-  int size;
-  MPI_Comm_size(comm, &size);
-  double mn, mx, sum;
-  MPI_Allreduce(&v, &mn, 1, MPI_DOUBLE, MPI_MIN, comm);
-  MPI_Allreduce(&v, &mx, 1, MPI_DOUBLE, MPI_MAX, comm);
-  MPI_Allreduce(&v, &sum, 1, MPI_DOUBLE, MPI_SUM, comm);
-  return {{"min", mn}, {"mean", sum / size}, {"max", mx}};
 }
 
 // One frame: the renderer made with the frame known ahead, the mesh set by `setMesh`, the image

@@ -12,6 +12,7 @@
 
 #include "mpi/CollectiveErrors.h"
 #include "mpi/PassBatches.h"
+#include "mpi/StageStats.h"
 #include "node/scene/Camera.h"
 #include "pbvr/Error.hpp"
 #include "node/mesh/MeshReader.h"
@@ -184,16 +185,6 @@ void Progress(bool on, int done, int total) {
 }
 
 
-nlohmann::json MinMeanMax(double v, MPI_Comm comm) {
-  int size;
-  MPI_Comm_size(comm, &size);
-  double mn, mx, sum;
-  MPI_Allreduce(&v, &mn, 1, MPI_DOUBLE, MPI_MIN, comm);
-  MPI_Allreduce(&v, &mx, 1, MPI_DOUBLE, MPI_MAX, comm);
-  MPI_Allreduce(&v, &sum, 1, MPI_DOUBLE, MPI_SUM, comm);
-  return {{"min", mn}, {"mean", sum / size}, {"max", mx}};
-}
-
 uint64_t CountTetrahedra(const MeshPartition& mesh) {
   return uint64_t(std::count(mesh.kinds.begin(), mesh.kinds.end(), uint8_t(PBVR_KIND_TETRA)));
 }
@@ -204,6 +195,16 @@ bool SameTransferFunction(const TransferFunctionSpec& a, const TransferFunctionS
 }
 
 }  // namespace
+
+nlohmann::json MinMeanMax(double v, MPI_Comm comm) {
+  int size;
+  MPI_Comm_size(comm, &size);
+  double mn, mx, sum;
+  MPI_Allreduce(&v, &mn, 1, MPI_DOUBLE, MPI_MIN, comm);
+  MPI_Allreduce(&v, &mx, 1, MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(&v, &sum, 1, MPI_DOUBLE, MPI_SUM, comm);
+  return {{"min", mn}, {"mean", sum / size}, {"max", mx}};
+}
 
 uint64_t SumOverRanks(uint64_t v, MPI_Comm comm) {
   uint64_t s;
@@ -225,6 +226,8 @@ RenderSession::RenderSession(MPI_Comm comm, SessionOptions options) : comm_(comm
     const FrameSettings first = WithSessionDefaults(*options_.firstFrame);
     zbufferBytes = size_t(BytesPerPass(first)) * LargestBatch(SceneBatches(first, 0));
   }
+  if (options_.device.context) callerContext_ = cl::Context(options_.device.context, true);
+  if (options_.device.device) callerDevice_ = cl::Device(options_.device.device, true);
   deviceStart_ = std::async(std::launch::async, StartDevice<DeviceStart>, options_.device, zbufferBytes);
 }
 

@@ -111,6 +111,9 @@ class RenderSession {
   bool withIntegral_ = false;
   std::optional<TransferFunction> tf_;
   CellSetup cells_;
+  // The caller's own context and device, retained here before the device start (a thread) does.
+  cl::Context callerContext_;
+  cl::Device callerDevice_;
   std::future<DeviceStart> deviceStart_;
   std::optional<ClDevice> cl_;
   std::optional<ParticleRenderer> renderer_;

@@ -15,7 +15,7 @@ gtest_discover_tests(pbvr_tests DISCOVERY_TIMEOUT 60
 
 # The public APIs under mpirun (tests/test_library.cpp): a simulation-like driver over a .vtu's arrays.
 add_executable(pbvr_api_driver api/api_driver.cpp)
-target_link_libraries(pbvr_api_driver PRIVATE pbvr::pbvr ${VTK_LIBRARIES})
+target_link_libraries(pbvr_api_driver PRIVATE pbvr::pbvr ${VTK_LIBRARIES} OpenCL::OpenCL)
 vtk_module_autoinit(TARGETS pbvr_api_driver MODULES ${VTK_LIBRARIES})
 target_compile_definitions(pbvr_tests PRIVATE PBVR_API_DRIVER="$<TARGET_FILE:pbvr_api_driver>")
 add_dependencies(pbvr_tests pbvr_api_driver)

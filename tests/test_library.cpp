@@ -81,6 +81,16 @@ TEST(Library, UpdatingTheFieldEqualsSettingTheMeshWithIt) {
   }
 }
 
+// The caller's own OpenCL context and device give the same bytes.
+TEST(Library, CallersOwnOpenClContextGivesTheSameBytes) {
+  const Case c = MakeCase("library-device");
+  const std::string reference = CliImage(c, 1, "cli.exr");
+  ASSERT_FALSE(reference.empty());
+  RunResult r = Drive(c, 2, "cpp-own-device", "own.exr");
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  EXPECT_TRUE(ReadBytes(c.dir + "/own.exr") == reference) << c.dir;
+}
+
 // A borrowed float field (read in place) gives the bytes of the same field copied.
 TEST(Library, BorrowedFieldGivesTheCopiedFieldsBytes) {
   const Case c = MakeCase("library-borrow");

@@ -6,7 +6,8 @@
 //
 // MODE: cpp (C++ API), c (C API), cpp-update / c-update (set the mesh with the field scaled by 0.5,
 // then update it to the file's values before rendering), cpp-float (the field as float),
-// cpp-borrow (as float, borrowed: read in place; set with half the values, then updated).
+// cpp-borrow (as float, borrowed: read in place; set with half the values, then updated),
+// cpp-own-device (on an OpenCL context and device the driver makes itself).
 // BAD, applied on the last rank only: none, nan (a NaN in a used point's value), point-id (a
 // connectivity entry past the points), sizes (field tuples one short), cell-type (type 42),
 // offsets (offsets past the connectivity), null-points.
@@ -28,6 +29,9 @@
 #include <vtkPoints.h>
 #include <vtkUnstructuredGrid.h>
 #include <vtkXMLUnstructuredGridReader.h>
+
+#define CL_TARGET_OPENCL_VERSION 300
+#include <CL/cl.h>
 
 #include <pbvr/pbvr.h>
 #include <pbvr/pbvr.hpp>
@@ -124,9 +128,32 @@ const char* KindOf(int code) {
   }
 }
 
+// The first device of the first platform, in a context of our own (as a code that already uses
+// OpenCL would hand pbvr its own).
+pbvr::DeviceOptions OwnDevice() {
+  cl_platform_id platform;
+  cl_device_id device;
+  cl_uint n = 0;
+  pbvr::DeviceOptions d;
+  if (clGetPlatformIDs(1, &platform, &n) != CL_SUCCESS || n == 0) return d;
+  if (clGetDeviceIDs(platform, CL_DEVICE_TYPE_ALL, 1, &device, &n) != CL_SUCCESS || n == 0) return d;
+  cl_int err;
+  cl_context context = clCreateContext(nullptr, 1, &device, nullptr, nullptr, &err);
+  if (err != CL_SUCCESS) return d;
+  d.context = context;
+  d.device = device;
+  return d;
+}
+
 int RunCpp(const std::string& mode, const pbvr::MeshView& view, const std::vector<double>& half,
            const std::string& frameJson, const std::string& out, int rank) {
-  pbvr::Renderer r(MPI_COMM_WORLD);
+  pbvr::RendererOptions options;
+  if (mode == "cpp-own-device") {
+    options.device = OwnDevice();
+    if (!options.device.context) throw pbvr::DeviceError("the driver found no OpenCL device");
+  }
+  pbvr::Renderer r(MPI_COMM_WORLD, options);
+  if (options.device.context) clReleaseContext(options.device.context);  // pbvr retained it
   const size_t n = size_t(view.field.tuples);
   std::vector<float> f32(n), half32(n);
   for (size_t i = 0; i < n; ++i) {
