@@ -152,7 +152,7 @@ __kernel void CompareLookups(__global const float* xs, int n, __global const int
 
 cl::Program BuildTestProgram(const ClDevice& cl, const char* source, int lanes, const std::string& extra = "") {
   cl::Program prog(cl.context, std::string(source));
-  const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/kernels -I " + RANDOM123_INC +
+  const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/device/kernels -I " + RANDOM123_INC +
                               " -cl-std=CL1.2 -DPBVR_LANES=" + std::to_string(lanes) + extra;
   try {
     prog.build({cl.device}, options.c_str());
