@@ -23,6 +23,7 @@ using std::sqrt;
 #include "node/device/kernels/CellShape.h"
 #include "node/device/kernels/CellView.h"
 #include "node/device/kernels/FragmentPack.h"
+#include "node/device/kernels/GenerateParams.h"
 #include "node/device/kernels/PassSampling.h"
 #include "node/device/kernels/PoissonSample.h"
 #include "node/device/kernels/Random.h"

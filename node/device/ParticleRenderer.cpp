@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cstring>
 
+#include "node/device/GenerateParamsLayout.h"
+
 namespace pbvr {
 static_assert(kMaxSubdivide == PBVR_MAX_SUBDIVIDE);
+static_assert(int(CountMode::kPoisson) == PBVR_COUNT_POISSON && int(CountMode::kRounding) == PBVR_COUNT_ROUNDING);
 namespace {
 
 // zeroCopy (CPU devices): the kernel reads the host vector in place (it must outlive the buffer);

@@ -10,6 +10,7 @@
 #define PBVR_TABLE __constant  // a program-scope constant table
 #define PBVR_FN inline __attribute__((always_inline))  // PoCL would otherwise keep small calls
 #define PBVR_NOINLINE __attribute__((noinline))  // big, rarely hot or shared bodies: compiled once
+typedef int pbvr_i32;
 typedef uint pbvr_u32;
 typedef ulong pbvr_u64;
 typedef long pbvr_i64;
@@ -22,6 +23,7 @@ typedef uchar pbvr_u8;
 #define PBVR_TABLE static const
 #define PBVR_FN inline
 #define PBVR_NOINLINE inline
+typedef int32_t pbvr_i32;
 typedef uint32_t pbvr_u32;
 typedef uint64_t pbvr_u64;
 typedef int64_t pbvr_i64;
