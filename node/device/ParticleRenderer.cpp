@@ -21,14 +21,12 @@ cl::Buffer ReadOnly(cl::Context& ctx, const std::vector<T>& v, bool zeroCopy) {
                     const_cast<void*>(data));
 }
 
-// The stratified grid slots of the batch's passes in its first block (.x) and, when it ends inside
-// another block, in its last (.y); blocks in between are whole.
-cl_ulong2 EdgeBlockSlots(uint32_t firstPass, uint32_t count) {
+// GenerateParams::edgeSlots: the stratified grid slots of the batch's passes in its first block
+// and, when it ends inside another block, in its last; blocks in between are whole.
+void SetEdgeBlockSlots(uint32_t firstPass, uint32_t count, device::GenerateParams& p) {
   const uint32_t B = PBVR_PASS_BLOCK, end = firstPass + count, first = firstPass / B * B, last = (end - 1) / B * B;
-  cl_ulong2 s;
-  s.s[0] = device::PassSlotMask(int(firstPass - first), int(std::min(end - first, B)));
-  s.s[1] = device::PassSlotMask(0, int(end - last));
-  return s;
+  p.edgeSlots[0] = device::PassSlotMask(int(firstPass - first), int(std::min(end - first, B)));
+  p.edgeSlots[1] = device::PassSlotMask(0, int(end - last));
 }
 
 // Every fragment of the z-buffers empty.
@@ -40,7 +38,7 @@ void FillEmpty(void* zbuffers, size_t bytes) {
 
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                                    const CellSetup& cells, HugePageBuffer emptyZbuffers)
-    : cl_(cl), mesh_(mesh), cells_(cells), tables_(tf.Tables()), kernel_(cl.program, "GenerateProject"),
+    : cl_(cl), mesh_(mesh), cells_(cells), kernel_(cl.program, "GenerateProject"),
       cpu_((cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0) {
   auto& ctx = cl_.context;
   points_ = ReadOnly(ctx, mesh.points, cpu_);
@@ -60,9 +58,15 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   colRGB_ = ReadOnly(ctx, t.colRGB, cpu_);
   tauGrid_ = ReadOnly(ctx, t.tauGrid.cells, cpu_);
   colGrid_ = ReadOnly(ctx, t.colGrid.cells, cpu_);
-  nTau_ = static_cast<int>(t.tauS.size());
-  nCol_ = static_cast<int>(t.colS.size());
-  cellScalars_ = mesh.cellScalars ? 1 : 0;
+  params_.cellScalars = mesh.cellScalars ? 1 : 0;
+  params_.nTau = static_cast<int32_t>(t.tauS.size());
+  params_.tauCells = static_cast<int32_t>(t.tauGrid.cells.size());
+  params_.tauLo = t.tauGrid.lo;
+  params_.tauInvH = t.tauGrid.invH;
+  params_.nCol = static_cast<int32_t>(t.colS.size());
+  params_.colCells = static_cast<int32_t>(t.colGrid.cells.size());
+  params_.colLo = t.colGrid.lo;
+  params_.colInvH = t.colGrid.invH;
   view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
   if (cpu_ && emptyZbuffers.size() > 0) {
     UseHostZbuffers(std::move(emptyZbuffers));
@@ -78,22 +82,20 @@ void ParticleRenderer::UseHostZbuffers(HugePageBuffer memory) {
   zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_USE_HOST_PTR, zbufBytes_, hostZbuf_.data());
 }
 
-void ParticleRenderer::WarmUp(const ClDevice& cl) {
+bool ParticleRenderer::WarmUp(const ClDevice& cl) {
   try {
     cl::Kernel kernel(cl.program, "GenerateProject");
-    const cl_uint args = kernel.getInfo<CL_KERNEL_NUM_ARGS>();
-    cl::Buffer dummy(cl.context, CL_MEM_READ_WRITE, 1024);  // more than ViewParams, for the __constant one
-    const cl_mem mem = dummy();
-    const uint64_t zeros[2] = {0, 0};  // nWork = 0: every work item returns at once
-    for (cl_uint a = 0; a < args; ++a)
-      if (clSetKernelArg(kernel(), a, sizeof(cl_uint), zeros) != CL_SUCCESS &&
-          clSetKernelArg(kernel(), a, sizeof(cl_mem), &mem) != CL_SUCCESS &&
-          clSetKernelArg(kernel(), a, sizeof zeros, zeros) != CL_SUCCESS)
-        return;  // an argument of another kind: no warm-up
+    // Every buffer one dummy (big enough for the __constant ViewParams); nWork = 0: every work item
+    // returns before it reads one.
+    cl::Buffer dummy(cl.context, CL_MEM_READ_WRITE, sizeof(device::ViewParams));
+    for (cl_uint a = 0; a < kGenerateBuffers; ++a) kernel.setArg(a, dummy);
+    kernel.setArg(kGenerateBuffers, device::GenerateParams{});
     cl.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(kWorkGroupSize), cl::NDRange(kWorkGroupSize));
     cl.queue.finish();
+    return true;
   } catch (const cl::Error&) {
     // Only a head start: a device that fails here fails the first frame with its DeviceError.
+    return false;
   }
 }
 
@@ -103,11 +105,47 @@ HugePageBuffer ParticleRenderer::EmptyHostZBuffers(size_t bytes) {
   return memory;
 }
 
-void ParticleRenderer::SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g) {
-  kernel_.setArg(a++, cells);
-  kernel_.setArg(a++, static_cast<int>(g.cells.size()));
-  kernel_.setArg(a++, g.lo);
-  kernel_.setArg(a++, g.invH);
+const std::array<ParticleRenderer::BufferArg, ParticleRenderer::kGenerateBuffers>
+    ParticleRenderer::kGenerateBufferArgs = {{
+        {"points", &ParticleRenderer::points_},
+        {"scalars", &ParticleRenderer::scalars_},
+        {"offsets", &ParticleRenderer::offsets_},
+        {"conn", &ParticleRenderer::conn_},
+        {"kinds", &ParticleRenderer::kinds_},
+        {"globalIds", &ParticleRenderer::globalIds_},
+        {"workCell", &ParticleRenderer::workCell_},
+        {"workFirst", &ParticleRenderer::workFirst_},
+        {"workLast", &ParticleRenderer::workLast_},
+        {"workWMax", &ParticleRenderer::workWMax_},
+        {"majorant", &ParticleRenderer::majorant_},
+        {"tauIntegral", &ParticleRenderer::integral_},
+        {"opaqueRange", &ParticleRenderer::opaque_},
+        {"tauS", &ParticleRenderer::tauS_},
+        {"tauV", &ParticleRenderer::tauV_},
+        {"tauMax", &ParticleRenderer::tauMax_},
+        {"tauGrid", &ParticleRenderer::tauGrid_},
+        {"colS", &ParticleRenderer::colS_},
+        {"colRGB", &ParticleRenderer::colRGB_},
+        {"colGrid", &ParticleRenderer::colGrid_},
+        {"vp", &ParticleRenderer::view_},
+        {"zbuf", &ParticleRenderer::zbuf_},
+        {"stats", &ParticleRenderer::stats_},
+    }};
+
+device::GenerateParams ParticleRenderer::BatchParams(const RenderSpec& spec, uint32_t firstPass, uint32_t count,
+                                                     uint32_t epoch) const {
+  device::GenerateParams p = params_;
+  SetEdgeBlockSlots(firstPass, count, p);
+  p.nWork = workCount_;
+  p.seed = spec.seed;
+  p.firstPass = firstPass;
+  p.passCount = count;
+  p.epoch = epoch;
+  p.countMode = static_cast<int32_t>(spec.count);
+  p.stratified = spec.passSampling == PassSampling::kStratified ? 1 : 0;
+  p.hardCore = spec.hardCore ? 1 : 0;
+  p.subdivide = spec.subdivide;
+  return p;
 }
 
 void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int subdivide) {
@@ -173,30 +211,8 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   }
   q.enqueueFillBuffer(stats_, static_cast<cl_ulong>(0), 0, statBytes);
   if (workCount_ > 0) {
-    int a = 0;
-    for (cl::Buffer* b : {&points_, &scalars_}) kernel_.setArg(a++, *b);
-    kernel_.setArg(a++, cellScalars_);
-    for (cl::Buffer* b : {&offsets_, &conn_, &kinds_, &globalIds_, &workCell_, &workFirst_, &workLast_, &workWMax_})
-      kernel_.setArg(a++, *b);
-    kernel_.setArg(a++, workCount_);
-    for (cl::Buffer* b : {&majorant_, &integral_, &opaque_, &tauS_, &tauV_, &tauMax_}) kernel_.setArg(a++, *b);
-    kernel_.setArg(a++, nTau_);
-    SetGridArgs(a, tauGrid_, tables_.tauGrid);
-    for (cl::Buffer* b : {&colS_, &colRGB_}) kernel_.setArg(a++, *b);
-    kernel_.setArg(a++, nCol_);
-    SetGridArgs(a, colGrid_, tables_.colGrid);
-    kernel_.setArg(a++, view_);
-    kernel_.setArg(a++, spec.seed);
-    kernel_.setArg(a++, firstPass);
-    kernel_.setArg(a++, count);
-    kernel_.setArg(a++, EdgeBlockSlots(firstPass, count));
-    kernel_.setArg(a++, static_cast<int>(spec.count));
-    kernel_.setArg(a++, spec.passSampling == PassSampling::kStratified ? 1 : 0);
-    kernel_.setArg(a++, spec.hardCore ? 1 : 0);
-    kernel_.setArg(a++, spec.subdivide);
-    kernel_.setArg(a++, epoch);
-    kernel_.setArg(a++, zbuf_);
-    kernel_.setArg(a++, stats_);
+    for (cl_uint a = 0; a < kGenerateBuffers; ++a) kernel_.setArg(a, this->*kGenerateBufferArgs[a].buffer);
+    kernel_.setArg(kGenerateBuffers, BatchParams(spec, firstPass, count, epoch));
     q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(workItems), cl::NDRange(kWorkGroupSize));
   }
   std::vector<uint64_t> s(groups * kStatsPerGroup);

@@ -1,6 +1,7 @@
 // Host side of particle generation + projection: owns the device buffers of one partition and
 // schedules GenerateProject over batches of passes. Output: one packed z-buffer per pass.
 #pragma once
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -35,10 +36,19 @@ class ParticleRenderer {
   // Z-buffer memory of at least `bytes`, every fragment empty: made ahead, while the mesh is read
   // (fresh pages cost up to 2 ms per MB to touch in a VM).
   static HugePageBuffer EmptyHostZBuffers(size_t bytes);
-  // One GenerateProject launch with no plan entries (every argument a zero or a small buffer):
+  // One GenerateProject launch with no plan entries (every buffer a small one, nWork 0):
   // PoCL loads a kernel's compiled work-group function at its first launch (about 5 ms in the
-  // VM), so a session does this while the mesh is read rather than in its first frame. Never throws.
-  static void WarmUp(const ClDevice& cl);
+  // VM), so a session does this while the mesh is read rather than in its first frame. Never
+  // throws; false where the device refused an argument or the launch.
+  static bool WarmUp(const ClDevice& cl);
+  // GenerateProject's arguments: kGenerateBuffers buffers, each named as the kernel's parameter and
+  // in its order, then the GenerateParams by value (argument kGenerateBuffers).
+  static constexpr cl_uint kGenerateBuffers = 23;
+  struct BufferArg {
+    const char* name;
+    cl::Buffer ParticleRenderer::*buffer;
+  };
+  static const std::array<BufferArg, kGenerateBuffers> kGenerateBufferArgs;
 
   ~ParticleRenderer();
   // Renders passes [firstPass, firstPass + count): W * H * count fragments, pixel-major
@@ -53,11 +63,13 @@ class ParticleRenderer {
  private:
   void Plan(const device::ViewParams& view, CountMode mode, int subdivide);
   void UseHostZbuffers(HugePageBuffer memory);
+  // The launch's parameters: the mesh's and tables' (params_) with the batch's.
+  device::GenerateParams BatchParams(const RenderSpec& spec, uint32_t firstPass, uint32_t count,
+                                     uint32_t epoch) const;
 
   ClDevice& cl_;
   const MeshPartition& mesh_;
   const CellSetup& cells_;
-  const TransferTables& tables_;
   device::ViewParams plannedView_{};
   int plannedMode_ = -1, plannedSubdivide_ = -1;
   uint32_t workCount_ = 0;
@@ -69,7 +81,6 @@ class ParticleRenderer {
   HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages
   cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_, opaque_;
   cl::Buffer tauS_, tauV_, tauMax_, tauGrid_, colS_, colRGB_, colGrid_, view_, stats_, zbuf_;
-  void SetGridArgs(int& a, cl::Buffer& cells, const SegmentGrid& g);
   size_t zbufBytes_ = 0, statsBytes_ = 0;
   // The next batch's epoch (FragmentPack.h) if zbuf_ is not filled; PBVR_FRAGMENT_EPOCHS: it must be
   // (0 after a fill: every fragment empty).
@@ -77,7 +88,7 @@ class ParticleRenderer {
   static constexpr size_t kStatsPerGroup = 8;  // = PBVR_STATS_PER_GROUP: one 64-byte line
   void* mapped_ = nullptr;
   void Unmap();
-  int nTau_ = 0, nCol_ = 0, cellScalars_ = 0;
+  device::GenerateParams params_{};  // the fields fixed by mesh and tables (cellScalars, nTau .. colInvH)
 };
 
 }  // namespace pbvr

@@ -11,6 +11,7 @@
 #include "CandidateLanes.h"
 #include "CellView.h"
 #include "FragmentPack.h"
+#include "GenerateParams.h"
 #include "PassSampling.h"
 #include "PoissonLanes.h"
 #include "PoissonSample.h"
@@ -20,8 +21,6 @@
 #include "ViewParams.h"
 #include "VisitFilter.h"
 
-#define PBVR_COUNT_POISSON 0
-#define PBVR_COUNT_ROUNDING 1
 #define PBVR_MAX_ATTEMPTS 4096
 #define PBVR_STATS_PER_GROUP 8
 #ifndef PBVR_ITEMS_PER_WORK
@@ -772,26 +771,31 @@ PBVR_FN void PrefetchNextCells(__global const float* points, __global const floa
   }
 }
 
+// The buffers, then the scalar parameters by value (GenerateParams.h). The host sets the buffers from
+// one list of these names in this order (ParticleRenderer::kGenerateBufferArgs).
 __kernel void GenerateProject(
-    __global const float* points, __global const float* scalars, int cellScalars,
-    __global const long* offsets, __global const int* conn, __global const uchar* kinds,
-    __global const ulong* globalIds, __global const uint* workCell, __global const uint* workFirst,
-    __global const uint* workLast, __global const float* workWMax, uint nWork,
-    __global const float* majorant, __global const float* tauIntegral, __global const uchar* opaqueRange,
-    __global const float* tauS, __global const float* tauV, __global const float* tauMax, int nTau,
-    __global const int* tauGrid, int tauCells, float tauLo, float tauInvH,
-    __global const float* colS, __global const float* colRGB, int nCol,
-    __global const int* colGrid, int colCells, float colLo, float colInvH,
-    __constant const ViewParams* vp, uint seed, uint firstPass, uint passCount, ulong2 edgeSlots, int countMode,
-    int stratified, int hardCore, int subdivide, uint epoch, __global ulong* zbuf, __global ulong* stats) {
+    __global const float* points, __global const float* scalars, __global const long* offsets,
+    __global const int* conn, __global const uchar* kinds, __global const ulong* globalIds,
+    __global const uint* workCell, __global const uint* workFirst, __global const uint* workLast,
+    __global const float* workWMax, __global const float* majorant, __global const float* tauIntegral,
+    __global const uchar* opaqueRange, __global const float* tauS, __global const float* tauV,
+    __global const float* tauMax, __global const int* tauGrid, __global const float* colS,
+    __global const float* colRGB, __global const int* colGrid, __constant const ViewParams* vp,
+    __global ulong* zbuf, __global ulong* stats, GenerateParams params) {
+  // The parameters under the names the functions above take them by.
+  const uint nWork = params.nWork, seed = params.seed, firstPass = params.firstPass,
+             passCount = params.passCount;
+  const int cellScalars = params.cellScalars, countMode = params.countMode, stratified = params.stratified,
+            hardCore = params.hardCore, subdivide = params.subdivide;
+  const ulong2 edgeSlots = (ulong2)(params.edgeSlots[0], params.edgeSlots[1]);
   uint first = get_global_id(0) * PBVR_ITEMS_PER_WORK;  // plan entries [first, end)
   if (first >= nWork) return;
   uint end = min(first + PBVR_ITEMS_PER_WORK, nWork);
-  Tables t = {{tauS, nTau, tauGrid, tauCells, tauLo, tauInvH}, tauV, tauMax,
-              {colS, nCol, colGrid, colCells, colLo, colInvH}, colRGB};
+  Tables t = {{tauS, params.nTau, tauGrid, params.tauCells, params.tauLo, params.tauInvH}, tauV, tauMax,
+              {colS, params.nCol, colGrid, params.colCells, params.colLo, params.colInvH}, colRGB};
   uint candidates = 0, culled = 0;
   Splats kept;  // the last batch's depth tests run on into the next entry
-  kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0; kept.epoch = epoch;
+  kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0; kept.epoch = params.epoch;
   CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
   cb.n = cb.cells = 0;
   CellData cell;  // the batch copies what its candidates need
