@@ -196,9 +196,8 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   // Emptied once in PBVR_FRAGMENT_EPOCHS batches; the batches between tag their fragments past the
-  // older ones (FragmentPack.h): lox_post_tet, 1024 passes in 8 batches of 256 MB, two ranks: 3-8 %
-  // less generate+project time than a fill per batch. CPU devices: the host fills its own memory
-  // (the queue is idle after Unmap), 3-4x faster than PoCL's pattern fill (103 MB: 2.8 ms).
+  // older ones (FragmentPack.h), which costs less than a fill per batch. CPU devices: the host
+  // fills its own memory (the queue is idle after Unmap), faster than PoCL's pattern fill.
   if (nextEpoch_ >= PBVR_FRAGMENT_EPOCHS) {
     if (cpu_) FillEmpty(hostZbuf_.data(), bytes);
     else q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);

@@ -34,11 +34,10 @@ class ParticleRenderer {
   ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                    const CellSetup& cells, HugePageBuffer emptyZbuffers = {});
   // Z-buffer memory of at least `bytes`, every fragment empty: made ahead, while the mesh is read
-  // (fresh pages cost up to 2 ms per MB to touch in a VM).
+  // (fresh pages are slow to touch in a VM).
   static HugePageBuffer EmptyHostZBuffers(size_t bytes);
   // One GenerateProject launch with no plan entries (every buffer a small one, nWork 0):
-  // PoCL loads a kernel's compiled work-group function at its first launch (about 5 ms in the
-  // VM), so a session does this while the mesh is read rather than in its first frame. Never
+  // PoCL loads a kernel's compiled work-group function at its first launch, so a session does this while the mesh is read rather than in its first frame. Never
   // throws; false where the device refused an argument or the launch.
   static bool WarmUp(const ClDevice& cl);
   // GenerateProject's arguments: kGenerateBuffers buffers, each named as the kernel's parameter and

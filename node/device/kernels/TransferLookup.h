@@ -121,7 +121,7 @@ typedef struct {
 
 // The segment of s (clamped to the table's first and last segments) and, where [lo, hi] reaches
 // past its upper or else its lower end, the neighbour there: a cell that straddles one breakpoint
-// (a fifth of lox_post_tet's visible cells) is covered by its pair.
+// (common on real meshes) is covered by its pair.
 PBVR_FN TablePair PairAt(Breakpoints b, const PBVR_GLOBAL float* ys, float s, float lo, float hi) {
   TablePair p;
   p.lo = b.xs[0]; p.hi = b.xs[b.n - 1];

@@ -1,8 +1,8 @@
 // Which cell visits of a batch can have candidates, PBVR_LANES visits at a time, before any cell is
-// loaded. Stratified counts in 1 to PBVR_FILTER_BLOCKS blocks of passes (the test per block; lox_post_tet, 1024
-// passes in visits of 128: 37 % of visits skipped) (PassSampling.h): pass g has a candidate iff its
+// loaded. Stratified counts in 1 to PBVR_FILTER_BLOCKS blocks of passes (the test per block;
+// PassSampling.h): pass g has a candidate iff its
 // grid value frac(s + rev(g)/B) exceeds F(0) = exp(-lambda), so a visit with no slot above F(0) has
-// none (on real meshes most visits of small cells: lox_post_tet, 17 passes, 54 %). Conservative:
+// none (on real meshes most visits of small cells, docs/performance.md). Conservative:
 // F(0) is taken from below (lambda and exp in float lanes, a 1e-5 margin), and a smaller F only
 // widens StratifiedPassesAbove's ranges, so a visit is dropped only where StratifiedBlock's first
 // step finds no slot either. s is exact: the Philox word StratifiedBlock would draw, handed on.
