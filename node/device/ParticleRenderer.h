@@ -37,8 +37,9 @@ class ParticleRenderer {
   // (fresh pages are slow to touch in a VM).
   static HugePageBuffer EmptyHostZBuffers(size_t bytes);
   // One GenerateProject launch with no plan entries (every buffer a small one, nWork 0):
-  // PoCL loads a kernel's compiled work-group function at its first launch, so a session does this while the mesh is read rather than in its first frame. Never
-  // throws; false where the device refused an argument or the launch.
+  // PoCL loads a kernel's compiled work-group function at its first launch, so a session does
+  // this while the mesh is read rather than in its first frame. Never throws; false where the
+  // device refused an argument or the launch.
   static bool WarmUp(const ClDevice& cl);
   // GenerateProject's arguments: kGenerateBuffers buffers, each named as the kernel's parameter and
   // in its order, then the GenerateParams by value (argument kGenerateBuffers).
