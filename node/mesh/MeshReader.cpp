@@ -2,9 +2,6 @@
 // (linear tet/hex/voxel/wedge/pyramid, quadratic tet/hex) into a MeshPartition.
 #include "node/mesh/MeshReader.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -20,7 +17,6 @@
 #include <type_traits>
 
 #include <vtkAppendFilter.h>
-#include <vtkCallbackCommand.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
 #include <vtkCellType.h>
@@ -32,10 +28,7 @@
 #include <vtkExodusIIReader.h>
 #include <vtkFieldData.h>
 #include <vtkFloatArray.h>
-#include <vtkLogger.h>
 #include <vtkNew.h>
-#include <vtkObjectFactory.h>
-#include <vtkOutputWindow.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
 #include <vtkQuadraticHexahedron.h>
@@ -47,116 +40,13 @@
 #include <vtkXMLPUnstructuredGridReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
+#include "node/mesh/VtkQuiet.h"
 #include "pbvr/Error.hpp"
 
 namespace pbvr {
+using namespace mesh_detail;
+
 namespace {
-
-// ---------------------------------------------------------------------------------------------
-// VTK error capture. VTK reports errors through observers or its output window, never by throwing.
-
-// The first VTK error message seen, reduced to one line without file/line/object prefixes.
-class ErrorTrap {
- public:
-  void Record(const char* text) {
-    if (first_.empty() && text) first_ = OneLine(text);
-  }
-  // Throws DataError "PATH: message" if an error was recorded.
-  void Check(const std::string& path) const {
-    if (!first_.empty()) throw DataError(path + ": " + first_);
-  }
-
- private:
-  static std::string OneLine(std::string s) {
-    if (s.rfind("ERROR: In ", 0) == 0) s.erase(0, s.find('\n') + 1);  // "ERROR: In file, line N"
-    s.erase(0, s.find_first_not_of(" \t\r\n"));
-    s = s.substr(0, s.find('\n'));
-    if (size_t p = s.find("): "); p != std::string::npos && s.find(" (0x") < p) s.erase(0, p + 3);
-    while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
-    return s.empty() ? "unreadable (VTK reported an empty error)" : s;
-  }
-  std::string first_;
-};
-
-// An output window that hands errors to an ErrorTrap and drops everything else.
-class TrapWindow : public vtkOutputWindow {
- public:
-  static TrapWindow* New();
-  vtkTypeMacro(TrapWindow, vtkOutputWindow);
-  void DisplayErrorText(const char* text) override {
-    if (trap) trap->Record(text);
-  }
-  void DisplayText(const char*) override {}
-  void DisplayWarningText(const char*) override {}
-  void DisplayGenericWarningText(const char*) override {}
-  void DisplayDebugText(const char*) override {}
-  ErrorTrap* trap = nullptr;
-};
-vtkStandardNewMacro(TrapWindow);
-
-void OnVtkError(vtkObject*, unsigned long, void* clientData, void* callData) {
-  static_cast<ErrorTrap*>(clientData)->Record(static_cast<const char*>(callData));
-}
-
-// While alive, VTK prints nothing (output window, logger) and every error lands in the trap.
-// Not thread-safe: VTK's output window and logger are process-wide.
-class QuietVtk {
- public:
-  QuietVtk() {
-    previousWindow_ = vtkOutputWindow::GetInstance();
-    window_->trap = &trap_;
-    vtkOutputWindow::SetInstance(window_);
-    previousVerbosity_ = vtkLogger::GetCurrentVerbosityCutoff();
-    vtkLogger::SetStderrVerbosity(vtkLogger::VERBOSITY_OFF);
-  }
-  ~QuietVtk() {
-    vtkLogger::SetStderrVerbosity(previousVerbosity_);
-    vtkOutputWindow::SetInstance(previousWindow_);
-  }
-  QuietVtk(const QuietVtk&) = delete;
-  QuietVtk& operator=(const QuietVtk&) = delete;
-
-  // Routes `obj`'s ErrorEvent to the trap (so it never reaches any output window).
-  void Watch(vtkObject* obj) {
-    vtkNew<vtkCallbackCommand> cb;
-    cb->SetCallback(OnVtkError);
-    cb->SetClientData(&trap_);
-    obj->AddObserver(vtkCommand::ErrorEvent, cb);
-  }
-  void Check(const std::string& path) const { trap_.Check(path); }
-
- private:
-  ErrorTrap trap_;
-  vtkNew<TrapWindow> window_;
-  vtkSmartPointer<vtkOutputWindow> previousWindow_;
-  vtkLogger::Verbosity previousVerbosity_ = vtkLogger::VERBOSITY_INFO;
-};
-
-// While alive, file descriptor 2 goes to /dev/null. The Exodus/netCDF/HDF5 C libraries print
-// their errors straight to stderr (vtkExodusIIReader turns Exodus' verbose mode on); VTK reports
-// the same failures through the trap.
-class MuteStderr {
- public:
-  MuteStderr() {
-    std::fflush(stderr);
-    saved_ = dup(2);
-    const int null = open("/dev/null", O_WRONLY);
-    if (saved_ >= 0 && null >= 0) dup2(null, 2);
-    if (null >= 0) close(null);
-  }
-  ~MuteStderr() {
-    std::fflush(stderr);
-    if (saved_ >= 0) {
-      dup2(saved_, 2);
-      close(saved_);
-    }
-  }
-  MuteStderr(const MuteStderr&) = delete;
-  MuteStderr& operator=(const MuteStderr&) = delete;
-
- private:
-  int saved_ = -1;
-};
 
 // ---------------------------------------------------------------------------------------------
 // Readers.
