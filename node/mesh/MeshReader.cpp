@@ -41,6 +41,7 @@
 #include <vtkXMLUnstructuredGridReader.h>
 
 #include "node/mesh/FormatReaders.h"
+#include "node/mesh/GridArrays.h"
 #include "node/mesh/TruncationChecks.h"
 #include "node/mesh/VtkQuiet.h"
 #include "pbvr/Error.hpp"
@@ -49,78 +50,6 @@ namespace pbvr {
 using namespace mesh_detail;
 
 namespace {
-
-// ---------------------------------------------------------------------------------------------
-// Raw array access.
-
-// Appends all values of `a` (tuple-major) to `out` as doubles; fast paths for float and double.
-void AppendDoubles(vtkDataArray* a, std::vector<double>& out) {
-  const int nc = a->GetNumberOfComponents();
-  const int64_t n = a->GetNumberOfTuples() * nc;
-  const size_t start = out.size();
-  if (auto* f = vtkFloatArray::FastDownCast(a)) {
-    out.insert(out.end(), f->GetPointer(0), f->GetPointer(0) + n);
-  } else if (auto* d = vtkDoubleArray::FastDownCast(a)) {
-    out.insert(out.end(), d->GetPointer(0), d->GetPointer(0) + n);
-  } else {
-    out.resize(start + n);
-    for (int64_t t = 0; t < a->GetNumberOfTuples(); ++t) a->GetTuple(t, out.data() + start + t * nc);
-  }
-}
-
-std::vector<double> ToDoubles(vtkDataArray* a) {
-  std::vector<double> out;
-  out.reserve(a->GetNumberOfTuples() * a->GetNumberOfComponents());
-  AppendDoubles(a, out);
-  return out;
-}
-
-// Calls f(offsets, connectivity) with typed pointers into the cell array's own storage.
-template <typename F>
-void VisitCellArrays(vtkCellArray* cells, F&& f) {
-  if (cells->IsStorage64Bit())
-    f(cells->GetOffsetsArray64()->GetPointer(0), cells->GetConnectivityArray64()->GetPointer(0));
-  else
-    f(cells->GetOffsetsArray32()->GetPointer(0), cells->GetConnectivityArray32()->GetPointer(0));
-}
-
-std::string CellTypeName(int type) { return vtkCellTypes::GetClassNameFromTypeId(type); }
-
-// Checks that the cell arrays of `grid` are consistent (sizes, monotone offsets) before any use.
-void CheckCellArrays(const std::string& where, vtkUnstructuredGrid* grid) {
-  vtkCellArray* cells = grid->GetCells();
-  vtkUnsignedCharArray* types = grid->GetCellTypesArray();
-  const int64_t n = grid->GetNumberOfCells();
-  if (n == 0) return;
-  if (!cells || !types || types->GetNumberOfTuples() != n || cells->GetNumberOfCells() != n ||
-      cells->GetOffsetsArray()->GetNumberOfTuples() != n + 1)
-    throw DataError(where + "inconsistent cell arrays (" + std::to_string(n) + " cells)");
-  const int64_t nConn = cells->GetConnectivityArray()->GetNumberOfTuples();
-  VisitCellArrays(cells, [&](const auto* off, const auto*) {
-    if (off[0] != 0 || off[n] != nConn)
-      throw DataError(where + "cell offsets do not span the connectivity (" + std::to_string(nConn) + " ids)");
-    for (int64_t c = 0; c < n; ++c)
-      if (off[c + 1] < off[c]) throw DataError(where + "cell " + std::to_string(c) + ": decreasing offset");
-  });
-}
-
-void CheckTupleCount(const std::string& where, const char* assoc, vtkAbstractArray* a, int64_t expected) {
-  if (a->GetNumberOfTuples() != expected)
-    throw DataError(where + assoc + " array '" + a->GetName() + "' has " + std::to_string(a->GetNumberOfTuples()) +
-                    " tuples, expected " + std::to_string(expected));
-}
-
-// Every array must have one tuple per point (cell): VTK does not check this for truncated files.
-void CheckArraySizes(const std::string& where, vtkUnstructuredGrid* grid) {
-  vtkPointData* pd = grid->GetPointData();
-  for (int i = 0; i < pd->GetNumberOfArrays(); ++i)
-    CheckTupleCount(where, "point", pd->GetAbstractArray(i), grid->GetNumberOfPoints());
-  vtkCellData* cd = grid->GetCellData();
-  for (int i = 0; i < cd->GetNumberOfArrays(); ++i)
-    CheckTupleCount(where, "cell", cd->GetAbstractArray(i), grid->GetNumberOfCells());
-  if (grid->GetNumberOfPoints() > 0 && !grid->GetPoints())
-    throw DataError(where + "points declared but missing");
-}
 
 std::string FormatValue(double v) {
   std::ostringstream s;
@@ -623,19 +552,6 @@ void AddArrays(const char* assoc, vtkFieldData* fd, std::vector<ArrayStats>& sta
     }
     if (it->comps == a->GetNumberOfComponents()) it->Add(a);
   }
-}
-
-// Checks every cell's point ids (DescribeMesh must reject what ReadMesh would reject).
-void CheckAllPointIds(const std::string& where, vtkUnstructuredGrid* grid) {
-  const int64_t n = grid->GetNumberOfCells(), nPts = grid->GetNumberOfPoints();
-  if (n == 0) return;
-  VisitCellArrays(grid->GetCells(), [&](const auto* off, const auto* conn) {
-    for (int64_t c = 0; c < n; ++c)
-      for (auto k = off[c]; k < off[c + 1]; ++k)
-        if (conn[k] < 0 || conn[k] >= nPts)
-          throw DataError(where + "cell " + std::to_string(c) + ": point id " + std::to_string(conn[k]) +
-                          " out of range [0, " + std::to_string(nPts) + ")");
-  });
 }
 
 // Cells in file order ([0, total) over all pieces or blocks); rank r of n keeps [total*r/n, total*(r+1)/n).
