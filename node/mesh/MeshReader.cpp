@@ -1,43 +1,25 @@
-// Reads .vtu/.pvtu/.vtk/Exodus meshes with VTK, validates them and converts the supported cells
-// (linear tet/hex/voxel/wedge/pyramid, quadratic tet/hex) into a MeshPartition.
+// The public mesh reads: ReadMesh (a rank's cell range of a file, or of a .pvtu read piece by
+// piece), ReadWholeGrid (`pbvr partition`) and SetOrigin. The formats are read in FormatReaders,
+// checked in TruncationChecks and GridArrays and converted in CellConversion; `pbvr info` is in
+// MeshInfo.cpp.
 #include "node/mesh/MeshReader.h"
 
 #include <algorithm>
-#include <cctype>
-#include <cerrno>
+#include <array>
 #include <cmath>
-#include <cstdio>
-#include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <iostream>
-#include <iterator>
-#include <limits>
-#include <sstream>
-#include <type_traits>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+#include <vector>
 
 #include <vtkAppendFilter.h>
-#include <vtkCellArray.h>
 #include <vtkCellData.h>
-#include <vtkCellType.h>
-#include <vtkCellTypes.h>
-#include <vtkCompositeDataIterator.h>
-#include <vtkCompositeDataSet.h>
-#include <vtkDataArraySelection.h>
-#include <vtkDoubleArray.h>
-#include <vtkExodusIIReader.h>
 #include <vtkFieldData.h>
-#include <vtkFloatArray.h>
+#include <vtkIdTypeArray.h>
 #include <vtkNew.h>
 #include <vtkPointData.h>
-#include <vtkPoints.h>
-#include <vtkQuadraticHexahedron.h>
 #include <vtkSmartPointer.h>
-#include <vtkTriQuadraticHexahedron.h>
-#include <vtkUnsignedCharArray.h>
 #include <vtkUnstructuredGrid.h>
-#include <vtkUnstructuredGridReader.h>
-#include <vtkXMLPUnstructuredGridReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
 #include "node/mesh/CellConversion.h"
