@@ -17,8 +17,11 @@ fi
 # The library, not the build tree: configure with nothing but the prefix.
 cmake -S "$src/examples" -B "$work/examples" -DCMAKE_PREFIX_PATH="$work/prefix" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$work/examples" -j2 >/dev/null
-ldd "$work/examples/insitu_heat" | grep -q "$work/prefix/lib.*/libpbvr.so" ||
-  { echo "FAIL: insitu_heat does not link the installed libpbvr"; ldd "$work/examples/insitu_heat"; exit 1; }
+libs=$(ldd "$work/examples/insitu_heat")  # (not piped into grep -q: pipefail would see ldd's SIGPIPE)
+case $libs in
+  *"$work/prefix/lib"*"/libpbvr.so"*) ;;
+  *) echo "FAIL: insitu_heat does not link the installed libpbvr"; echo "$libs"; exit 1 ;;
+esac
 run() { timeout -k 10 240 mpirun -n 2 --bind-to none --oversubscribe "$@"; }
 mkdir -p "$work/cpp" "$work/c"
 run "$work/examples/insitu_heat" --size 10 --steps 40 --every 20 --passes 8 --image 64 --out "$work/cpp"
