@@ -54,7 +54,7 @@ target_link_libraries(pbvr_internal INTERFACE ${VTK_LIBRARIES} OpenCL::OpenCL Op
 
 # libpbvr: the whole renderer (scene -> partition -> particles -> composite -> average), with the
 # C++ API (include/pbvr/pbvr.hpp) and the C API (include/pbvr/pbvr.h).
-file(GLOB_RECURSE PBVR_LIB_SRC CONFIGURE_DEPENDS node/*.cpp compositor/*.cpp mpi/*.cpp)
+file(GLOB_RECURSE PBVR_LIB_SRC CONFIGURE_DEPENDS common/*.cpp node/*.cpp compositor/*.cpp mpi/*.cpp)
 add_library(pbvr_library SHARED ${PBVR_LIB_SRC} ${PBVR_KERNEL_CPP})
 add_library(pbvr::pbvr ALIAS pbvr_library)
 set_target_properties(pbvr_library PROPERTIES OUTPUT_NAME pbvr EXPORT_NAME pbvr

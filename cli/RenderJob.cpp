@@ -2,10 +2,10 @@
 
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <functional>
 #include <vector>
 
+#include "common/SafeOutput.h"
 #include "compositor/ImageWriter.h"
 #include "mpi/CollectiveErrors.h"
 #include "node/scene/DemoScene.h"
@@ -31,6 +31,32 @@ nlohmann::json MinMeanMax(double v, MPI_Comm comm) {
   return {{"min", mn}, {"mean", sum / size}, {"max", mx}};
 }
 
+// Rank 0's one-line summary of a frame on stderr.
+void PrintSummary(const Scene& scene, const RenderOptions& opt, const Frame& f, const nlohmann::json& t) {
+  const double gp = t["stages_seconds"]["generate+project"]["max"].get<double>();
+  const uint64_t particles = t["particles"];
+  std::fprintf(stderr, "pbvr: %s %dx%d, %d passes, %llu cells (%llu culled by transfer function, %llu outside view), "
+               "%llu particles, generate+project %.3f s (%.1f M particles/s)\n",
+               opt.output.c_str(), scene.width, scene.height, f.timings.passes,
+               (unsigned long long)t["cells"].get<uint64_t>(),
+               (unsigned long long)t["cells_culled_transfer_function"].get<uint64_t>(),
+               (unsigned long long)t["cells_outside_view"].get<uint64_t>(), (unsigned long long)particles, gp,
+               gp > 0 ? particles / gp * 1e-6 : 0.0);
+}
+
+// Before any work: the image and timings paths can be written, and neither is an input or the
+// other.
+void CheckOutputs(const RenderOptions& opt) {
+  CheckImagePath(opt.output);
+  RefuseInput(opt.output, opt.inputs, "output");
+  if (opt.timingsPath.empty()) return;
+  if (const std::string problem = OutputPathProblem(opt.timingsPath); !problem.empty())
+    throw UsageError("--timings: " + opt.timingsPath + ": " + problem);
+  RefuseInput(opt.timingsPath, opt.inputs, "--timings");
+  if (SamePath(opt.timingsPath, opt.output))
+    throw UsageError("--timings: '" + opt.timingsPath + "' is the output image '" + opt.output + "'");
+}
+
 // One frame: the renderer made with the frame known ahead, the mesh set by `setMesh`, the image
 // written, the summary line and the timings file. frame_seconds: wall time from the end of the
 // mesh read to the written image, on the slowest rank.
@@ -38,7 +64,7 @@ void RenderOne(const Scene& scene, const RenderOptions& opt, MPI_Comm comm,
                const std::function<void(Renderer&)>& setMesh) {
   int rank;
   MPI_Comm_rank(comm, &rank);
-  RunAgreed(comm, [&] { CheckImagePath(opt.output); });
+  RunAgreed(comm, [&] { CheckOutputs(opt); });
   const double start = Now();
   RendererOptions ro;
   ro.compositor = opt.compositor;
@@ -54,17 +80,12 @@ void RenderOne(const Scene& scene, const RenderOptions& opt, MPI_Comm comm,
   MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, comm);
   t["compositor"] = opt.compositor;
   t["frame_seconds"] = seconds;
-  if (rank != 0) return;
-  const double gp = t["stages_seconds"]["generate+project"]["max"].get<double>();
-  const uint64_t particles = t["particles"];
-  std::fprintf(stderr, "pbvr: %s %dx%d, %d passes, %llu cells (%llu culled by transfer function, %llu outside view), "
-               "%llu particles, generate+project %.3f s (%.1f M particles/s)\n",
-               opt.output.c_str(), scene.width, scene.height, f.timings.passes,
-               (unsigned long long)t["cells"].get<uint64_t>(),
-               (unsigned long long)t["cells_culled_transfer_function"].get<uint64_t>(),
-               (unsigned long long)t["cells_outside_view"].get<uint64_t>(), (unsigned long long)particles, gp,
-               gp > 0 ? particles / gp * 1e-6 : 0.0);
-  if (!opt.timingsPath.empty()) std::ofstream(opt.timingsPath) << t.dump(2) << "\n";
+  if (rank == 0) PrintSummary(scene, opt, f, t);
+  RunAgreed(comm, [&] {
+    if (rank != 0 || opt.timingsPath.empty()) return;
+    if (const std::string why = WriteTextReplacing(opt.timingsPath, t.dump(2) + "\n"); !why.empty())
+      throw UsageError("--timings: " + opt.timingsPath + ": cannot write: " + why);
+  });
 }
 
 }  // namespace

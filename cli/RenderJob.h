@@ -2,6 +2,7 @@
 // plus the --timings JSON. Collective over the communicator.
 #pragma once
 #include <string>
+#include <vector>
 
 #include <mpi.h>
 #include <nlohmann/json.hpp>
@@ -17,6 +18,7 @@ struct RenderOptions {
   uint32_t firstPass = 0;
   bool progress = false;
   std::string compositor = "reduce-scatter";  // or "reduce" (naive reduce to rank 0)
+  std::vector<std::string> inputs;  // the files the job reads (SceneInputFiles): no output may be one
 };
 
 // Renders `scene` from its mesh file.

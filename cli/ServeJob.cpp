@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "common/SafeOutput.h"
 #include "compositor/ImageWriter.h"
 #include "mpi/CollectiveErrors.h"
 #include "mpi/RenderSession.h"
@@ -57,6 +58,8 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
   renderer.ReadMesh(scene.meshPath, scene.field, scene);
   const nlohmann::json ready = nlohmann::json::parse(renderer.Prepare(scene).json);
   if (rank == 0) Answer({{"ready", true}, {"stages_seconds", ready["stages_seconds"]}, {"cells", ready["cells"]}});
+  std::vector<std::string> inputs;
+  RunAgreed(comm, [&] { inputs = SceneInputFiles(scene, scenePath); });
   std::string line;
   for (int n = 1; NextRequest(requests, line, comm); ++n) {
     SceneRequest req;
@@ -65,8 +68,11 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
       req = ParseSceneRequest(text, line, dir, origin);
       try {
         CheckImagePath(req.output);
+        RefuseInput(req.output, inputs, "output");
+        if (!req.scene.presetPath.empty()) RefuseInput(req.output, {req.scene.presetPath}, "output");
       } catch (const UsageError& e) {
-        throw UsageError(origin + ": output: " + e.what());
+        const std::string what = e.what();
+        throw UsageError(origin + ": " + (what.rfind("output: ", 0) == 0 ? what : "output: " + what));
       }
     });
     const double t0 = StageClock::Now();

@@ -17,6 +17,8 @@
 #include "cli/RaycastJob.h"
 #include "cli/RenderJob.h"
 #include "cli/ServeJob.h"
+#include "common/SafeOutput.h"
+#include "compositor/ImageWriter.h"
 #include "compositor/ImageCompare.h"
 #include "node/device/ClDevice.h"
 #include "node/scene/DemoScene.h"
@@ -176,6 +178,8 @@ int Run(int argc, char** argv) {
       int rank;
       MPI_Comm_rank(MPI_COMM_WORLD, &rank);
       const std::string out = rcOut.empty() ? std::filesystem::path(rcScene).stem().string() + "_ref.exr" : rcOut;
+      CheckImagePath(out);
+      RefuseInput(out, SceneInputFiles(s, rcScene), "output");
       if (rank == 0) RunRaycast(s, out, rcRays, rcThreads);
     });
     return kExitOk;
@@ -190,7 +194,14 @@ int Run(int argc, char** argv) {
   }
   if (compareCmd->parsed()) {
     ImageError e;
-    RunAgreed(MPI_COMM_WORLD, [&] { e = CompareImages(cmpA, cmpB, cmpDiff, cmpScale); });
+    RunAgreed(MPI_COMM_WORLD, [&] {
+      if (!cmpDiff.empty()) {
+        if (const std::string problem = OutputPathProblem(cmpDiff); !problem.empty())
+          throw UsageError("--diff: " + cmpDiff + ": " + problem);
+        RefuseInput(cmpDiff, {cmpA, cmpB}, "--diff");
+      }
+      e = CompareImages(cmpA, cmpB, cmpDiff, cmpScale);
+    });
     int rank;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     if (rank == 0) std::printf("E %.6f PSNR %.3f max %.3f pixels %ld\n", e.e17, e.psnr, e.maxError, e.pixels);
@@ -209,11 +220,13 @@ int Run(int argc, char** argv) {
     return kExitOk;
   }
   Scene s;
+  RenderOptions options = Options(render, std::filesystem::path(render.scene).stem().string() + ".png");
   RunAgreed(MPI_COMM_WORLD, [&] {
     s = LoadScene(render.scene);
     ApplyOverrides(render, s);
+    options.inputs = SceneInputFiles(s, render.scene);
   });
-  RunRender(s, Options(render, std::filesystem::path(render.scene).stem().string() + ".png"), MPI_COMM_WORLD);
+  RunRender(s, options, MPI_COMM_WORLD);
   return kExitOk;
 }
 

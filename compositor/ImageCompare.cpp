@@ -6,6 +6,7 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
+#include "common/SafeOutput.h"
 #include "pbvr/Error.hpp"
 
 namespace pbvr {
@@ -35,8 +36,9 @@ ImageError CompareImages(const std::string& a, const std::string& b, const std::
   for (int y = 0; y < ra.height(); ++y)
     for (int x = 0; x < ra.width(); ++x)
       for (int c = 0; c < 3; ++c) {
-        double d = 255.0 * (A.getchannel(ra.xbegin + x, ra.ybegin + y, 0, c) -
-                            B.getchannel(rb.xbegin + x, rb.ybegin + y, 0, c));
+        const double va = A.getchannel(ra.xbegin + x, ra.ybegin + y, 0, c),
+                     vb = B.getchannel(rb.xbegin + x, rb.ybegin + y, 0, c);
+        const double d = 255.0 * (va - vb);
         sum += d * d;
         e.maxError = std::max(e.maxError, std::fabs(d));
       }
@@ -46,7 +48,12 @@ ImageError CompareImages(const std::string& a, const std::string& b, const std::
   if (!diffPath.empty()) {
     OIIO::ImageBuf d = OIIO::ImageBufAlgo::absdiff(A, B, OIIO::ROI(ra.xbegin, ra.xend, ra.ybegin, ra.yend, 0, 1, 0, 3));
     d = OIIO::ImageBufAlgo::mul(d, float(diffScale));
-    if (!d.write(diffPath)) throw std::runtime_error(diffPath + ": cannot write image: " + d.geterror());
+    const std::string why = WriteReplacing(diffPath, [&](const std::string& temp) -> std::string {
+      if (d.write(temp)) return "";
+      const std::string error = d.geterror();
+      return error.empty() ? "write failed" : error.substr(0, error.find('\n'));
+    });
+    if (!why.empty()) throw UsageError(diffPath + ": cannot write image: " + why);
   }
   return e;
 }

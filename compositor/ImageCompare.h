@@ -12,8 +12,10 @@ struct ImageError {
   long pixels = 0;
 };
 
-// Throws std::runtime_error (unreadable file) or std::invalid_argument (size mismatch).
-// `diffPath` (optional): writes |A - B| x `diffScale` as an image.
+// Throws DataError (unreadable file), std::invalid_argument (size mismatch) or UsageError (the
+// difference image cannot be written).
+// `diffPath` (optional): writes |A - B| x `diffScale` as an image, through a temporary file renamed
+// into place.
 ImageError CompareImages(const std::string& a, const std::string& b, const std::string& diffPath = "",
                          double diffScale = 10.0);
 

@@ -7,6 +7,7 @@
 
 #include <OpenImageIO/imagebuf.h>
 
+#include "common/SafeOutput.h"
 #include "pbvr/Error.hpp"
 
 namespace pbvr {
@@ -29,42 +30,48 @@ std::vector<T> Quantize(const AveragedImage& img, double maxValue) {
   return out;
 }
 
+// Writes `img` to `path` (a new file) as `ext`; "" or why it failed.
+std::string WriteAs(const AveragedImage& img, const std::string& ext, const std::string& path) {
+  const auto write = [&](const OIIO::ImageSpec& spec, void* px, OIIO::TypeDesc as) -> std::string {
+    OIIO::ImageBuf buf(spec, px);
+    if (buf.write(path, as)) return "";
+    const std::string why = buf.geterror();
+    return why.empty() ? "write failed" : why.substr(0, why.find('\n'));
+  };
+  if (ext == ".png") {
+    auto px = Quantize<uint8_t>(img, 255.0);
+    OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
+    // A preview: fast deflate (higher levels take longer), no row filters (PBVR's pixel noise
+    // defeats them: without them the file is smaller and written faster; docs/performance.md).
+    spec.attribute("png:compressionLevel", 1);
+    spec.attribute("png:filter", 8);  // PNG_FILTER_NONE
+    return write(spec, px.data(), OIIO::TypeUnknown);
+  }
+  if (ext == ".tif" || ext == ".tiff") {
+    auto px = Quantize<uint16_t>(img, 65535.0);
+    return write(OIIO::ImageSpec(img.width, img.height, 3, OIIO::TypeDesc::UINT16), px.data(), OIIO::TypeUnknown);
+  }
+  OIIO::ImageSpec spec(img.width, img.height, 4, OIIO::TypeDesc::FLOAT);  // .exr (CheckImagePath)
+  spec.attribute("DateTime", "");   // no timestamp: the same render gives the same bytes
+  std::vector<float> px = img.rgba;
+  return write(spec, px.data(), OIIO::TypeDesc::FLOAT);
+}
+
 }  // namespace
 
 void CheckImagePath(const std::string& path) {
   const std::string ext = Extension(path);
   if (ext != ".png" && ext != ".tif" && ext != ".tiff" && ext != ".exr")
     throw UsageError(path + ": unsupported image format '" + ext + "' (use .png, .exr or .tif)");
-  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  if (!dir.empty() && !std::filesystem::is_directory(dir))
-    throw UsageError(path + ": no such directory '" + dir.string() + "'");
+  if (const std::string problem = OutputPathProblem(path); !problem.empty()) throw UsageError(path + ": " + problem);
 }
 
+// Through a temporary file renamed into place: a failed write leaves the old file as it was.
 void WriteImage(const AveragedImage& img, const std::string& path) {
+  CheckImagePath(path);
   const std::string ext = Extension(path);
-  OIIO::ImageSpec spec;
-  bool ok = false;
-  if (ext == ".png") {
-    auto px = Quantize<uint8_t>(img, 255.0);
-    spec = OIIO::ImageSpec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
-    // A preview: fast deflate (higher levels take longer), no row filters (PBVR's pixel noise
-    // defeats them: without them the file is smaller and written faster; docs/performance.md).
-    spec.attribute("png:compressionLevel", 1);
-    spec.attribute("png:filter", 8);  // PNG_FILTER_NONE
-    ok = OIIO::ImageBuf(spec, px.data()).write(path);
-  } else if (ext == ".tif" || ext == ".tiff") {
-    auto px = Quantize<uint16_t>(img, 65535.0);
-    spec = OIIO::ImageSpec(img.width, img.height, 3, OIIO::TypeDesc::UINT16);
-    ok = OIIO::ImageBuf(spec, px.data()).write(path);
-  } else if (ext == ".exr") {
-    spec = OIIO::ImageSpec(img.width, img.height, 4, OIIO::TypeDesc::FLOAT);
-    spec.attribute("DateTime", "");   // no timestamp: the same render gives the same bytes
-    std::vector<float> px = img.rgba;
-    ok = OIIO::ImageBuf(spec, px.data()).write(path, OIIO::TypeDesc::FLOAT);
-  } else {
-    CheckImagePath(path);
-  }
-  if (!ok) throw UsageError(path + ": cannot write image");
+  const std::string why = WriteReplacing(path, [&](const std::string& temp) { return WriteAs(img, ext, temp); });
+  if (!why.empty()) throw UsageError(path + ": cannot write image: " + why);
 }
 
 }  // namespace pbvr

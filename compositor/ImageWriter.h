@@ -8,8 +8,11 @@
 namespace pbvr {
 
 // Throws UsageError naming the file for an unsupported extension or when it cannot be written.
+// Writes a temporary file next to `path` and renames it into place (common/SafeOutput.h), so a
+// failed write leaves an existing file as it was.
 void WriteImage(const AveragedImage& image, const std::string& path);
-// The checks WriteImage can make before rendering: a supported extension, an existing directory.
+// The checks WriteImage can make before rendering: a supported extension, an existing directory,
+// not a directory itself.
 void CheckImagePath(const std::string& path);
 
 }  // namespace pbvr

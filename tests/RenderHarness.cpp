@@ -26,6 +26,7 @@
 #include <thread>
 
 #include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
 
 extern char** environ;
 
@@ -199,6 +200,14 @@ bool IsOneLine(const std::string& err) {
   if (!s.empty() && s.back() == '\n') s.pop_back();
   if (s.empty()) return false;
   return s.find('\n') == std::string::npos;
+}
+
+void ExpectError(const RunResult& r, int code, const std::vector<std::string>& mention) {
+  ::testing::Test::RecordProperty("stderr", r.err);
+  EXPECT_EQ(r.exitCode, code) << r.command << "\nstderr: " << r.err;
+  EXPECT_TRUE(IsOneLine(r.err)) << r.command << "\nstderr is not exactly one line:\n<<<" << r.err << ">>>";
+  for (const auto& m : mention)
+    EXPECT_NE(r.err.find(m), std::string::npos) << r.command << "\nstderr does not mention '" << m << "': " << r.err;
 }
 
 void WriteJson(const nlohmann::json& scene, const std::string& path) { WriteText(path, scene.dump(2) + "\n"); }

@@ -43,6 +43,10 @@ RunResult RunMpiBinary(const std::string& binary, const std::string& dir, int ra
 // True when `err` is exactly one non-empty line (an optional trailing newline allowed).
 bool IsOneLine(const std::string& err);
 
+// GoogleTest expectations of an error: exit code `code`, exactly one line on stderr, mentioning
+// each of `mention`.
+void ExpectError(const RunResult& r, int code, const std::vector<std::string>& mention);
+
 // Writes `scene` (pretty) to `path`.
 void WriteJson(const nlohmann::json& scene, const std::string& path);
 void WriteText(const std::string& path, const std::string& text);

@@ -393,15 +393,7 @@ TEST(CliOrientation, RowZeroIsTopColumnZeroIsLeft) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Errors: exit code, exactly one line on stderr, naming the culprit.
-void ExpectError(const RunResult& r, int code, const std::vector<std::string>& mention) {
-  ::testing::Test::RecordProperty("stderr", r.err);
-  EXPECT_EQ(r.exitCode, code) << r.command << "\nstderr: " << r.err;
-  EXPECT_TRUE(IsOneLine(r.err)) << r.command << "\nstderr is not exactly one line:\n<<<" << r.err << ">>>";
-  for (const auto& m : mention)
-    EXPECT_NE(r.err.find(m), std::string::npos) << r.command << "\nstderr does not mention '" << m << "': " << r.err;
-}
-
+// Errors: exit code, exactly one line on stderr, naming the culprit (ExpectError).
 class CliErrors : public ::testing::Test {
  protected:
   void SetUp() override { dir_ = MakeStandardDir("err", scene_); }

@@ -14,7 +14,9 @@ struct Image {
 };
 
 // Writes `image` by its extension: .png 8-bit RGB, .tif 16-bit RGB, .exr float RGBA (A = coverage).
-// Throws UsageError for another extension or a file that cannot be written.
+// Throws UsageError for another extension or a file that cannot be written. The image goes to a
+// temporary file in the same directory, renamed into place: a failed write leaves an existing
+// file as it was.
 void WriteImage(const Image& image, const std::string& path);
 
 }  // namespace pbvr

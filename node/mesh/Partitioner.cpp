@@ -7,9 +7,9 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <numeric>
+#include <sstream>
 
 #include <vtkCallbackCommand.h>
 #include <vtkCellArray.h>
@@ -24,8 +24,10 @@
 #include <vtkUnstructuredGrid.h>
 #include <vtkXMLUnstructuredGridWriter.h>
 
-#include "pbvr/Error.hpp"
+#include "common/SafeOutput.h"
+#include "node/mesh/MeshFiles.h"
 #include "node/mesh/MeshReader.h"
+#include "pbvr/Error.hpp"
 
 namespace pbvr {
 namespace {
@@ -123,18 +125,22 @@ struct VtkErrorCatcher {
   }
 };
 
+// Through a temporary file renamed into place, as every file `pbvr partition` writes.
 void WriteVtu(vtkUnstructuredGrid* piece, const std::string& path) {
-  vtkNew<vtkXMLUnstructuredGridWriter> writer;
-  VtkErrorCatcher errors;
-  errors.Watch(writer);
-  errors.Watch(writer->GetExecutive());  // its "returned failure" report would reach stderr
-  writer->SetInputData(piece);
-  writer->SetFileName(path.c_str());
-  writer->SetDataModeToAppended();
-  writer->EncodeAppendedDataOff();
-  writer->SetCompressorTypeToNone();
-  writer->SetHeaderTypeToUInt64();
-  if (writer->Write() != 1 || !errors.first.empty()) throw DataError(path + ": cannot write: " + errors.Message());
+  const std::string why = WriteReplacing(path, [&](const std::string& temp) -> std::string {
+    vtkNew<vtkXMLUnstructuredGridWriter> writer;
+    VtkErrorCatcher errors;
+    errors.Watch(writer);
+    errors.Watch(writer->GetExecutive());  // its "returned failure" report would reach stderr
+    writer->SetInputData(piece);
+    writer->SetFileName(temp.c_str());
+    writer->SetDataModeToAppended();
+    writer->EncodeAppendedDataOff();
+    writer->SetCompressorTypeToNone();
+    writer->SetHeaderTypeToUInt64();
+    return writer->Write() != 1 || !errors.first.empty() ? errors.Message() : "";
+  });
+  if (!why.empty()) throw DataError(path + ": cannot write: " + why);
 }
 
 // The XML type name vtkXMLWriter uses for an array's values.
@@ -184,8 +190,7 @@ void WriteArrayHeaders(std::ostream& out, const char* tag, vtkFieldData* fd) {
 
 // The .pvtu index: array headers from the first piece, then the pieces by relative path.
 void WritePvtuIndex(const std::string& path, vtkUnstructuredGrid* first, const std::vector<std::string>& sources) {
-  std::ofstream out(path);
-  if (!out) throw DataError(path + ": cannot write: cannot open for writing");
+  std::ostringstream out;
   out << "<?xml version=\"1.0\"?>\n"
       << "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
       << "  <PUnstructuredGrid GhostLevel=\"0\">\n";
@@ -195,15 +200,23 @@ void WritePvtuIndex(const std::string& path, vtkUnstructuredGrid* first, const s
       << "\" Name=\"Points\" NumberOfComponents=\"3\"/>\n    </PPoints>\n";
   for (const std::string& s : sources) out << "    <Piece Source=\"" << XmlEscape(s) << "\"/>\n";
   out << "  </PUnstructuredGrid>\n</VTKFile>\n";
-  out.close();
-  if (!out) throw DataError(path + ": cannot write: write failed");
+  if (const std::string why = WriteTextReplacing(path, out.str()); !why.empty())
+    throw DataError(path + ": cannot write: " + why);
 }
 
-// Checks the output name and creates its directory.
-std::filesystem::path PrepareOutput(const std::string& outputPvtu) {
+// The name of piece `p` of the index `index`, relative to the index's directory.
+std::string PieceName(const std::filesystem::path& index, int p) {
+  return index.stem().string() + "_" + std::to_string(p) + ".vtu";
+}
+
+// Checks the output name, that no file it writes is one of the input's, and creates its directory.
+std::filesystem::path PrepareOutput(const std::string& input, int pieces, const std::string& outputPvtu) {
   const std::filesystem::path index(outputPvtu);
   if (index.extension() != ".pvtu" || index.stem().empty())
     throw UsageError(outputPvtu + ": the output must be a .pvtu file");
+  const std::vector<std::string> inputs = MeshFiles(input);
+  RefuseInput(outputPvtu, inputs, "output");
+  for (int p = 0; p < pieces; ++p) RefuseInput((index.parent_path() / PieceName(index, p)).string(), inputs, "output piece");
   const std::filesystem::path dir = index.parent_path();
   std::error_code ec;
   if (!dir.empty()) std::filesystem::create_directories(dir, ec);
@@ -217,7 +230,7 @@ std::filesystem::path PrepareOutput(const std::string& outputPvtu) {
 void PartitionMesh(const std::string& input, int pieces, const std::string& outputPvtu,
                    const std::vector<std::string>& arrays) {
   if (pieces < 1) throw UsageError("--pieces: must be >= 1 (got " + std::to_string(pieces) + ")");
-  const std::filesystem::path index = PrepareOutput(outputPvtu);
+  const std::filesystem::path index = PrepareOutput(input, pieces, outputPvtu);
   vtkSmartPointer<vtkUnstructuredGrid> grid = ReadWholeGrid(input, arrays);
   const size_t n = size_t(grid->GetNumberOfCells());
   if (n == 0) throw DataError(input + ": no cells to partition");
@@ -231,7 +244,7 @@ void PartitionMesh(const std::string& input, int pieces, const std::string& outp
   for (int p = 0; p < pieces; ++p) {
     const size_t from = n * size_t(p) / size_t(pieces), to = n * size_t(p + 1) / size_t(pieces);
     vtkSmartPointer<vtkUnstructuredGrid> piece = ExtractRun(grid, order, from, to);
-    sources.push_back(index.stem().string() + "_" + std::to_string(p) + ".vtu");
+    sources.push_back(PieceName(index, p));
     WriteVtu(piece, (index.parent_path() / sources.back()).string());
     if (!first) first = piece;
   }

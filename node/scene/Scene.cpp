@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "node/mesh/MeshFiles.h"
 #include "pbvr/Error.hpp"
 
 namespace pbvr {
@@ -179,7 +180,18 @@ Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const
   s.meshPath = (mesh.is_absolute() ? mesh : std::filesystem::path(sceneDir) / mesh).lexically_normal().string();
   s.field = ParseField(doc, origin);
   ParseFrameKeys(doc, sceneDir, origin, s);
+  if (const json& tf = doc["transfer_function"]; tf.contains("preset") && tf["preset"].is_string()) {
+    const std::filesystem::path preset = tf["preset"].get<std::string>();
+    s.presetPath = (preset.is_relative() ? std::filesystem::path(sceneDir) / preset : preset).string();
+  }
   return s;
+}
+
+std::vector<std::string> SceneInputFiles(const Scene& scene, const std::string& scenePath) {
+  std::vector<std::string> files = MeshFiles(scene.meshPath);
+  files.push_back(scenePath);
+  if (!scene.presetPath.empty()) files.push_back(scene.presetPath);
+  return files;
 }
 
 FrameSettings ParseFrameSettings(const std::string& jsonText, const std::string& baseDir) {

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "pbvr/Settings.hpp"
 #include "node/model/TransferFunction.h"
@@ -15,6 +16,7 @@ namespace pbvr {
 struct Scene : FrameSettings {
   std::string meshPath;   // resolved against the scene file's directory
   std::string sceneDir;
+  std::string presetPath;  // transfer_function.preset resolved like meshPath; "" without one
   FieldRequest field;
 };
 
@@ -36,5 +38,9 @@ SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& 
                                const std::string& sceneDir, const std::string& origin);
 // Same from parsed JSON text (`origin` names the source in messages).
 Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin);
+
+// The files a render of `scene` (read from `scenePath`) reads, which no output may replace: the
+// mesh (a .pvtu with its pieces), the scene file and the transfer function's preset.
+std::vector<std::string> SceneInputFiles(const Scene& scene, const std::string& scenePath);
 
 }  // namespace pbvr

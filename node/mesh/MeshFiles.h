@@ -1,0 +1,13 @@
+// The files a mesh path stands for, so that no output of a job replaces one of them.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace pbvr {
+
+// `meshPath` itself and, for a .pvtu (IsPartitionedFile), the files of its <Piece Source="...">
+// entries (entities decoded, relative to the .pvtu's directory). A .pvtu that cannot be read gives
+// only itself: reading the mesh reports that.
+std::vector<std::string> MeshFiles(const std::string& meshPath);
+
+}  // namespace pbvr
