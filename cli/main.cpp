@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <climits>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include <regex>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "mpi/CollectiveErrors.h"
 #include "cli/RaycastJob.h"
@@ -38,37 +40,45 @@ std::string OneLine(std::string s) {
 }
 
 struct RenderArgs {
-  std::string scene, output, timings, size;
-  int passes = -1;  // -1: not given
-  double targetError = -1;
-  int subpixelLevel = 0;
-  int64_t seed = -1;
-  int64_t firstPass = 0;
+  std::string scene, output, timings, size, passSampling;
+  int64_t passes = 0, seed = 0, subpixelLevel = 0, firstPass = 0;
+  double targetError = 0;
   bool progress = false;
   std::string compositor = "reduce-scatter";
-  std::string passSampling;
+  // The flags that override scene keys; only those given (count() > 0) apply.
+  CLI::Option *passesFlag = nullptr, *seedFlag = nullptr, *subpixelFlag = nullptr, *targetErrorFlag = nullptr,
+              *sizeFlag = nullptr, *passSamplingFlag = nullptr;
 };
 
-void ApplyOverrides(const RenderArgs& a, Scene& s) {
-  if (a.passes != -1) {
-    if (a.passes <= 0) throw UsageError("--passes: must be > 0 (got " + std::to_string(a.passes) + ")");
-    s.render.passes = a.passes;
-  }
-  if (a.seed >= 0) s.render.seed = uint32_t(a.seed);
-  if (!a.passSampling.empty())
-    s.render.passSampling = a.passSampling == "independent" ? PassSampling::kIndependent : PassSampling::kStratified;
-  if (a.subpixelLevel != 0) s.render.subpixelLevel = a.subpixelLevel;
-  if (a.targetError != -1) {
-    if (!(a.targetError > 0)) throw UsageError("--target-error: must be > 0");
-    s.render.targetError = a.targetError;
-  }
-  if (!a.size.empty()) {
+bool Given(const CLI::Option* flag) { return flag && flag->count() > 0; }
+
+// An integer as the scene file would hold it (non-negative ones unsigned).
+nlohmann::json JsonInt(int64_t v) { return v >= 0 ? nlohmann::json(uint64_t(v)) : nlohmann::json(v); }
+
+// The scene keys the flags override, each checked by the scene file's own rules and caps
+// (node/scene/Scene.h), with the flag named in the message.
+void ApplyOverrides(const RenderArgs& a, FrameSettings& s) {
+  const auto override = [&](const CLI::Option* flag, const char* section, const char* key, const nlohmann::json& v) {
+    if (!Given(flag)) return;
+    nlohmann::json keys;
+    keys[section][key] = v;
+    OverrideSceneKeys(s, keys, flag->get_name());
+  };
+  override(a.passesFlag, "render", "passes", JsonInt(a.passes));
+  override(a.seedFlag, "render", "seed", JsonInt(a.seed));
+  override(a.passSamplingFlag, "render", "pass_sampling", a.passSampling);
+  override(a.subpixelFlag, "render", "subpixel_level", JsonInt(a.subpixelLevel));
+  override(a.targetErrorFlag, "render", "target_error", a.targetError);
+  if (Given(a.sizeFlag)) {
     std::smatch m;
-    if (!std::regex_match(a.size, m, std::regex(R"((\d{1,7})x(\d{1,7}))")))
+    if (!std::regex_match(a.size, m, std::regex(R"((\d+)x(\d+))")))
       throw UsageError("--size: expected WxH, e.g. 512x512 (got '" + a.size + "')");
-    s.width = std::stoi(m[1]);
-    s.height = std::stoi(m[2]);
-    if (s.width <= 0 || s.height <= 0) throw UsageError("--size: width and height must be > 0");
+    if (m[1].length() > 12 || m[2].length() > 12)
+      throw UsageError("--size: width and height must be at most " + std::to_string(kMaxCount) + " (got '" + a.size + "')");
+    nlohmann::json keys;
+    keys["image"]["width"] = JsonInt(std::stoll(m[1]));
+    keys["image"]["height"] = JsonInt(std::stoll(m[2]));
+    OverrideSceneKeys(s, keys, "--size");
   }
 }
 
@@ -85,21 +95,22 @@ RenderOptions Options(const RenderArgs& a, const std::string& defaultOutput) {
 void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
   if (withScene) cmd->add_option("scene", a.scene, "scene JSON file (docs/scene.md)")->required();
   cmd->add_option("-o,--output", a.output, "output image: .png (8-bit), .exr (float RGBA), .tif (16-bit)");
-  cmd->add_option("--passes", a.passes, "number of passes (overrides render.passes)");
-  cmd->add_option("--subpixel-level", a.subpixelLevel, "Algorithm 1: l x l sub-pixels per pixel (default 1)")
-      ->check(CLI::Range(1, 16));
-  cmd->add_option("--target-error", a.targetError,
+  // The scene keys' flags are checked as the scene file's keys are (ApplyOverrides).
+  a.passesFlag = cmd->add_option("--passes", a.passes, "number of passes, in [1, 2^20] (overrides render.passes)");
+  a.subpixelFlag = cmd->add_option("--subpixel-level", a.subpixelLevel,
+                                   "Algorithm 1: l x l sub-pixels per pixel, in [1, 16] (default 1)");
+  a.targetErrorFlag = cmd->add_option("--target-error", a.targetError,
                   "add passes until the estimated eq. 17 error (0-255) is below this; --passes is then the cap");
-  cmd->add_option("--seed", a.seed, "random seed (overrides render.seed)")->check(CLI::Range(int64_t(0), int64_t(0xFFFFFFFF)));
-  cmd->add_option("--size", a.size, "image size WxH (overrides image.width/height)");
+  a.seedFlag = cmd->add_option("--seed", a.seed, "random seed, unsigned 32-bit (overrides render.seed)");
+  a.sizeFlag = cmd->add_option("--size", a.size, "image size WxH, each in [1, 2^20], W x H <= 2^28 (overrides image.width/height)");
   cmd->add_option("--timings", a.timings, "write per-stage timings as JSON to this file");
   cmd->add_option("--first-pass", a.firstPass, "index of the first pass (split a render across jobs)")
       ->check(CLI::Range(int64_t(0), int64_t(0x7FFFFFFF)));
   cmd->add_flag("--progress", a.progress, "print passes done/total on stderr");
   cmd->add_option("--compositor", a.compositor, "min-z compositing: reduce-scatter (default) or reduce")
       ->check(CLI::IsMember({"reduce-scatter", "reduce"}));
-  cmd->add_option("--pass-sampling", a.passSampling, "stratified (default) or independent (overrides render.pass_sampling)")
-      ->check(CLI::IsMember({"stratified", "independent"}));
+  a.passSamplingFlag = cmd->add_option("--pass-sampling", a.passSampling,
+                                       "stratified (default) or independent (overrides render.pass_sampling)");
 }
 
 bool HasSubcommand(CLI::App& app, const std::string& name) {
@@ -126,15 +137,16 @@ int Run(int argc, char** argv) {
   infoCmd->add_option("mesh", infoMesh, "mesh file")->required();
   auto* demoCmd = app.add_subcommand("demo", "render the built-in procedural demo");
   AddRenderFlags(demoCmd, demo, false);
-  std::string rcScene, rcOut, rcSize;
+  std::string rcScene, rcOut;
   int rcRays = 1, rcThreads = 0;
   auto* raycastCmd = app.add_subcommand("raycast", "reference image by exact CPU ray casting of the same model");
   raycastCmd->add_option("scene", rcScene, "scene JSON file")->required();
   raycastCmd->add_option("-o,--output", rcOut, "output image (.exr recommended)");
   raycastCmd->add_option("--rays-per-pixel", rcRays, "N: N x N stratified rays per pixel (box filter)")
       ->check(CLI::Range(1, 16));
-  raycastCmd->add_option("--threads", rcThreads, "threads (default: all cores)");
-  raycastCmd->add_option("--size", rcSize, "image size WxH (overrides image.width/height)");
+  raycastCmd->add_option("--threads", rcThreads, "threads (default 0: all cores)")->check(CLI::Range(0, 1 << 16));
+  RenderArgs rcArgs;
+  rcArgs.sizeFlag = raycastCmd->add_option("--size", rcArgs.size, "image size WxH (overrides image.width/height)");
   std::string partIn, partOut;
   int partPieces = 0;
   std::vector<std::string> partArrays;
@@ -172,9 +184,7 @@ int Run(int argc, char** argv) {
     Scene s;
     RunAgreed(MPI_COMM_WORLD, [&] {
       s = LoadScene(rcScene);
-      RenderArgs a;
-      a.size = rcSize;
-      ApplyOverrides(a, s);
+      ApplyOverrides(rcArgs, s);
       int rank;
       MPI_Comm_rank(MPI_COMM_WORLD, &rank);
       const std::string out = rcOut.empty() ? std::filesystem::path(rcScene).stem().string() + "_ref.exr" : rcOut;
@@ -195,6 +205,11 @@ int Run(int argc, char** argv) {
   if (compareCmd->parsed()) {
     ImageError e;
     RunAgreed(MPI_COMM_WORLD, [&] {
+      if (!std::isfinite(cmpScale) || cmpScale <= 0) {
+        char got[32];
+        std::snprintf(got, sizeof got, "%g", cmpScale);
+        throw UsageError(std::string("--diff-scale: must be a finite number > 0 (got ") + got + ")");
+      }
       if (!cmpDiff.empty()) {
         if (const std::string problem = OutputPathProblem(cmpDiff); !problem.empty())
           throw UsageError("--diff: " + cmpDiff + ": " + problem);

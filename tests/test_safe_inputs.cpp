@@ -1,5 +1,6 @@
-// Hostile outputs: no output ever replaces an input (scene, mesh, .pvtu pieces, preset, images
-// compared) and a failed write leaves the old file whole. Each refusal is one line on stderr with exit code 2 (3 for data).
+// Hostile inputs and outputs: no output ever replaces an input (scene, mesh, .pvtu pieces, preset,
+// images compared), a failed write leaves the old file whole, the command line's values obey the
+// scene file's rules and caps, and bad input never exits 1. Each refusal is one line on stderr with exit code 2 (3 for data).
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
@@ -325,6 +326,100 @@ TEST_F(CliFailedWrite, PartitionIntoAReadOnlyDirectoryKeepsTheOldPieces) {
   ExpectError(RunUnprivileged(d_.dir, {"partition", "mesh.vtu", "--pieces", "2", "-o", "ro/p.pvtu"}), 3, {"ro/p_0.vtu"});
   EXPECT_EQ(ReadBytes(d_.dir + "/ro/p_0.vtu"), "old piece");
   EXPECT_EQ(Names(d_.dir + "/ro"), std::vector<std::string>{"p_0.vtu"});
+}
+
+// ---------------------------------------------------------------------------------------------
+// One rule for the values: the flags that override scene keys are checked by the scene file's own
+// rules and caps; each bad value exits 2 with one line naming the flag.
+
+class CliOptionRules : public ::testing::Test {
+ protected:
+  void SetUp() override { d_ = MakeSceneDir("options"); }
+  RunResult Render(const std::vector<std::string>& extra, const std::string& out = "") {
+    std::vector<std::string> args{"render", d_.scene, "-o", out.empty() ? d_.dir + "/o.exr" : out};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return RunPbvr(args);
+  }
+  // The message after "pbvr: error: <origin>: ".
+  static std::string Rule(const std::string& err, const std::string& origin) {
+    const size_t at = err.find(origin + ": ");
+    return at == std::string::npos ? "<" + err + ">" : err.substr(at + origin.size() + 2);
+  }
+  SceneDir d_;
+};
+
+TEST_F(CliOptionRules, BadValuesAreErrorsNamingTheFlag) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--passes", "-1"}, {"--passes", "0"}, {"--passes", "1048577"}, {"--passes", "1e400"}, {"--passes", "two"},
+      {"--target-error", "-1"}, {"--target-error", "0"}, {"--target-error", "nan"}, {"--target-error", "1e400"},
+      {"--size", "0x10"}, {"--size", "10x0"}, {"--size", "1048577x1"}, {"--size", "32768x8193"},
+      {"--size", "99999999999999999999x1"}, {"--size", "12"}, {"--size", "-4x4"},
+      {"--seed", "-1"}, {"--seed", "4294967296"}, {"--subpixel-level", "0"}, {"--subpixel-level", "17"},
+      {"--pass-sampling", "sobol"}, {"--first-pass", "-1"}};
+  for (const auto& [flag, value] : cases) {
+    SCOPED_TRACE(flag + " " + value);
+    ExpectError(Render({flag, value}), 2, {flag});
+  }
+  ExpectError(RunPbvr({"demo", "-o", d_.dir + "/d.png", "--passes", "-1"}), 2, {"--passes"});
+  ExpectError(RunPbvr({"raycast", d_.scene, "-o", d_.dir + "/r.exr", "--size", "0x1"}), 2, {"--size"});
+  ExpectError(RunPbvr({"raycast", d_.scene, "-o", d_.dir + "/r.exr", "--threads", "-2"}), 2, {"--threads"});
+  for (const std::string scale : {"nan", "inf", "-1", "0"})
+    ExpectError(RunPbvr({"compare", d_.mesh, d_.mesh, "--diff-scale", scale}), 2, {"--diff-scale"});
+  EXPECT_FALSE(FileExists(d_.dir + "/o.exr"));
+}
+
+// The caps of --passes and --size are the scene file's: at each bound both accept (the render
+// then stops at the unsupported output name, before any work) and past it both refuse with the
+// same rule.
+TEST_F(CliOptionRules, CapsOfPassesAndSizeAreTheSceneFilesCaps) {
+  const std::string stop = d_.dir + "/stop.jpg";
+  struct Case {
+    std::string flag, value;
+    nlohmann::json image, render;  // the same values in the scene file
+    bool accepted;
+  };
+  const std::vector<Case> cases = {
+      {"--passes", "1048576", nullptr, {{"passes", 1048576}}, true},
+      {"--passes", "1048577", nullptr, {{"passes", 1048577}}, false},
+      {"--size", "1048576x256", {{"width", 1048576}, {"height", 256}}, nullptr, true},
+      {"--size", "1048576x257", {{"width", 1048576}, {"height", 257}}, nullptr, false},
+      {"--size", "1x1048577", {{"width", 1}, {"height", 1048577}}, nullptr, false},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.flag + " " + c.value);
+    nlohmann::json doc = d_.doc;
+    if (!c.image.is_null()) doc["image"].update(c.image);
+    if (!c.render.is_null()) doc["render"].update(c.render);
+    WriteJson(doc, d_.dir + "/capped.json");
+    RunResult byFlag = Render({c.flag, c.value}, stop);
+    RunResult byScene = RunPbvr({"render", d_.dir + "/capped.json", "-o", stop});
+    ExpectError(byFlag, 2, {c.accepted ? "stop.jpg" : c.flag});
+    ExpectError(byScene, 2, {c.accepted ? "stop.jpg" : "capped.json"});
+    if (!c.accepted) {
+      EXPECT_EQ(Rule(byFlag.err, c.flag), Rule(byScene.err, d_.dir + "/capped.json"));
+      EXPECT_TRUE(byFlag.err.find("1048576") != std::string::npos || byFlag.err.find("268435456") != std::string::npos)
+          << "the message does not say the cap: " << byFlag.err;
+    }
+  }
+}
+
+// Bad input that used to exit 1 ("internal"): a number beyond double in the scene or a request,
+// and a preset that is a directory.
+TEST_F(CliOptionRules, BadInputNeverExitsInternal) {
+  std::string text = d_.doc.dump();
+  const std::string key = "\"unit_distance\":0.5";
+  ASSERT_NE(text.find(key), std::string::npos) << text;
+  text.replace(text.find(key), key.size(), "\"unit_distance\":1e400");
+  WriteText(d_.dir + "/huge.json", text);
+  ExpectError(RunPbvr({"render", d_.dir + "/huge.json", "-o", d_.dir + "/o.exr"}), 2, {"huge.json", "1e400"});
+  nlohmann::json doc = d_.doc;
+  doc["transfer_function"]["preset"] = "presets";
+  fs::create_directory(d_.dir + "/presets");
+  WriteJson(doc, d_.dir + "/folder.json");
+  ExpectError(RunPbvr({"render", d_.dir + "/folder.json", "-o", d_.dir + "/o.exr"}), 2, {"preset", "directory"});
+  WriteText(d_.dir + "/req.jsonl", nlohmann::json{{"output", d_.dir + "/s.exr"}}.dump() + "\n" +
+                                       R"({"output": "x.exr", "render": {"target_error": 1e400}})" + "\n");
+  ExpectError(RunPbvr({"serve", d_.scene}, {}, "", 240, d_.dir + "/req.jsonl"), 2, {"request 2", "1e400"});
 }
 
 }  // namespace

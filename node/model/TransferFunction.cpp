@@ -110,6 +110,8 @@ Json LoadPreset(const Json& j, const std::string& sceneDir) {
   if (!j.is_string()) Fail("transfer_function.preset", "expected a file name");
   std::filesystem::path p(j.get<std::string>());
   if (p.is_relative()) p = std::filesystem::path(sceneDir) / p;
+  std::error_code ec;
+  if (std::filesystem::is_directory(p, ec)) Fail("transfer_function.preset", "'" + p.string() + "' is a directory");
   std::ifstream in(p);
   if (!in) Fail("transfer_function.preset", "cannot read '" + p.string() + "'");
   Json doc = Json::parse(in, nullptr, false);

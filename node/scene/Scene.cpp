@@ -43,18 +43,23 @@ std::array<double, 3> Vec3(const json& j, const std::string& origin, const std::
           Number(j[2], origin, key + "[2]")};
 }
 
+// An integer in [1, kMaxCount].
 int PositiveInt(const json& j, const std::string& origin, const std::string& key) {
   if (!j.is_number_integer()) Fail(origin, key, "must be an integer");
-  auto v = j.get<int64_t>();
-  if (v <= 0 || v > 1 << 20) Fail(origin, key, "must be a positive integer (got " + std::to_string(v) + ")");
-  return static_cast<int>(v);
+  if (j.is_number_unsigned() ? j.get<uint64_t>() == 0 : j.get<int64_t>() <= 0)
+    Fail(origin, key, "must be a positive integer (got " + j.dump() + ")");
+  if (j.get<uint64_t>() > uint64_t(kMaxCount))
+    Fail(origin, key, "must be at most " + std::to_string(kMaxCount) + " (got " + j.dump() + ")");
+  return static_cast<int>(j.get<uint64_t>());
 }
 
 void ParseImage(const json& j, const std::string& origin, FrameSettings& s) {
   CheckKeys(j, {"width", "height", "background"}, origin, "image");
   if (j.contains("width")) s.width = PositiveInt(j["width"], origin, "image.width");
   if (j.contains("height")) s.height = PositiveInt(j["height"], origin, "image.height");
-  if (int64_t(s.width) * s.height > (int64_t(1) << 28)) Fail(origin, "image", "too many pixels");
+  if (int64_t(s.width) * s.height > kMaxPixels)
+    Fail(origin, "image", "too many pixels (" + std::to_string(s.width) + "x" + std::to_string(s.height) +
+                              "; width x height must be at most " + std::to_string(kMaxPixels) + ")");
   if (j.contains("background")) {
     s.background = Vec3(j["background"], origin, "image.background");
     for (double c : s.background)
@@ -148,7 +153,7 @@ FieldRequest ParseField(const json& doc, const std::string& origin) {
 json ParseJson(const std::string& text, const std::string& origin) {
   try {
     return json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number like 1e400
     std::string msg = e.what();
     throw UsageError(origin + ": invalid JSON: " + msg.substr(msg.find(']') + 2));
   }
@@ -185,6 +190,12 @@ Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const
     s.presetPath = (preset.is_relative() ? std::filesystem::path(sceneDir) / preset : preset).string();
   }
   return s;
+}
+
+void OverrideSceneKeys(FrameSettings& s, const nlohmann::json& keys, const std::string& origin) {
+  CheckKeys(keys, {"image", "render"}, origin, "");
+  if (keys.contains("image")) ParseImage(keys["image"], origin, s);
+  if (keys.contains("render")) ParseRender(keys["render"], origin, s.render);
 }
 
 std::vector<std::string> SceneInputFiles(const Scene& scene, const std::string& scenePath) {

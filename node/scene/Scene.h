@@ -7,10 +7,16 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "pbvr/Settings.hpp"
 #include "node/model/TransferFunction.h"
 
 namespace pbvr {
+
+// The caps of the scene file (docs/scene.md), which the command line's overrides obey too.
+inline constexpr int64_t kMaxCount = int64_t(1) << 20;   // image.width, image.height, render.passes
+inline constexpr int64_t kMaxPixels = int64_t(1) << 28;  // image.width x image.height
 
 // A scene file: the mesh and field, and the frame settings.
 struct Scene : FrameSettings {
@@ -38,6 +44,11 @@ SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& 
                                const std::string& sceneDir, const std::string& origin);
 // Same from parsed JSON text (`origin` names the source in messages).
 Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin);
+
+// Command-line overrides of scene keys, checked by the scene file's own rules (types, caps):
+// `keys` is {"image": {...}, "render": {...}} with the keys a flag sets; messages start with
+// `origin`, the flag ("--passes: render.passes: must be a positive integer (got -1)").
+void OverrideSceneKeys(FrameSettings& settings, const nlohmann::json& keys, const std::string& origin);
 
 // The files a render of `scene` (read from `scenePath`) reads, which no output may replace: the
 // mesh (a .pvtu with its pieces), the scene file and the transfer function's preset.
