@@ -20,6 +20,13 @@ OIIO::ImageBuf Load(const std::string& path) {
   return img;
 }
 
+// A NaN or infinite value has no error to report (it would print as a perfect match).
+void CheckFinite(double v, const std::string& path, int x, int y, int c) {
+  if (!std::isfinite(v))
+    throw DataError(path + ": pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") channel " +
+                    std::to_string(c) + " is " + (std::isnan(v) ? "NaN" : "infinite") + " (compare needs finite values)");
+}
+
 }  // namespace
 
 ImageError CompareImages(const std::string& a, const std::string& b, const std::string& diffPath,
@@ -38,6 +45,8 @@ ImageError CompareImages(const std::string& a, const std::string& b, const std::
       for (int c = 0; c < 3; ++c) {
         const double va = A.getchannel(ra.xbegin + x, ra.ybegin + y, 0, c),
                      vb = B.getchannel(rb.xbegin + x, rb.ybegin + y, 0, c);
+        CheckFinite(va, a, x, y, c);
+        CheckFinite(vb, b, x, y, c);
         const double d = 255.0 * (va - vb);
         sum += d * d;
         e.maxError = std::max(e.maxError, std::fabs(d));

@@ -12,8 +12,8 @@ struct ImageError {
   long pixels = 0;
 };
 
-// Throws DataError (unreadable file), std::invalid_argument (size mismatch) or UsageError (the
-// difference image cannot be written).
+// Throws DataError (unreadable file, a NaN or infinite RGB value), std::invalid_argument (size
+// mismatch) or UsageError (the difference image cannot be written).
 // `diffPath` (optional): writes |A - B| x `diffScale` as an image, through a temporary file renamed
 // into place.
 ImageError CompareImages(const std::string& a, const std::string& b, const std::string& diffPath = "",

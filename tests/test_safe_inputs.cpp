@@ -1,6 +1,6 @@
 // Hostile inputs and outputs: no output ever replaces an input (scene, mesh, .pvtu pieces, preset,
 // images compared), a failed write leaves the old file whole, the command line's values obey the
-// scene file's rules and caps, and bad input never exits 1. Each refusal is one line on stderr with exit code 2 (3 for data).
+// scene file's rules and caps, bad input never exits 1 and compare refuses NaN images. Each refusal is one line on stderr with exit code 2 (3 for data).
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
@@ -12,6 +12,8 @@
 #include <filesystem>
 #include <limits>
 #include <sstream>
+
+#include <OpenImageIO/imagebuf.h>
 
 #include "common/SafeOutput.h"
 #include "node/mesh/MeshFiles.h"
@@ -420,6 +422,30 @@ TEST_F(CliOptionRules, BadInputNeverExitsInternal) {
   WriteText(d_.dir + "/req.jsonl", nlohmann::json{{"output", d_.dir + "/s.exr"}}.dump() + "\n" +
                                        R"({"output": "x.exr", "render": {"target_error": 1e400}})" + "\n");
   ExpectError(RunPbvr({"serve", d_.scene}, {}, "", 240, d_.dir + "/req.jsonl"), 2, {"request 2", "1e400"});
+}
+
+// ---------------------------------------------------------------------------------------------
+// compare: a NaN or infinite value is an input-data error, never a perfect match.
+
+void WriteExr(const std::string& path, int w, int h, float value, int badX, int badY, int badC, float bad) {
+  std::vector<float> px(size_t(w) * h * 4, value);
+  px[(size_t(badY) * w + badX) * 4 + badC] = bad;
+  OIIO::ImageBuf buf(OIIO::ImageSpec(w, h, 4, OIIO::TypeDesc::FLOAT), px.data());
+  ASSERT_TRUE(buf.write(path)) << buf.geterror();
+}
+
+TEST(CompareSafeInputs, NaNOrInfiniteImagesAreErrorsNotPerfectMatches) {
+  const std::string d = MakeTempDir("cmp-nan");
+  WriteExr(d + "/good.exr", 8, 6, 0.5f, 0, 0, 0, 0.5f);
+  WriteExr(d + "/nan.exr", 8, 6, 0.5f, 3, 2, 1, std::numeric_limits<float>::quiet_NaN());
+  WriteExr(d + "/inf.exr", 8, 6, 0.5f, 7, 5, 2, std::numeric_limits<float>::infinity());
+  ExpectError(RunPbvr({"compare", d + "/nan.exr", d + "/nan.exr"}), 3, {"nan.exr", "(3, 2)", "NaN"});
+  ExpectError(RunPbvr({"compare", d + "/good.exr", d + "/nan.exr"}), 3, {"nan.exr", "NaN"});
+  ExpectError(RunPbvr({"compare", d + "/inf.exr", d + "/good.exr"}), 3, {"inf.exr", "(7, 5)", "infinite"});
+  WriteExr(d + "/alpha.exr", 8, 6, 0.5f, 1, 1, 3, std::numeric_limits<float>::quiet_NaN());  // alpha is ignored
+  RunResult r = RunPbvr({"compare", d + "/good.exr", d + "/alpha.exr"});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("E 0.000000"), std::string::npos) << r.out;
 }
 
 }  // namespace
