@@ -13,19 +13,44 @@
 namespace pbvr {
 namespace {
 
-// Rank 0's next non-blank line, on every rank; false at end of input.
-bool NextRequest(std::istream& in, std::string& line, MPI_Comm comm) {
+// Reads one line of `in` (without its '\n') into `line`, buffering at most kMaxRequestBytes:
+// 1 a line, 0 end of input, -1 a line longer than the limit (the rest is left unread).
+int ReadLine(std::istream& in, std::string& line) {
+  line.clear();
+  std::streambuf* buf = in.rdbuf();
+  bool any = false;
+  for (int c; (c = buf->sbumpc()) != std::char_traits<char>::eof(); any = true) {
+    if (c == '\n') return 1;
+    if (line.size() == kMaxRequestBytes) return -1;
+    line.push_back(char(c));
+  }
+  return any ? 1 : 0;
+}
+
+// Rank 0's next non-blank line, on every rank; false at end of input. A line over the limit ends
+// the server on every rank (UsageError naming request `n`).
+bool NextRequest(std::istream& in, std::string& line, int n, MPI_Comm comm) {
   int rank;
   MPI_Comm_rank(comm, &rank);
-  long long length = -1;
+  long long length = -1;  // -1: end of input, -2: a line over the limit
   if (rank == 0) {
-    while (std::getline(in, line))
+    for (int got; (got = ReadLine(in, line)) != 0;) {
+      if (got < 0) {
+        length = -2;
+        break;
+      }
       if (line.find_first_not_of(" \t\r") != std::string::npos) {
         length = (long long)line.size();
         break;
       }
+    }
   }
   MPI_Bcast(&length, 1, MPI_LONG_LONG, 0, comm);
+  RunAgreed(comm, [&] {
+    if (length == -2)
+      throw UsageError("request " + std::to_string(n) + ": line longer than the request line limit of " +
+                       std::to_string(kMaxRequestBytes) + " bytes");
+  });
   if (length < 0) return false;
   line.resize(size_t(length));
   MPI_Bcast(line.data(), int(length), MPI_CHAR, 0, comm);
@@ -61,7 +86,7 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
   std::vector<std::string> inputs;
   RunAgreed(comm, [&] { inputs = SceneInputFiles(scene, scenePath); });
   std::string line;
-  for (int n = 1; NextRequest(requests, line, comm); ++n) {
+  for (int n = 1; NextRequest(requests, line, n, comm); ++n) {
     SceneRequest req;
     RunAgreed(comm, [&] {
       const std::string origin = "request " + std::to_string(n);

@@ -3,6 +3,7 @@
 // every rank parses it, so a bad request fails on all ranks alike. Rank 0 answers each frame with
 // one JSON line on stdout. Ends at end of input. Collective over the communicator.
 #pragma once
+#include <cstddef>
 #include <istream>
 #include <string>
 
@@ -11,6 +12,10 @@
 #include "cli/RenderJob.h"
 
 namespace pbvr {
+
+// The longest request line rank 0 buffers, in bytes (docs/scene.md, "Requests"); a longer one ends
+// the server with a usage error.
+inline constexpr size_t kMaxRequestBytes = size_t(1) << 20;
 
 void RunServe(const std::string& scenePath, const RenderOptions& options, std::istream& requests, MPI_Comm comm);
 

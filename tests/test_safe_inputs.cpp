@@ -1,6 +1,7 @@
 // Hostile inputs and outputs: no output ever replaces an input (scene, mesh, .pvtu pieces, preset,
 // images compared), a failed write leaves the old file whole, the command line's values obey the
-// scene file's rules and caps, bad input never exits 1 and compare refuses NaN images. Each refusal is one line on stderr with exit code 2 (3 for data).
+// scene file's rules and caps, bad input never exits 1, compare refuses NaN images, and serve
+// limits its request line. Each refusal is one line on stderr with exit code 2 (3 for data).
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
@@ -15,6 +16,7 @@
 
 #include <OpenImageIO/imagebuf.h>
 
+#include "cli/ServeJob.h"
 #include "common/SafeOutput.h"
 #include "node/mesh/MeshFiles.h"
 #include "pbvr/Error.hpp"
@@ -446,6 +448,24 @@ TEST(CompareSafeInputs, NaNOrInfiniteImagesAreErrorsNotPerfectMatches) {
   RunResult r = RunPbvr({"compare", d + "/good.exr", d + "/alpha.exr"});
   EXPECT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.out.find("E 0.000000"), std::string::npos) << r.out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// serve: a request line longer than the limit ends the server, naming the request and the limit.
+
+TEST(ServeSafeInputs, RequestLineOverTheLimitIsAnError) {
+  const SceneDir d = MakeSceneDir("serve-limit");
+  const std::string first = d.dir + "/first.exr";
+  const std::string atLimit = R"({"output": ")" + d.dir + R"(/second.exr"})";
+  std::string padded = atLimit + std::string(kMaxRequestBytes - atLimit.size(), ' ');  // exactly the limit
+  WriteText(d.dir + "/ok.jsonl", nlohmann::json{{"output", first}}.dump() + "\n" + padded + "\n");
+  RunResult ok = RunPbvr({"serve", d.scene}, {}, "", 240, d.dir + "/ok.jsonl");
+  EXPECT_EQ(ok.exitCode, 0) << ok.err;
+  EXPECT_TRUE(FileExists(d.dir + "/second.exr")) << "a request of exactly the limit was refused";
+  WriteText(d.dir + "/long.jsonl", nlohmann::json{{"output", first}}.dump() + "\n" + padded + " \n");
+  RunResult r = RunPbvr({"serve", d.scene}, {}, "", 240, d.dir + "/long.jsonl");
+  ExpectError(r, 2, {"request 2", std::to_string(kMaxRequestBytes), "limit"});
+  EXPECT_TRUE(FileExists(first));
 }
 
 }  // namespace
