@@ -93,12 +93,11 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
       req = ParseSceneRequest(text, line, dir, origin);
       try {
         CheckImagePath(req.output);
-        RefuseInput(req.output, inputs, "output");
-        if (!req.scene.presetPath.empty()) RefuseInput(req.output, {req.scene.presetPath}, "output");
       } catch (const UsageError& e) {
-        const std::string what = e.what();
-        throw UsageError(origin + ": " + (what.rfind("output: ", 0) == 0 ? what : "output: " + what));
+        throw UsageError(origin + ": output: " + e.what());
       }
+      RefuseInput(req.output, inputs, origin + ": output");
+      if (!req.scene.presetPath.empty()) RefuseInput(req.output, {req.scene.presetPath}, origin + ": output");
     });
     const double t0 = StageClock::Now();
     FrameSettings frame = req.scene;
