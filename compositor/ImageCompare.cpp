@@ -6,6 +6,7 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
+#include "common/SafeOutput.h"
 #include "pbvr/Error.hpp"
 
 namespace pbvr {
@@ -17,6 +18,13 @@ OIIO::ImageBuf Load(const std::string& path) {
     throw DataError(path + ": cannot read image: " + img.geterror());
   if (img.nchannels() < 3) throw DataError(path + ": needs at least 3 channels (RGB)");
   return img;
+}
+
+// A NaN or infinite value has no error to report (it would print as a perfect match).
+void CheckFinite(double v, const std::string& path, int x, int y, int c) {
+  if (!std::isfinite(v))
+    throw DataError(path + ": pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") channel " +
+                    std::to_string(c) + " is " + (std::isnan(v) ? "NaN" : "infinite") + " (compare needs finite values)");
 }
 
 }  // namespace
@@ -35,8 +43,11 @@ ImageError CompareImages(const std::string& a, const std::string& b, const std::
   for (int y = 0; y < ra.height(); ++y)
     for (int x = 0; x < ra.width(); ++x)
       for (int c = 0; c < 3; ++c) {
-        double d = 255.0 * (A.getchannel(ra.xbegin + x, ra.ybegin + y, 0, c) -
-                            B.getchannel(rb.xbegin + x, rb.ybegin + y, 0, c));
+        const double va = A.getchannel(ra.xbegin + x, ra.ybegin + y, 0, c),
+                     vb = B.getchannel(rb.xbegin + x, rb.ybegin + y, 0, c);
+        CheckFinite(va, a, x, y, c);
+        CheckFinite(vb, b, x, y, c);
+        const double d = 255.0 * (va - vb);
         sum += d * d;
         e.maxError = std::max(e.maxError, std::fabs(d));
       }
@@ -46,7 +57,12 @@ ImageError CompareImages(const std::string& a, const std::string& b, const std::
   if (!diffPath.empty()) {
     OIIO::ImageBuf d = OIIO::ImageBufAlgo::absdiff(A, B, OIIO::ROI(ra.xbegin, ra.xend, ra.ybegin, ra.yend, 0, 1, 0, 3));
     d = OIIO::ImageBufAlgo::mul(d, float(diffScale));
-    if (!d.write(diffPath)) throw std::runtime_error(diffPath + ": cannot write image: " + d.geterror());
+    const std::string why = WriteReplacing(diffPath, [&](const std::string& temp) -> std::string {
+      if (d.write(temp)) return "";
+      const std::string error = d.geterror();
+      return error.empty() ? "write failed" : error.substr(0, error.find('\n'));
+    });
+    if (!why.empty()) throw UsageError(diffPath + ": cannot write image: " + why);
   }
   return e;
 }
