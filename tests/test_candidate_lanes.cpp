@@ -13,6 +13,7 @@
 #include "node/scene/Camera.h"
 #include "node/device/ClDevice.h"
 #include "node/model/TransferFunction.h"
+#include "tests/KernelTestProgram.h"
 
 namespace pbvr {
 namespace {
@@ -151,16 +152,8 @@ __kernel void CompareLookups(__global const float* xs, int n, __global const int
 )CL";
 
 cl::Program BuildTestProgram(const ClDevice& cl, const char* source, int lanes, const std::string& extra = "") {
-  cl::Program prog(cl.context, std::string(source));
-  const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/device/kernels -I " + RANDOM123_INC +
-                              " -cl-std=CL1.2 -DPBVR_LANES=" + std::to_string(lanes) + extra;
-  try {
-    prog.build({cl.device}, options.c_str());
-  } catch (const cl::BuildError& e) {
-    for (auto& l : e.getBuildLog()) ADD_FAILURE() << l.second;
-    throw;
-  }
-  return prog;
+  return test::BuildKernelTestProgram(cl, source, std::string("-I ") + RANDOM123_INC + " -DPBVR_LANES=" +
+                                                      std::to_string(lanes) + extra);
 }
 
 // Random lanes with the edge cases the selects and clamps must agree on: folds exactly on s + t = 1,

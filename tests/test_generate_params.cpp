@@ -15,6 +15,7 @@
 #include "node/device/ClDevice.h"
 #include "node/device/GenerateParamsLayout.h"
 #include "node/device/ParticleRenderer.h"
+#include "tests/KernelTestProgram.h"
 
 namespace pbvr {
 namespace {
@@ -42,17 +43,7 @@ __kernel void ReadLayout(GenerateParams p, __global uint* layout, __global Gener
 )CL";
 }
 
-cl::Program BuildLayoutProgram(const ClDevice& cl) {
-  cl::Program prog(cl.context, LayoutKernelSource());
-  const std::string options = std::string("-I ") + PBVR_SOURCE_DIR + "/node/device/kernels -cl-std=CL1.2";
-  try {
-    prog.build({cl.device}, options.c_str());
-  } catch (const cl::BuildError& e) {
-    for (auto& l : e.getBuildLog()) ADD_FAILURE() << l.second;
-    throw;
-  }
-  return prog;
-}
+cl::Program BuildLayoutProgram(const ClDevice& cl) { return test::BuildKernelTestProgram(cl, LayoutKernelSource(), ""); }
 
 TEST(GenerateParams, DeviceSeesTheHostLayout) {
   ClDevice cl = OpenClDevice();
