@@ -279,6 +279,10 @@ class CliFailedWrite : public ::testing::Test {
   void SetUp() override {
     if (::geteuid() == 0 && std::system("command -v setpriv >/dev/null 2>&1") != 0)
       GTEST_SKIP() << "root without setpriv: permissions do not bind";
+    // A build inside a folder only root may enter (a mktemp -d clone is 0700) cannot be run as nobody.
+    if (::geteuid() == 0 &&
+        std::system(("setpriv --reuid=65534 --regid=65534 --clear-groups test -x " + Quote(PBVR_BINARY)).c_str()) != 0)
+      GTEST_SKIP() << "the pbvr binary is not reachable by an unprivileged user (a parent folder is private)";
     d_ = MakeSceneDir("failed-write");
     fs::permissions(d_.dir, fs::perms::all);  // nobody may read and write here
     fs::create_directory(d_.dir + "/home");
