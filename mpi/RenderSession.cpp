@@ -361,7 +361,7 @@ void RenderSession::Prepare(const FrameSettings& frame) {
   SetCompositor(frame);
 }
 
-FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
+FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const BatchHook* hook) {
   const FrameSettings scene = WithSessionDefaults(settings);
   FrameReport report;
   RunAgreed(comm_, [&] {
@@ -387,7 +387,10 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
   int done = 0;
   double estimate = 0;
   size_t batch = 0;
-  for (uint32_t next = target > 0 ? std::min<uint32_t>(budget, 8) : batches[0]; done < maxPasses;) {
+  uint32_t first = target > 0 ? std::min<uint32_t>(budget, 8) : batches[0];
+  if (hook) first = std::clamp<uint32_t>(hook->firstBatchPasses, 1, budget);
+  double batchStart = StageClock::Now();
+  for (uint32_t next = first; done < maxPasses;) {
     const uint32_t n = std::min<uint32_t>(next, uint32_t(maxPasses - done));
     FragmentBatch local;
     RunAgreed(comm_, [&] {
@@ -406,6 +409,22 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
     }
     report.clock.Lap("composite+average");
     Progress(progress, done, maxPasses);
+    if (hook && done < maxPasses) {  // progressive: rank 0 sees the running average, may stop (BatchHook.h)
+      const auto average = [&] {
+        std::optional<AveragedImage> img = compositor_->Finish();
+        if (img && level > 1) *img = AverageSubpixels(*img, level);
+        return img;
+      };
+      const double now = StageClock::Now();
+      const BatchDecision d = AskAfterBatch(*hook, average, compositor_->EstimatedError(), done, n, now - batchStart, comm_);
+      batchStart = StageClock::Now();
+      report.clock.Lap("progressive");
+      if (d.stop) {
+        report.cancelled = true;
+        break;
+      }
+      next = target > 0 ? std::min(next, d.nextPasses) : std::min(d.nextPasses, budget);
+    }
   }
   report.clock.Lap("composite+average");
   report.passes = done;

@@ -14,6 +14,7 @@
 #include <mpi.h>
 
 #include "common/HugePageBuffer.h"
+#include "mpi/BatchHook.h"
 #include "common/Image.h"
 #include "compositor/Compositor.h"
 #include "node/device/ClDevice.h"
@@ -55,6 +56,7 @@ struct FrameReport {
   CompositeStats composite;
   StageClock clock;           // this frame's stages on this rank
   std::optional<AveragedImage> image;  // rank 0
+  bool cancelled = false;     // stopped by the batch hook
 };
 
 class RenderSession {
@@ -72,7 +74,8 @@ class RenderSession {
   void SetScalars(std::vector<float> scalars, std::array<double, 2> range, const float* borrowed = nullptr);
   // The frame's setup (transfer function, compositor) without rendering.
   void Prepare(const FrameSettings& frame);
-  FrameReport RenderFrame(const FrameSettings& frame);
+  // With `hook`, progressively: the hook sees the running average between batches and may stop.
+  FrameReport RenderFrame(const FrameSettings& frame, const BatchHook* hook = nullptr);
 
   // Stages of the mesh read and setup since the last TakeSetupClock (read, setup).
   StageClock TakeSetupClock();

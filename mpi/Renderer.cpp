@@ -85,17 +85,48 @@ FrameTimings Renderer::Prepare(const FrameSettings& frame) {
   return impl_->Timings(none, frame, &setup);
 }
 
-Frame Renderer::Render(const FrameSettings& frame) {
+Frame Renderer::Render(const FrameSettings& frame) { return Render(frame, ProgressiveOptions{}); }
+
+Frame Renderer::Render(const FrameSettings& frame, const ProgressiveOptions& progressive) {
   const double start = StageClock::Now();
   const StageClock setup = impl_->session.TakeSetupClock();
-  FrameReport report = impl_->session.RenderFrame(frame);
+  std::optional<BatchHook> hook;
+  if (progressive.onBatch) {
+    hook.emplace();
+    hook->batchSeconds = progressive.batchSeconds;
+    hook->firstBatchPasses = uint32_t(std::max(progressive.firstBatchPasses, 1));
+    hook->onBatch = [&](const AveragedImage& average, int passes, double error) {
+      const BatchProgress p{passes, frame.render.passes, error, StageClock::Now() - start};
+      return progressive.onBatch(average, p);  // AveragedImage is pbvr::Image
+    };
+  }
+  FrameReport report = impl_->session.RenderFrame(frame, hook ? &*hook : nullptr);
   Frame f;
   if (report.image) f.image = std::move(*report.image);
   f.timings = impl_->Timings(report, frame, setup.stages.empty() ? nullptr : &setup);
   double seconds = StageClock::Now() - start;
   MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, impl_->comm);
   f.timings.seconds = seconds;
+  f.timings.cancelled = report.cancelled;
   return f;
+}
+
+std::vector<uint64_t> Renderer::FieldHistogram(int bins) const {
+  RunAgreed(impl_->comm, [&] {
+    if (bins < 1 || bins > (1 << 16)) throw UsageError("histogram: bins must be in [1, 65536]");
+  });
+  std::vector<uint64_t> counts(size_t(bins), 0);
+  const MeshPartition& mesh = impl_->session.Mesh();
+  const auto range = impl_->session.ScalarRange();
+  const double width = range[1] - range[0];
+  const float* values = mesh.Scalars();
+  for (size_t i = 0, n = values ? mesh.ScalarCount() : 0; i < n; ++i) {
+    if (!std::isfinite(values[i])) continue;
+    const double t = width > 0 ? (values[i] - range[0]) / width : 0.0;
+    counts[size_t(std::clamp(int(t * bins), 0, bins - 1))]++;
+  }
+  MPI_Allreduce(MPI_IN_PLACE, counts.data(), bins, MPI_UINT64_T, MPI_SUM, impl_->comm);
+  return counts;
 }
 
 MeshSummary Renderer::Mesh() const {

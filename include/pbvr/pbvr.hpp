@@ -16,6 +16,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -124,6 +125,7 @@ struct FrameTimings {
   // same text on every rank. The first frame after SetMesh/ReadMesh also lists their stages
   // ("read", "setup"), in `stages` too.
   std::string json;
+  bool cancelled = false;  // a progressive frame stopped by its callback (Render with ProgressiveOptions)
 };
 
 struct Frame {
@@ -136,6 +138,26 @@ struct MeshSummary {
   uint64_t cells = 0;                   // kernel cells over all ranks (quadratic cells count 8)
   std::array<double, 6> bounds{};       // xmin xmax ymin ymax zmin zmax
   std::array<double, 2> fieldRange{};   // of the field over the cells
+};
+
+// Where a progressive frame stands after a batch of passes.
+struct BatchProgress {
+  int passes = 0;             // rendered so far
+  int passesAsked = 0;        // the frame's render.passes
+  double estimatedError = 0;  // eq. 17 estimate (0-255) of the running average
+  double seconds = 0;         // since the frame began, on rank 0
+};
+
+// Progressive refinement: after each batch of passes but the last, rank 0's `onBatch` gets the
+// running average (the image of the passes so far, as Frame::image) and returns true to go on,
+// false to stop the frame there (rank 0 decides; the decision reaches every rank at that batch
+// boundary). Other ranks' callbacks are not called. Rank 0 also sizes the batches so that each
+// takes about `batchSeconds` (from the passes' measured rate; at most the batch memory), starting
+// with `firstBatchPasses`. Any split of the passes gives the same final image.
+struct ProgressiveOptions {
+  std::function<bool(const Image& average, const BatchProgress& progress)> onBatch;
+  double batchSeconds = 0.075;
+  int firstBatchPasses = 2;
 };
 
 class Renderer {
@@ -163,6 +185,13 @@ class Renderer {
   FrameTimings Prepare(const FrameSettings& frame);
   // Renders one frame; the image on rank 0.
   Frame Render(const FrameSettings& frame);
+  // The same frame, progressively: see ProgressiveOptions. A stopped frame has the image of the
+  // passes done (timings.passes, timings.cancelled).
+  Frame Render(const FrameSettings& frame, const ProgressiveOptions& progressive);
+  // Counts of the field's values in `bins` equal bins over Mesh().fieldRange, summed over the
+  // ranks (each rank counts its partition's values: points shared by partitions count once per
+  // rank). Collective.
+  std::vector<uint64_t> FieldHistogram(int bins) const;
 
   MeshSummary Mesh() const;
   std::string DeviceName() const;
