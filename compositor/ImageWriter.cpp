@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imagebuf.h>
 
 #include "common/SafeOutput.h"
@@ -30,10 +31,13 @@ std::vector<T> Quantize(const AveragedImage& img, double maxValue) {
   return out;
 }
 
-// Writes `img` to `path` (a new file) as `ext`; "" or why it failed.
-std::string WriteAs(const AveragedImage& img, const std::string& ext, const std::string& path) {
-  const auto write = [&](const OIIO::ImageSpec& spec, void* px, OIIO::TypeDesc as) -> std::string {
+// Writes `img` to `path` (a new file) as `ext`, or with `memory` into it (`path` then only names
+// the format); "" or why it failed.
+std::string WriteAs(const AveragedImage& img, const std::string& ext, const std::string& path,
+                    OIIO::Filesystem::IOProxy* memory = nullptr) {
+  const auto write = [&](OIIO::ImageSpec spec, void* px, OIIO::TypeDesc as) -> std::string {
     OIIO::ImageBuf buf(spec, px);
+    if (memory) buf.set_write_ioproxy(memory);
     if (buf.write(path, as)) return "";
     const std::string why = buf.geterror();
     return why.empty() ? "write failed" : why.substr(0, why.find('\n'));
@@ -50,6 +54,12 @@ std::string WriteAs(const AveragedImage& img, const std::string& ext, const std:
   if (ext == ".tif" || ext == ".tiff") {
     auto px = Quantize<uint16_t>(img, 65535.0);
     return write(OIIO::ImageSpec(img.width, img.height, 3, OIIO::TypeDesc::UINT16), px.data(), OIIO::TypeUnknown);
+  }
+  if (ext == ".jpg") {
+    auto px = Quantize<uint8_t>(img, 255.0);
+    OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
+    spec.attribute("Compression", "jpeg:90");
+    return write(spec, px.data(), OIIO::TypeUnknown);
   }
   OIIO::ImageSpec spec(img.width, img.height, 4, OIIO::TypeDesc::FLOAT);  // .exr (CheckImagePath)
   spec.attribute("DateTime", "");   // no timestamp: the same render gives the same bytes
@@ -72,6 +82,16 @@ void WriteImage(const AveragedImage& img, const std::string& path) {
   const std::string ext = Extension(path);
   const std::string why = WriteReplacing(path, [&](const std::string& temp) { return WriteAs(img, ext, temp); });
   if (!why.empty()) throw UsageError(path + ": cannot write image: " + why);
+}
+
+std::string EncodeImage(const AveragedImage& img, const std::string& format) {
+  if (format != "png" && format != "jpg" && format != "exr")
+    throw UsageError("format: '" + format + "' is not one of png, exr, jpg");
+  std::vector<unsigned char> bytes;
+  OIIO::Filesystem::IOVecOutput memory(bytes);
+  const std::string why = WriteAs(img, "." + format, "image." + format, &memory);
+  if (!why.empty()) throw InternalError("encoding the image as " + format + ": " + why);
+  return std::string(bytes.begin(), bytes.end());
 }
 
 }  // namespace pbvr

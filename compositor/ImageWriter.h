@@ -15,4 +15,8 @@ void WriteImage(const AveragedImage& image, const std::string& path);
 // not a directory itself.
 void CheckImagePath(const std::string& path);
 
+// The bytes of `image` as a file of `format` ("png", "exr" as WriteImage writes them; "jpg":
+// 8-bit RGB, quality 90), made in memory: nothing touches the file system.
+std::string EncodeImage(const AveragedImage& image, const std::string& format);
+
 }  // namespace pbvr
