@@ -71,8 +71,18 @@ vtk_module_autoinit(TARGETS pbvr_library MODULES ${VTK_LIBRARIES})
 if(PBVR_BUILD_CLI)
   find_package(CLI11 REQUIRED)
   file(GLOB PBVR_CLI_SRC CONFIGURE_DEPENDS cli/*.cpp)
-  add_executable(pbvr ${PBVR_CLI_SRC})
-  target_link_libraries(pbvr PRIVATE pbvr_library pbvr_internal CLI11::CLI11)
+  # The HTTP service (cli/HttpServer.cpp) and its browser viewer, embedded (cmake/EmbedViewer.cmake).
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  file(GLOB PBVR_VIEWER_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/viewer/*)
+  set(PBVR_VIEWER_CPP ${CMAKE_BINARY_DIR}/generated/ViewerAssets.cpp)
+  add_custom_command(OUTPUT ${PBVR_VIEWER_CPP}
+    COMMAND ${CMAKE_COMMAND} -DVIEWER_DIR=${CMAKE_SOURCE_DIR}/cli/viewer -DOUT=${PBVR_VIEWER_CPP}
+            -P ${CMAKE_SOURCE_DIR}/cmake/EmbedViewer.cmake
+    DEPENDS ${PBVR_VIEWER_FILES} ${CMAKE_SOURCE_DIR}/cmake/EmbedViewer.cmake
+    COMMENT "Embedding the browser viewer")
+  add_executable(pbvr ${PBVR_CLI_SRC} ${PBVR_VIEWER_CPP})
+  target_link_libraries(pbvr PRIVATE pbvr_library pbvr_internal CLI11::CLI11 PkgConfig::HTTPLIB)
   set_target_properties(pbvr PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   install(TARGETS pbvr RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()

@@ -18,6 +18,7 @@
 #include "mpi/CollectiveErrors.h"
 #include "cli/RaycastJob.h"
 #include "cli/RenderJob.h"
+#include "cli/HttpServe.h"
 #include "cli/ServeJob.h"
 #include "common/SafeOutput.h"
 #include "compositor/ImageWriter.h"
@@ -133,6 +134,9 @@ int Run(int argc, char** argv) {
   serveCmd->add_option("scene", serveScene, "scene JSON file (docs/scene.md)")->required();
   serveCmd->add_option("--compositor", serveCompositor, "min-z compositing: reduce-scatter (default) or reduce")
       ->check(CLI::IsMember({"reduce-scatter", "reduce"}));
+  HttpOptions serveHttp;
+  serveCmd->add_option("--http", serveHttp.listen, "serve over HTTP on [ADDR:]PORT (docs/service.md; ADDR default 127.0.0.1)");
+  serveCmd->add_option("--token", serveHttp.tokenFile, "file holding the bearer token (required off loopback)");
   auto* infoCmd = app.add_subcommand("info", "describe a mesh file: cells, points, arrays, bounds");
   infoCmd->add_option("mesh", infoMesh, "mesh file")->required();
   auto* demoCmd = app.add_subcommand("demo", "render the built-in procedural demo");
@@ -225,7 +229,8 @@ int Run(int argc, char** argv) {
   if (serveCmd->parsed()) {
     RenderOptions o;
     o.compositor = serveCompositor;
-    RunServe(serveScene, o, std::cin, MPI_COMM_WORLD);
+    if (!serveHttp.listen.empty()) RunHttpServe(serveScene, o, serveHttp, MPI_COMM_WORLD);
+    else RunServe(serveScene, o, std::cin, MPI_COMM_WORLD);
     return kExitOk;
   }
   if (demoCmd->parsed()) {
