@@ -90,7 +90,7 @@ ServiceAnswer ErrorAnswer(const Error& e) {
 // Renders one broadcast request on every rank; rank 0 answers `job`. Agreed errors (every rank
 // raised them: the session is still sound) become the answer; others propagate.
 void RenderOne(Renderer& renderer, const std::string& text, const std::string& dir, int kind, ServiceJob* job,
-               JobQueue* queue, MPI_Comm comm) {
+               JobQueue* queue, int frameNumber, MPI_Comm comm) {
   int rank;
   MPI_Comm_rank(comm, &rank);
   StreamFrame failed;
@@ -119,6 +119,7 @@ void RenderOne(Renderer& renderer, const std::string& text, const std::string& d
     nlohmann::json t = nlohmann::json::parse(f.timings.json);
     t["frame_seconds"] = f.timings.seconds;
     t["cancelled"] = f.timings.cancelled;
+    t["frame"] = frameNumber;  // 1-based, over the session's rendered frames
     if (kind == kStream) {
       StreamFrame last;
       last.final = true;
@@ -223,7 +224,7 @@ void RunHttpServe(const std::string& scenePath, const RenderOptions& opt, const 
                                          std::to_string(server->Port()) + "/"}}).dump().c_str());
     std::fflush(stdout);
   }
-  for (;;) {
+  for (int frames = 1;; ++frames) {
     int kind = kStop;
     std::string request;
     std::shared_ptr<ServiceJob> job;
@@ -247,9 +248,9 @@ void RunHttpServe(const std::string& scenePath, const RenderOptions& opt, const 
     if (rank != 0) {
       ServiceJob none;
       none.request = request;
-      RenderOne(renderer, text, dir, kind, &none, nullptr, comm);
+      RenderOne(renderer, text, dir, kind, &none, nullptr, frames, comm);
     } else {
-      RenderOne(renderer, text, dir, kind, job.get(), &queue, comm);
+      RenderOne(renderer, text, dir, kind, job.get(), &queue, frames, comm);
     }
   }
   if (rank == 0) {

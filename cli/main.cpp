@@ -137,6 +137,8 @@ int Run(int argc, char** argv) {
   HttpOptions serveHttp;
   serveCmd->add_option("--http", serveHttp.listen, "serve over HTTP on [ADDR:]PORT (docs/service.md; ADDR default 127.0.0.1)");
   serveCmd->add_option("--token", serveHttp.tokenFile, "file holding the bearer token (required off loopback)");
+  serveCmd->add_option("--queue", serveHttp.queueCapacity, "requests waiting at most, beyond them 503 (default 16)")
+      ->check(CLI::Range(1, 1024));
   auto* infoCmd = app.add_subcommand("info", "describe a mesh file: cells, points, arrays, bounds");
   infoCmd->add_option("mesh", infoMesh, "mesh file")->required();
   auto* demoCmd = app.add_subcommand("demo", "render the built-in procedural demo");

@@ -26,3 +26,11 @@ add_test(NAME Package.InstalledExamplesBuildAndRun
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/package/check-installed-examples.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(Package.InstalledExamplesBuildAndRun PROPERTIES TIMEOUT 600 ENVIRONMENT
   "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;POCL_MAX_PTHREAD_COUNT=1")
+
+# The HTTP service (docs/service.md) on 2 ranks, loopback only: 200 sequential and 8 concurrent
+# clients with bad requests mixed in, images byte-equal to the stdin serve's, RSS, 503, cancelled
+# streams, SIGTERM (tests/service/test_http_service.py).
+add_test(NAME Service.HttpUnderLoad
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/test_http_service.py $<TARGET_FILE:pbvr>
+          ${MPIEXEC_EXECUTABLE} 2 ${CMAKE_SOURCE_DIR})
+set_tests_properties(Service.HttpUnderLoad PROPERTIES TIMEOUT 600 ENVIRONMENT "POCL_MAX_PTHREAD_COUNT=1")
