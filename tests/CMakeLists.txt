@@ -34,3 +34,11 @@ add_test(NAME Service.HttpUnderLoad
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/service/test_http_service.py $<TARGET_FILE:pbvr>
           ${MPIEXEC_EXECUTABLE} 2 ${CMAKE_SOURCE_DIR})
 set_tests_properties(Service.HttpUnderLoad PROPERTIES TIMEOUT 600 ENVIRONMENT "POCL_MAX_PTHREAD_COUNT=1")
+
+# The browser viewer in headless chromium through puppeteer-core (tests/browser/viewer_test.mjs):
+# orbit, an opacity edit, the converged image against `pbvr render`. Skipped (77) without node,
+# chromium or puppeteer-core in PBVR_NPM_DIR (scripts/setup.sh installs them).
+set(PBVR_NPM_DIR "$ENV{HOME}/.cache/pbvr-npm" CACHE PATH "where scripts/setup.sh installs puppeteer-core")
+add_test(NAME Service.ViewerInChromium
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/run-viewer-test.sh $<TARGET_FILE:pbvr> ${CMAKE_SOURCE_DIR} ${PBVR_NPM_DIR})
+set_tests_properties(Service.ViewerInChromium PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 ENVIRONMENT "POCL_MAX_PTHREAD_COUNT=1")
