@@ -103,7 +103,7 @@ void RenderOne(Renderer& renderer, const std::string& text, const std::string& d
     ProgressiveOptions progressive;
     if (kind == kStream) {
       progressive.onBatch = [&](const Image& average, const BatchProgress& p) {  // rank 0 only
-        if (stopRequested || job->stream->abandoned || queue->Superseded(*job)) return false;
+        if (job->stream->abandoned || queue->Superseded(*job)) return false;  // a stop signal lets it finish
         StreamFrame f;
         f.image = average;
         f.passes = p.passes;

@@ -20,7 +20,9 @@ BatchDecision AskAfterBatch(const BatchHook& hook, const std::function<std::opti
     }
     decision[0] = goOn ? 0 : 1;
     const double perPass = lastSeconds / std::max<uint32_t>(lastPasses, 1);
-    const double next = perPass > 0 ? hook.batchSeconds / perPass : 2.0 * lastPasses;
+    // At least the passes done so far: every batch visits all cells, so batches grow geometrically
+    // (a frame of P passes takes about log2(P) visits, however small the aimed time).
+    const double next = std::max(perPass > 0 ? hook.batchSeconds / perPass : 2.0 * lastPasses, double(passes));
     decision[1] = uint32_t(std::clamp(std::isfinite(next) ? next : 1.0, 1.0, double(1u << 20)));
   }
   MPI_Bcast(decision, 2, MPI_UINT32_T, 0, comm);

@@ -1,7 +1,8 @@
 // Progressive refinement inside RenderSession::RenderFrame: between batches of passes, rank 0 gets
 // the running average, decides whether the frame goes on and how many passes the next batch has
 // (from the rate of the batches so far, aiming at a wall time per batch), and broadcasts the
-// decision, so that every rank stops, or goes on, at the same batch boundary.
+// decision, so that every rank stops, or goes on, at the same batch boundary. Each batch has at
+// least as many passes as the batches before it together (every batch visits all cells).
 #pragma once
 #include <cstdint>
 #include <functional>

@@ -153,7 +153,8 @@ struct BatchProgress {
 // false to stop the frame there (rank 0 decides; the decision reaches every rank at that batch
 // boundary). Other ranks' callbacks are not called. Rank 0 also sizes the batches so that each
 // takes about `batchSeconds` (from the passes' measured rate; at most the batch memory), starting
-// with `firstBatchPasses`. Any split of the passes gives the same final image.
+// with `firstBatchPasses`, and each at least as many passes as those before it (every batch visits
+// all cells: about log2(passes) visits a frame). Any split of the passes gives the same final image.
 struct ProgressiveOptions {
   std::function<bool(const Image& average, const BatchProgress& progress)> onBatch;
   double batchSeconds = 0.075;
