@@ -42,3 +42,12 @@ set(PBVR_NPM_DIR "$ENV{HOME}/.cache/pbvr-npm" CACHE PATH "where scripts/setup.sh
 add_test(NAME Service.ViewerInChromium
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/run-viewer-test.sh $<TARGET_FILE:pbvr> ${CMAKE_SOURCE_DIR} ${PBVR_NPM_DIR})
 set_tests_properties(Service.ViewerInChromium PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 ENVIRONMENT "POCL_MAX_PTHREAD_COUNT=1")
+
+# Progressive frames of the C++ API (Render with ProgressiveOptions) on 2 ranks: the final image,
+# the running averages and a frame stopped by its callback against plain frames of the same passes.
+add_executable(pbvr_progressive_driver api/progressive_driver.cpp)
+target_link_libraries(pbvr_progressive_driver PRIVATE pbvr::pbvr)
+add_test(NAME Library.ProgressiveFrames
+  COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none -np 2 $<TARGET_FILE:pbvr_progressive_driver> 40)
+set_tests_properties(Library.ProgressiveFrames PROPERTIES TIMEOUT 300 ENVIRONMENT
+  "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;POCL_MAX_PTHREAD_COUNT=1")

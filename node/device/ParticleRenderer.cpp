@@ -76,6 +76,7 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   if (cpu_ && emptyZbuffers.size() > 0) {
     UseHostZbuffers(std::move(emptyZbuffers));
     nextEpoch_ = 0;
+    filledBytes_ = zbufBytes_;
   }
 }
 
@@ -198,10 +199,11 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   // Emptied once in PBVR_FRAGMENT_EPOCHS batches; the batches between tag their fragments past the
   // older ones (FragmentPack.h), which costs less than a fill per batch. CPU devices: the host
   // fills its own memory (the queue is idle after Unmap), faster than PoCL's pattern fill.
-  if (nextEpoch_ >= PBVR_FRAGMENT_EPOCHS) {
+  if (nextEpoch_ >= PBVR_FRAGMENT_EPOCHS || bytes > filledBytes_) {
     if (cpu_) FillEmpty(hostZbuf_.data(), bytes);
     else q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
     nextEpoch_ = 0;
+    filledBytes_ = bytes;
   }
   const uint32_t epoch = nextEpoch_++;
   // Counters: one cache line per work group (no contention between the threads running groups).

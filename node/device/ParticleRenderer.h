@@ -85,6 +85,9 @@ class ParticleRenderer {
   // The next batch's epoch (FragmentPack.h) if zbuf_ is not filled; PBVR_FRAGMENT_EPOCHS: it must be
   // (0 after a fill: every fragment empty).
   uint32_t nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
+  // Bytes emptied by the last fill: a larger batch (more passes) before the next fill would read
+  // memory past them, left by older batches with any tag, so it fills again first.
+  size_t filledBytes_ = 0;
   static constexpr size_t kStatsPerGroup = 8;  // = PBVR_STATS_PER_GROUP: one 64-byte line
   void* mapped_ = nullptr;
   void Unmap();
