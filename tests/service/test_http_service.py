@@ -58,7 +58,8 @@ def rss_mib(pid):
 
 
 class Service:
-    def __init__(self, scene, extra=()):
+    def __init__(self, scene, extra=(), token=None):
+        self.auth = {"Authorization": "Bearer " + token} if token else {}
         self.proc = launch(["serve", scene, "--http", "127.0.0.1:0"] + list(extra), stdout=subprocess.PIPE, text=True)
         line = self.proc.stdout.readline()
         ready = json.loads(line)
@@ -66,7 +67,7 @@ class Service:
 
     def call(self, method, path, body=None, headers=None, timeout=120):
         c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
-        c.request(method, path, body=body, headers=headers or {})
+        c.request(method, path, body=body, headers=dict(self.auth, **(headers or {})))
         r = c.getresponse()
         data = r.read()
         c.close()
@@ -244,8 +245,24 @@ def run(tmp):
     for p in pids:
         check(not os.path.exists(f"/proc/{p}") or open(f"/proc/{p}/stat").read().split()[2] == "Z", f"rank pid {p} ended")
 
+    # Off loopback a token is required: refused before anything is read (exit 2, one line).
+    off = launch(["serve", scene_path, "--http", "0.0.0.0:0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = off.communicate(timeout=120)
+    check(off.returncode == 2 and "--token" in err, f"0.0.0.0 without --token: exit {off.returncode}, {err.strip()[:200]}")
+
+    # With a token (here on loopback): 401 without it or with a wrong one, the viewer's files free.
+    token = "t0k3n-" + os.urandom(12).hex()
+    with open(os.path.join(tmp, "token"), "w") as f:
+        f.write(token + "\n")
     # A burst beyond the queue (2 waiting at most): 503s, and the service goes on.
-    svc = Service(scene_path, ["--queue", "2"])
+    svc = Service(scene_path, ["--queue", "2", "--token", os.path.join(tmp, "token")], token=token)
+    saved = svc.auth
+    svc.auth = {}
+    check(svc.call("GET", "/health")[0] == 401, "no token: 401")
+    check(svc.call("POST", "/render", "{}", {"Authorization": "Bearer " + token[:-1] + "x"})[0] == 401, "wrong token: 401")
+    check(svc.call("GET", "/")[0] == 200, "the viewer page needs no token")
+    svc.auth = saved
+    check(svc.call("GET", "/health")[0] == 200, "the token: 200")
     statuses = []
     def slow(k):
         statuses.append(svc.call("POST", "/render", json.dumps({"render": {"passes": 400}}))[0])
