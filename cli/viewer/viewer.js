@@ -221,7 +221,12 @@
     if (f.image) $('image').src = f.image;
     const s = `passes ${f.passes}/${f.passes_asked}  E≈${Number(f.estimated_error).toFixed(3)}  ${(f.seconds * 1000).toFixed(0)} ms`;
     $('status').textContent = (f.final ? (f.cancelled ? 'cancelled: ' : 'done: ') : 'refining: ') + s;
-    if (f.final && f.timings) $('timings').textContent = JSON.stringify(f.timings.stages_seconds, null, 1);
+    if (f.final && f.timings) {  // the slowest rank's seconds per stage
+      const t = f.timings, lines = Object.entries(t.stages_seconds).map(([k, v]) => `${k.padEnd(20)} ${(v.max * 1000).toFixed(1)} ms`);
+      lines.push(`frame                ${(t.frame_seconds * 1000).toFixed(1)} ms`,
+                 `particles            ${t.particles}`, `estimated error (E)  ${Number(t.estimated_error).toFixed(3)}`);
+      $('timings').textContent = lines.join('\n');
+    }
   }
 
   // Streams the current settings' frame; the frame before it is cancelled (its fetch aborted, and
