@@ -24,7 +24,7 @@ void RunRaycast(const Scene& scene, const std::string& output, int raysPerPixelS
   const MeshPartition mesh = ReadMesh(scene.meshPath, scene.field);
   const TransferFunction tf(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1]);
   const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(mesh.bounds);
-  const device::ViewParams view = MakeViewParams(camera, scene.width, scene.height, mesh.origin);
+  const device::ViewParams view = MakeViewParams(camera, scene.width, scene.height, mesh.origin, mesh.bounds);
   if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
   const double setup = Now();
   RayCastStats stats;

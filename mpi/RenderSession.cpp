@@ -80,7 +80,7 @@ MeshPartition ReadBalanced(const std::string& path, const FieldRequest& field, c
   const int level = frame.render.subpixelLevel;
   WorkEstimate estimate;
   estimate.view = MakeViewParams(frame.camera ? *frame.camera : FitCamera(whole.bounds), frame.width * level,
-                                 frame.height * level, whole.origin);
+                                 frame.height * level, whole.origin, whole.bounds);
   estimate.passes = frame.render.passes;
   const auto [first, last] = CellRangeByWork(whole, tf, frame.render.subdivide, rank, size, &estimate);
   if (rank != 0) whole.skippedCellTypes.clear();  // counted once, by rank 0
@@ -374,7 +374,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
   device::ViewParams view{};
   RunAgreed(comm_, [&] {
     const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(bounds_);
-    view = MakeViewParams(camera, fineW, fineH, mesh_.origin);
+    view = MakeViewParams(camera, fineW, fineH, mesh_.origin, bounds_);
   });
   compositor_->Reset();
   report.clock.Lap("setup");

@@ -1,5 +1,6 @@
 #include "node/scene/Camera.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "pbvr/Error.hpp"
@@ -8,6 +9,9 @@ namespace pbvr {
 namespace {
 
 using V3 = std::array<double, 3>;
+
+constexpr double kClippingRangeExpansion = 0.5;       // vtkRenderer's default
+constexpr double kNearClippingPlaneTolerance = 0.001;  // vtkRenderer's, for a 24-bit depth buffer
 
 V3 Sub(const V3& a, const V3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 V3 Cross(const V3& a, const V3& b) {
@@ -34,6 +38,43 @@ CameraSpec FitCamera(const std::array<double, 6>& b) {
   c.viewUp = {0, 1, 0};
   c.parallelScale = radius;
   return c;
+}
+
+// vtkRenderer::ResetCameraClippingRange: the box corners' depths along the view direction give
+// [near, far] (far at least 1e-18; near not behind the eye); the minimum gap of a perspective view
+// (0.2 tan(angle/2) far); the expansion by 0.99 / 1.01 and half the range each way
+// (ClippingRangeExpansion 0.5; far widened with the new near, as VTK does); near at least
+// NearClippingPlaneTolerance (0.001, a depth buffer deeper than 16 bits) times far.
+ClippingPlanes ClippingRange(const CameraSpec& camera, const std::array<double, 6>& b) {
+  const V3 dir = Unit(Sub(camera.focalPoint, camera.position), "position and focal_point coincide");
+  double range[2] = {INFINITY, 1e-18};
+  for (int k = 0; k < 8; ++k) {
+    const V3 corner{b[k & 1], b[2 + ((k >> 1) & 1)], b[4 + ((k >> 2) & 1)]};
+    const V3 v = Sub(corner, camera.position);
+    const double depth = v[0] * dir[0] + v[1] * dir[1] + v[2] * dir[2];
+    range[0] = std::min(range[0], depth);
+    range[1] = std::max(range[1], depth);
+  }
+  const double minGap = camera.parallel ? 0.1 * camera.parallelScale.value_or(1.0)
+                                        : 0.2 * std::tan(0.5 * camera.viewAngle * M_PI / 180.0) * range[1];
+  if (range[1] - range[0] < minGap) {
+    const double grow = minGap - range[1] + range[0];
+    range[1] += grow / 2.0;
+    range[0] -= grow / 2.0;
+  }
+  if (range[0] < 0.0) range[0] = 0.0;
+  range[0] = 0.99 * range[0] - (range[1] - range[0]) * kClippingRangeExpansion;
+  range[1] = 1.01 * range[1] + (range[1] - range[0]) * kClippingRangeExpansion;
+  if (range[0] >= range[1]) range[0] = 0.01 * range[1];
+  if (range[0] < kNearClippingPlaneTolerance * range[1]) range[0] = kNearClippingPlaneTolerance * range[1];
+  return {range[0], range[1]};
+}
+
+device::ViewParams MakeViewParams(const CameraSpec& camera, int width, int height, const V3& origin,
+                                  const std::array<double, 6>& dataBounds) {
+  device::ViewParams vp = MakeViewParams(camera, width, height, origin);
+  vp.nearZ = static_cast<float>(ClippingRange(camera, dataBounds).nearZ);
+  return vp;
 }
 
 device::ViewParams MakeViewParams(const CameraSpec& camera, int width, int height, const V3& origin) {
