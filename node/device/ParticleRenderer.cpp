@@ -4,6 +4,8 @@
 #include <cstring>
 
 #include "node/device/GenerateParamsLayout.h"
+#include "node/device/NearRefinement.h"
+#include "pbvr/Error.hpp"
 
 namespace pbvr {
 static_assert(kMaxSubdivide == PBVR_MAX_SUBDIVIDE);
@@ -41,9 +43,31 @@ void FillEmpty(void* zbuffers, size_t bytes) {
 
 }  // namespace
 
+// The refined cells' own partition, cell setup, plan and buffers; the tables, view and z-buffers are
+// the renderer's.
+struct ParticleRenderer::NearCells {
+  NearRefinement refinement;
+  CellSetup cells;
+  WorkPlan plan;
+  cl::Buffer points, scalars, offsets, conn, kinds, globalIds, majorant, integral, opaque;
+  cl::Buffer workCell, workFirst, workLast, workWMax, stats;
+  size_t statsBytes = 0;
+  // The near buffer standing in for kernel argument `name`, or null where the renderer's serves.
+  const cl::Buffer* Arg(const std::string& name) const {
+    static const char* const kNames[] = {"points", "scalars", "offsets", "conn", "kinds", "globalIds", "workCell",
+                                         "workFirst", "workLast", "workWMax", "majorant", "tauIntegral",
+                                         "opaqueRange", "stats"};
+    const cl::Buffer* const kBuffers[] = {&points, &scalars, &offsets, &conn, &kinds, &globalIds, &workCell,
+                                          &workFirst, &workLast, &workWMax, &majorant, &integral, &opaque, &stats};
+    for (size_t i = 0; i < std::size(kNames); ++i)
+      if (name == kNames[i]) return kBuffers[i];
+    return nullptr;
+  }
+};
+
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                                    const CellSetup& cells, HugePageBuffer emptyZbuffers)
-    : cl_(cl), mesh_(mesh), cells_(cells), kernel_(cl.program, "GenerateProject"),
+    : cl_(cl), mesh_(mesh), tf_(tf), cells_(cells), kernel_(cl.program, "GenerateProject"),
       cpu_((cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0) {
   auto& ctx = cl_.context;
   points_ = ReadOnly(ctx, mesh.points, cpu_);
@@ -157,7 +181,37 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int 
   if (plannedMode_ == int(mode) && plannedSubdivide_ == subdivide && std::memcmp(&plannedView_, &view, sizeof view) == 0)
     return;
   workCell_ = workFirst_ = workLast_ = workWMax_ = cl::Buffer();  // before the plan they may point into goes
-  plan_ = PlanWork(mesh_, cells_, view, mode, subdivide);
+  near_.reset();
+  // Cells near the eye refined for this view (Poisson counts, no subdivision: NearRefinement.h).
+  if (mode == CountMode::kPoisson && subdivide == 0) {
+    auto near = std::make_unique<NearCells>();
+    near->refinement = RefineNearCells(mesh_, cells_, view);
+    const NearRefinement& r = near->refinement;
+    if (r.parents > 0 || r.dropped > 0 || r.overflow) near_ = std::move(near);
+  }
+  const bool refined = near_ && (near_->refinement.parents > 0 || near_->refinement.dropped > 0);
+  plan_ = PlanWork(mesh_, cells_, view, mode, subdivide, refined ? &near_->refinement.refined : nullptr);
+  if (refined) {
+    plan_.cellsOutsideView += near_->refinement.dropped;
+    NearCells& n = *near_;
+    const MeshPartition& m = n.refinement.mesh;
+    n.cells = PrepareCells(m, tf_, false);
+    n.plan = PlanWork(m, n.cells, view, mode, 0);
+    auto& ctx = cl_.context;
+    n.points = ReadOnly(ctx, m.points, cpu_);
+    n.scalars = ReadOnly(ctx, m.scalars, cpu_);
+    n.offsets = ReadOnly(ctx, m.offsets, cpu_);
+    n.conn = ReadOnly(ctx, m.connectivity, cpu_);
+    n.kinds = ReadOnly(ctx, m.kinds, cpu_);
+    n.globalIds = ReadOnly(ctx, m.globalCellIds, cpu_);
+    n.majorant = ReadOnly(ctx, n.cells.majorant, cpu_);
+    n.integral = ReadOnly(ctx, n.cells.majorant, cpu_);  // read only by eq. 9 rounding, never refined
+    n.opaque = ReadOnly(ctx, n.cells.opaqueRange, cpu_);
+    n.workCell = ReadOnly(ctx, n.plan.cell, cpu_);
+    n.workFirst = ReadOnly(ctx, n.plan.first, cpu_);
+    n.workLast = ReadOnly(ctx, n.plan.last, cpu_);
+    n.workWMax = ReadOnly(ctx, n.plan.wMax, cpu_);
+  }
   workCount_ = uint32_t(plan_.cell.size());
   outsideView_ = plan_.cellsOutsideView;
   workCell_ = ReadOnly(cl_.context, plan_.cell, cpu_);
@@ -167,6 +221,66 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int 
   plannedView_ = view;
   plannedMode_ = int(mode);
   plannedSubdivide_ = subdivide;
+}
+
+WorkPrediction ParticleRenderer::Predict(const device::ViewParams& view, const RenderSpec& spec) {
+  Plan(view, spec.count, spec.subdivide);
+  WorkPrediction w;
+  w.candidatesPerPass = plan_.expectedCandidatesPerPass;
+  w.planEntries = plan_.entriesNeeded;
+  w.overflow = plan_.overflow;
+  w.hostBytes = double(plan_.entriesNeeded) * (3 * sizeof(uint32_t) + sizeof(float));
+  if (near_) {
+    const NearCells& n = *near_;
+    w.overflow = w.overflow || n.refinement.overflow || n.plan.overflow;
+    w.nearParents = n.refinement.parents;
+    w.nearChildren = uint64_t(n.refinement.mesh.CellCount());
+    w.candidatesPerPass += n.plan.expectedCandidatesPerPass;
+    w.planEntries += n.plan.entriesNeeded;
+    w.hostBytes += double(n.plan.entriesNeeded) * (3 * sizeof(uint32_t) + sizeof(float));
+    const MeshPartition& m = n.refinement.mesh;
+    w.hostBytes += double(m.points.size() + m.scalars.size()) * sizeof(float) +
+                   double(m.connectivity.size()) * sizeof(int32_t) + double(m.offsets.size()) * sizeof(int64_t) +
+                   double(m.CellCount()) * (sizeof(uint64_t) + 2 * sizeof(float) + 2);
+  }
+  return w;
+}
+
+// The refined near cells' launch, into the same z-buffers and batch as the renderer's own.
+void ParticleRenderer::LaunchNear(const RenderSpec& spec, uint32_t firstPass, uint32_t count, uint32_t epoch,
+                                  GenerateStats& stats, uint64_t& lo, uint64_t& hi) {
+  if (!near_ || near_->plan.cell.empty()) return;
+  NearCells& n = *near_;
+  auto& q = cl_.queue;
+  const uint32_t entries = uint32_t(n.plan.cell.size());
+  const size_t workItems = RoundUpToGroup((entries + cl_.itemsPerWorkItem - 1) / cl_.itemsPerWorkItem);
+  const size_t groups = workItems / kWorkGroupSize;
+  const size_t statBytes = groups * kStatsPerGroup * sizeof(uint64_t);
+  if (statBytes > n.statsBytes) {
+    n.stats = cl::Buffer(cl_.context, CL_MEM_READ_WRITE, statBytes);
+    n.statsBytes = statBytes;
+  }
+  q.enqueueFillBuffer(n.stats, static_cast<cl_ulong>(0), 0, statBytes);
+  for (cl_uint a = 0; a < kGenerateBuffers; ++a) {
+    const cl::Buffer* own = n.Arg(kGenerateBufferArgs[a].name);
+    kernel_.setArg(a, own ? *own : this->*kGenerateBufferArgs[a].buffer);
+  }
+  device::GenerateParams p = BatchParams(spec, firstPass, count, epoch);
+  p.nWork = entries;
+  kernel_.setArg(kGenerateBuffers, p);
+  q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(workItems), cl::NDRange(kWorkGroupSize));
+  std::vector<uint64_t> s(groups * kStatsPerGroup);
+  q.enqueueReadBuffer(n.stats, CL_TRUE, 0, statBytes, s.data());
+  for (size_t g = 0; g < groups; ++g) {
+    const uint64_t* line = &s[g * kStatsPerGroup];
+    stats.candidates += line[0];
+    stats.particles += line[1];
+    stats.visitsSkipped += line[5];
+    if (line[1] == 0) continue;
+    lo = std::min<uint64_t>(lo, 0xFFFFFFFFu - line[3]);
+    hi = std::max<uint64_t>(hi, line[4] + 1);
+  }
+  stats.visits += entries;
 }
 
 ParticleRenderer::~ParticleRenderer() { Unmap(); }
@@ -193,6 +307,9 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
     nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
   }
   Plan(view, spec.count, spec.subdivide);
+  if (plan_.overflow || (near_ && (near_->refinement.overflow || near_->plan.overflow)))
+    throw UsageError("work plan: the view needs more than " + std::to_string(kMaxPlanEntries) +
+                     " work items or near-eye children (move the camera away from the cells)");
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   // Emptied once in PBVR_FRAGMENT_EPOCHS batches; the batches between tag their fragments past the
@@ -221,10 +338,11 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   }
   std::vector<uint64_t> s(groups * kStatsPerGroup);
   q.enqueueReadBuffer(stats_, CL_FALSE, 0, statBytes, s.data());
+  uint64_t lo = pixels, hi = 0;  // the kernel stores 2^32 - 1 - the lowest pixel index, and the highest
+  LaunchNear(spec, firstPass, count, epoch, stats, lo, hi);
   mapped_ = q.enqueueMapBuffer(zbuf_, CL_TRUE, CL_MAP_READ | CL_MAP_WRITE, 0, bytes);  // merged in place
   FragmentBatch batch{int(view.width), int(view.height), int(count), static_cast<uint64_t*>(mapped_)};
   batch.epoch = epoch;
-  uint64_t lo = pixels, hi = 0;  // the kernel stores 2^32 - 1 - the lowest pixel index, and the highest
   for (size_t g = 0; g < groups; ++g) {
     const uint64_t* line = &s[g * kStatsPerGroup];
     stats.candidates += line[0];

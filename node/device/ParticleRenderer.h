@@ -3,6 +3,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "node/model/CellSetup.h"
@@ -16,6 +17,15 @@
 #include "node/device/WorkPlan.h"
 
 namespace pbvr {
+
+// What a view's plan predicts for one pass, before anything is rendered (the work budget's input).
+struct WorkPrediction {
+  double candidatesPerPass = 0;  // expected candidates (the generation work) per pass
+  uint64_t planEntries = 0;      // work items, including those of the refined near cells
+  uint64_t nearParents = 0, nearChildren = 0;  // cells refined near the eye, and their children
+  double hostBytes = 0;          // the plan's and the near children's memory
+  bool overflow = false;         // the plan or the refinement is past its cap (nothing stored)
+};
 
 struct GenerateStats {
   uint64_t candidates = 0;   // particles drawn before thinning / rejection attempts
@@ -59,8 +69,13 @@ class ParticleRenderer {
   // compositor merges in place), valid until the next call.
   FragmentBatch RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
                              uint32_t count, GenerateStats& stats);
+  // Plans the view (kept for RenderPasses) and says what it predicts.
+  WorkPrediction Predict(const device::ViewParams& view, const RenderSpec& spec);
 
  private:
+  struct NearCells;  // cells near the eye refined for the planned view (NearRefinement.h)
+  void LaunchNear(const RenderSpec& spec, uint32_t firstPass, uint32_t count, uint32_t epoch, GenerateStats& stats,
+                  uint64_t& lo, uint64_t& hi);
   void Plan(const device::ViewParams& view, CountMode mode, int subdivide);
   void UseHostZbuffers(HugePageBuffer memory);
   // The launch's parameters: the mesh's and tables' (params_) with the batch's.
@@ -69,6 +84,8 @@ class ParticleRenderer {
 
   ClDevice& cl_;
   const MeshPartition& mesh_;
+  const TransferFunction& tf_;
+  std::unique_ptr<NearCells> near_;
   const CellSetup& cells_;
   device::ViewParams plannedView_{};
   int plannedMode_ = -1, plannedSubdivide_ = -1;

@@ -26,7 +26,7 @@ bool PartitionMayBeSeen(const CellSetup& cells, const device::ViewParams& view) 
 }  // namespace
 
 WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
-                  CountMode mode, int subdivide) {
+                  CountMode mode, int subdivide, const std::vector<uint8_t>* replaced) {
   WorkPlan plan;
   const double k2 = double(view.pixelScale) * view.pixelScale;
   const std::vector<uint32_t>& visible = cells.visible;
@@ -59,6 +59,7 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     const uint32_t c = visible[i];
     const float wMax = bound[i];
     if (wMax < 0) { ++plan.cellsOutsideView; continue; }
+    if (replaced && (*replaced)[c]) continue;
     const double perCell = mode == CountMode::kRounding ? cells.tauIntegral[c] : cells.majorant[c];
     const double expected = k2 * wMax * perCell;
     plan.expectedCandidatesPerPass += expected;
@@ -67,6 +68,9 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
       const double byWork = std::ceil(expected / kCandidatesPerItem);
       const uint32_t items = uint32_t(std::clamp(byWork, double((children + kChildrenPerItem - 1) / kChildrenPerItem),
                                                  double(children)));
+      plan.entriesNeeded += items;
+      if (plan.entriesNeeded > kMaxPlanEntries) plan.overflow = true;
+      if (plan.overflow) continue;
       for (uint32_t k = 0; k < items; ++k) {
         plan.cell.push_back(c);
         plan.wMax.push_back(wMax);
@@ -77,12 +81,21 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     }
     const double covered = expected + 4.0 * std::sqrt(expected);
     const uint32_t items = uint32_t(std::min(1.0 + std::floor(covered / kCandidatesPerItem), 1e6));
+    plan.entriesNeeded += items;
+    if (plan.entriesNeeded > kMaxPlanEntries) plan.overflow = true;
+    if (plan.overflow) continue;
     for (uint32_t k = 0; k < items; ++k) {
       plan.cell.push_back(c);
       plan.wMax.push_back(wMax);
       plan.first.push_back(k * kCandidatesPerItem);
       plan.last.push_back(k + 1 == items ? UINT32_MAX : (k + 1) * kCandidatesPerItem);
     }
+  }
+  if (plan.overflow) {  // nothing of it is rendered: release what was stored
+    std::vector<uint32_t>().swap(plan.cell);
+    std::vector<uint32_t>().swap(plan.first);
+    std::vector<uint32_t>().swap(plan.last);
+    std::vector<float>().swap(plan.wMax);
   }
   return plan;
 }

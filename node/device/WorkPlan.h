@@ -21,11 +21,19 @@ struct WorkPlan {
   std::vector<float> wMax;                   // per work item: the cell's perspective weight bound
   uint64_t cellsOutsideView = 0;
   double expectedCandidatesPerPass = 0;
+  // Work items the view calls for; past kMaxPlanEntries none are stored (overflow): such a frame is
+  // refused by the work budget before it renders.
+  uint64_t entriesNeeded = 0;
+  bool overflow = false;
 };
+
+constexpr uint64_t kMaxPlanEntries = uint64_t(1) << 28;
 
 // subdivide > 0: a tet's work items are ranges of its 8^subdivide children instead (at most
 // kChildrenPerItem each, and more when its expected candidates call for it).
+// `replaced` (per cell, optional): cells left out, whose refined children are planned apart
+// (NearRefinement.h).
 WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
-                  CountMode mode, int subdivide);
+                  CountMode mode, int subdivide, const std::vector<uint8_t>* replaced = nullptr);
 
 }  // namespace pbvr
