@@ -102,7 +102,12 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
     const double t0 = StageClock::Now();
     FrameSettings frame = req.scene;
     frame.firstPass = req.firstPass;
-    const Frame f = renderer.Render(frame);
+    Frame f;
+    try {
+      f = renderer.Render(frame);
+    } catch (const UsageError& e) {  // e.g. the work budget: a bad request, named as such
+      throw UsageError("request " + std::to_string(n) + ": " + e.what(), e.EveryRank());
+    }
     nlohmann::json t = WriteFrame(f, req.output, comm);
     double seconds = StageClock::Now() - t0;
     MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, comm);

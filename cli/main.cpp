@@ -42,12 +42,12 @@ std::string OneLine(std::string s) {
 struct RenderArgs {
   std::string scene, output, timings, size, passSampling;
   int64_t passes = 0, seed = 0, subpixelLevel = 0, firstPass = 0;
-  double targetError = 0;
+  double targetError = 0, workBudget = 0;
   bool progress = false;
   std::string compositor = "reduce-scatter";
   // The flags that override scene keys; only those given (count() > 0) apply.
   CLI::Option *passesFlag = nullptr, *seedFlag = nullptr, *subpixelFlag = nullptr, *targetErrorFlag = nullptr,
-              *sizeFlag = nullptr, *passSamplingFlag = nullptr;
+              *sizeFlag = nullptr, *passSamplingFlag = nullptr, *workBudgetFlag = nullptr;
 };
 
 bool Given(const CLI::Option* flag) { return flag && flag->count() > 0; }
@@ -69,6 +69,7 @@ void ApplyOverrides(const RenderArgs& a, FrameSettings& s) {
   override(a.passSamplingFlag, "render", "pass_sampling", a.passSampling);
   override(a.subpixelFlag, "render", "subpixel_level", JsonInt(a.subpixelLevel));
   override(a.targetErrorFlag, "render", "target_error", a.targetError);
+  override(a.workBudgetFlag, "render", "work_budget", a.workBudget);
   if (Given(a.sizeFlag)) {
     std::smatch m;
     if (!std::regex_match(a.size, m, std::regex(R"((\d+)x(\d+))")))
@@ -111,6 +112,8 @@ void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
       ->check(CLI::IsMember({"reduce-scatter", "reduce"}));
   a.passSamplingFlag = cmd->add_option("--pass-sampling", a.passSampling,
                                        "stratified (default) or independent (overrides render.pass_sampling)");
+  a.workBudgetFlag = cmd->add_option("--work-budget", a.workBudget,
+                                     "most predicted particle candidates per frame (overrides render.work_budget)");
 }
 
 bool HasSubcommand(CLI::App& app, const std::string& name) {

@@ -376,12 +376,17 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
     const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(bounds_);
     view = MakeViewParams(camera, fineW, fineH, mesh_.origin, bounds_);
   });
+  const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass);
+  // The work budget, before anything is generated (mpi/WorkBudget.h).
+  WorkPrediction prediction;
+  RunAgreed(comm_, [&] { prediction = renderer_->Predict(view, scene.render); });
+  report.work = AgreeOnFrameWork(prediction, scene, BytesPerPass(scene) * LargestBatch(batches), comm_);
+  RunAgreed(comm_, [&] { CheckWorkBudget(report.work, scene); });
   compositor_->Reset();
   report.clock.Lap("setup");
 
   const int maxPasses = scene.render.passes;
   const double target = scene.render.targetError;
-  const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass);
   const uint32_t budget = LargestBatch(batches);
   const bool progress = options_.progress && rank_ == 0;
   int done = 0;
@@ -446,6 +451,8 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
       {"cell_visits", SumOverRanks(gen.visits, comm)},
       {"cell_visits_skipped", SumOverRanks(gen.visitsSkipped, comm)},
       {"particles", SumOverRanks(gen.particles, comm)}, {"bytes_sent", SumOverRanks(cs.bytesSent, comm)},
+      {"predicted_candidates", frame.work.candidates}, {"work_budget", frame.work.budget},
+      {"near_cells_refined", frame.work.nearParents}, {"near_children", frame.work.nearChildren},
       {"target_error", settings.render.targetError}, {"estimated_error", frame.estimatedError}};
   return j.dump();
 }

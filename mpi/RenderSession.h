@@ -16,6 +16,7 @@
 #include "common/HugePageBuffer.h"
 #include "common/Image.h"
 #include "compositor/Compositor.h"
+#include "mpi/WorkBudget.h"
 #include "node/device/ClDevice.h"
 #include "node/device/ParticleRenderer.h"
 #include "node/mesh/MeshPartition.h"
@@ -52,6 +53,7 @@ struct FrameReport {
   int passes = 0;             // rendered (fewer than asked when a target error was reached)
   double estimatedError = 0;  // eq. 17, 0-255
   GenerateStats generate;
+  FrameWork work;             // predicted before generating, agreed over the ranks
   CompositeStats composite;
   StageClock clock;           // this frame's stages on this rank
   std::optional<AveragedImage> image;  // rank 0

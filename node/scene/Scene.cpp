@@ -1,5 +1,6 @@
 #include "node/scene/Scene.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -91,7 +92,7 @@ CameraSpec ParseCamera(const json& j, const std::string& origin) {
 
 void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
   CheckKeys(j, {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb", "subpixel_level",
-                "target_error", "subdivide"},
+                "target_error", "subdivide", "work_budget"},
             origin, "render");
   if (j.contains("target_error")) {
     r.targetError = Number(j["target_error"], origin, "render.target_error");
@@ -133,6 +134,11 @@ void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
   if (j.contains("batch_memory_mb")) {
     r.batchMemoryMB = Number(j["batch_memory_mb"], origin, "render.batch_memory_mb");
     if (!(r.batchMemoryMB >= 1)) Fail(origin, "render.batch_memory_mb", "must be >= 1");
+  }
+  if (j.contains("work_budget")) {
+    r.workBudget = Number(j["work_budget"], origin, "render.work_budget");
+    if (!(r.workBudget >= 1) || !std::isfinite(r.workBudget))
+      Fail(origin, "render.work_budget", "must be a finite number of candidates >= 1");
   }
 }
 
@@ -251,7 +257,7 @@ SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& 
     if (req.contains(key)) doc[key] = req[key];
   if (req.contains("render")) {
     CheckKeys(req["render"], {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb",
-                              "target_error", "subdivide"}, origin, "render");
+                              "target_error", "subdivide", "work_budget"}, origin, "render");
     if (!doc.contains("render")) doc["render"] = json::object();
     for (auto it = req["render"].begin(); it != req["render"].end(); ++it) doc["render"][it.key()] = it.value();
   }
