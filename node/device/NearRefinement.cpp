@@ -1,6 +1,7 @@
 #include "node/device/NearRefinement.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "common/ParallelFor.h"
@@ -78,41 +79,41 @@ uint32_t NearChildCode(int level, uint32_t index) {
 }
 
 int ClippedCellViewBound(const device::ViewParams& view, const float* v, int n, float* wMax, float* zMax) {
-  float z[8], r[8];
-  float zMin = INFINITY, zHi = -INFINITY, rMax = 0.0f;
+  // In double, in view coordinates (a right, b up, z depth), so that the near plane's crossings lie
+  // exactly on it.
+  double a[8], b[8], z[8];
+  double zMin = INFINITY, zHi = -INFINITY, rMax = 0.0;
   for (int i = 0; i < n; ++i) {
-    float d[3] = {v[3 * i] - view.eye[0], v[3 * i + 1] - view.eye[1], v[3 * i + 2] - view.eye[2]};
+    const double d[3] = {double(v[3 * i]) - view.eye[0], double(v[3 * i + 1]) - view.eye[1],
+                         double(v[3 * i + 2]) - view.eye[2]};
     z[i] = d[0] * view.dir[0] + d[1] * view.dir[1] + d[2] * view.dir[2];
-    r[i] = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    a[i] = d[0] * view.right[0] + d[1] * view.right[1] + d[2] * view.right[2];
+    b[i] = d[0] * view.up[0] + d[1] * view.up[1] + d[2] * view.up[2];
     zMin = std::min(zMin, z[i]);
     zHi = std::max(zHi, z[i]);
-    rMax = std::max(rMax, r[i]);
+    rMax = std::max(rMax, std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
   }
-  if (!(zHi >= view.nearZ)) return 0;  // all behind the near plane
-  float x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
-  auto add = [&](const float* p) {
-    const device::Projection q = device::ProjectPoint(&view, p);
-    x0 = std::min(x0, q.sx); x1 = std::max(x1, q.sx);
-    y0 = std::min(y0, q.sy); y1 = std::max(y1, q.sy);
+  const double nearZ = view.nearZ, k = view.pixelScale;
+  if (!(zHi >= nearZ)) return 0;  // all behind the near plane
+  double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  auto add = [&](double pa, double pb, double pz) {
+    const double sx = view.halfW + pa * k / pz, sy = view.halfH - pb * k / pz;
+    x0 = std::min(x0, sx); x1 = std::max(x1, sx);
+    y0 = std::min(y0, sy); y1 = std::max(y1, sy);
   };
   for (int i = 0; i < n; ++i) {
-    if (z[i] >= view.nearZ) add(&v[3 * i]);
+    if (z[i] >= nearZ) add(a[i], b[i], z[i]);
     for (int j = i + 1; j < n; ++j) {
-      if ((z[i] >= view.nearZ) == (z[j] >= view.nearZ)) continue;
-      const float t = (view.nearZ - z[i]) / (z[j] - z[i]);
-      // the crossing, nudged in front of the plane so that it projects
-      float p[3];
-      for (int k = 0; k < 3; ++k) p[k] = v[3 * i + k] + t * (v[3 * j + k] - v[3 * i + k]);
-      const float nudge = view.nearZ * 1e-6f;
-      for (int k = 0; k < 3; ++k) p[k] += nudge * view.dir[k];
-      add(p);
+      if ((z[i] >= nearZ) == (z[j] >= nearZ)) continue;
+      const double t = (nearZ - z[i]) / (z[j] - z[i]);  // the crossing of the near plane
+      add(a[i] + t * (a[j] - a[i]), b[i] + t * (b[j] - b[i]), nearZ);
     }
   }
-  // Conservative by a pixel: the crossings are rounded.
-  if (x1 < -1.0f || y1 < -1.0f || x0 > float(view.width) + 1.0f || y0 > float(view.height) + 1.0f) return 0;
-  const float zn = std::max(zMin, view.nearZ);
-  *wMax = rMax / (zn * zn * zn);
-  *zMax = zHi;
+  // A pixel of margin for the float rounding of the kernel's projection.
+  if (x1 < -1.0 || y1 < -1.0 || x0 > view.width + 1.0 || y0 > view.height + 1.0) return 0;
+  const double zn = std::max(zMin, nearZ);
+  *wMax = float(rMax / (zn * zn * zn));
+  *zMax = float(zHi);
   return 1;
 }
 
@@ -154,6 +155,8 @@ NearRefinement RefineNearCells(const MeshPartition& mesh, const CellSetup& cells
   // Each parent's children, depth-first: a piece that is still wasteful is split again.
   std::vector<std::vector<Piece>> leaves(parents.size());
   std::vector<uint64_t> counts(parents.size(), 0);
+  std::atomic<uint64_t> children{0};  // over all parents: past kMaxNearChildren every parent stops
+  std::atomic<bool> tooMany{false};
   ParallelFor(int64_t(parents.size()), [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const uint32_t c = parents[size_t(i)];
@@ -169,7 +172,7 @@ NearRefinement RefineNearCells(const MeshPartition& mesh, const CellSetup& cells
       const double tauMax = cells.majorant[c] / (jRoot * device::ReferenceVolume(root.kind));
       std::vector<Piece> stack{root};
       std::vector<Piece>& mine = leaves[size_t(i)];
-      while (!stack.empty()) {
+      while (!stack.empty() && !tooMany.load(std::memory_order_relaxed)) {
         const Piece p = stack.back();
         stack.pop_back();
         for (int d = 7; d >= 0; --d) {
@@ -178,17 +181,20 @@ NearRefinement RefineNearCells(const MeshPartition& mesh, const CellSetup& cells
           if (!ClippedCellViewBound(view, child.v, NodesOf(child.kind), &wMax, &zMax)) continue;  // dropped
           const double expected = k2 * wMax * tauMax * device::CellAbsDetJBound(child.kind, child.v) *
                                   device::ReferenceVolume(child.kind);
-          if (child.level < kMaxNearLevels && Wasteful(expected, wMax, zMax, minCandidates)) stack.push_back(child);
-          else mine.push_back(child);
+          if (child.level < kMaxNearLevels && Wasteful(expected, wMax, zMax, minCandidates)) {
+            stack.push_back(child);
+          } else {
+            mine.push_back(child);
+            if (children.fetch_add(1, std::memory_order_relaxed) + 1 > kMaxNearChildren) tooMany = true;
+          }
         }
-        if (mine.size() > kMaxNearChildren) break;
       }
       counts[size_t(i)] = mine.size();
     }
   });
   uint64_t total = 0;
   for (uint64_t n : counts) total += n;
-  if (total > kMaxNearChildren) {
+  if (tooMany || total > kMaxNearChildren) {
     out.overflow = true;
     return out;
   }

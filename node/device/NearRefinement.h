@@ -21,7 +21,7 @@ namespace pbvr {
 constexpr int kMaxNearLevels = 5;          // 8^5 children per cell at most: codes fit bits 40-55
 constexpr double kNearWaste = 8.0;         // refine where the bound exceeds the weight at the far end 8x
 constexpr double kNearMinCandidates = 16;  // ... and the cell expects at least this many candidates per pass
-constexpr uint64_t kMaxNearChildren = uint64_t(1) << 24;  // per rank; past it the frame is refused
+constexpr uint64_t kMaxNearChildren = uint64_t(1) << 21;  // per rank; past it the frame is refused
 
 struct NearRefinement {
   MeshPartition mesh;            // the children: same origin, field layout and kinds as the parent mesh
