@@ -80,7 +80,7 @@ MeshPartition ReadBalanced(const std::string& path, const FieldRequest& field, c
   const int level = frame.render.subpixelLevel;
   WorkEstimate estimate;
   estimate.view = MakeViewParams(frame.camera ? *frame.camera : FitCamera(whole.bounds), frame.width * level,
-                                 frame.height * level, whole.origin);
+                                 frame.height * level, whole.origin, whole.bounds);
   estimate.passes = frame.render.passes;
   const auto [first, last] = CellRangeByWork(whole, tf, frame.render.subdivide, rank, size, &estimate);
   if (rank != 0) whole.skippedCellTypes.clear();  // counted once, by rank 0
@@ -374,14 +374,19 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   device::ViewParams view{};
   RunAgreed(comm_, [&] {
     const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(bounds_);
-    view = MakeViewParams(camera, fineW, fineH, mesh_.origin);
+    view = MakeViewParams(camera, fineW, fineH, mesh_.origin, bounds_);
   });
+  const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass);
+  // The work budget, before anything is generated (mpi/WorkBudget.h).
+  WorkPrediction prediction;
+  RunAgreed(comm_, [&] { prediction = renderer_->Predict(view, scene.render); });
+  report.work = AgreeOnFrameWork(prediction, scene, BytesPerPass(scene) * LargestBatch(batches), comm_);
+  RunAgreed(comm_, [&] { CheckWorkBudget(report.work, scene); });
   compositor_->Reset();
   report.clock.Lap("setup");
 
   const int maxPasses = scene.render.passes;
   const double target = scene.render.targetError;
-  const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass);
   const uint32_t budget = LargestBatch(batches);
   const bool progress = options_.progress && rank_ == 0;
   int done = 0;
@@ -465,6 +470,8 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
       {"cell_visits", SumOverRanks(gen.visits, comm)},
       {"cell_visits_skipped", SumOverRanks(gen.visitsSkipped, comm)},
       {"particles", SumOverRanks(gen.particles, comm)}, {"bytes_sent", SumOverRanks(cs.bytesSent, comm)},
+      {"predicted_candidates", frame.work.candidates}, {"work_budget", frame.work.budget},
+      {"near_cells_refined", frame.work.nearParents}, {"near_children", frame.work.nearChildren},
       {"target_error", settings.render.targetError}, {"estimated_error", frame.estimatedError}};
   return j.dump();
 }
