@@ -14,11 +14,13 @@
 #include <vtkDataArraySelection.h>
 #include <vtkExodusIIReader.h>
 #include <vtkNew.h>
+#include <vtkObjectFactory.h>
 #include <vtkUnstructuredGrid.h>
 #include <vtkUnstructuredGridReader.h>
 #include <vtkXMLPUnstructuredGridReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
+#include "node/mesh/FieldOnlyXmlReader.h"
 #include "node/mesh/MeshReader.h"
 #include "node/mesh/TruncationChecks.h"
 #include "pbvr/Error.hpp"
@@ -39,6 +41,8 @@ std::vector<std::string> SelectionNames(vtkDataArraySelection* s) {
   return names;
 }
 
+}  // namespace
+
 Loaded LeavesOf(const std::string& path, vtkDataObject* data) {
   Loaded out{data, {}};
   if (auto* grid = vtkUnstructuredGrid::SafeDownCast(data)) {
@@ -53,6 +57,8 @@ Loaded LeavesOf(const std::string& path, vtkDataObject* data) {
   if (out.grids.empty()) throw DataError(path + ": reader produced no unstructured grid");
   return out;
 }
+
+namespace {
 
 // XML readers: enable only the requested array (point data preferred) before reading.
 void SelectXmlArrays(const std::string& path, vtkDataArraySelection* pointSel,
@@ -100,11 +106,12 @@ std::vector<std::string> ExodusNames(vtkExodusIIReader* reader, int type) {
   return names;
 }
 
+}  // namespace
+
 // Exodus: nodal variables become point data, element variables cell data; enable only the request.
-Loaded ReadExodus(const std::string& path, const ArrayChoice& choice, QuietVtk& quiet) {
+vtkSmartPointer<vtkExodusIIReader> OpenExodus(const std::string& path, const ArrayChoice& choice, QuietVtk& quiet) {
   CheckNetcdfComplete(path);
-  MuteStderr mute;
-  vtkNew<vtkExodusIIReader> reader;
+  auto reader = vtkSmartPointer<vtkExodusIIReader>::New();
   quiet.Watch(reader);
   reader->SetFileName(path.c_str());
   reader->UpdateInformation();
@@ -123,6 +130,14 @@ Loaded ReadExodus(const std::string& path, const ArrayChoice& choice, QuietVtk& 
       ThrowMissingArray(path, choice.name, nodal);
     }
   }
+  return reader;
+}
+
+namespace {
+
+Loaded ReadExodus(const std::string& path, const ArrayChoice& choice, QuietVtk& quiet) {
+  MuteStderr mute;
+  vtkSmartPointer<vtkExodusIIReader> reader = OpenExodus(path, choice, quiet);
   reader->Update();
   quiet.Check(path);
   return LeavesOf(path, reader->GetOutputDataObject(0));
@@ -179,6 +194,9 @@ Loaded ReadXml(const std::string& path, const ArrayChoice& choice, QuietVtk& qui
 }
 
 template Loaded ReadXml<vtkXMLUnstructuredGridReader>(const std::string&, const ArrayChoice&, QuietVtk&);
+template Loaded ReadXml<FieldOnlyXmlReader>(const std::string&, const ArrayChoice&, QuietVtk&);
+
+vtkStandardNewMacro(FieldOnlyXmlReader);
 
 Loaded Load(const std::string& path, const ArrayChoice& choice, QuietVtk& quiet) {
   const Format format = FormatOf(path);

@@ -3,6 +3,7 @@
 // the unstructured-grid leaves of what it read.
 #pragma once
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "node/mesh/VtkQuiet.h"
 
 class vtkDataObject;
+class vtkExodusIIReader;
 class vtkUnstructuredGrid;
 
 namespace pbvr::mesh_detail {
@@ -35,6 +37,9 @@ struct Loaded {
   std::vector<vtkUnstructuredGrid*> grids;
 };
 
+// A .vtu's cell count from its <Piece NumberOfCells="..."> headers, without reading its data.
+int64_t PieceCellCount(const std::string& piece);
+
 // DataError "PATH: no point or cell array 'NAME' (arrays: ...)" listing the arrays there are.
 [[noreturn]] void ThrowMissingArray(const std::string& path, const std::string& name,
                                     const std::vector<std::string>& names);
@@ -47,6 +52,13 @@ Loaded ReadXml(const std::string& path, const ArrayChoice& choice, QuietVtk& qui
 
 // Reads `path` with the reader its format calls for. DataError on any defect VTK or the checks find.
 Loaded Load(const std::string& path, const ArrayChoice& choice, QuietVtk& quiet);
+
+// The unstructured-grid leaves of a reader's output (DataError when there are none).
+Loaded LeavesOf(const std::string& path, vtkDataObject* data);
+
+// An Exodus reader of `path`, its information read and only the requested arrays enabled; its
+// data not read yet (Update it, after SetTimeStep for a time step other than 0).
+vtkSmartPointer<vtkExodusIIReader> OpenExodus(const std::string& path, const ArrayChoice& choice, QuietVtk& quiet);
 
 // "block I: " for messages about one leaf of a multi-block read, "" for a single grid.
 std::string BlockLabel(const Loaded& m, size_t i);

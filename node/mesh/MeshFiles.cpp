@@ -6,6 +6,7 @@
 #include <iterator>
 
 #include "node/mesh/MeshReader.h"
+#include "node/mesh/TimeSeries.h"
 
 namespace pbvr {
 namespace {
@@ -29,9 +30,31 @@ std::string XmlUnescape(const std::string& s) {
   return out;
 }
 
+// A .pvd collection or a file pattern: the files of every step (and their pieces).
+std::vector<std::string> SeriesFiles(const std::string& meshPath) {
+  std::vector<std::string> files;
+  if (!IsFilePattern(meshPath)) files.push_back(meshPath);
+  try {
+    for (const SeriesStep& step : OpenTimeSeries(meshPath).steps)
+      for (const std::string& file : step.files) {
+        const std::vector<std::string> more = MeshFiles(file);
+        files.insert(files.end(), more.begin(), more.end());
+      }
+  } catch (const std::exception&) {  // reading the series reports it
+  }
+  return files;
+}
+
+bool IsCollection(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".pvd" || IsFilePattern(path);
+}
+
 }  // namespace
 
 std::vector<std::string> MeshFiles(const std::string& meshPath) {
+  if (IsCollection(meshPath)) return SeriesFiles(meshPath);
   std::vector<std::string> files{meshPath};
   if (!IsPartitionedFile(meshPath) || !std::filesystem::is_regular_file(meshPath)) return files;
   std::ifstream in(meshPath, std::ios::binary);

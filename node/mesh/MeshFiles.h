@@ -7,7 +7,8 @@ namespace pbvr {
 
 // `meshPath` itself and, for a .pvtu (IsPartitionedFile), the files of its <Piece Source="...">
 // entries (entities decoded, relative to the .pvtu's directory). A .pvtu that cannot be read gives
-// only itself: reading the mesh reports that.
+// only itself: reading the mesh reports that. A .pvd collection or a file pattern
+// (node/mesh/TimeSeries.h) stands for the files of all its steps (and their pieces), the .pvd too.
 std::vector<std::string> MeshFiles(const std::string& meshPath);
 
 }  // namespace pbvr

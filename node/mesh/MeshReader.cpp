@@ -42,8 +42,10 @@ struct CellRange {
   }
 };
 
+}  // namespace
+
 // A .vtu's cell count from its <Piece NumberOfCells="..."> headers, without reading its data.
-int64_t PieceCellCount(const std::string& piece) {
+int64_t mesh_detail::PieceCellCount(const std::string& piece) {
   CheckXmlTail(piece);
   std::string head = ReadRange(piece, 0, size_t(std::min<uintmax_t>(FileSize(piece), 1 << 20)));
   head = head.substr(0, head.find("<AppendedData"));
@@ -58,6 +60,8 @@ int64_t PieceCellCount(const std::string& piece) {
   if (!found) throw DataError(piece + ": no <Piece NumberOfCells=...> header (not a .vtu piece?)");
   return cells;
 }
+
+namespace {
 
 // .pvtu: reads only the pieces that overlap this rank's cell range.
 void AppendPvtuRange(const std::string& path, int rank, int ranks, const ArrayChoice& choice, QuietVtk& quiet,
