@@ -1,5 +1,6 @@
 // The C API (include/pbvr/pbvr.h) over pbvr::Renderer: every call catches what the C++ API throws
 // and returns its code, keeping the message for pbvr_last_error.
+#include <algorithm>
 #include <exception>
 #include <memory>
 #include <new>
@@ -171,6 +172,25 @@ int pbvr_read_mesh(pbvr_renderer* r, const char* path, const char* field, const 
     if (!r || !path || !field) throw pbvr::UsageError("pbvr_read_mesh: renderer, path or field is NULL");
     r->hasView = false;
     r->renderer.ReadMesh(path, {field, component ? component : ""});
+  });
+}
+
+int pbvr_time_steps(const char* path, double* times, size_t capacity, size_t* count) {
+  return Guard([&] {
+    if (!path || !count) throw pbvr::UsageError("pbvr_time_steps: path or count is NULL");
+    const std::vector<double> t = pbvr::TimeSteps(path);
+    *count = t.size();
+    if (times) std::copy(t.begin(), t.begin() + std::min(capacity, t.size()), times);
+  });
+}
+
+int pbvr_read_time_step(pbvr_renderer* r, const char* path, size_t step, const char* field, const char* component,
+                        int* field_only) {
+  return Guard([&] {
+    if (!r || !path || !field) throw pbvr::UsageError("pbvr_read_time_step: renderer, path or field is NULL");
+    r->hasView = false;
+    const pbvr::StepRead read = r->renderer.ReadTimeStep(path, step, {field, component ? component : ""});
+    if (field_only) *field_only = read.fieldOnly ? 1 : 0;
   });
 }
 

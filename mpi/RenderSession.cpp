@@ -72,19 +72,27 @@ Start StartDevice(DeviceSelection selection, size_t zbufferBytes) {
 }
 
 // A single file read whole by every rank, cut into ranges of equal estimated work (node/mesh/WorkBalance.h).
-MeshPartition ReadBalanced(const std::string& path, const FieldRequest& field, const FrameSettings& frame, int rank,
-                           int size) {
-  MeshPartition whole = ReadMesh(path, field, rank, size, true);
-  if (whole.CellCount() == 0) return whole;
+std::pair<int64_t, int64_t> WorkRange(const MeshPartition& whole, const FrameSettings& frame, int rank, int size) {
   const TransferFunction tf(frame.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
   const int level = frame.render.subpixelLevel;
   WorkEstimate estimate;
   estimate.view = MakeViewParams(frame.camera ? *frame.camera : FitCamera(whole.bounds), frame.width * level,
                                  frame.height * level, whole.origin);
   estimate.passes = frame.render.passes;
-  const auto [first, last] = CellRangeByWork(whole, tf, frame.render.subdivide, rank, size, &estimate);
+  return CellRangeByWork(whole, tf, frame.render.subdivide, rank, size, &estimate);
+}
+
+// This rank's cells [first, last) of a whole file's partition.
+MeshPartition KeepRange(MeshPartition& whole, std::pair<int64_t, int64_t> range, int rank) {
   if (rank != 0) whole.skippedCellTypes.clear();  // counted once, by rank 0
-  return KeepCells(whole, first, last);
+  return KeepCells(whole, range.first, range.second);
+}
+
+MeshPartition ReadBalanced(const std::string& path, const FieldRequest& field, const FrameSettings& frame, int rank,
+                           int size) {
+  MeshPartition whole = ReadMesh(path, field, rank, size, true);
+  if (whole.CellCount() == 0) return whole;
+  return KeepRange(whole, WorkRange(whole, frame, rank, size), rank);
 }
 
 // Subdivided children take bits 40-55 of their parent's global id.
@@ -265,6 +273,7 @@ StageClock RenderSession::TakeSetupClock() {
 
 void RenderSession::ReadMesh(const std::string& path, const FieldRequest& field, const FrameSettings& balanceFor) {
   if (!hasMesh_ && setupClock_.stages.empty() && !options_.firstFrame) setupClock_.mark = StageClock::Now();
+  steps_.Forget();
   RunAgreed(comm_, [&] {
     renderer_.reset();
     hasMesh_ = false;
@@ -274,7 +283,55 @@ void RenderSession::ReadMesh(const std::string& path, const FieldRequest& field,
   AfterMesh(path);
 }
 
+bool RenderSession::ReadStep(const SeriesStep& step, const std::string& label, const FieldRequest& field,
+                             const FrameSettings& balanceFor) {
+  if (setupClock_.stages.empty() && (hasMesh_ || !options_.firstFrame)) setupClock_.mark = StageClock::Now();
+  MeshPartition next;
+  bool kept = false;
+  const bool whole = size_ > 1 && IsSingleFileStep(step);
+  RunAgreed(comm_, [&] { next = steps_.Read(step, label, field, rank_, size_, whole, kept); });
+  const auto everyRank = [&](bool v) {
+    int all = v ? 1 : 0;
+    MPI_Allreduce(MPI_IN_PLACE, &all, 1, MPI_INT, MPI_MIN, comm_);
+    return all == 1;
+  };
+  const bool keptHere = kept;
+  kept = everyRank(kept && hasMesh_);
+  RunAgreed(comm_, [&] {
+    if (!kept && keptHere) {  // another rank reads the step whole: so does this one
+      steps_.Forget();
+      bool again = false;
+      next = steps_.Read(step, label, field, rank_, size_, whole, again);
+    }
+    if (!whole) return;
+    if (kept) {  // the field of the whole file: this rank's cut of it
+      if (next.cellScalars && int64_t(next.scalars.size()) >= stepRange_.second)
+        next.scalars = std::vector<float>(next.scalars.begin() + stepRange_.first, next.scalars.begin() + stepRange_.second);
+      return;
+    }
+    if (next.CellCount() == 0) return;
+    stepRange_ = WorkRange(next, WithSessionDefaults(balanceFor), rank_, size_);
+    next = KeepRange(next, stepRange_, rank_);
+  });
+  if (kept && !everyRank(next.scalars.size() == mesh_.ScalarCount() && next.cellScalars == mesh_.cellScalars)) {
+    steps_.Forget();  // not the layout kept (not expected): read the step whole
+    return ReadStep(step, label, field, balanceFor);
+  }
+  if (!kept) {
+    renderer_.reset();
+    hasMesh_ = false;
+    mesh_ = std::move(next);
+    AfterMesh(label);
+    return false;
+  }
+  setupClock_.Lap("read");
+  SetScalars(std::move(next.scalars), next.scalarRange);
+  setupClock_.Lap("setup");
+  return true;
+}
+
 void RenderSession::SetMesh(MeshPartition mesh, const std::string& name) {
+  steps_.Forget();
   if (!hasMesh_ && setupClock_.stages.empty() && !options_.firstFrame) setupClock_.mark = StageClock::Now();
   renderer_.reset();
   hasMesh_ = false;

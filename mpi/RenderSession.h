@@ -19,6 +19,8 @@
 #include "node/device/ClDevice.h"
 #include "node/device/ParticleRenderer.h"
 #include "node/mesh/MeshPartition.h"
+#include "node/mesh/StepReader.h"
+#include "node/mesh/TimeSeries.h"
 #include "node/model/CellRanges.h"
 #include "node/model/CellSetup.h"
 #include "node/model/TransferFunction.h"
@@ -65,6 +67,12 @@ class RenderSession {
   // Reads `path`: a .pvtu by pieces across the ranks, a single file whole on every rank and cut
   // into ranges of equal estimated work for `balanceFor`.
   void ReadMesh(const std::string& path, const FieldRequest& field, const FrameSettings& balanceFor);
+  // Reads time step `step` of a series (`label` names it in messages), as ReadMesh reads a file.
+  // Where every rank held the last step's geometry (StepReader: same fingerprints, or the same
+  // Exodus file), only the field was read, the partition is kept (a single file keeps its cut)
+  // and only the field's setup is redone, as SetScalars; returns true then.
+  bool ReadStep(const SeriesStep& step, const std::string& label, const FieldRequest& field,
+                const FrameSettings& balanceFor);
   // This rank's partition (already converted); `name` names it in messages.
   void SetMesh(MeshPartition mesh, const std::string& name);
   // New scalars of the same partition (mesh.scalars' layout) and their range on this rank; or,
@@ -121,6 +129,8 @@ class RenderSession {
   std::unique_ptr<Compositor> compositor_;
   std::array<double, 5> compositorShape_{};  // fine width, height, background of compositor_
   StageClock setupClock_;
+  StepReader steps_;                              // the last time step's geometry (ReadStep)
+  std::pair<int64_t, int64_t> stepRange_{0, 0};  // a single-file step's cut on this rank
 };
 
 // The --timings JSON of one frame: per-stage seconds (min/mean/max over ranks; `setup`'s stages, if

@@ -17,6 +17,7 @@ struct Renderer::Impl {
   MPI_Comm comm;
   RenderSession session;
   std::optional<ViewedMesh> viewed;  // how SetMesh's view maps onto the partition (UpdateField)
+  std::optional<TimeSeries> series;  // the series ReadTimeStep read last
 
   static SessionOptions Options(const RendererOptions& o) {
     SessionOptions s;
@@ -65,6 +66,36 @@ void Renderer::SetMesh(const MeshView& view) {
 void Renderer::ReadMesh(const std::string& path, const FieldRequest& field, const FrameSettings& balanceFor) {
   impl_->viewed.reset();
   impl_->session.ReadMesh(path, field, balanceFor);
+}
+
+std::vector<double> TimeSteps(const std::string& path) {
+  std::vector<double> times;
+  for (const SeriesStep& step : OpenTimeSeries(path).steps) times.push_back(step.time);
+  return times;
+}
+
+StepRead Renderer::ReadTimeStep(const std::string& path, size_t step, const FieldRequest& field,
+                                const FrameSettings& balanceFor) {
+  const double start = StageClock::Now();
+  impl_->viewed.reset();
+  SeriesStep chosen;
+  RunAgreed(impl_->comm, [&] {
+    if (!impl_->series || impl_->series->path != path) {
+      impl_->series.reset();
+      impl_->series = OpenTimeSeries(path);
+    }
+    const size_t n = impl_->series->steps.size();
+    if (step >= n)
+      throw UsageError(path + ": time step " + std::to_string(step) + " does not exist (" + std::to_string(n) +
+                       " step" + (n == 1 ? "" : "s") + ": 0-" + std::to_string(n - 1) + ")");
+    chosen = impl_->series->steps[step];
+  });
+  const std::string label = impl_->series->steps.size() > 1 ? path + " (step " + std::to_string(step) + ")" : path;
+  StepRead read;
+  read.fieldOnly = impl_->session.ReadStep(chosen, label, field, balanceFor);
+  read.seconds = StageClock::Now() - start;
+  MPI_Allreduce(MPI_IN_PLACE, &read.seconds, 1, MPI_DOUBLE, MPI_MAX, impl_->comm);
+  return read;
 }
 
 void Renderer::UpdateField(const FieldView& field) {

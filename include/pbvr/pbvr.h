@@ -17,6 +17,7 @@
 #define PBVR_PBVR_H
 
 #include <mpi.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #ifdef __cplusplus
@@ -87,6 +88,14 @@ int pbvr_set_mesh(pbvr_renderer* renderer, const pbvr_mesh_view* mesh);
 /* A mesh file (.vtu .pvtu .vtk .e .exo .ex2); component: NULL or "" (1-component array),
  * "magnitude" or "0", "1", ... */
 int pbvr_read_mesh(pbvr_renderer* renderer, const char* path, const char* field, const char* component);
+/* The time steps of a series (.pvd, Exodus, a file pattern such as "out_%04d.pvtu"; other
+ * files: 1): *count, and their time values into times[0 .. min(*count, capacity)) (times may be
+ * NULL). Not collective. */
+int pbvr_time_steps(const char* path, double* times, size_t capacity, size_t* count);
+/* Time step `step` of `path` (C++: Renderer::ReadTimeStep): only the field is read where the
+ * geometry is that of the step read last; *field_only (may be NULL) says so. */
+int pbvr_read_time_step(pbvr_renderer* renderer, const char* path, size_t step, const char* field,
+                        const char* component, int* field_only);
 /* New values of the field given to pbvr_set_mesh, in the same layout (type, association, tuples,
  * components). */
 int pbvr_update_field(pbvr_renderer* renderer, const void* values);

@@ -138,6 +138,19 @@ struct MeshSummary {
   std::array<double, 2> fieldRange{};   // of the field over the cells
 };
 
+// The time values of the steps that `path` holds, in time order (at least one): a .pvd
+// collection's timesteps, an Exodus file's time values, the numbers of the existing files a
+// pattern with one integer conversion names ("out_%04d.pvtu"), or {0} for any other mesh file.
+// Reads only the index (collection, Exodus header, directory). Not collective. DataError,
+// UsageError for a bad pattern.
+std::vector<double> TimeSteps(const std::string& path);
+
+// What Renderer::ReadTimeStep did.
+struct StepRead {
+  bool fieldOnly = false;  // every rank kept the last step's geometry: only the field was read
+  double seconds = 0;      // the read and the mesh or field setup, on the slowest rank
+};
+
 class Renderer {
  public:
   // Collective. Starts the OpenCL device (in the background until the mesh is set).
@@ -153,6 +166,13 @@ class Renderer {
   // Reads `path` (.vtu .pvtu .vtk .e .exo .ex2): a .pvtu is split by pieces across the ranks, a
   // single file is read by every rank and cut into ranges of equal estimated work for `balanceFor`.
   void ReadMesh(const std::string& path, const FieldRequest& field, const FrameSettings& balanceFor = {});
+  // Reads time step `step` (an index into TimeSteps(path)) of `path`, as ReadMesh reads a file.
+  // Where this rank's files of the step have the points and cells of the step read last (same
+  // counts and the same stored bytes of points and cells; the same Exodus file), only the field
+  // arrays are read and, on every rank alike, only the field's setup is redone (as UpdateField:
+  // the partition and its cut across ranks are kept).
+  StepRead ReadTimeStep(const std::string& path, size_t step, const FieldRequest& field,
+                        const FrameSettings& balanceFor = {});
   // New field values on the same mesh (same layout as the view given to SetMesh, or the same
   // association and counts): only the field's ranges, culling and majorants are redone.
   void UpdateField(const FieldView& field);
