@@ -176,7 +176,8 @@ void ParseFrameKeys(const json& doc, const std::string& sceneDir, const std::str
 
 Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin) {
   json doc = ParseJson(jsonText, origin);
-  CheckKeys(doc, {"mesh", "field", "component", "image", "camera", "transfer_function", "render"}, origin, "");
+  CheckKeys(doc, {"mesh", "field", "component", "image", "camera", "transfer_function", "render", "time", "camera_path"},
+            origin, "");
   Scene s;
   s.sceneDir = sceneDir;
   if (!doc.contains("mesh") || !doc["mesh"].is_string() || doc["mesh"].get<std::string>().empty())
@@ -185,12 +186,16 @@ Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const
   s.meshPath = (mesh.is_absolute() ? mesh : std::filesystem::path(sceneDir) / mesh).lexically_normal().string();
   s.field = ParseField(doc, origin);
   ParseFrameKeys(doc, sceneDir, origin, s);
+  if (doc.contains("time")) s.time = ParseTimeSpec(doc["time"], origin + ": time");
+  if (doc.contains("camera_path")) s.cameraPath = ParseCameraPath(doc["camera_path"], origin);
   if (const json& tf = doc["transfer_function"]; tf.contains("preset") && tf["preset"].is_string()) {
     const std::filesystem::path preset = tf["preset"].get<std::string>();
     s.presetPath = (preset.is_relative() ? std::filesystem::path(sceneDir) / preset : preset).string();
   }
   return s;
 }
+
+CameraSpec ParseCameraObject(const nlohmann::json& j, const std::string& origin) { return ParseCamera(j, origin); }
 
 void OverrideSceneKeys(FrameSettings& s, const nlohmann::json& keys, const std::string& origin) {
   CheckKeys(keys, {"image", "render"}, origin, "");

@@ -11,6 +11,8 @@
 
 #include "pbvr/Settings.hpp"
 #include "node/model/TransferFunction.h"
+#include "node/scene/CameraPath.h"
+#include "node/scene/TimeSpec.h"
 
 namespace pbvr {
 
@@ -24,6 +26,8 @@ struct Scene : FrameSettings {
   std::string sceneDir;
   std::string presetPath;  // transfer_function.preset resolved like meshPath; "" without one
   FieldRequest field;
+  std::optional<TimeSpec> time;          // "time": the steps of a series to render
+  std::optional<CameraPath> cameraPath;  // "camera_path": a camera per frame
 };
 
 // Reads and validates a scene file; throws UsageError naming the file and key at fault.
@@ -44,6 +48,9 @@ SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& 
                                const std::string& sceneDir, const std::string& origin);
 // Same from parsed JSON text (`origin` names the source in messages).
 Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin);
+
+// A "camera" object (docs/scene.md); messages start with `origin` ("scene.json: camera_path.keys[0]").
+CameraSpec ParseCameraObject(const nlohmann::json& j, const std::string& origin);
 
 // Command-line overrides of scene keys, checked by the scene file's own rules (types, caps):
 // `keys` is {"image": {...}, "render": {...}} with the keys a flag sets; messages start with
