@@ -169,6 +169,8 @@ void ParseFrameKeys(const json& doc, const std::string& sceneDir, const std::str
   } catch (const UsageError& e) {
     throw UsageError(origin + ": " + e.what());
   }
+  if (s.transferFunction.points.empty())  // docs/scene.md: required unless the preset gives them
+    Fail(origin, "transfer_function.Points", "required: opacity control points (in the scene or its preset)");
   if (doc.contains("render")) ParseRender(doc["render"], origin, s.render);
 }
 
