@@ -18,6 +18,7 @@
 #include "mpi/CollectiveErrors.h"
 #include "cli/RaycastJob.h"
 #include "cli/RenderJob.h"
+#include "cli/SeriesJob.h"
 #include "cli/ServeJob.h"
 #include "common/SafeOutput.h"
 #include "compositor/ImageWriter.h"
@@ -46,6 +47,7 @@ struct RenderArgs {
   bool progress = false;
   std::string compositor = "reduce-scatter";
   // The flags that override scene keys; only those given (count() > 0) apply.
+  SeriesOptions series;  // --time, --fps, --range-over-time (render only)
   CLI::Option *passesFlag = nullptr, *seedFlag = nullptr, *subpixelFlag = nullptr, *targetErrorFlag = nullptr,
               *sizeFlag = nullptr, *passSamplingFlag = nullptr;
 };
@@ -128,6 +130,11 @@ int Run(int argc, char** argv) {
   std::string infoMesh;
   auto* renderCmd = app.add_subcommand("render", "render a scene file");
   AddRenderFlags(renderCmd, render, true);
+  renderCmd->add_option("--time", render.series.timeFlag,
+                        "time steps: index, time value, all, I:J[:K] or JSON (overrides the scene's \"time\")");
+  renderCmd->add_option("--fps", render.series.fps, "frames per second of an .mp4 output (default 24)");
+  renderCmd->add_flag("--range-over-time", render.series.rangeOverTime,
+                      "read every step's field range first: the transfer function's range over the whole series");
   std::string serveScene, serveCompositor = "reduce-scatter";
   auto* serveCmd = app.add_subcommand("serve", "render many frames of one scene: a JSON request per line on stdin");
   serveCmd->add_option("scene", serveScene, "scene JSON file (docs/scene.md)")->required();
@@ -241,6 +248,11 @@ int Run(int argc, char** argv) {
     ApplyOverrides(render, s);
     options.inputs = SceneInputFiles(s, render.scene);
   });
+  if (IsSequence(s, options, render.series)) {
+    RunSeries(s, options, render.series, MPI_COMM_WORLD);
+    return kExitOk;
+  }
+  WarnUnaskedSteps(s, MPI_COMM_WORLD);
   RunRender(s, options, MPI_COMM_WORLD);
   return kExitOk;
 }

@@ -5,7 +5,7 @@ PKGS=(cmake g++ make pkg-config libgtest-dev libbenchmark-dev
       libvtk9-dev python3-vtk9 libopenimageio-dev openimageio-tools
       pocl-opencl-icd ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers
       libopenmpi-dev openmpi-bin librandom123-dev libcli11-dev nlohmann-json3-dev
-      python3-matplotlib)
+      python3-matplotlib ffmpeg)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
