@@ -13,13 +13,19 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 SIZE=${SIZE:-256}; RAYS=${RAYS:-1}; OUT=$RESULTS
 LS=${LS:-"1 4 9 16 25 36 49 64 100 144 256 1024"}
 [ -x build/pbvr ] || { bash scripts/setup.sh; cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null; cmake --build build -j"$(nproc)" >/dev/null; }
-[ -f scenes/generated_blobs.vtu ] || /usr/bin/python3 scripts/make-test-mesh.py scenes/generated_blobs.vtu
+# The generated mesh and a copy of its scene live in the results directory, never in scenes/.
+[ -f "$OUT/generated_blobs.vtu" ] || /usr/bin/python3 scripts/make-test-mesh.py "$OUT/generated_blobs.vtu"
+cp scenes/generated_blobs.json "$OUT/generated_blobs.json"
 if [ $# -eq 0 ]; then
-  set -- scenes/generated_blobs.json
+  set -- "$OUT/generated_blobs.json"
   for s in lox_post_tet bluntfin_tet combustor_hex svfsi_pipe_flow_tet; do
     [ -f "../shared/data/README.md" ] && set -- "$@" "scenes/$s.json"
   done
 fi
+scenes_given=("$@"); set --
+for arg in "${scenes_given[@]}"; do
+  if [ "$arg" -ef scenes/generated_blobs.json ]; then set -- "$@" "$OUT/generated_blobs.json"; else set -- "$@" "$arg"; fi
+done
 export POCL_MAX_PTHREAD_COUNT=${POCL_MAX_PTHREAD_COUNT:-$(nproc)}
 csv="$OUT/accuracy.csv"
 echo "scene,method,passes,level,seconds,E,PSNR" > "$csv"
