@@ -15,6 +15,8 @@
 #include "node/scene/Scene.h"
 #include "node/scene/TimeSpec.h"
 #include "pbvr/Error.hpp"
+#include "pbvr/pbvr.h"
+#include "pbvr/pbvr.hpp"
 #include "tests/RenderHarness.h"
 #include "tests/TestMeshes.h"
 
@@ -279,6 +281,23 @@ TEST(TimeSeries, PvdStepsGroupPartsByTimestepInTimeOrder) {
   EXPECT_THROW(OpenTimeSeries(dir + "/empty.pvd"), DataError);
   WriteText(dir + "/bad.pvd", "<VTKFile><Collection><DataSet timestep=\"x\" file=\"a.vtu\"/></Collection></VTKFile>");
   EXPECT_THROW(OpenTimeSeries(dir + "/bad.pvd"), DataError);
+}
+
+TEST(TimeSeries, TimeStepsThroughTheCAndCppApis) {
+  const std::string dir = MakeTempDir("ts_capi");
+  WriteText(dir + "/c.pvd",
+            "<VTKFile type=\"Collection\"><Collection>\n"
+            "<DataSet timestep=\"3\" file=\"c.vtu\"/><DataSet timestep=\"-1.5\" file=\"a.vtu\"/>"
+            "<DataSet timestep=\"7.25\" file=\"d.vtu\"/>\n</Collection></VTKFile>\n");
+  EXPECT_EQ(pbvr::TimeSteps(dir + "/c.pvd"), (std::vector<double>{-1.5, 3, 7.25}));
+  double times[2] = {0, 0};
+  size_t count = 0;
+  ASSERT_EQ(pbvr_time_steps((dir + "/c.pvd").c_str(), times, 2, &count), PBVR_OK) << pbvr_last_error();
+  EXPECT_EQ(count, 3u);
+  EXPECT_EQ(times[0], -1.5);
+  EXPECT_EQ(times[1], 3.0);
+  EXPECT_EQ(pbvr_time_steps((dir + "/none.pvd").c_str(), nullptr, 0, &count), PBVR_ERROR_DATA);
+  EXPECT_EQ(pbvr_time_steps((dir + "/x_%d_%d.vtu").c_str(), nullptr, 0, &count), PBVR_ERROR_USAGE);
 }
 
 // ---------------------------------------------------------------------------------------------
