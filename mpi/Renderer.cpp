@@ -80,7 +80,8 @@ StepRead Renderer::ReadTimeStep(const std::string& path, size_t step, const Fiel
   impl_->viewed.reset();
   SeriesStep chosen;
   RunAgreed(impl_->comm, [&] {
-    if (!impl_->series || impl_->series->path != path) {
+    // Opened again for another path, or for a step past the end (a series still being written).
+    if (!impl_->series || impl_->series->path != path || step >= impl_->series->steps.size()) {
       impl_->series.reset();
       impl_->series = OpenTimeSeries(path);
     }
