@@ -43,6 +43,16 @@ add_custom_command(OUTPUT ${PBVR_KERNEL_CPP}
   DEPENDS ${PBVR_KERNEL_FILES} ${CMAKE_SOURCE_DIR}/cmake/EmbedKernel.cmake
   COMMENT "Embedding OpenCL kernels")
 
+# The built-in colour-map presets (share/pbvr/presets, ParaView's values), embedded as JSON strings.
+set(PBVR_PRESET_DIR ${CMAKE_SOURCE_DIR}/share/pbvr/presets)
+file(GLOB PBVR_PRESET_FILES CONFIGURE_DEPENDS ${PBVR_PRESET_DIR}/*.json)
+set(PBVR_PRESET_CPP ${CMAKE_BINARY_DIR}/generated/PresetData.cpp)
+add_custom_command(OUTPUT ${PBVR_PRESET_CPP}
+  COMMAND ${CMAKE_COMMAND} -DPRESET_DIR=${PBVR_PRESET_DIR} -DOUT=${PBVR_PRESET_CPP}
+          -P ${CMAKE_SOURCE_DIR}/cmake/EmbedPresets.cmake
+  DEPENDS ${PBVR_PRESET_FILES} ${CMAKE_SOURCE_DIR}/cmake/EmbedPresets.cmake
+  COMMENT "Embedding colour-map presets")
+
 # What the library's own sources, its tests and the command line need to compile against the
 # internal headers (never installed or exported).
 add_library(pbvr_internal INTERFACE)
@@ -55,7 +65,7 @@ target_link_libraries(pbvr_internal INTERFACE ${VTK_LIBRARIES} OpenCL::OpenCL Op
 # libpbvr: the whole renderer (scene -> partition -> particles -> composite -> average), with the
 # C++ API (include/pbvr/pbvr.hpp) and the C API (include/pbvr/pbvr.h).
 file(GLOB_RECURSE PBVR_LIB_SRC CONFIGURE_DEPENDS common/*.cpp node/*.cpp compositor/*.cpp mpi/*.cpp)
-add_library(pbvr_library SHARED ${PBVR_LIB_SRC} ${PBVR_KERNEL_CPP})
+add_library(pbvr_library SHARED ${PBVR_LIB_SRC} ${PBVR_KERNEL_CPP} ${PBVR_PRESET_CPP})
 add_library(pbvr::pbvr ALIAS pbvr_library)
 set_target_properties(pbvr_library PROPERTIES OUTPUT_NAME pbvr EXPORT_NAME pbvr
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
@@ -91,6 +101,7 @@ write_basic_package_version_file(${CMAKE_BINARY_DIR}/pbvrConfigVersion.cmake COM
 install(FILES ${CMAKE_BINARY_DIR}/pbvrConfig.cmake ${CMAKE_BINARY_DIR}/pbvrConfigVersion.cmake
   DESTINATION ${PBVR_CMAKE_DIR})
 install(FILES fortran/pbvr.f90 fortran/insitu_fortran.f90 DESTINATION ${CMAKE_INSTALL_DATADIR}/pbvr/fortran)
+install(DIRECTORY share/pbvr/presets DESTINATION ${CMAKE_INSTALL_DATADIR}/pbvr)
 
 if(PBVR_BUILD_FORTRAN)
   enable_language(Fortran)

@@ -22,7 +22,8 @@ double Now() {
 void RunRaycast(const Scene& scene, const std::string& output, int raysPerPixelSide, int threads) {
   const double start = Now();
   const MeshPartition mesh = ReadMesh(scene.meshPath, scene.field);
-  const TransferFunction tf(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1]);
+  const TransferFunction tf(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1],
+                            mesh.HasColorField() ? std::optional(mesh.colorScalarRange) : std::nullopt);
   const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(mesh.bounds);
   const device::ViewParams view = MakeViewParams(camera, scene.width, scene.height, mesh.origin);
   if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));

@@ -139,7 +139,9 @@ int pbvr_create_f(MPI_Fint comm, const char* options_json, pbvr_renderer** out) 
 
 void pbvr_destroy(pbvr_renderer* renderer) { delete renderer; }
 
-int pbvr_set_mesh(pbvr_renderer* r, const pbvr_mesh_view* m) {
+int pbvr_set_mesh(pbvr_renderer* r, const pbvr_mesh_view* m) { return pbvr_set_mesh_colored(r, m, nullptr); }
+
+int pbvr_set_mesh_colored(pbvr_renderer* r, const pbvr_mesh_view* m, const pbvr_field_view* color_field) {
   return Guard([&] {
     if (!r || !m) throw pbvr::UsageError("pbvr_set_mesh: renderer or mesh is NULL");
     pbvr::MeshView v;
@@ -158,6 +160,7 @@ int pbvr_set_mesh(pbvr_renderer* r, const pbvr_mesh_view* m) {
     v.globalCellIds = m->global_cell_ids;
     v.ghostCells = m->ghost_cells;
     v.field = FieldOf(m->field);
+    if (color_field) v.colorField = FieldOf(*color_field);
     r->hasView = false;
     r->renderer.SetMesh(v);
     r->field = v.field;
@@ -171,6 +174,19 @@ int pbvr_read_mesh(pbvr_renderer* r, const char* path, const char* field, const 
     if (!r || !path || !field) throw pbvr::UsageError("pbvr_read_mesh: renderer, path or field is NULL");
     r->hasView = false;
     r->renderer.ReadMesh(path, {field, component ? component : ""});
+  });
+}
+
+int pbvr_read_mesh_colored(pbvr_renderer* r, const char* path, const char* field, const char* component,
+                           const char* color_field, const char* color_component) {
+  return Guard([&] {
+    if (!r || !path || !field || !color_field)
+      throw pbvr::UsageError("pbvr_read_mesh_colored: renderer, path, field or color_field is NULL");
+    r->hasView = false;
+    pbvr::FieldRequest request(field, component ? component : "");
+    request.colorName = color_field;
+    request.colorComponent = color_component ? color_component : "";
+    r->renderer.ReadMesh(path, request);
   });
 }
 

@@ -147,6 +147,17 @@ vtkSmartPointer<vtkUnstructuredGrid> WrapGrid(const MeshView& v, const FieldRequ
 }  // namespace
 
 ViewedMesh ConvertMeshView(const MeshView& view, MPI_Comm comm) {
+  if (view.colorField) {
+    MeshView opacity = view, colour = view;
+    opacity.colorField.reset();
+    colour.colorField.reset();
+    colour.field = *view.colorField;
+    colour.field.borrow = false;
+    ViewedMesh out = ConvertMeshView(opacity, comm);
+    ViewedMesh c = ConvertMeshView(colour, comm);
+    RunAgreed(comm, [&] { AttachColourField(out.partition, std::move(c.partition)); });
+    return out;
+  }
   int size;
   MPI_Comm_size(comm, &size);
   uint64_t idBase = 0;

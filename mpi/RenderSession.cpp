@@ -76,7 +76,8 @@ MeshPartition ReadBalanced(const std::string& path, const FieldRequest& field, c
                            int size) {
   MeshPartition whole = ReadMesh(path, field, rank, size, true);
   if (whole.CellCount() == 0) return whole;
-  const TransferFunction tf(frame.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
+  const TransferFunction tf(frame.transferFunction, whole.scalarRange[0], whole.scalarRange[1],
+                            whole.HasColorField() ? std::optional(whole.colorScalarRange) : std::nullopt);
   const int level = frame.render.subpixelLevel;
   WorkEstimate estimate;
   estimate.view = MakeViewParams(frame.camera ? *frame.camera : FitCamera(whole.bounds), frame.width * level,
@@ -153,6 +154,14 @@ std::array<double, 2> AgreeOnRange(const MeshPartition& mesh, MPI_Comm comm) {
   return {-r[0], r[1]};
 }
 
+// The colour field's range over the ranks (ranks without cells count nothing).
+std::array<double, 2> AgreeOnColourRange(const MeshPartition& mesh, MPI_Comm comm) {
+  double r[2] = {-mesh.colorScalarRange[0], mesh.colorScalarRange[1]};
+  if (mesh.CellCount() == 0) r[0] = r[1] = -INFINITY;
+  MPI_Allreduce(MPI_IN_PLACE, r, 2, MPI_DOUBLE, MPI_MAX, comm);
+  return {-r[0], r[1]};
+}
+
 GlobalMesh AgreeOnGlobalMesh(MeshPartition& mesh, const std::string& path, MPI_Comm comm) {
   int size;
   MPI_Comm_size(comm, &size);
@@ -191,7 +200,8 @@ uint64_t CountTetrahedra(const MeshPartition& mesh) {
 
 bool SameTransferFunction(const TransferFunctionSpec& a, const TransferFunctionSpec& b) {
   return a.rgbPoints == b.rgbPoints && a.points == b.points && a.range == b.range &&
-         a.unitDistance == b.unitDistance && a.semantics == b.semantics && a.colorSpace == b.colorSpace;
+         a.unitDistance == b.unitDistance && a.semantics == b.semantics && a.colorSpace == b.colorSpace &&
+         a.colorRange == b.colorRange && a.nanColor == b.nanColor && a.nan == b.nan;
 }
 
 }  // namespace
@@ -290,6 +300,8 @@ void RenderSession::AfterMesh(const std::string& name) {
   const GlobalMesh global = AgreeOnGlobalMesh(mesh_, name, comm_);
   bounds_ = global.bounds;
   scalarRange_ = global.scalarRange;
+  colourRange_.reset();
+  if (mesh_.HasColorField()) colourRange_ = AgreeOnColourRange(mesh_, comm_);
   globalCells_ = global.cells;
   meshName_ = name;
   setupClock_.Lap("read");
@@ -329,7 +341,7 @@ void RenderSession::SetTransferFunction(const FrameSettings& frame) {
   RunAgreed(comm_, [&] {
     renderer_.reset();  // it reads tf_ and cells_ in place
     tfSpec_.reset();
-    tf_.emplace(frame.transferFunction, scalarRange_[0], scalarRange_[1]);
+    tf_.emplace(frame.transferFunction, scalarRange_[0], scalarRange_[1], colourRange_);
     cells_ = PrepareCells(mesh_, ranges_, *tf_, withIntegral);
     renderer_.emplace(*cl_, mesh_, *tf_, cells_, std::move(emptyZbuffers_));
     tfSpec_ = frame.transferFunction;
@@ -368,6 +380,8 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
     if (!hasMesh_) throw UsageError("no mesh: set or read one before rendering");
     if (scene.render.passes < 1) throw UsageError("render.passes: must be >= 1");
     if (scene.render.subdivide > 0) CheckIdsLeaveRoomForChildren(mesh_);
+    if (scene.render.subdivide > 0 && mesh_.HasColorField())
+      throw UsageError("render.subdivide: not supported with a colour field (color_field)");
   });
   Prepare(scene);
   const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;

@@ -105,6 +105,7 @@ class RenderSession {
   MeshPartition mesh_;
   std::array<double, 6> bounds_{};
   std::array<double, 2> scalarRange_{};
+  std::optional<std::array<double, 2>> colourRange_;  // the colour field's, when the mesh has one
   uint64_t globalCells_ = 0;
   CellRanges ranges_;
   std::optional<TransferFunctionSpec> tfSpec_;

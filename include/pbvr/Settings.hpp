@@ -8,15 +8,25 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace pbvr {
 
 // Which scalar to render: a named array and a component ("" for a 1-component array, "magnitude",
 // or a decimal index "0", "1", ...).
+// The colour may come from a second array (colorName, with colorComponent as `component`); the
+// opacity, hence the particle density, stays a function of `name` alone. colorName "": the colour
+// follows `name` too.
 struct FieldRequest {
+  FieldRequest(std::string name_ = {}, std::string component_ = {})
+      : name(std::move(name_)), component(std::move(component_)) {}
   std::string name;
   std::string component;
+  std::string colorName;
+  std::string colorComponent;
+  // NaN values are kept (the transfer function's "nan" is not "error"), not an input-data error.
+  bool nanAllowed = false;
 };
 
 struct CameraSpec {
@@ -27,6 +37,9 @@ struct CameraSpec {
 };
 
 enum class OpacitySemantics { kOpacity, kAttenuation };
+// What a NaN field value does: an input-data error, nothing (the cells it touches emit no
+// particles), or (colour field) the colour NanColor.
+enum class NanMode { kError, kTransparent, kColor };
 
 struct TransferFunctionSpec {
   std::vector<double> rgbPoints;               // x r g b ...
@@ -35,6 +48,11 @@ struct TransferFunctionSpec {
   double unitDistance = 1.0;                   // d, world units
   OpacitySemantics semantics = OpacitySemantics::kOpacity;
   std::string colorSpace = "RGB";              // RGB, Lab, Diverging, HSV (non-RGB resampled)
+  // The colour map's own range when the colour comes from a colour field (FieldRequest::colorName):
+  // absent, the colour field's range. Without a colour field it is unused (`range` maps both).
+  std::optional<std::array<double, 2>> colorRange;
+  std::array<double, 3> nanColor{1, 1, 0};     // ParaView's NanColor (its default: yellow)
+  NanMode nan = NanMode::kError;
 };
 
 constexpr int kMaxSubdivide = 5;  // = PBVR_MAX_SUBDIVIDE (node/device/kernels/TetraRefinement.h)

@@ -90,6 +90,11 @@ int pbvr_read_mesh(pbvr_renderer* renderer, const char* path, const char* field,
 /* New values of the field given to pbvr_set_mesh, in the same layout (type, association, tuples,
  * components). */
 int pbvr_update_field(pbvr_renderer* renderer, const void* values);
+/* As pbvr_set_mesh and pbvr_read_mesh, with the colour from a second array (the scene's
+ * "color_field"; pbvr.hpp, MeshView::colorField); pbvr_update_field changes the opacity field only. */
+int pbvr_set_mesh_colored(pbvr_renderer* renderer, const pbvr_mesh_view* mesh, const pbvr_field_view* color_field);
+int pbvr_read_mesh_colored(pbvr_renderer* renderer, const char* path, const char* field, const char* component,
+                           const char* color_field, const char* color_component);
 
 /* frame_json: the scene file's "camera", "transfer_function" (required), "image", "render" keys
  * (docs/scene.md). *out is set on every rank; its pixels are on rank 0 (0 x 0 elsewhere). */

@@ -89,6 +89,10 @@ struct MeshView {
   // Optional: VTK ghost flags per cell; cells with the DUPLICATECELL bit (1) are not rendered.
   const uint8_t* ghostCells = nullptr;
   FieldView field;
+  // Optional: the colour from a second array (the scene's "color_field"), point or cell data with
+  // its own component; the opacity, hence the particle density, stays a function of `field`. It is
+  // copied (never borrowed) and kept by UpdateField, which changes `field` only.
+  std::optional<FieldView> colorField;
 };
 
 // The OpenCL device. Default: the first GPU of any platform, else the first device

@@ -157,7 +157,18 @@ ClDevice OpenClDevice(const DeviceSelection& selection) {
   d.lanes = KernelLanes(d.device);
   options += " -DPBVR_LANES=" + std::to_string(d.lanes);
   d.program = BuildProgram(d, options, pocl);
+  d.buildOptions = options;
   return d;
+}
+
+const cl::Program& ColourFieldProgram(ClDevice& d, bool cellData) {
+  cl::Program& p = d.colourFieldProgram[cellData ? 1 : 0];
+  if (p()) return p;
+  const bool pocl = d.description.find("Portable Computing Language") != std::string::npos;
+  const bool fromCache = d.programFromCache;
+  p = BuildProgram(d, d.buildOptions + " -DPBVR_COLOR_FIELD -DPBVR_COLOR_CELLS=" + (cellData ? "1" : "0"), pocl);
+  d.programFromCache = fromCache;  // that flag reports the main program
+  return p;
 }
 
 void LoadOpenClRuntime() {

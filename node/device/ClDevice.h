@@ -22,6 +22,9 @@ struct ClDevice {
   uint32_t lanes = 8;
   // The program came from pbvr's binary cache (node/device/KernelBinaryCache.h), not from source.
   bool programFromCache = false;
+  std::string buildOptions;  // of `program`
+  // The colour-field variants (kernels/ColourField.h), built at first use: [0] point, [1] cell data.
+  cl::Program colourFieldProgram[2];
 };
 
 constexpr uint32_t kCpuItemsPerWorkItem = 16;
@@ -40,6 +43,9 @@ struct DeviceSelection {
 // Throws DeviceError when there is no platform or device, or when the kernels do not build (with
 // the build log's first error, FirstBuildError).
 ClDevice OpenClDevice(const DeviceSelection& selection = {});
+
+// The program that colours particles from a second array given per point or per cell (built once).
+const cl::Program& ColourFieldProgram(ClDevice& d, bool cellData);
 
 // The first line of an OpenCL build log that names an error (else its first line): errors are one line.
 std::string FirstBuildError(const std::string& log);

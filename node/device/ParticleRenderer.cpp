@@ -43,7 +43,8 @@ void FillEmpty(void* zbuffers, size_t bytes) {
 
 ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, const TransferFunction& tf,
                                    const CellSetup& cells, HugePageBuffer emptyZbuffers)
-    : cl_(cl), mesh_(mesh), cells_(cells), kernel_(cl.program, "GenerateProject"),
+    : cl_(cl), mesh_(mesh), cells_(cells),
+      kernel_(mesh.HasColorField() ? ColourFieldProgram(cl, mesh.colorCellScalars) : cl.program, "GenerateProject"),
       cpu_((cl.device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0) {
   auto& ctx = cl_.context;
   points_ = ReadOnly(ctx, mesh.points, cpu_);
@@ -60,7 +61,15 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   tauV_ = ReadOnly(ctx, t.tauV, cpu_);
   tauMax_ = ReadOnly(ctx, t.tauMaxSparse, cpu_);
   colS_ = ReadOnly(ctx, t.colS, cpu_);
-  colRGB_ = ReadOnly(ctx, t.colRGB, cpu_);
+  if (mesh.HasColorField()) {
+    colorScalars_ = ReadOnly(ctx, mesh.colorScalars, cpu_);
+    colRGBWithNan_ = t.colRGB;
+    for (double c : tf.NanColour()) colRGBWithNan_.push_back(static_cast<float>(c));
+    colRGB_ = ReadOnly(ctx, colRGBWithNan_, cpu_);
+  } else {
+    colorScalars_ = scalars_;
+    colRGB_ = ReadOnly(ctx, t.colRGB, cpu_);
+  }
   tauGrid_ = ReadOnly(ctx, t.tauGrid.cells, cpu_);
   colGrid_ = ReadOnly(ctx, t.colGrid.cells, cpu_);
   params_.cellScalars = mesh.cellScalars ? 1 : 0;
@@ -135,6 +144,7 @@ const std::array<ParticleRenderer::BufferArg, ParticleRenderer::kGenerateBuffers
         {"vp", &ParticleRenderer::view_},
         {"zbuf", &ParticleRenderer::zbuf_},
         {"stats", &ParticleRenderer::stats_},
+        {"colorScalars", &ParticleRenderer::colorScalars_},
     }};
 
 device::GenerateParams ParticleRenderer::BatchParams(const RenderSpec& spec, uint32_t firstPass, uint32_t count,

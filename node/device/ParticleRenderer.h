@@ -43,7 +43,7 @@ class ParticleRenderer {
   static bool WarmUp(const ClDevice& cl);
   // GenerateProject's arguments: kGenerateBuffers buffers, each named as the kernel's parameter and
   // in its order, then the GenerateParams by value (argument kGenerateBuffers).
-  static constexpr cl_uint kGenerateBuffers = 23;
+  static constexpr cl_uint kGenerateBuffers = 24;
   struct BufferArg {
     const char* name;
     cl::Buffer ParticleRenderer::*buffer;
@@ -81,6 +81,8 @@ class ParticleRenderer {
   HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages
   cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_, opaque_;
   cl::Buffer tauS_, tauV_, tauMax_, tauGrid_, colS_, colRGB_, colGrid_, view_, stats_, zbuf_;
+  cl::Buffer colorScalars_;            // the colour field (ColourField.h); without one, scalars_ again
+  std::vector<float> colRGBWithNan_;   // colour field: colRGB and NanColor after it (read in place)
   size_t zbufBytes_ = 0, statsBytes_ = 0;
   // The next batch's epoch (FragmentPack.h) if zbuf_ is not filled; PBVR_FRAGMENT_EPOCHS: it must be
   // (0 after a fill: every fragment empty).

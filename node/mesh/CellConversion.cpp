@@ -246,7 +246,7 @@ void MeshBuilder::AppendCells(vtkUnstructuredGrid* grid, int64_t first, int64_t 
       }
       if (cellField_) {
         const double v = pick_(&raw_[c * nComp_], nComp_);
-        if (!std::isfinite(v))
+        if (!std::isfinite(v) && !(field_.nanAllowed && std::isnan(v)))
           throw DataError(where_ + "cell " + std::to_string(c) + ": non-finite value " + FormatValue(v) +
                           " in cell array '" + field_.name + "'");
       }
@@ -266,7 +266,7 @@ void MeshBuilder::CheckUsedPoints(int64_t nPts) {
     if (!std::isfinite(x[0]) || !std::isfinite(x[1]) || !std::isfinite(x[2]))
       throw DataError(where_ + "point " + std::to_string(p) + ": non-finite coordinate (" + FormatValue(x[0]) + ", " +
                       FormatValue(x[1]) + ", " + FormatValue(x[2]) + ")");
-    if (!cellField_ && !std::isfinite(value_[g]))
+    if (!cellField_ && !std::isfinite(value_[g]) && !(field_.nanAllowed && std::isnan(value_[g])))
       throw DataError(where_ + "point " + std::to_string(p) + ": non-finite value " + FormatValue(value_[g]) +
                       " in point array '" + field_.name + "'");
   }
@@ -401,7 +401,9 @@ MeshPartition MeshBuilder::Finish(bool allowEmpty) {
       lo = std::min(lo, value_[i]);
       hi = std::max(hi, value_[i]);
     }
-    mesh_.scalars[i] = std::isfinite(value_[i]) ? static_cast<float>(value_[i]) : 0.0f;
+    mesh_.scalars[i] = std::isfinite(value_[i])                        ? static_cast<float>(value_[i])
+                       : field_.nanAllowed && std::isnan(value_[i]) ? std::numeric_limits<float>::quiet_NaN()
+                                                                    : 0.0f;
   }
   mesh_.scalarRange = {lo, hi};
   mesh_.cellScalars = cellField_;
@@ -433,7 +435,7 @@ namespace {
 // scalars are bit for bit those a new conversion would give.
 template <typename T>
 void MapTuples(const FieldMap& map, const T* tuples, int nComp, const ComponentPick& pick, MeshPartition& mesh,
-               const std::string& where, const std::string& fieldName) {
+               const std::string& where, const std::string& fieldName, bool nanAllowed) {
   std::vector<double> tuple(static_cast<size_t>(nComp), 0.0);
   double lo = std::numeric_limits<double>::max(), hi = std::numeric_limits<double>::lowest();
   mesh.scalars.resize(map.source.size());
@@ -449,6 +451,10 @@ void MapTuples(const FieldMap& map, const T* tuples, int nComp, const ComponentP
         for (int c = 0; c < nComp; ++c) tuple[c] += w[n] * double(tuples[int64_t(map.derivedNodes[k][n]) * nComp + c]);
     }
     const double v = pick(tuple.data(), nComp);
+    if (std::isnan(v) && nanAllowed) {  // kept; not in the range
+      mesh.scalars[i] = std::numeric_limits<float>::quiet_NaN();
+      continue;
+    }
     if (!std::isfinite(v))
       throw DataError(where + (s < 0 ? std::string("a point of a quadratic hexahedron")
                                      : (map.cellField ? "cell " : "point ") + std::to_string(s)) +
@@ -466,8 +472,8 @@ void MapTuples(const FieldMap& map, const T* tuples, int nComp, const ComponentP
 void MapField(const FieldMap& map, const void* tuples, bool doubles, int nComp, const FieldRequest& field,
               MeshPartition& mesh, const std::string& where) {
   const ComponentPick pick = ParseComponent(field, nComp);
-  if (doubles) MapTuples(map, static_cast<const double*>(tuples), nComp, pick, mesh, where, field.name);
-  else MapTuples(map, static_cast<const float*>(tuples), nComp, pick, mesh, where, field.name);
+  if (doubles) MapTuples(map, static_cast<const double*>(tuples), nComp, pick, mesh, where, field.name, field.nanAllowed);
+  else MapTuples(map, static_cast<const float*>(tuples), nComp, pick, mesh, where, field.name, field.nanAllowed);
 }
 
 }  // namespace pbvr

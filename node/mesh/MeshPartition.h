@@ -28,6 +28,12 @@ struct MeshPartition {
   // place: zero-copy) and `scalars` is empty.
   const float* borrowedScalars = nullptr;
   bool cellScalars = false;                // true: scalars are cell data (constant per cell)
+  // The colour field (FieldRequest::colorName), per point or per cell like its own array says; empty:
+  // the colour follows `scalars`. NaN values only where the transfer function's "nan" allows them.
+  std::vector<float> colorScalars;
+  bool colorField = false;                 // colorScalars hold the colour (on every rank alike)
+  bool colorCellScalars = false;
+  std::array<double, 2> colorScalarRange{0, 0};    // of the colour field over used (non-NaN) values
   std::array<double, 6> bounds{0, 0, 0, 0, 0, 0};  // world xmin,xmax,ymin,ymax,zmin,zmax
   std::array<double, 2> scalarRange{0, 0};         // of the requested field over used values
   std::map<std::string, int64_t> skippedCellTypes; // VTK cell type name -> count skipped
@@ -36,6 +42,7 @@ struct MeshPartition {
   int64_t PointCount() const { return static_cast<int64_t>(points.size() / 3); }
   const float* Scalars() const { return borrowedScalars ? borrowedScalars : scalars.data(); }
   size_t ScalarCount() const { return size_t(cellScalars ? CellCount() : PointCount()); }
+  bool HasColorField() const { return colorField; }
   // Cell c's node coordinates (x y z per node) into v[24]; returns the node count.
   int CellPoints(int64_t c, float v[24]) const {
     const int n = NodesOf(kinds[size_t(c)]);

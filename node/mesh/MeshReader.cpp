@@ -156,6 +156,18 @@ vtkSmartPointer<vtkUnstructuredGrid> ReadWholeGrid(const std::string& path, cons
   return grid;
 }
 
+void AttachColourField(MeshPartition& mesh, MeshPartition&& colour) {
+  // The same file, cells and conversion: the same cells and points in the same order.
+  if (colour.CellCount() != mesh.CellCount() || colour.PointCount() != mesh.PointCount() ||
+      colour.connectivity != mesh.connectivity)
+    throw InternalError("colour field: its conversion gave other cells or points than the opacity field's");
+  mesh.colorScalars = std::move(colour.scalars);
+  if (colour.borrowedScalars) mesh.colorScalars.assign(colour.borrowedScalars, colour.borrowedScalars + colour.ScalarCount());
+  mesh.colorField = true;
+  mesh.colorCellScalars = colour.cellScalars;
+  mesh.colorScalarRange = colour.scalarRange;
+}
+
 void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin) {
   mesh.origin = origin;
   mesh.points.resize(mesh.worldPoints.size());
@@ -168,6 +180,16 @@ void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin) {
 bool IsPartitionedFile(const std::string& path) { return FormatOf(path) == Format::kPvtu; }
 
 MeshPartition ReadMesh(const std::string& path, const FieldRequest& field, int rank, int ranks, bool whole) {
+  if (!field.colorName.empty()) {
+    FieldRequest opacity = field, colour = field;
+    opacity.colorName.clear();
+    colour.name = field.colorName;
+    colour.component = field.colorComponent;
+    colour.colorName.clear();
+    MeshPartition mesh = ReadMesh(path, opacity, rank, ranks, whole);
+    AttachColourField(mesh, ReadMesh(path, colour, rank, ranks, whole));
+    return mesh;
+  }
   QuietVtk quiet;
   const ArrayChoice choice{false, field.name};
   MeshBuilder builder(path, field);

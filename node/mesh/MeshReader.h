@@ -59,6 +59,10 @@ MeshPartition ConvertGrid(vtkUnstructuredGrid* grid, const std::string& name, co
 void MapField(const FieldMap& map, const void* tuples, bool doubles, int nComp, const FieldRequest& field,
               MeshPartition& mesh, const std::string& where);
 
+// Gives `mesh` the colour field of `colour`: a conversion of the same cells with the colour array as
+// its field (the same cells and points, checked).
+void AttachColourField(MeshPartition& mesh, MeshPartition&& colour);
+
 // Rank r's cell range of an in-memory mesh (as ReadMesh cuts files); points are kept whole.
 MeshPartition KeepCellRange(const MeshPartition& mesh, int rank, int ranks);
 // Cells [first, last) of an in-memory mesh; points are kept whole.

@@ -20,6 +20,10 @@ CellRanges ComputeCellRanges(const MeshPartition& mesh) {
       } else {
         for (int64_t o = mesh.offsets[c]; o < mesh.offsets[c + 1]; ++o) {
           const float s = mesh.Scalars()[size_t(mesh.connectivity[o])];
+          if (std::isnan(s)) {  // ("nan" allowed) NaN anywhere in the cell: a NaN range, culled
+            lo = hi = s;
+            break;
+          }
           lo = std::min(lo, s), hi = std::max(hi, s);
         }
       }

@@ -29,6 +29,15 @@ CellVertices Gather(const MeshPartition& mesh, int64_t c) {
   return cv;
 }
 
+// Whether the colour field is NaN at one of cell c's nodes (or the cell), making its colour NaN.
+bool ColourTouchesNan(const MeshPartition& mesh, int64_t c) {
+  if (!mesh.HasColorField()) return false;
+  if (mesh.colorCellScalars) return std::isnan(mesh.colorScalars[size_t(c)]);
+  for (int64_t o = mesh.offsets[size_t(c)]; o < mesh.offsets[size_t(c) + 1]; ++o)
+    if (std::isnan(mesh.colorScalars[size_t(mesh.connectivity[size_t(o)])])) return true;
+  return false;
+}
+
 // Also returns the cells' bounding box (xmin, xmax, ymin, ymax, zmin, zmax; partition coordinates).
 std::array<float, 6> SortAlongMortonCurve(const MeshPartition& mesh, std::vector<uint32_t>& cells) {
   std::vector<double> centroid(3 * cells.size(), 0.0);
@@ -69,7 +78,8 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
   ParallelFor(n, [&](int64_t begin, int64_t end) {
     for (int64_t c = begin; c < end; ++c) {
       const float lo = ranges.lo[size_t(c)], hi = ranges.hi[size_t(c)];
-      if (!tf.MayBeVisible(lo, hi)) continue;  // the range check: all a culled cell costs
+      if (!tf.MayBeVisible(lo, hi)) continue;  // the range check: all a culled cell costs (NaN: culled)
+      if (tf.Nan() == NanMode::kTransparent && ColourTouchesNan(mesh, c)) continue;
       const double tauMax = tf.MaxTau(lo, hi);
       if (!(tauMax > 0)) continue;
       CellVertices cv = Gather(mesh, c);

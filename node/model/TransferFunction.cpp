@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "node/device/DeviceMath.h"
+#include "node/model/PresetLibrary.h"
 #include "pbvr/Error.hpp"
 
 
@@ -105,21 +106,85 @@ std::string ParseColorSpace(const Json& j, const std::string& name) {
   Fail(name, "'" + s + "' not supported (RGB, Lab, CIELAB, Diverging, HSV)");
 }
 
-// The preset's first colour-map object (ParaView exports an array of them).
-Json LoadPreset(const Json& j, const std::string& sceneDir) {
-  if (!j.is_string()) Fail("transfer_function.preset", "expected a file name");
-  std::filesystem::path p(j.get<std::string>());
-  if (p.is_relative()) p = std::filesystem::path(sceneDir) / p;
+std::string JoinNames(const std::vector<std::string>& names) {
+  std::string s;
+  for (const std::string& n : names) s += (s.empty() ? "'" : ", '") + n + "'";
+  return s;
+}
+
+// A ParaView colour-map export (an array of objects, or one object) from file `p`.
+Json ReadPresetFile(const std::filesystem::path& p, const std::string& key) {
   std::error_code ec;
-  if (std::filesystem::is_directory(p, ec)) Fail("transfer_function.preset", "'" + p.string() + "' is a directory");
+  if (std::filesystem::is_directory(p, ec)) Fail(key, "'" + p.string() + "' is a directory");
   std::ifstream in(p);
-  if (!in) Fail("transfer_function.preset", "cannot read '" + p.string() + "'");
+  if (!in) Fail(key, "cannot read '" + p.string() + "'");
   Json doc = Json::parse(in, nullptr, false);
-  if (doc.is_discarded()) Fail("transfer_function.preset", "'" + p.string() + "' is not valid JSON");
-  if (doc.is_array() && !doc.empty()) doc = doc[0];
-  if (!doc.is_object())
-    Fail("transfer_function.preset", "'" + p.string() + "' holds no colour-map object");
+  if (doc.is_discarded()) Fail(key, "'" + p.string() + "' is not valid JSON");
+  if (doc.is_object()) doc = Json::array({doc});
+  if (!doc.is_array() || doc.empty() || !doc[0].is_object()) Fail(key, "'" + p.string() + "' holds no colour-map object");
   return doc;
+}
+
+// The object named `name` among `maps` (its "Name"); an unknown name lists the names there are.
+Json PickByName(const Json& maps, const std::string& name, const std::string& key, const std::string& where) {
+  std::vector<std::string> names;
+  for (const Json& m : maps) {
+    if (!m.is_object()) continue;
+    const std::string n = m.contains("Name") && m["Name"].is_string() ? m["Name"].get<std::string>() : "";
+    if (n == name) return m;
+    names.push_back(n);
+  }
+  Fail(key, "no colour map named '" + name + "' in " + where + " (it holds " + JoinNames(names) + ")");
+}
+
+// The preset's colour-map object:
+//   "NAME"                        a built-in preset (ParaView's names), else a file's first object;
+//   {"name": "NAME"}              a built-in preset;
+//   {"file": "F", "name": "NAME"} the object of that Name in a multi-object ParaView export F;
+//   {"file": "F"}                 F's first object.
+Json LoadPreset(const Json& j, const std::string& sceneDir) {
+  const std::string key = "transfer_function.preset";
+  auto resolve = [&](const std::string& f) {
+    std::filesystem::path p(f);
+    return p.is_relative() ? std::filesystem::path(sceneDir) / p : p;
+  };
+  if (j.is_string()) {
+    const std::string s = j.get<std::string>();
+    if (const Json* builtin = FindBuiltinPreset(s)) return *builtin;
+    std::error_code ec;
+    const std::filesystem::path p = resolve(s);
+    if (!std::filesystem::exists(p, ec))
+      Fail(key, "'" + s + "' is neither a built-in preset (" + JoinNames(BuiltinPresetNames()) +
+                    ") nor a readable file ('" + p.string() + "')");
+    return ReadPresetFile(p, key)[0];
+  }
+  if (!j.is_object()) Fail(key, "expected a preset name, a file name or {\"file\": ..., \"name\": ...}");
+  for (const auto& [k, v] : j.items())
+    if (k != "file" && k != "name") Fail(key, "unknown key '" + k + "' (file, name)");
+  if (j.contains("file") && !j["file"].is_string()) Fail(key + ".file", "expected a file name");
+  if (j.contains("name") && !j["name"].is_string()) Fail(key + ".name", "expected a colour-map name");
+  if (!j.contains("file")) {
+    if (!j.contains("name")) Fail(key, "needs \"name\" or \"file\"");
+    const std::string name = j["name"].get<std::string>();
+    if (const Json* builtin = FindBuiltinPreset(name)) return *builtin;
+    Fail(key + ".name", "no built-in preset named '" + name + "' (there are " + JoinNames(BuiltinPresetNames()) + ")");
+  }
+  const std::filesystem::path p = resolve(j["file"].get<std::string>());
+  const Json maps = ReadPresetFile(p, key);
+  if (!j.contains("name")) return maps[0];
+  return PickByName(maps, j["name"].get<std::string>(), key + ".name", "'" + p.string() + "'");
+}
+
+// [r, g, b], each in [0, 1].
+std::array<double, 3> ParseRgb(const Json& j, const std::string& name) {
+  if (!j.is_array() || j.size() != 3) Fail(name, "expected [r, g, b]");
+  std::array<double, 3> c{};
+  for (size_t k = 0; k < 3; ++k) {
+    if (!j[k].is_number() || !std::isfinite(j[k].get<double>())) Fail(name, "expected [r, g, b] of numbers");
+    c[k] = j[k].get<double>();
+    CheckUnit(c[k], name, "channel");
+  }
+  return c;
 }
 
 // ---- colour spaces (vtkMath / vtkColorTransferFunction semantics) ---------------------------
@@ -410,12 +475,14 @@ void StoreTable(const std::vector<Point>& p, std::vector<float>& xs, std::vector
   }
 }
 
-std::array<double, 2> DataRange(const TransferFunctionSpec& spec, double fieldLo, double fieldHi) {
+// `given` (the key `key`) or else the field's range [fieldLo, fieldHi].
+std::array<double, 2> DataRange(const std::optional<std::array<double, 2>>& given, const char* key, double fieldLo,
+                                double fieldHi) {
   std::array<double, 2> r;
-  if (spec.range) {
-    r = *spec.range;
+  if (given) {
+    r = *given;
     if (!(std::isfinite(r[0]) && std::isfinite(r[1]) && r[0] < r[1]))
-      Fail("transfer_function.range", "[" + Num(r[0]) + ", " + Num(r[1]) + "] is not an increasing finite range");
+      Fail(key, "[" + Num(r[0]) + ", " + Num(r[1]) + "] is not an increasing finite range");
   } else {
     if (!std::isfinite(fieldLo) || !std::isfinite(fieldHi))
       throw DataError("transfer_function: field range [" + Num(fieldLo) + ", " + Num(fieldHi) + "] is not finite");
@@ -435,14 +502,18 @@ std::array<double, 2> DataRange(const TransferFunctionSpec& spec, double fieldLo
 TransferFunctionSpec ParseTransferFunction(const nlohmann::json& tf, const std::string& sceneDir) {
   if (!tf.is_object()) Fail("transfer_function", "expected an object");
   static const char* const kKeys[] = {"RGBPoints", "Points", "range", "unit_distance",
-                                      "opacity_semantics", "preset", "ColorSpace"};
+                                      "opacity_semantics", "preset", "ColorSpace",
+                                      "color_range", "NanColor", "nan"};
   for (const auto& [key, value] : tf.items())
     if (std::find(std::begin(kKeys), std::end(kKeys), key) == std::end(kKeys))
       Fail("transfer_function", "unknown key '" + key + "'");
 
   TransferFunctionSpec spec;
   Json preset = tf.contains("preset") ? LoadPreset(tf["preset"], sceneDir) : Json::object();
-  std::string presetName = tf.contains("preset") ? "transfer_function.preset('" + tf["preset"].get<std::string>() + "')." : "";
+  std::string presetName;
+  if (tf.contains("preset"))
+    presetName = "transfer_function.preset('" +
+                 (tf["preset"].is_string() ? tf["preset"].get<std::string>() : preset.value("Name", std::string())) + "').";
   // Scene keys override the preset's.
   auto pick = [&](const char* key, std::string& name) -> const Json* {
     if (tf.contains(key)) { name = std::string("transfer_function.") + key; return &tf[key]; }
@@ -454,15 +525,25 @@ TransferFunctionSpec ParseTransferFunction(const nlohmann::json& tf, const std::
   else Fail("transfer_function", "missing RGBPoints");
   if (const Json* j = pick("Points", name)) spec.points = ParseOpacityPoints(*j, name);
   if (const Json* j = pick("ColorSpace", name)) spec.colorSpace = ParseColorSpace(*j, name);
+  if (const Json* j = pick("NanColor", name)) spec.nanColor = ParseRgb(*j, name);
+  if (tf.contains("nan")) {
+    const Json& m = tf["nan"];
+    const std::string v = m.is_string() ? m.get<std::string>() : "";
+    if (v == "error") spec.nan = NanMode::kError;
+    else if (v == "transparent") spec.nan = NanMode::kTransparent;
+    else if (v == "color") spec.nan = NanMode::kColor;
+    else Fail("transfer_function.nan", "expected \"error\", \"transparent\" or \"color\"");
+  }
 
-  if (tf.contains("range")) {
-    const Json& r = tf["range"];
-    if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number())
-      Fail("transfer_function.range", "expected [lo, hi]");
+  for (const char* key : {"range", "color_range"}) {
+    if (!tf.contains(key)) continue;
+    const std::string at = std::string("transfer_function.") + key;
+    const Json& r = tf[key];
+    if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number()) Fail(at, "expected [lo, hi]");
     double lo = r[0].get<double>(), hi = r[1].get<double>();
     if (!(std::isfinite(lo) && std::isfinite(hi) && lo < hi))
-      Fail("transfer_function.range", "[" + Num(lo) + ", " + Num(hi) + "] needs finite lo < hi");
-    spec.range = std::array<double, 2>{lo, hi};
+      Fail(at, "[" + Num(lo) + ", " + Num(hi) + "] needs finite lo < hi");
+    (std::string(key) == "range" ? spec.range : spec.colorRange) = std::array<double, 2>{lo, hi};
   }
   if (tf.contains("unit_distance")) {
     const Json& d = tf["unit_distance"];
@@ -480,17 +561,23 @@ TransferFunctionSpec ParseTransferFunction(const nlohmann::json& tf, const std::
   return spec;
 }
 
-TransferFunction::TransferFunction(const TransferFunctionSpec& spec, double fieldLo, double fieldHi) {
+TransferFunction::TransferFunction(const TransferFunctionSpec& spec, double fieldLo, double fieldHi,
+                                   std::optional<std::array<double, 2>> colorFieldRange) {
   if (spec.rgbPoints.size() < 4 || spec.rgbPoints.size() % 4 || spec.points.size() % 4)
     Fail("transfer_function", "RGBPoints/Points must hold quadruples");
   if (!(spec.unitDistance > 0.0) || !std::isfinite(spec.unitDistance))
     Fail("transfer_function.unit_distance", "expected a positive finite number");
-  range_ = DataRange(spec, fieldLo, fieldHi);
+  range_ = DataRange(spec.range, "transfer_function.range", fieldLo, fieldHi);
+  nanColour_ = spec.nanColor;
+  nan_ = spec.nan;
+  colourRange_ = colorFieldRange ? DataRange(spec.colorRange, "transfer_function.color_range", (*colorFieldRange)[0],
+                                             (*colorFieldRange)[1])
+                                 : range_;
 
   std::vector<Point> tau = RefinedTau(OpacityKnots(spec.points, range_[0], range_[1]), spec);
   StoreTable(tau, tables_.tauS, tables_.tauV);
 
-  std::vector<Knot> col = ResampleColour(ColourKnots(spec.rgbPoints, range_[0], range_[1]), spec.colorSpace);
+  std::vector<Knot> col = ResampleColour(ColourKnots(spec.rgbPoints, colourRange_[0], colourRange_[1]), spec.colorSpace);
   for (size_t i = 0; i < col.size(); ++i) {
     bool runInterior = i > 0 && i + 1 < col.size() && col[i - 1].x == col[i].x && col[i + 1].x == col[i].x;
     if (runInterior) continue;

@@ -18,7 +18,8 @@
 namespace pbvr {
 
 // Parses scene["transfer_function"]; `sceneDir` resolves a relative "preset" path. Keys:
-// RGBPoints, Points, range, unit_distance, opacity_semantics, preset, ColorSpace.
+// RGBPoints, Points, range, unit_distance, opacity_semantics, preset, ColorSpace, color_range,
+// NanColor, nan.
 // Throws UsageError naming the key at fault ("transfer_function.Points[5]: ...").
 TransferFunctionSpec ParseTransferFunction(const nlohmann::json& tf, const std::string& sceneDir);
 
@@ -40,8 +41,10 @@ struct TransferTables {
 
 class TransferFunction {
  public:
-  // Maps the spec onto the data range [fieldLo, fieldHi] (used when spec.range is absent).
-  TransferFunction(const TransferFunctionSpec& spec, double fieldLo, double fieldHi);
+  // Maps the spec onto the data range [fieldLo, fieldHi] (used when spec.range is absent). With a
+  // colour field (its range given), the colour map is mapped onto spec.colorRange or that range.
+  TransferFunction(const TransferFunctionSpec& spec, double fieldLo, double fieldHi,
+                   std::optional<std::array<double, 2>> colorFieldRange = std::nullopt);
 
   double Tau(double s) const;                        // tau~(s), per world unit
   std::array<double, 3> Colour(double s) const;      // RGB in [0,1]
@@ -57,12 +60,17 @@ class TransferFunction {
   }
   const TransferTables& Tables() const { return tables_; }
   std::array<double, 2> Range() const { return range_; }
+  std::array<double, 2> ColourRange() const { return colourRange_; }  // = Range() without a colour field
+  std::array<double, 3> NanColour() const { return nanColour_; }
+  NanMode Nan() const { return nan_; }
 
  private:
   TransferTables tables_;
   std::vector<std::array<float, 2>> support_;
   void BuildSupport();
-  std::array<double, 2> range_{0, 1};
+  std::array<double, 2> range_{0, 1}, colourRange_{0, 1};
+  std::array<double, 3> nanColour_{1, 1, 0};
+  NanMode nan_ = NanMode::kError;
 };
 
 }  // namespace pbvr

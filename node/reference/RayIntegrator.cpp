@@ -263,6 +263,8 @@ RayIntegrator::RayIntegrator(const MeshPartition& mesh, const TransferFunction& 
   breaks_.insert(breaks_.end(), colour_.x.begin(), colour_.x.end());
   std::sort(breaks_.begin(), breaks_.end());
   breaks_.erase(std::unique(breaks_.begin(), breaks_.end()), breaks_.end());
+  nan_ = tf.Nan();
+  nanColour_ = tf.NanColour();
 }
 
 double RayIntegrator::Tau(double s) const { return ValueIn(tau_, Segment(tau_, s), 0, s); }
@@ -286,7 +288,10 @@ Radiance RayIntegrator::Integrate(const Ray& ray, std::vector<RaySegment>& segme
 
 void RayIntegrator::IntegrateCell(const Ray& ray, int64_t cell, double a, double b, Accum& acc) const {
   const CellNodes c = GatherCell(mesh_, cell);
+  for (int i = 0; i < c.count; ++i)
+    if (std::isnan(c.s[i])) return;  // "nan": no opacity for NaN: the cells it touches are transparent
   const Vec3d o{ray.origin[0] - c.centre[0], ray.origin[1] - c.centre[1], ray.origin[2] - c.centre[2]};
+  if (mesh_.HasColorField()) return IntegrateColourField(c, cell, o, ray.dir, a, b, acc);
   if (mesh_.cellScalars) return IntegrateLinear(a, b, c.s[0], c.s[0], acc);
   if (c.kind == kTetra) return IntegrateTet(c, o, ray.dir, a, b, acc);
   IntegrateCurved(c, o, ray.dir, a, b, acc);
@@ -385,6 +390,91 @@ void RayIntegrator::IntegrateCurved(const CellNodes& c, const Vec3d& o, const Ve
     field.S(cuts[k]);
     Adaptive(sample, cuts[k], cuts[k + 1], 0, acc);
   }
+}
+
+namespace {
+
+// A cell's interpolated node values along the ray t -> o + t d: constant (cell data), linear (tet:
+// s0 + grad . (x - x0)) or by inverting the hex/wedge map (CurvedField).
+struct FieldAlongRay {
+  const CellNodes& cell;
+  bool constant;
+  Vec3d o, d, grad{0, 0, 0};
+  CurvedField curved;
+  FieldAlongRay(const CellNodes& c, bool cellData, const Vec3d& o_, const Vec3d& d_)
+      : cell(c), constant(cellData), o(o_), d(d_), curved{c, o_, d_, ReferenceCentre(c.kind)} {
+    if (constant || c.kind != kTetra) return;
+    Vec3d e[3];
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < 3; ++i) e[k][i] = c.x[k + 1][i] - c.x[0][i];
+    auto cross = [](const Vec3d& p, const Vec3d& q) {
+      return Vec3d{p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]};
+    };
+    const Vec3d r[3] = {cross(e[1], e[2]), cross(e[2], e[0]), cross(e[0], e[1])};
+    const double det = e[0][0] * r[0][0] + e[0][1] * r[0][1] + e[0][2] * r[0][2];
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < 3; ++i) grad[i] += (c.s[k + 1] - c.s[0]) * r[k][i] / det;
+  }
+  double S(double t) {
+    if (constant) return cell.s[0];
+    if (cell.kind != kTetra) return curved.S(t);
+    double v = cell.s[0];
+    for (int i = 0; i < 3; ++i) v += grad[i] * (o[i] + t * d[i] - cell.x[0][i]);
+    return std::isfinite(v) ? v : cell.s[0];
+  }
+};
+
+// Appends to `cuts` the t in (a, b) where f crosses one of `breaks` (probed at kProbes + 1 points,
+// each bracketed crossing refined by Illinois).
+template <class F>
+void AddCrossings(F& f, double a, double b, const std::vector<double>& breaks, std::vector<double>& cuts) {
+  double ts[kProbes + 1], ss[kProbes + 1];
+  for (int k = 0; k <= kProbes; ++k) {
+    ts[k] = k == kProbes ? b : a + (b - a) * k / kProbes;
+    ss[k] = f(ts[k]);
+  }
+  const double tol = 1e-10 * (b - a);
+  for (int k = 0; k < kProbes; ++k) {
+    const double lo = std::min(ss[k], ss[k + 1]), hi = std::max(ss[k], ss[k + 1]);
+    auto first = std::upper_bound(breaks.begin(), breaks.end(), lo);
+    auto last = std::lower_bound(breaks.begin(), breaks.end(), hi);
+    for (auto it = first; it < last; ++it) {
+      const double beta = *it;
+      auto g = [&](double t) { return f(t) - beta; };
+      const double gl = ss[k] - beta, gr = ss[k + 1] - beta;
+      if (gl == 0 || (gl > 0) == (gr > 0)) continue;
+      cuts.push_back(Root(g, ts[k], gl, ts[k + 1], gr, tol));
+    }
+  }
+}
+
+}  // namespace
+
+void RayIntegrator::IntegrateColourField(const CellNodes& c, int64_t cell, const Vec3d& o, const Vec3d& d, double a,
+                                         double b, Accum& acc) const {
+  CellNodes cc = c;
+  bool nanColour = false;
+  const int64_t off = mesh_.offsets[size_t(cell)];
+  for (int i = 0; i < c.count; ++i) {
+    cc.s[i] = mesh_.colorScalars[size_t(mesh_.colorCellScalars ? cell : mesh_.connectivity[size_t(off + i)])];
+    nanColour = nanColour || std::isnan(cc.s[i]);
+  }
+  // A NaN node makes the interpolated colour NaN in the whole cell: NanColor, or nothing.
+  if (nanColour && nan_ != NanMode::kColor) return;
+  FieldAlongRay s(c, mesh_.cellScalars, o, d), cs(cc, mesh_.colorCellScalars || nanColour, o, d);
+  auto fs = [&](double t) { return s.S(t); };
+  auto fc = [&](double t) { return cs.S(t); };
+  thread_local std::vector<double> cuts;
+  cuts.assign({a, b});
+  AddCrossings(fs, a, b, tau_.x, cuts);
+  if (!nanColour) AddCrossings(fc, a, b, colour_.x, cuts);
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+  auto sample = [&](double t, double& tau, Rgb& col) {
+    tau = Tau(fs(t));
+    col = nanColour ? nanColour_ : Colour(fc(t));
+  };
+  for (size_t k = 0; k + 1 < cuts.size() && acc.T <= kOpaqueDepth; ++k) Adaptive(sample, cuts[k], cuts[k + 1], 0, acc);
 }
 
 }  // namespace pbvr

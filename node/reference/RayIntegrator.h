@@ -21,6 +21,8 @@
 
 namespace pbvr {
 
+using Rgb3 = std::array<double, 3>;
+
 struct RaySegment {
   double t0, t1;
   int64_t cell;
@@ -53,10 +55,16 @@ class RayIntegrator {
   void IntegrateTet(const CellNodes& c, const Vec3d& o, const Vec3d& d, double a, double b, Accum& acc) const;
   void IntegrateCurved(const CellNodes& c, const Vec3d& o, const Vec3d& d, double a, double b, Accum& acc) const;
   void IntegrateLinear(double a, double b, double sa, double sb, Accum& acc) const;
+  // A colour field (mesh.colorScalars): tau~ from the field, colour from the colour field, both
+  // interpolated with the cell's shape functions; split where either crosses its table's breakpoints.
+  void IntegrateColourField(const CellNodes& c, int64_t cell, const Vec3d& o, const Vec3d& d, double a, double b,
+                            Accum& acc) const;
 
   const MeshPartition& mesh_;
   Table tau_, colour_;
   std::vector<double> breaks_;  // all breakpoints of both tables, ascending, unique
+  NanMode nan_ = NanMode::kError;
+  Rgb3 nanColour_{1, 1, 0};
 };
 
 }  // namespace pbvr

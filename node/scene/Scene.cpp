@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "node/mesh/MeshFiles.h"
+#include "node/model/PresetLibrary.h"
 #include "pbvr/Error.hpp"
 
 namespace pbvr {
@@ -136,6 +137,22 @@ void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
   }
 }
 
+// "color_field" and "color_component": the colour from a second array (docs/scene.md).
+void ParseColourField(const json& doc, const std::string& origin, FieldRequest& f) {
+  if (doc.contains("color_component") && !doc.contains("color_field"))
+    Fail(origin, "color_component", "needs color_field");
+  if (!doc.contains("color_field")) return;
+  if (!doc["color_field"].is_string() || doc["color_field"].get<std::string>().empty())
+    Fail(origin, "color_field", "must be the name of a point or cell array");
+  f.colorName = doc["color_field"].get<std::string>();
+  if (doc.contains("color_component")) {
+    const json& c = doc["color_component"];
+    if (c.is_number_unsigned()) f.colorComponent = std::to_string(c.get<uint64_t>());
+    else if (c.is_string() && (c.get<std::string>() == "magnitude")) f.colorComponent = "magnitude";
+    else Fail(origin, "color_component", "must be \"magnitude\" or a component index >= 0");
+  }
+}
+
 FieldRequest ParseField(const json& doc, const std::string& origin) {
   FieldRequest f;
   if (!doc.contains("field") || !doc["field"].is_string() || doc["field"].get<std::string>().empty())
@@ -147,6 +164,7 @@ FieldRequest ParseField(const json& doc, const std::string& origin) {
     else if (c.is_string() && (c.get<std::string>() == "magnitude")) f.component = "magnitude";
     else Fail(origin, "component", "must be \"magnitude\" or a component index >= 0");
   }
+  ParseColourField(doc, origin, f);
   return f;
 }
 
@@ -176,7 +194,8 @@ void ParseFrameKeys(const json& doc, const std::string& sceneDir, const std::str
 
 Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const std::string& origin) {
   json doc = ParseJson(jsonText, origin);
-  CheckKeys(doc, {"mesh", "field", "component", "image", "camera", "transfer_function", "render"}, origin, "");
+  CheckKeys(doc, {"mesh", "field", "component", "image", "camera", "transfer_function", "render", "color_field",
+                  "color_component"}, origin, "");
   Scene s;
   s.sceneDir = sceneDir;
   if (!doc.contains("mesh") || !doc["mesh"].is_string() || doc["mesh"].get<std::string>().empty())
@@ -185,9 +204,14 @@ Scene ParseScene(const std::string& jsonText, const std::string& sceneDir, const
   s.meshPath = (mesh.is_absolute() ? mesh : std::filesystem::path(sceneDir) / mesh).lexically_normal().string();
   s.field = ParseField(doc, origin);
   ParseFrameKeys(doc, sceneDir, origin, s);
-  if (const json& tf = doc["transfer_function"]; tf.contains("preset") && tf["preset"].is_string()) {
-    const std::filesystem::path preset = tf["preset"].get<std::string>();
-    s.presetPath = (preset.is_relative() ? std::filesystem::path(sceneDir) / preset : preset).string();
+  s.field.nanAllowed = s.transferFunction.nan != NanMode::kError;
+  if (const json& tf = doc["transfer_function"]; tf.contains("preset")) {
+    const json& p = tf["preset"];
+    const json* file = p.is_string() ? (FindBuiltinPreset(p.get<std::string>()) ? nullptr : &p) : p.is_object() && p.contains("file") && p["file"].is_string() ? &p["file"] : nullptr;
+    if (file) {
+      const std::filesystem::path preset = file->get<std::string>();
+      s.presetPath = (preset.is_relative() ? std::filesystem::path(sceneDir) / preset : preset).string();
+    }
   }
   return s;
 }

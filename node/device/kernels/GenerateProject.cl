@@ -10,6 +10,7 @@
 #include "CellShape.h"
 #include "CandidateLanes.h"
 #include "CellView.h"
+#include "ColourField.h"
 #include "FragmentPack.h"
 #include "GenerateParams.h"
 #include "PassSampling.h"
@@ -42,6 +43,9 @@ typedef struct {
   TablePair tauPair;    // tau~'s segment at the cell's mean value, with its neighbour where the cell reaches it
   TableSegment colSeg;  // the colour table's segment at the cell's mean value (most samples fall there)
   int tauWide;          // the cell's values reach past tauPair: its lanes take the full lookup
+#ifdef PBVR_COLOR_FIELD
+  float cv[8];          // the colour field at the nodes (ColourField.h)
+#endif
 } CellData;
 
 typedef struct {
@@ -50,7 +54,7 @@ typedef struct {
 } Tables;
 
 PBVR_FN void LoadCell(__global const float* points, __global const float* scalars, int cellScalars,
-                     __global const long* offsets, __global const int* conn,
+                     __global const float* colorScalars, __global const long* offsets, __global const int* conn,
                      __global const uchar* kinds, uint c, Tables t, CellData* cd) {
   cd->kind = kinds[c];
   cd->n = CellNodeCount(cd->kind);
@@ -68,13 +72,24 @@ PBVR_FN void LoadCell(__global const float* points, __global const float* scalar
   float lo = cd->sv[0], hi = cd->sv[0];
   for (int i = 1; i < cd->n; ++i) { lo = fmin(lo, cd->sv[i]); hi = fmax(hi, cd->sv[i]); }
   cd->tauPair = PairAt(t.tau, t.tauV, mean, lo, hi);
+#ifdef PBVR_COLOR_FIELD
+  float cmean = 0.0f;
+  for (int i = 0; i < cd->n; ++i) {
+    cd->cv[i] = PBVR_COLOR_CELLS ? colorScalars[c] : colorScalars[conn[o + i]];
+    cmean += cd->cv[i];
+  }
+  cd->colSeg = SegmentAt(t.col, t.colRGB, 3, cmean / (float)cd->n);
+#else
   cd->colSeg = SegmentAt(t.col, t.colRGB, 3, mean);
+#endif
   const TablePair* g = &cd->tauPair;
   cd->tauWide = !(lo >= g->xa && hi < g->xc && lo > g->lo && hi < g->hi);
 }
 
-// A uniform reference point -> world position, field value, |det J|.
-PBVR_FN void SampleCell(const CellData* cd, float u0, float u1, float u2, float x[3], float* s, float* detJ) {
+// A uniform reference point -> world position, field value, |det J|, colour value cs (ColourField.h:
+// the colour field's, else the field value).
+PBVR_FN void SampleCell(const CellData* cd, float u0, float u1, float u2, float x[3], float* s, float* detJ,
+                        float* cs) {
   if (cd->kind == PBVR_KIND_TETRA) {
     float b[4];
     SampleUniformTetrahedron(u0, u1, u2, b);
@@ -84,11 +99,22 @@ PBVR_FN void SampleCell(const CellData* cd, float u0, float u1, float u2, float 
       *s += b[i] * cd->sv[i];
     }
     *detJ = cd->tetDetJ;
+#ifdef PBVR_COLOR_FIELD
+    *cs = 0.0f;
+    for (int i = 0; i < 4; ++i) *cs += b[i] * cd->cv[i];
+#else
+    *cs = *s;
+#endif
     return;
   }
   float r = u0, t = u1;
   if (cd->kind == PBVR_KIND_WEDGE) SampleUniformTriangle(u0, u1, &r, &t);
   EvalIsoparametric(cd->kind, cd->v, cd->sv, r, t, u2, x, s, detJ);
+#ifdef PBVR_COLOR_FIELD
+  *cs = IsoparametricColour(cd->kind, cd->cv, r, t, u2);
+#else
+  *cs = *s;
+#endif
 }
 
 // Z-buffers are pixel-major: pass q of pixel i is zbuf[i * stride + q], so the passes of one cell's
@@ -130,6 +156,9 @@ PBVR_FN ulong ParticleFragment(Tables t, Projection p, float s, const float dith
   float col[3];
   PiecewiseLinearRGBAt(t.col, t.colRGB, s, col);
   uint rgb[3];
+#ifdef PBVR_COLOR_FIELD
+  for (int c = 0; c < 3; ++c) col[c] = NanColourChannel(t.col, t.colRGB, s, col[c], c);
+#endif
   for (int c = 0; c < 3; ++c) rgb[c] = Quantize10(col[c], dither[c]);
   return PackFragment(epoch, p.depth, rgb[0], rgb[1], rgb[2]);
 }
@@ -192,6 +221,9 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
 // of several cells takes its lanes' data by one permute per field.
 typedef struct {
   float v[12][PBVR_LANES], sv[4][PBVR_LANES], detJ[PBVR_LANES];  // tetrahedra
+#ifdef PBVR_COLOR_FIELD
+  float cv[4][PBVR_LANES];       // tetrahedra: the colour field at the nodes
+#endif
   float tauConst[PBVR_LANES];
   int tauWide[PBVR_LANES];
   float tauPair[8][PBVR_LANES];  // TablePair: xa, xb, xc, lo, hi, ya, yb, yc
@@ -224,6 +256,10 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
     for (int i = 0; i < 12; ++i) f->v[i][s] = cd->v[i];
 #pragma unroll
     for (int i = 0; i < 4; ++i) f->sv[i][s] = cd->sv[i];
+#ifdef PBVR_COLOR_FIELD
+#pragma unroll
+    for (int i = 0; i < 4; ++i) f->cv[i][s] = cd->cv[i];
+#endif
     f->detJ[s] = cd->tetDetJ;
   } else {
     cb->cd[s] = *cd;
@@ -246,6 +282,9 @@ typedef struct {
   const CandidateBatch* cb;
   int tets;             // every lane's cell is a tetrahedron (v, sv, detJ hold them)
   floatL v[12], sv[4], detJ;
+#ifdef PBVR_COLOR_FIELD
+  floatL cv[4];
+#endif
   floatL tauConst;      // >= 0: the lane's tau~ (cell data); else looked up
   intL tauWide;         // the lane's cell reaches past its tau pair: the full lookup
   PairLanes tauPair;
@@ -268,6 +307,10 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
     for (int i = 0; i < 12; ++i) c.v[i] = SlotLanes(f->v[i], one, idx);
 #pragma unroll
     for (int i = 0; i < 4; ++i) c.sv[i] = SlotLanes(f->sv[i], one, idx);
+#ifdef PBVR_COLOR_FIELD
+#pragma unroll
+    for (int i = 0; i < 4; ++i) c.cv[i] = SlotLanes(f->cv[i], one, idx);
+#endif
     c.detJ = SlotLanes(f->detJ, one, idx);
   }
   c.tauConst = SlotLanes(f->tauConst, one, idx);
@@ -297,6 +340,7 @@ PBVR_FN UniformBlockLanes UniformLanes(const LaneCells* c, const CandidateBatch*
 
 typedef struct {  // a batch's sampled points in lanes
   floatL x0, x1, x2, s, detJ;
+  floatL cs;  // the colour value (ColourField.h)
 } SampleLanes;
 
 PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, floatL u2) {
@@ -310,6 +354,13 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
     r.s += b[i] * c->sv[i];
   }
   r.detJ = c->detJ;
+#ifdef PBVR_COLOR_FIELD
+  r.cs = (floatL)(0.0f);
+  #pragma unroll
+  for (int i = 0; i < 4; ++i) r.cs += b[i] * c->cv[i];
+#else
+  r.cs = r.s;
+#endif
   return r;
 }
 
@@ -319,6 +370,9 @@ PBVR_FN const CellData* SlotCell(const CandidateBatch* cb, int s, CellData* tet)
   tet->kind = PBVR_KIND_TETRA;
   for (int i = 0; i < 12; ++i) tet->v[i] = cb->f.v[i][s];
   for (int i = 0; i < 4; ++i) tet->sv[i] = cb->f.sv[i][s];
+#ifdef PBVR_COLOR_FIELD
+  for (int i = 0; i < 4; ++i) tet->cv[i] = cb->f.cv[i][s];
+#endif
   tet->tetDetJ = cb->f.detJ[s];
   return tet;
 }
@@ -326,16 +380,17 @@ PBVR_FN const CellData* SlotCell(const CandidateBatch* cb, int s, CellData* tet)
 // Other kinds (or a batch of a tet and another kind): each lane's cell, lane by lane.
 PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
   if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
-  float u[3][PBVR_CANDIDATE_BATCH], x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
+  float u[3][PBVR_CANDIDATE_BATCH], x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH],
+        cs[PBVR_CANDIDATE_BATCH];
   for (int i = 0; i < 3; ++i) vstoreL(uL[i], 0, u[i]);
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
     float xk[3];
     CellData tet;
     const CellData* cd = SlotCell(c->cb, k < n ? c->cb->slot[k] : c->cb->slot[0], &tet);
-    SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
+    SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k], &cs[k]);
     x[0][k] = xk[0]; x[1][k] = xk[1]; x[2][k] = xk[2];
   }
-  SampleLanes r = {vloadL(0, x[0]), vloadL(0, x[1]), vloadL(0, x[2]), vloadL(0, s), vloadL(0, detJ)};
+  SampleLanes r = {vloadL(0, x[0]), vloadL(0, x[1]), vloadL(0, x[2]), vloadL(0, s), vloadL(0, detJ), vloadL(0, cs)};
   return r;
 }
 
@@ -363,6 +418,13 @@ PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, con
     #pragma unroll
     for (int k = 0; k < 3; ++k) col[k] = select(full[k], col[k], in);
   }
+#ifdef PBVR_COLOR_FIELD
+  intL nan = isnan(s);
+  if (any(nan)) {
+    #pragma unroll
+    for (int k = 0; k < 3; ++k) col[k] = select(col[k], (floatL)(t.colRGB[3 * t.col.n + k]), nan);
+  }
+#endif
   #pragma unroll
   for (int k = 0; k < 3; ++k) rgb[k] = Quantize10Lanes(col[k], dither[k]);
 }
@@ -388,7 +450,7 @@ PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCel
   #pragma unroll
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) PBVR_PREFETCH(zbuf + index[k]);
   uintL rgb[3];
-  ColourCodes(t, c, x.s, pixelL, u.dither, rgb);
+  ColourCodes(t, c, x.cs, pixelL, u.dither, rgb);
   ulongL frag = (ulongL)(EpochTag(splats->epoch)) | (convert_ulongL(DepthKeyLanes(p.depth)) << 30) |
                 convert_ulongL((rgb[0] << 20) | (rgb[1] << 10) | rgb[2]);  // PackFragment in lanes
   frag = select((ulongL)(PBVR_EMPTY_FRAGMENT), frag, convert_longL(keep));
@@ -545,11 +607,11 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
   for (uint j = j0; j < n; ++j) {
     RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
     UniformBlock u;
-    float x[3], s, detJ;
+    float x[3], s, detJ, cs;
     int ok = 0;
     for (int a = 0; a < PBVR_MAX_ATTEMPTS && !ok; ++a, ++tries) {
       u = RngBlock(&rng);
-      SampleCell(cd, u.u[0], u.u[1], u.u[2], x, &s, &detJ);
+      SampleCell(cd, u.u[0], u.u[1], u.u[2], x, &s, &detJ, &cs);
       ok = u.u[3] * bound < TauAt(cd, t, s) * detJ;
     }
     if (!ok) continue;
@@ -558,7 +620,7 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
     if (hardCore) keep = fmin(keep, HardCoreWeight(vp, p.depth) / (TauAt(cd, t, s) * wMax));
     UniformBlock v = RngBlock(&rng);
     if (!p.valid || v.u[0] >= keep) continue;  // perspective thinning
-    Splat(vp, t, p, s, u.dither, zbuf, kept);
+    Splat(vp, t, p, cs, u.dither, zbuf, kept);
   }
   return tries;
 }
@@ -781,7 +843,7 @@ __kernel void GenerateProject(
     __global const uchar* opaqueRange, __global const float* tauS, __global const float* tauV,
     __global const float* tauMax, __global const int* tauGrid, __global const float* colS,
     __global const float* colRGB, __global const int* colGrid, __constant const ViewParams* vp,
-    __global ulong* zbuf, __global ulong* stats, GenerateParams params) {
+    __global ulong* zbuf, __global ulong* stats, __global const float* colorScalars, GenerateParams params) {
   // The parameters under the names the functions above take them by.
   const uint nWork = params.nWork, seed = params.seed, firstPass = params.firstPass,
              passCount = params.passCount;
@@ -808,7 +870,7 @@ __kernel void GenerateProject(
                       nWork);
     uint i = w.entry[k], c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
     CellData* cd = &cell;
-    LoadCell(points, scalars, cellScalars, offsets, conn, kinds, c, t, cd);
+    LoadCell(points, scalars, cellScalars, colorScalars, offsets, conn, kinds, c, t, cd);
     float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
     ulong gid = globalIds[c];
     if (subdivide > 0 && cd->kind == PBVR_KIND_TETRA)  // j0, j1: a range of children

@@ -1,0 +1,15 @@
+# Embeds the colour-map presets of PRESET_DIR (share/pbvr/presets/*.json, written from ParaView by
+# scripts/extract-paraview-presets.py; index.json excepted) in the library as JSON strings.
+file(GLOB _files "${PRESET_DIR}/*.json")
+list(SORT _files)
+set(_body "")
+foreach(_f ${_files})
+  get_filename_component(_name "${_f}" NAME)
+  if(_name STREQUAL "index.json")
+    continue()
+  endif()
+  file(READ "${_f}" _text)
+  string(APPEND _body "    R\"PBVRPRESET(${_text})PBVRPRESET\",\n")
+endforeach()
+file(WRITE "${OUT}.tmp" "// Generated from share/pbvr/presets by cmake/EmbedPresets.cmake\n#include <cstddef>\nnamespace pbvr {\nextern const char* const kBuiltinPresetJson[];\nextern const size_t kBuiltinPresetCount;\nconst char* const kBuiltinPresetJson[] = {\n${_body}    nullptr};\nconst size_t kBuiltinPresetCount = sizeof(kBuiltinPresetJson) / sizeof(kBuiltinPresetJson[0]) - 1;\n}\n")
+file(COPY_FILE "${OUT}.tmp" "${OUT}" ONLY_IF_DIFFERENT)
