@@ -250,6 +250,33 @@ TEST(ColourField, RaycasterMatchesTheClosedForm) {
     }
 }
 
+// Any rank count gives the same bytes: a colour field in cell data with the opacity in point data,
+// as a 2-piece .pvtu (read by pieces) and a single .vtu (cut by work) on 2 ranks, against 1 rank.
+TEST(ColourField, SameBytesOnTwoRanks) {
+  const std::string dir = MakeTempDir("colourfield_mpi");
+  auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, CubeSplit::kMixed);
+  AddLinearPointField(grid, "f", 0.5, {0.1, 0.1, 0.2});
+  AddCentroidCellField(grid, "g");
+  WriteMesh(grid, dir + "/slab.vtu");
+  WritePvtu(grid, dir + "/slab.pvtu", 2);
+  nlohmann::json scene = ColourScene(0.5, 6, 9);
+  scene["camera"]["parallel_projection"] = false;
+  WriteJson(scene, dir + "/vtu.json");
+  scene["mesh"] = "slab.pvtu";
+  WriteJson(scene, dir + "/pvtu.json");
+  // The first run may build the colour-field program for these options (one PoCL thread per rank;
+  // minutes on a loaded machine); the others find it in the kernel cache.
+  const RunResult one = RunMpiBinary(PBVR_BINARY, dir, 1, {"render", dir + "/vtu.json", "-o", dir + "/one.png"},
+                                     "/dev/null", "", 200);
+  ASSERT_EQ(one.exitCode, 0) << one.command << "\n" << one.err;
+  for (const char* name : {"vtu", "pvtu"}) {
+    const std::string out = dir + "/" + name + "2.png";
+    const RunResult r = RunMpiBinary(PBVR_BINARY, dir, 2, {"render", dir + "/" + name + ".json", "-o", out});
+    ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+    EXPECT_EQ(ReadBytes(out), ReadBytes(dir + "/one.png")) << name;
+  }
+}
+
 TEST(ColourField, BadKeysAreSceneErrors) {
   const std::string dir = MakeTempDir("colourfield_errors");
   auto grid = MakeBoxMesh(Box{kLo, kHi}, 2, 2, 1, CubeSplit::kHex);
