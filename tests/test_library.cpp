@@ -81,6 +81,35 @@ TEST(Library, UpdatingTheFieldEqualsSettingTheMeshWithIt) {
   }
 }
 
+// The colour from a second field (MeshView::colorField, pbvr_set_mesh_colored) gives the bytes of
+// pbvr render with "color_field": the driver passes half the field's values, the file holds them
+// as "h" (exactly f / 2: every term of f's linear function halves exactly).
+TEST(Library, ColourFieldGivesTheCommandLinesBytes) {
+  Case c = MakeCase("library-colour");
+  auto grid = MakeBoxMesh(Box{{-0.8, -0.8, -0.6}, {0.8, 0.8, 0.6}}, 4, 4, 3, CubeSplit::kMixed);
+  AddLinearPointField(grid, "f", 0.0, {0.5, 0.3, 1.0});
+  AddLinearPointField(grid, "h", 0.0, {0.25, 0.15, 0.5});
+  WriteMesh(grid, c.mesh);
+  nlohmann::json scene = nlohmann::json::parse(ReadBytes(c.scene));
+  scene["color_field"] = "h";
+  // The colour map over f's range: h (in its lower half) then gets other colours than f would.
+  scene["transfer_function"]["color_range"] = {-1.24, 1.24};
+  WriteJson(scene, c.scene);
+  nlohmann::json frame = nlohmann::json::parse(ReadBytes(c.frame));
+  frame["transfer_function"]["color_range"] = {-1.24, 1.24};
+  WriteJson(frame, c.frame);
+  const std::string reference = CliImage(c, 1, "cli.exr");
+  ASSERT_FALSE(reference.empty());
+  RunResult plain = Drive(c, 1, "cpp", "plain.exr");  // the same view and frame without the colour field
+  ASSERT_EQ(plain.exitCode, 0) << plain.command << "\n" << plain.err;
+  EXPECT_FALSE(ReadBytes(c.dir + "/plain.exr") == reference) << "the colour field changed nothing";
+  for (const std::string mode : {"cpp-colour", "c-colour"}) {
+    RunResult r = Drive(c, 2, mode, mode + ".exr");
+    ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+    EXPECT_TRUE(ReadBytes(c.dir + "/" + mode + ".exr") == reference) << mode << " (" << c.dir << ")";
+  }
+}
+
 // The caller's own OpenCL context and device give the same bytes.
 TEST(Library, CallersOwnOpenClContextGivesTheSameBytes) {
   const Case c = MakeCase("library-device");

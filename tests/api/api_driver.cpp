@@ -7,7 +7,8 @@
 // MODE: cpp (C++ API), c (C API), cpp-update / c-update (set the mesh with the field scaled by 0.5,
 // then update it to the file's values before rendering), cpp-float (the field as float),
 // cpp-borrow (as float, borrowed: read in place; set with half the values, then updated),
-// cpp-own-device (on an OpenCL context and device the driver makes itself).
+// cpp-own-device (on an OpenCL context and device the driver makes itself), cpp-colour / c-colour
+// (the colour from a second field, MeshView::colorField / pbvr_set_mesh_colored: half the values).
 // BAD, applied on the last rank only: none, nan (a NaN in a used point's value), point-id (a
 // connectivity entry past the points), sizes (field tuples one short), cell-type (type 42),
 // offsets (offsets past the connectivity), null-points.
@@ -168,6 +169,12 @@ int RunCpp(const std::string& mode, const pbvr::MeshView& view, const std::vecto
     r.SetMesh(v);
     v.field.values = f32.data();
     if (v.field.borrow) r.UpdateField(v.field);
+  } else if (mode == "cpp-colour") {
+    pbvr::MeshView v = view;
+    v.colorField = view.field;
+    v.colorField->values = half.data();
+    v.colorField->name = "half";
+    r.SetMesh(v);
   } else if (mode == "cpp-update") {
     pbvr::MeshView first = view;
     first.field.values = half.data();
@@ -191,6 +198,10 @@ int RunC(const std::string& mode, const pbvr::MeshView& view, const std::vector<
     first.field.values = half.data();
     code = pbvr_set_mesh(r, &first);
     if (code == PBVR_OK) code = pbvr_update_field(r, view.field.values);
+  } else if (code == PBVR_OK && mode == "c-colour") {
+    pbvr_field_view colour = c.field;
+    colour.values = half.data();
+    code = pbvr_set_mesh_colored(r, &c, &colour);
   } else if (code == PBVR_OK) {
     code = pbvr_set_mesh(r, &c);
   }
@@ -229,7 +240,7 @@ int main(int argc, char** argv) {
   if (rank == size - 1) MakeBad(bad, a, view);
   const std::string frame = ReadText(argv[4]);
   int code = 0;
-  if (mode == "c" || mode == "c-update") {
+  if (mode == "c" || mode == "c-update" || mode == "c-colour") {
     code = RunC(mode, view, half, frame, argv[5], rank);
   } else {
     try {
