@@ -140,7 +140,9 @@ int pbvr_create_f(MPI_Fint comm, const char* options_json, pbvr_renderer** out) 
 
 void pbvr_destroy(pbvr_renderer* renderer) { delete renderer; }
 
-int pbvr_set_mesh(pbvr_renderer* r, const pbvr_mesh_view* m) {
+int pbvr_set_mesh(pbvr_renderer* r, const pbvr_mesh_view* m) { return pbvr_set_mesh_colored(r, m, nullptr); }
+
+int pbvr_set_mesh_colored(pbvr_renderer* r, const pbvr_mesh_view* m, const pbvr_field_view* color_field) {
   return Guard([&] {
     if (!r || !m) throw pbvr::UsageError("pbvr_set_mesh: renderer or mesh is NULL");
     pbvr::MeshView v;
@@ -159,6 +161,7 @@ int pbvr_set_mesh(pbvr_renderer* r, const pbvr_mesh_view* m) {
     v.globalCellIds = m->global_cell_ids;
     v.ghostCells = m->ghost_cells;
     v.field = FieldOf(m->field);
+    if (color_field) v.colorField = FieldOf(*color_field);
     r->hasView = false;
     r->renderer.SetMesh(v);
     r->field = v.field;
@@ -191,6 +194,19 @@ int pbvr_read_time_step(pbvr_renderer* r, const char* path, size_t step, const c
     r->hasView = false;
     const pbvr::StepRead read = r->renderer.ReadTimeStep(path, step, {field, component ? component : ""});
     if (field_only) *field_only = read.fieldOnly ? 1 : 0;
+  });
+}
+
+int pbvr_read_mesh_colored(pbvr_renderer* r, const char* path, const char* field, const char* component,
+                           const char* color_field, const char* color_component) {
+  return Guard([&] {
+    if (!r || !path || !field || !color_field)
+      throw pbvr::UsageError("pbvr_read_mesh_colored: renderer, path, field or color_field is NULL");
+    r->hasView = false;
+    pbvr::FieldRequest request(field, component ? component : "");
+    request.colorName = color_field;
+    request.colorComponent = color_component ? color_component : "";
+    r->renderer.ReadMesh(path, request);
   });
 }
 
