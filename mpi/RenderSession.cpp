@@ -318,7 +318,7 @@ void RenderSession::SetScalars(std::vector<float> scalars, std::array<double, 2>
     mesh_.scalarRange = range;
   });
   scalarRange_ = AgreeOnRange(mesh_, comm_);
-  RunAgreed(comm_, [&] { ranges_ = ComputeCellRanges(mesh_); });
+  RunAgreed(comm_, [&] { UpdateFieldRanges(mesh_, ranges_); });
 }
 
 // Cell setup (culling, majorants, Morton order) for a new transfer function or count mode; the

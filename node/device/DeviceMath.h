@@ -9,6 +9,7 @@
 #include <cstring>
 
 namespace pbvr::device {
+using std::cbrt;
 using std::ceil;
 using std::exp;
 using std::fabs;
@@ -26,6 +27,7 @@ using std::sqrt;
 #include "node/device/kernels/GenerateParams.h"
 #include "node/device/kernels/PassSampling.h"
 #include "node/device/kernels/PoissonSample.h"
+#include "node/device/kernels/PyramidShape.h"
 #include "node/device/kernels/Random.h"
 #include "node/device/kernels/TetraRefinement.h"
 #include "node/device/kernels/TransferLookup.h"

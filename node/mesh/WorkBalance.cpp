@@ -15,7 +15,8 @@ double ExpectedCandidates(const MeshPartition& mesh, int64_t c, double tauMax, c
   const int n = mesh.CellPoints(c, v);
   float wMax;
   if (!device::CellViewBound(&e.view, v, n, &wMax)) return 0.0;
-  const double majorant = tauMax * device::CellAbsDetJBound(mesh.kinds[c], v) * device::ReferenceVolume(mesh.kinds[c]);
+  const int kind = device::SamplingKind(mesh.kinds[c], v);
+  const double majorant = tauMax * device::SamplingWeightBound(kind, v) * device::SamplingVolume(kind);
   return double(e.view.pixelScale) * e.view.pixelScale * wMax * majorant * e.passes;
 }
 

@@ -4,12 +4,29 @@
 #include <cmath>
 
 #include "common/ParallelFor.h"
+#include "node/device/DeviceMath.h"
 
 namespace pbvr {
 
 CellRanges ComputeCellRanges(const MeshPartition& mesh) {
-  const int64_t n = mesh.CellCount();
   CellRanges r;
+  UpdateFieldRanges(mesh, r);
+  r.jacobianBound.resize(r.lo.size());
+  r.samplingKind.resize(r.lo.size());
+  ParallelFor(mesh.CellCount(), [&](int64_t begin, int64_t end) {
+    for (int64_t c = begin; c < end; ++c) {
+      float v[24];
+      mesh.CellPoints(c, v);
+      const int kind = device::SamplingKind(mesh.kinds[c], v);
+      r.samplingKind[size_t(c)] = uint8_t(kind);
+      r.jacobianBound[size_t(c)] = device::SamplingWeightBound(kind, v);
+    }
+  });
+  return r;
+}
+
+void UpdateFieldRanges(const MeshPartition& mesh, CellRanges& r) {
+  const int64_t n = mesh.CellCount();
   r.lo.resize(size_t(n));
   r.hi.resize(size_t(n));
   ParallelFor(n, [&](int64_t begin, int64_t end) {
@@ -27,7 +44,6 @@ CellRanges ComputeCellRanges(const MeshPartition& mesh) {
       r.hi[size_t(c)] = hi;
     }
   });
-  return r;
 }
 
 }  // namespace pbvr

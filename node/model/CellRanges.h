@@ -10,8 +10,15 @@ namespace pbvr {
 
 struct CellRanges {
   std::vector<float> lo, hi;  // per cell: min and max of the field over its nodes (or its cell value)
+  // Per cell: the geometry's part of the thinning majorant, which depends on the mesh only: the
+  // bound of the Jacobian weight of the kind it is sampled as (PyramidShape.h's SamplingWeightBound)
+  // and that kind (its SamplingVolume is the other factor).
+  std::vector<float> jacobianBound;
+  std::vector<uint8_t> samplingKind;
 };
 
 CellRanges ComputeCellRanges(const MeshPartition& mesh);
+// A new field on the same mesh: lo and hi again, the mesh's jacobianMajorant kept.
+void UpdateFieldRanges(const MeshPartition& mesh, CellRanges& ranges);
 
 }  // namespace pbvr

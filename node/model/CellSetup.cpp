@@ -72,14 +72,26 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
       if (!tf.MayBeVisible(lo, hi)) continue;  // the range check: all a culled cell costs
       const double tauMax = tf.MaxTau(lo, hi);
       if (!(tauMax > 0)) continue;
-      CellVertices cv = Gather(mesh, c);
       const int kind = mesh.kinds[c];
-      const double jBound = device::CellAbsDetJBound(kind, cv.v);
+      // The mesh's part of the majorant (computed once per mesh), else computed here.
+      double jBound = 0.0;
+      int sampled = kind;
+      if (ranges.jacobianBound.size() == size_t(n)) {
+        jBound = ranges.jacobianBound[size_t(c)];
+        sampled = ranges.samplingKind[size_t(c)];
+      } else {
+        float v[24];
+        mesh.CellPoints(c, v);
+        sampled = device::SamplingKind(kind, v);
+        jBound = device::SamplingWeightBound(sampled, v);
+      }
       if (!(jBound > 0)) { state[c] = kDegenerate; continue; }
-      out.majorant[c] = static_cast<float>(tauMax * jBound * device::ReferenceVolume(kind));
-      if (withIntegral)
+      out.majorant[c] = static_cast<float>(tauMax * jBound * device::SamplingVolume(sampled));
+      if (withIntegral) {
+        const CellVertices cv = Gather(mesh, c);
         out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(
             tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
+      }
       out.opaqueRange[size_t(c)] = tf.MinTau(lo, hi) > 0 ? 1 : 0;
       state[c] = kVisible;
     }

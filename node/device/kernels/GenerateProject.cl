@@ -11,10 +11,12 @@
 #include "CandidateLanes.h"
 #include "CellView.h"
 #include "FragmentPack.h"
+#include "IsoparametricLanes.h"
 #include "GenerateParams.h"
 #include "PassSampling.h"
 #include "PoissonLanes.h"
 #include "PoissonSample.h"
+#include "PyramidShape.h"
 #include "Random.h"
 #include "TetraRefinement.h"
 #include "TransferLookup.h"
@@ -52,14 +54,15 @@ typedef struct {
 PBVR_FN void LoadCell(__global const float* points, __global const float* scalars, int cellScalars,
                      __global const long* offsets, __global const int* conn,
                      __global const uchar* kinds, uint c, Tables t, CellData* cd) {
-  cd->kind = kinds[c];
-  cd->n = CellNodeCount(cd->kind);
+  int meshKind = kinds[c];
+  cd->n = CellNodeCount(meshKind);
   long o = offsets[c];
   for (int i = 0; i < cd->n; ++i) {
     int p = conn[o + i];
     cd->v[3 * i] = points[3 * p]; cd->v[3 * i + 1] = points[3 * p + 1]; cd->v[3 * i + 2] = points[3 * p + 2];
     cd->sv[i] = cellScalars ? scalars[c] : scalars[p];
   }
+  cd->kind = SamplingKind(meshKind, cd->v);  // a collapsed hexahedron is sampled as a pyramid
   cd->tauConst = cellScalars ? PiecewiseLinearAt(t.tau, t.tauV, 1, 0, scalars[c]) : -1.0f;
   cd->tetDetJ = cd->kind == PBVR_KIND_TETRA ? TetraAbsDetJ(cd->v) : 0.0f;
   float mean = 0.0f;
@@ -84,6 +87,10 @@ PBVR_FN void SampleCell(const CellData* cd, float u0, float u1, float u2, float 
       *s += b[i] * cd->sv[i];
     }
     *detJ = cd->tetDetJ;
+    return;
+  }
+  if (cd->kind == PBVR_KIND_PYRAMID) {
+    SamplePyramid(cd->v, cd->sv, u0, u1, u2, x, s, detJ);
     return;
   }
   float r = u0, t = u1;
@@ -191,7 +198,8 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
 // candidate joins, its data are copied into the next slot (lane s of each field below), and a batch
 // of several cells takes its lanes' data by one permute per field.
 typedef struct {
-  float v[12][PBVR_LANES], sv[4][PBVR_LANES], detJ[PBVR_LANES];  // tetrahedra
+  float v[24][PBVR_LANES], sv[8][PBVR_LANES];  // the cell's nodes (a tetrahedron's: the first 4)
+  float detJ[PBVR_LANES];                      // tetrahedra
   float tauConst[PBVR_LANES];
   int tauWide[PBVR_LANES];
   float tauPair[8][PBVR_LANES];  // TablePair: xa, xb, xc, lo, hi, ya, yb, yc
@@ -206,9 +214,9 @@ typedef struct {
   uint m[PBVR_CANDIDATE_BATCH];    // candidate index within the pass
   int slot[PBVR_CANDIDATE_BATCH];  // the lane's cell's slot
   int n, cells, tets;              // lanes filled, slots filled, all slots' cells are tetrahedra
+  int kinds;                       // the slots' sampling kinds (bit k: kind k)
   uint key0, ctr3, stride;         // one seed, tag and pass count per visit
   CellSlots f;
-  CellData cd[PBVR_CANDIDATE_BATCH];  // the slots' cells, kinds other than tetrahedra (sampled lane by lane)
 } CandidateBatch;
 
 // Copies cell (cd, b) into the batch's next slot (the first when no lane is filled). Nothing in a slot
@@ -218,6 +226,7 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
   int s = cb->cells++;
   int tet = cd->kind == PBVR_KIND_TETRA;
   cb->tets = (s == 0 || cb->tets) && tet;
+  cb->kinds = (s == 0 ? 0 : cb->kinds) | PBVR_KIND_BIT(cd->kind);
   CellSlots* f = &cb->f;
   if (tet) {
 #pragma unroll
@@ -225,8 +234,11 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
 #pragma unroll
     for (int i = 0; i < 4; ++i) f->sv[i][s] = cd->sv[i];
     f->detJ[s] = cd->tetDetJ;
-  } else {
-    cb->cd[s] = *cd;
+  } else {  // all 8 nodes, a wedge's last two as 0 (IsoparametricLanes.h weighs them 0)
+#pragma unroll
+    for (int i = 0; i < 24; ++i) f->v[i][s] = i < 3 * cd->n ? cd->v[i] : 0.0f;
+#pragma unroll
+    for (int i = 0; i < 8; ++i) f->sv[i][s] = i < cd->n ? cd->sv[i] : 0.0f;
   }
   f->kind[s] = cd->kind;
   f->tauConst[s] = cd->tauConst;
@@ -245,7 +257,9 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
 typedef struct {
   const CandidateBatch* cb;
   int tets;             // every lane's cell is a tetrahedron (v, sv, detJ hold them)
-  floatL v[12], sv[4], detJ;
+  int kinds;            // the batch's sampling kinds (bit k: kind k)
+  intL kind;            // the lane's sampling kind (not tetrahedra only)
+  floatL v[24], sv[8], detJ;  // a tetrahedron's: v[0..11], sv[0..3]
   floatL tauConst;      // >= 0: the lane's tau~ (cell data); else looked up
   intL tauWide;         // the lane's cell reaches past its tau pair: the full lookup
   PairLanes tauPair;
@@ -263,12 +277,20 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   intL idx = select((intL)(0), vloadL(0, cb->slot), PBVR_LANE_INDEX < n);  // lanes past n: slot 0
   c.cb = cb;
   c.tets = cb->tets;
+  c.kinds = cb->kinds;
   if (c.tets) {
 #pragma unroll
     for (int i = 0; i < 12; ++i) c.v[i] = SlotLanes(f->v[i], one, idx);
 #pragma unroll
     for (int i = 0; i < 4; ++i) c.sv[i] = SlotLanes(f->sv[i], one, idx);
     c.detJ = SlotLanes(f->detJ, one, idx);
+  } else {
+#pragma unroll
+    for (int i = 0; i < 24; ++i) c.v[i] = SlotLanes(f->v[i], one, idx);
+#pragma unroll
+    for (int i = 0; i < 8; ++i) c.sv[i] = SlotLanes(f->sv[i], one, idx);
+    if (c.kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) c.detJ = SlotLanes(f->detJ, one, idx);
+    c.kind = SlotIntLanes(f->kind, one, idx);
   }
   c.tauConst = SlotLanes(f->tauConst, one, idx);
   c.tauWide = SlotIntLanes(f->tauWide, one, idx);
@@ -313,29 +335,19 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
   return r;
 }
 
-// Slot s's cell: the copy (kinds other than tetrahedra), or a tetrahedron rebuilt in `tet` from the slots.
-PBVR_FN const CellData* SlotCell(const CandidateBatch* cb, int s, CellData* tet) {
-  if (cb->f.kind[s] != PBVR_KIND_TETRA) return &cb->cd[s];
-  tet->kind = PBVR_KIND_TETRA;
-  for (int i = 0; i < 12; ++i) tet->v[i] = cb->f.v[i][s];
-  for (int i = 0; i < 4; ++i) tet->sv[i] = cb->f.sv[i][s];
-  tet->tetDetJ = cb->f.detJ[s];
-  return tet;
-}
-
-// Other kinds (or a batch of a tet and another kind): each lane's cell, lane by lane.
+// Any kinds: tetrahedra as above, the others by IsoparametricLanes.h, each lane its kind's form.
 PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
   if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
-  float u[3][PBVR_CANDIDATE_BATCH], x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH];
-  for (int i = 0; i < 3; ++i) vstoreL(uL[i], 0, u[i]);
-  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
-    float xk[3];
-    CellData tet;
-    const CellData* cd = SlotCell(c->cb, k < n ? c->cb->slot[k] : c->cb->slot[0], &tet);
-    SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k]);
-    x[0][k] = xk[0]; x[1][k] = xk[1]; x[2][k] = xk[2];
+  SampleLanes r;
+  floatL x[3];
+  SampleIsoparametricLanes(c->v, c->sv, c->kind, c->kinds, uL[0], uL[1], uL[2], x, &r.s, &r.detJ);
+  r.x0 = x[0]; r.x1 = x[1]; r.x2 = x[2];
+  if (c->kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) {
+    SampleLanes t = SampleTetraLanes(c, uL[0], uL[1], uL[2]);
+    intL tet = c->kind == PBVR_KIND_TETRA;
+    r.x0 = select(r.x0, t.x0, tet); r.x1 = select(r.x1, t.x1, tet); r.x2 = select(r.x2, t.x2, tet);
+    r.s = select(r.s, t.s, tet); r.detJ = select(r.detJ, t.detJ, tet);
   }
-  SampleLanes r = {vloadL(0, x[0]), vloadL(0, x[1]), vloadL(0, x[2]), vloadL(0, s), vloadL(0, detJ)};
   return r;
 }
 
@@ -443,6 +455,7 @@ PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const Cell
   if (*slot == 0) {
     cb->cells = 1;
     cb->tets = cb->f.kind[0] == PBVR_KIND_TETRA;
+    cb->kinds = PBVR_KIND_BIT(cb->f.kind[0]);
   } else {
     *slot = -1;
   }
@@ -525,7 +538,7 @@ PBVR_FN uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellD
   double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)b->wMax * (double)majorant;
   if (!(lambda > 0.0)) return 0u;
   b->lambda = (float)lambda;
-  b->bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
+  b->bound = majorant / SamplingVolume(cd->kind);  // tau_max * |J|_max
   if (lambda >= 10.0) return LargeMeanBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
   if (stratified) return StratifiedBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
   return IndependentBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
@@ -537,7 +550,7 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
                          float majorant, float integral, float wMax, uint seed, uint pass, uint j0,
                          uint j1, int hardCore, PassTarget zbuf, Splats* kept) {
   float k2 = vp->pixelScale * vp->pixelScale;
-  float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
+  float bound = majorant / SamplingVolume(cd->kind);  // tau_max * |J|_max
   RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
   float expected = k2 * wMax * integral;
   uint n = min((uint)floor(expected + RngUniform(&rc) - 0x1.0p-25f), j1);  // eq. 9
