@@ -16,6 +16,8 @@
 #include "node/scene/DemoScene.h"
 #include "node/device/ParticleRenderer.h"
 #include "node/device/WorkPlan.h"
+#include "tests/benchmarks/CellKindBox.h"
+#include "tests/benchmarks/KernelLimits.h"
 
 namespace pbvr {
 namespace {
@@ -119,9 +121,9 @@ TransferFunctionSpec FineShellTransferFunction() {
 // The frame the plan and generate+project benchmarks render: the 40^3-cube box with a shell
 // transfer function, seen from a corner at 512 x 512.
 struct ShellFrame {
-  explicit ShellFrame(const TransferFunctionSpec& spec = ShellTransferFunction(0.3))
-      : tf(spec, mesh.scalarRange[0], mesh.scalarRange[1]) {}
-  MeshPartition mesh = MakeTetBox(40);
+  explicit ShellFrame(const TransferFunctionSpec& spec = ShellTransferFunction(0.3), MeshPartition m = MakeTetBox(40))
+      : mesh(std::move(m)), tf(spec, mesh.scalarRange[0], mesh.scalarRange[1]) {}
+  MeshPartition mesh;
   TransferFunction tf;
   CellSetup cells = PrepareCells(mesh, tf, false);
   device::ViewParams view = CornerView(mesh);
@@ -145,13 +147,13 @@ void BM_PlanWork(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanWork)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-void GenerateProject(benchmark::State& state, const ShellFrame& f) {
+void GenerateProject(benchmark::State& state, const ShellFrame& f, int passArg = 0) {
   const device::ViewParams& view = f.view;
   ClDevice cl = OpenClDevice();
   ParticleRenderer renderer(cl, f.mesh, f.tf, f.cells);
   RenderSpec spec;
   GenerateStats stats;
-  const uint32_t passes = uint32_t(state.range(0));
+  const uint32_t passes = uint32_t(state.range(passArg));
   renderer.RenderPasses(view, spec, 0, passes, stats);  // warm-up: kernel compile, plan
   stats = {};
   uint32_t first = 0;
@@ -168,6 +170,24 @@ void BM_GenerateProjectFineTable(benchmark::State& state) {
   GenerateProject(state, ShellFrame(FineShellTransferFunction()));
 }
 BENCHMARK(BM_GenerateProjectFineTable)->Arg(16)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same frame on the box's cubes as cells of one VTK type (CellKindBox.h; n = 40 cubes a side,
+// 20 for the quadratic types, whose cells become 8 linear children each): particles per second by
+// cell type at equal geometry and field. Args: VTK type, passes.
+void BM_GenerateProjectCellKind(benchmark::State& state) {
+  const int type = int(state.range(0));
+  const bool quadratic = type == VTK_QUADRATIC_TETRA || type == VTK_QUADRATIC_HEXAHEDRON ||
+                         type == VTK_TRIQUADRATIC_HEXAHEDRON;
+  const ShellFrame f(ShellTransferFunction(0.3), bench::MakeCellKindBox(quadratic ? 20 : 40, type));
+  state.counters["cells"] = double(f.mesh.CellCount());
+  GenerateProject(state, f, 1);
+}
+BENCHMARK(BM_GenerateProjectCellKind)
+    ->ArgsProduct({{VTK_TETRA, VTK_HEXAHEDRON, VTK_WEDGE, VTK_PYRAMID, VTK_QUADRATIC_TETRA, VTK_QUADRATIC_HEXAHEDRON,
+                    VTK_TRIQUADRATIC_HEXAHEDRON},
+                   {16, 64}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_PassAveraging(benchmark::State& state) {
   const size_t pixels = 512 * 512;
