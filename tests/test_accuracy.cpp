@@ -88,8 +88,11 @@ TEST_P(Accuracy, ErrorFallsAsInverseSquareRootOfPassesAndConvergesToTheReference
   EXPECT_LT(e, 4.0) << "E at 1024 passes";
 }
 
-INSTANTIATE_TEST_SUITE_P(Meshes, Accuracy, ::testing::Values(CubeSplit::kSixTets, CubeSplit::kHex),
-                         [](const auto& info) { return info.param == CubeSplit::kHex ? "Hexes" : "Tets"; });
+INSTANTIATE_TEST_SUITE_P(Meshes, Accuracy, ::testing::Values(CubeSplit::kSixTets, CubeSplit::kHex, CubeSplit::kSixPyramids),
+                         [](const auto& info) {
+                           return info.param == CubeSplit::kHex ? "Hexes"
+                                  : info.param == CubeSplit::kSixPyramids ? "Pyramids" : "Tets";
+                         });
 
 }  // namespace
 }  // namespace pbvr::test

@@ -1,7 +1,7 @@
 // Pyramids sampled in their own reference coordinates (node/device/kernels/PyramidShape.h): t drawn
 // with density 3 (1 - t)^2, the candidate weighted by |D| / 3. Checked against closed forms: the
-// weighted sample mean of 1 is the pyramid's volume (area x height / 3) and the weighted mean of x
-// is its centroid (a quarter of the way from the base's centroid to the apex); the weight bound
+// weighted sample mean of 1 is the pyramid's volume (area x height / 3, planar quadrilateral base)
+// and the weighted mean of x is its centroid (a quarter of the way from the base's centroid to the apex); the weight bound
 // bounds the weight on twisted (non-planar) bases; the majorant of a plain hexahedron is unchanged.
 #include <gtest/gtest.h>
 
@@ -48,7 +48,8 @@ TEST(PyramidShape, WeightedSamplesGiveVolumeAndCentroid) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> U(0.0f, 1.0f);
   for (int shape = 0; shape < 5; ++shape) {
-    // A planar parallelogram base (edges e1, e2 at the origin o) in a random plane, apex anywhere off it.
+    // A planar convex quadrilateral base (corners at angles around a centre, in the plane of e1 and
+    // e2 through o; not a parallelogram, so |D| varies), apex anywhere off the plane.
     float o[3], e1[3], e2[3], apex[3];
     for (int k = 0; k < 3; ++k) {
       o[k] = U(rng) - 0.5f;
@@ -57,20 +58,31 @@ TEST(PyramidShape, WeightedSamplesGiveVolumeAndCentroid) {
       apex[k] = 2.0f * (U(rng) - 0.5f);
     }
     float base[4][3];
-    for (int k = 0; k < 3; ++k) {
-      base[0][k] = o[k];
-      base[1][k] = o[k] + e1[k];
-      base[2][k] = o[k] + e1[k] + e2[k];
-      base[3][k] = o[k] + e2[k];
+    double ab[4][2];
+    for (int i = 0; i < 4; ++i) {
+      const double angle = (i + 0.6 * (U(rng) - 0.5)) * M_PI / 2, radius = 0.5 + U(rng);
+      ab[i][0] = radius * std::cos(angle);
+      ab[i][1] = radius * std::sin(angle);
+      for (int k = 0; k < 3; ++k) base[i][k] = float(o[k] + ab[i][0] * e1[k] + ab[i][1] * e2[k]);
     }
     const Pyramid p = MakePyramid(base, apex);
-    // Closed forms: volume = |e1 x e2 . (apex - o)| / 3; centroid = c_base + (apex - c_base) / 4.
+    // Closed forms: the base (triangles 012 and 023 in plane coordinates) has area A and centroid
+    // cb; volume = A h / 3 with h the apex's height over the plane; centroid = cb + (apex - cb) / 4.
+    auto tri = [&](int i, int j, int k, double c[2]) {
+      const double a2 = (ab[j][0] - ab[i][0]) * (ab[k][1] - ab[i][1]) - (ab[k][0] - ab[i][0]) * (ab[j][1] - ab[i][1]);
+      for (int d = 0; d < 2; ++d) c[d] = (ab[i][d] + ab[j][d] + ab[k][d]) / 3;
+      return a2 / 2;
+    };
+    double c1[2], c2[2];
+    const double A1 = tri(0, 1, 2, c1), A2 = tri(0, 2, 3, c2), A = A1 + A2;  // plane units
     const double n[3] = {double(e1[1]) * e2[2] - double(e1[2]) * e2[1], double(e1[2]) * e2[0] - double(e1[0]) * e2[2],
                          double(e1[0]) * e2[1] - double(e1[1]) * e2[0]};
-    const double volume = std::fabs(n[0] * (apex[0] - o[0]) + n[1] * (apex[1] - o[1]) + n[2] * (apex[2] - o[2])) / 3.0;
+    const double volume =
+        std::fabs(A * (n[0] * (apex[0] - o[0]) + n[1] * (apex[1] - o[1]) + n[2] * (apex[2] - o[2]))) / 3.0;
     double centroid[3];
     for (int k = 0; k < 3; ++k) {
-      const double cb = o[k] + 0.5 * (e1[k] + e2[k]);
+      const double a = (A1 * c1[0] + A2 * c2[0]) / A, b = (A1 * c1[1] + A2 * c2[1]) / A;
+      const double cb = o[k] + a * e1[k] + b * e2[k];
       centroid[k] = cb + 0.25 * (apex[k] - cb);
     }
     const int N = 400000;
@@ -88,14 +100,14 @@ TEST(PyramidShape, WeightedSamplesGiveVolumeAndCentroid) {
         swwxx[k] += double(w) * w * x[k] * x[k];
       }
     }
-    const double mean = sw / N, se = std::sqrt((sww / N - mean * mean) / N);
-    EXPECT_NEAR(mean, volume, 5 * se) << "shape " << shape << ", seed " << seed;
+    const double mean = sw / N, se = std::sqrt(std::max(sww / N - mean * mean, 0.0) / N);
+    EXPECT_NEAR(mean, volume, 5 * se + 1e-6 * volume) << "shape " << shape << ", seed " << seed;
     for (int k = 0; k < 3; ++k) {
       // The ratio estimator sum(w x) / sum(w); its standard error from the residuals w (x - centroid).
       const double c = centroid[k];
-      const double r2 = (swwxx[k] - 2 * c * swwx[k] + c * c * sww) / N;
+      const double r2 = std::max((swwxx[k] - 2 * c * swwx[k] + c * c * sww) / N, 0.0);
       const double seRatio = std::sqrt(r2 / N) / mean;
-      EXPECT_NEAR(swx[k] / sw, c, 5 * seRatio) << "shape " << shape << ", axis " << k << ", seed " << seed;
+      EXPECT_NEAR(swx[k] / sw, c, 5 * seRatio + 1e-6) << "shape " << shape << ", axis " << k << ", seed " << seed;
     }
   }
 }

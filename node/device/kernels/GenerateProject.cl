@@ -198,7 +198,7 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
 // candidate joins, its data are copied into the next slot (lane s of each field below), and a batch
 // of several cells takes its lanes' data by one permute per field.
 typedef struct {
-  float v[24][PBVR_LANES], sv[8][PBVR_LANES];  // the cell's nodes (a tetrahedron's: the first 4)
+  float v[12][PBVR_LANES], sv[4][PBVR_LANES];  // the cell's nodes 0-3
   float detJ[PBVR_LANES];                      // tetrahedra
   float tauConst[PBVR_LANES];
   int tauWide[PBVR_LANES];
@@ -207,6 +207,7 @@ typedef struct {
   float bound[PBVR_LANES], wMax[PBVR_LANES];
   uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by cell
   int kind[PBVR_LANES];
+  float vHi[12][PBVR_LANES], svHi[4][PBVR_LANES];  // nodes 4-7 (kinds other than tetrahedra)
 } CellSlots;
 
 typedef struct {
@@ -236,9 +237,13 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
     f->detJ[s] = cd->tetDetJ;
   } else {  // all 8 nodes, a wedge's last two as 0 (IsoparametricLanes.h weighs them 0)
 #pragma unroll
-    for (int i = 0; i < 24; ++i) f->v[i][s] = i < 3 * cd->n ? cd->v[i] : 0.0f;
+    for (int i = 0; i < 12; ++i) f->v[i][s] = cd->v[i];
 #pragma unroll
-    for (int i = 0; i < 8; ++i) f->sv[i][s] = i < cd->n ? cd->sv[i] : 0.0f;
+    for (int i = 0; i < 4; ++i) f->sv[i][s] = cd->sv[i];
+#pragma unroll
+    for (int i = 0; i < 12; ++i) f->vHi[i][s] = 12 + i < 3 * cd->n ? cd->v[12 + i] : 0.0f;
+#pragma unroll
+    for (int i = 0; i < 4; ++i) f->svHi[i][s] = 4 + i < cd->n ? cd->sv[4 + i] : 0.0f;
   }
   f->kind[s] = cd->kind;
   f->tauConst[s] = cd->tauConst;
@@ -286,9 +291,9 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
     c.detJ = SlotLanes(f->detJ, one, idx);
   } else {
 #pragma unroll
-    for (int i = 0; i < 24; ++i) c.v[i] = SlotLanes(f->v[i], one, idx);
+    for (int i = 0; i < 12; ++i) { c.v[i] = SlotLanes(f->v[i], one, idx); c.v[12 + i] = SlotLanes(f->vHi[i], one, idx); }
 #pragma unroll
-    for (int i = 0; i < 8; ++i) c.sv[i] = SlotLanes(f->sv[i], one, idx);
+    for (int i = 0; i < 4; ++i) { c.sv[i] = SlotLanes(f->sv[i], one, idx); c.sv[4 + i] = SlotLanes(f->svHi[i], one, idx); }
     if (c.kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) c.detJ = SlotLanes(f->detJ, one, idx);
     c.kind = SlotIntLanes(f->kind, one, idx);
   }
@@ -335,9 +340,9 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
   return r;
 }
 
-// Any kinds: tetrahedra as above, the others by IsoparametricLanes.h, each lane its kind's form.
-PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
-  if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
+// Batches not only of tetrahedra: the others by IsoparametricLanes.h, each lane its kind's form
+// (not inlined: the tetrahedra's lane code stays as small as it was).
+PBVR_NOINLINE void SampleMixedLanes(const LaneCells* c, const floatL uL[3], SampleLanes* out) {
   SampleLanes r;
   floatL x[3];
   SampleIsoparametricLanes(c->v, c->sv, c->kind, c->kinds, uL[0], uL[1], uL[2], x, &r.s, &r.detJ);
@@ -348,6 +353,14 @@ PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int 
     r.x0 = select(r.x0, t.x0, tet); r.x1 = select(r.x1, t.x1, tet); r.x2 = select(r.x2, t.x2, tet);
     r.s = select(r.s, t.s, tet); r.detJ = select(r.detJ, t.detJ, tet);
   }
+  *out = r;
+}
+
+// Any kinds: tetrahedra in lanes as above, else SampleMixedLanes.
+PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
+  if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
+  SampleLanes r;
+  SampleMixedLanes(c, uL, &r);
   return r;
 }
 
