@@ -80,13 +80,17 @@ BENCHMARK(BM_RandomDepthTests)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealT
 // (PBVR_LANES 16 on this CPU). Items: blocks (one per candidate).
 inline void BM_PhiloxLanes(benchmark::State& state) {
   ClDevice cl = OpenClDevice();
-  const std::string dir = (std::filesystem::path(__FILE__).parent_path() / "../../node/device/kernels").string();
+  // This header's folder; ccache's base_dir makes __FILE__ relative to the build folder, where
+  // pbvr_bench lies.
+  std::filesystem::path here(__FILE__);
+  if (here.is_relative()) here = std::filesystem::read_symlink("/proc/self/exe").parent_path() / here;
+  const std::string dir = (here.parent_path() / "../../node/device/kernels").string();
   const char* source = R"CL(
 #include "CandidateLanes.h"
 __kernel void Blocks(uint rounds, __global uint* out) {
   uint seed = get_global_id(0);
   uintL key[2] = {(uintL)(seed), (uintL)(7u)};
-  uintL ctr[4] = {PBVR_LANE_INDEX, (uintL)(0u), (uintL)(0u), (uintL)(0u)};
+  uintL ctr[4] = {as_uintL(PBVR_LANE_INDEX), (uintL)(0u), (uintL)(0u), (uintL)(0u)};
   floatL acc = (floatL)(0.0f);
   for (uint r = 0; r < rounds; ++r) {
     ctr[1] = (uintL)(r);
@@ -103,7 +107,14 @@ __kernel void Blocks(uint rounds, __global uint* out) {
   cl::Program prog(cl.context, source);
   const std::string options = "-I " + dir + " -I " + RANDOM123_INC + " -cl-std=CL1.2 -DPBVR_CLANG_BUILTINS -DPBVR_LANES=" +
                               std::to_string(cl.lanes);
-  prog.build({cl.device}, options.c_str());
+  try {
+    prog.build({cl.device}, options.c_str());
+  } catch (const cl::BuildError& e) {
+    std::string log;
+    for (auto& l : e.getBuildLog()) log += l.second;
+    state.SkipWithError(("OpenCL build: " + log).c_str());
+    return;
+  }
   cl::Kernel k(prog, "Blocks");
   const uint32_t items = 64, rounds = 1u << 14;
   cl::Buffer out(cl.context, CL_MEM_WRITE_ONLY, items * sizeof(uint32_t));
