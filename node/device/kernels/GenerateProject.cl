@@ -340,27 +340,37 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
   return r;
 }
 
-// Batches not only of tetrahedra: the others by IsoparametricLanes.h, each lane its kind's form
-// (not inlined: the tetrahedra's lane code stays as small as it was).
-PBVR_NOINLINE void SampleMixedLanes(const LaneCells* c, const floatL uL[3], SampleLanes* out) {
-  SampleLanes r;
+// Batches not only of tetrahedra: the others by IsoparametricLanes.h, each lane its kind's form.
+// Not inlined, and given copies, so that the tetrahedra's lane code and its LaneCells stay in
+// registers as they were.
+typedef struct {
+  floatL v[24], sv[8];
+  intL kind;
+  int kinds;
+} IsoparametricCells;
+
+PBVR_NOINLINE void SampleMixedLanes(const IsoparametricCells* c, floatL u0, floatL u1, floatL u2, SampleLanes* out) {
   floatL x[3];
-  SampleIsoparametricLanes(c->v, c->sv, c->kind, c->kinds, uL[0], uL[1], uL[2], x, &r.s, &r.detJ);
-  r.x0 = x[0]; r.x1 = x[1]; r.x2 = x[2];
+  SampleIsoparametricLanes(c->v, c->sv, c->kind, c->kinds, u0, u1, u2, x, &out->s, &out->detJ);
+  out->x0 = x[0]; out->x1 = x[1]; out->x2 = x[2];
+}
+
+// Any kinds: tetrahedra in lanes as above, the other kinds by SampleMixedLanes.
+PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
+  if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
+  IsoparametricCells iso;
+  for (int i = 0; i < 24; ++i) iso.v[i] = c->v[i];
+  for (int i = 0; i < 8; ++i) iso.sv[i] = c->sv[i];
+  iso.kind = c->kind;
+  iso.kinds = c->kinds;
+  SampleLanes r;
+  SampleMixedLanes(&iso, uL[0], uL[1], uL[2], &r);
   if (c->kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) {
     SampleLanes t = SampleTetraLanes(c, uL[0], uL[1], uL[2]);
     intL tet = c->kind == PBVR_KIND_TETRA;
     r.x0 = select(r.x0, t.x0, tet); r.x1 = select(r.x1, t.x1, tet); r.x2 = select(r.x2, t.x2, tet);
     r.s = select(r.s, t.s, tet); r.detJ = select(r.detJ, t.detJ, tet);
   }
-  *out = r;
-}
-
-// Any kinds: tetrahedra in lanes as above, else SampleMixedLanes.
-PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
-  if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
-  SampleLanes r;
-  SampleMixedLanes(c, uL, &r);
   return r;
 }
 
