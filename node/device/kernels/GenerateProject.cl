@@ -12,10 +12,12 @@
 #include "CellView.h"
 #include "ColourField.h"
 #include "FragmentPack.h"
+#include "IsoparametricLanes.h"
 #include "GenerateParams.h"
 #include "PassSampling.h"
 #include "PoissonLanes.h"
 #include "PoissonSample.h"
+#include "PyramidShape.h"
 #include "Random.h"
 #include "TetraRefinement.h"
 #include "TransferLookup.h"
@@ -56,14 +58,15 @@ typedef struct {
 PBVR_FN void LoadCell(__global const float* points, __global const float* scalars, int cellScalars,
                      __global const float* colorScalars, __global const long* offsets, __global const int* conn,
                      __global const uchar* kinds, uint c, Tables t, CellData* cd) {
-  cd->kind = kinds[c];
-  cd->n = CellNodeCount(cd->kind);
+  int meshKind = kinds[c];
+  cd->n = CellNodeCount(meshKind);
   long o = offsets[c];
   for (int i = 0; i < cd->n; ++i) {
     int p = conn[o + i];
     cd->v[3 * i] = points[3 * p]; cd->v[3 * i + 1] = points[3 * p + 1]; cd->v[3 * i + 2] = points[3 * p + 2];
     cd->sv[i] = cellScalars ? scalars[c] : scalars[p];
   }
+  cd->kind = SamplingKind(meshKind, cd->v);  // a collapsed hexahedron is sampled as a pyramid
   cd->tauConst = cellScalars ? PiecewiseLinearAt(t.tau, t.tauV, 1, 0, scalars[c]) : -1.0f;
   cd->tetDetJ = cd->kind == PBVR_KIND_TETRA ? TetraAbsDetJ(cd->v) : 0.0f;
   float mean = 0.0f;
@@ -102,6 +105,16 @@ PBVR_FN void SampleCell(const CellData* cd, float u0, float u1, float u2, float 
 #ifdef PBVR_COLOR_FIELD
     *cs = 0.0f;
     for (int i = 0; i < 4; ++i) *cs += b[i] * cd->cv[i];
+#else
+    *cs = *s;
+#endif
+    return;
+  }
+  if (cd->kind == PBVR_KIND_PYRAMID) {
+    SamplePyramid(cd->v, cd->sv, u0, u1, u2, x, s, detJ);
+#ifdef PBVR_COLOR_FIELD
+    float xc[3], w;
+    SamplePyramid(cd->v, cd->cv, u0, u1, u2, xc, cs, &w);
 #else
     *cs = *s;
 #endif
@@ -220,9 +233,10 @@ PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
 // candidate joins, its data are copied into the next slot (lane s of each field below), and a batch
 // of several cells takes its lanes' data by one permute per field.
 typedef struct {
-  float v[12][PBVR_LANES], sv[4][PBVR_LANES], detJ[PBVR_LANES];  // tetrahedra
+  float v[12][PBVR_LANES], sv[4][PBVR_LANES];  // the cell's nodes 0-3
+  float detJ[PBVR_LANES];                      // tetrahedra
 #ifdef PBVR_COLOR_FIELD
-  float cv[4][PBVR_LANES];       // tetrahedra: the colour field at the nodes
+  float cv[8][PBVR_LANES];                     // the colour field at the nodes (ColourField.h)
 #endif
   float tauConst[PBVR_LANES];
   int tauWide[PBVR_LANES];
@@ -231,6 +245,7 @@ typedef struct {
   float bound[PBVR_LANES], wMax[PBVR_LANES];
   uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by cell
   int kind[PBVR_LANES];
+  float vHi[12][PBVR_LANES], svHi[4][PBVR_LANES];  // nodes 4-7 (kinds other than tetrahedra)
 } CellSlots;
 
 typedef struct {
@@ -238,9 +253,9 @@ typedef struct {
   uint m[PBVR_CANDIDATE_BATCH];    // candidate index within the pass
   int slot[PBVR_CANDIDATE_BATCH];  // the lane's cell's slot
   int n, cells, tets;              // lanes filled, slots filled, all slots' cells are tetrahedra
+  int kinds;                       // the slots' sampling kinds (bit k: kind k)
   uint key0, ctr3, stride;         // one seed, tag and pass count per visit
   CellSlots f;
-  CellData cd[PBVR_CANDIDATE_BATCH];  // the slots' cells, kinds other than tetrahedra (sampled lane by lane)
 } CandidateBatch;
 
 // Copies cell (cd, b) into the batch's next slot (the first when no lane is filled). Nothing in a slot
@@ -250,20 +265,28 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
   int s = cb->cells++;
   int tet = cd->kind == PBVR_KIND_TETRA;
   cb->tets = (s == 0 || cb->tets) && tet;
+  cb->kinds = (s == 0 ? 0 : cb->kinds) | PBVR_KIND_BIT(cd->kind);
   CellSlots* f = &cb->f;
   if (tet) {
 #pragma unroll
     for (int i = 0; i < 12; ++i) f->v[i][s] = cd->v[i];
 #pragma unroll
     for (int i = 0; i < 4; ++i) f->sv[i][s] = cd->sv[i];
+    f->detJ[s] = cd->tetDetJ;
+  } else {  // all 8 nodes, a wedge's last two as 0 (IsoparametricLanes.h weighs them 0)
+#pragma unroll
+    for (int i = 0; i < 12; ++i) f->v[i][s] = cd->v[i];
+#pragma unroll
+    for (int i = 0; i < 4; ++i) f->sv[i][s] = cd->sv[i];
+#pragma unroll
+    for (int i = 0; i < 12; ++i) f->vHi[i][s] = 12 + i < 3 * cd->n ? cd->v[12 + i] : 0.0f;
+#pragma unroll
+    for (int i = 0; i < 4; ++i) f->svHi[i][s] = 4 + i < cd->n ? cd->sv[4 + i] : 0.0f;
+  }
 #ifdef PBVR_COLOR_FIELD
 #pragma unroll
-    for (int i = 0; i < 4; ++i) f->cv[i][s] = cd->cv[i];
+  for (int i = 0; i < 8; ++i) f->cv[i][s] = i < cd->n ? cd->cv[i] : 0.0f;
 #endif
-    f->detJ[s] = cd->tetDetJ;
-  } else {
-    cb->cd[s] = *cd;
-  }
   f->kind[s] = cd->kind;
   f->tauConst[s] = cd->tauConst;
   f->tauWide[s] = cd->tauWide ? -1 : 0;
@@ -281,9 +304,11 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
 typedef struct {
   const CandidateBatch* cb;
   int tets;             // every lane's cell is a tetrahedron (v, sv, detJ hold them)
-  floatL v[12], sv[4], detJ;
+  int kinds;            // the batch's sampling kinds (bit k: kind k)
+  intL kind;            // the lane's sampling kind (not tetrahedra only)
+  floatL v[24], sv[8], detJ;  // a tetrahedron's: v[0..11], sv[0..3]
 #ifdef PBVR_COLOR_FIELD
-  floatL cv[4];
+  floatL cv[8];         // the colour field at the nodes (a tetrahedron's: cv[0..3])
 #endif
   floatL tauConst;      // >= 0: the lane's tau~ (cell data); else looked up
   intL tauWide;         // the lane's cell reaches past its tau pair: the full lookup
@@ -302,6 +327,7 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   intL idx = select((intL)(0), vloadL(0, cb->slot), PBVR_LANE_INDEX < n);  // lanes past n: slot 0
   c.cb = cb;
   c.tets = cb->tets;
+  c.kinds = cb->kinds;
   if (c.tets) {
 #pragma unroll
     for (int i = 0; i < 12; ++i) c.v[i] = SlotLanes(f->v[i], one, idx);
@@ -312,6 +338,17 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
     for (int i = 0; i < 4; ++i) c.cv[i] = SlotLanes(f->cv[i], one, idx);
 #endif
     c.detJ = SlotLanes(f->detJ, one, idx);
+  } else {
+#pragma unroll
+    for (int i = 0; i < 12; ++i) { c.v[i] = SlotLanes(f->v[i], one, idx); c.v[12 + i] = SlotLanes(f->vHi[i], one, idx); }
+#pragma unroll
+    for (int i = 0; i < 4; ++i) { c.sv[i] = SlotLanes(f->sv[i], one, idx); c.sv[4 + i] = SlotLanes(f->svHi[i], one, idx); }
+    if (c.kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) c.detJ = SlotLanes(f->detJ, one, idx);
+    c.kind = SlotIntLanes(f->kind, one, idx);
+#ifdef PBVR_COLOR_FIELD
+#pragma unroll
+    for (int i = 0; i < 8; ++i) c.cv[i] = SlotLanes(f->cv[i], one, idx);
+#endif
   }
   c.tauConst = SlotLanes(f->tauConst, one, idx);
   c.tauWide = SlotIntLanes(f->tauWide, one, idx);
@@ -364,33 +401,51 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
   return r;
 }
 
-// Slot s's cell: the copy (kinds other than tetrahedra), or a tetrahedron rebuilt in `tet` from the slots.
-PBVR_FN const CellData* SlotCell(const CandidateBatch* cb, int s, CellData* tet) {
-  if (cb->f.kind[s] != PBVR_KIND_TETRA) return &cb->cd[s];
-  tet->kind = PBVR_KIND_TETRA;
-  for (int i = 0; i < 12; ++i) tet->v[i] = cb->f.v[i][s];
-  for (int i = 0; i < 4; ++i) tet->sv[i] = cb->f.sv[i][s];
+// Batches not only of tetrahedra: the others by IsoparametricLanes.h, each lane its kind's form.
+// Not inlined, and given copies, so that the tetrahedra's lane code and its LaneCells stay in
+// registers as they were.
+typedef struct {
+  floatL v[24], sv[8];
 #ifdef PBVR_COLOR_FIELD
-  for (int i = 0; i < 4; ++i) tet->cv[i] = cb->f.cv[i][s];
+  floatL cv[8];
 #endif
-  tet->tetDetJ = cb->f.detJ[s];
-  return tet;
+  intL kind;
+  int kinds;
+} IsoparametricCells;
+
+PBVR_NOINLINE void SampleMixedLanes(const IsoparametricCells* c, floatL u0, floatL u1, floatL u2, SampleLanes* out) {
+  floatL x[3];
+  SampleIsoparametricLanes(c->v, c->sv, c->kind, c->kinds, u0, u1, u2, x, &out->s, &out->detJ);
+  out->x0 = x[0]; out->x1 = x[1]; out->x2 = x[2];
+#ifdef PBVR_COLOR_FIELD
+  // The colour field with the same shape functions: the same map with the colour values as nodes.
+  floatL xc[3], w;
+  SampleIsoparametricLanes(c->v, c->cv, c->kind, c->kinds, u0, u1, u2, xc, &out->cs, &w);
+#else
+  out->cs = out->s;
+#endif
+}
 }
 
-// Other kinds (or a batch of a tet and another kind): each lane's cell, lane by lane.
+// Any kinds: tetrahedra in lanes as above, the other kinds by SampleMixedLanes.
 PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
   if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
-  float u[3][PBVR_CANDIDATE_BATCH], x[3][PBVR_CANDIDATE_BATCH], s[PBVR_CANDIDATE_BATCH], detJ[PBVR_CANDIDATE_BATCH],
-        cs[PBVR_CANDIDATE_BATCH];
-  for (int i = 0; i < 3; ++i) vstoreL(uL[i], 0, u[i]);
-  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) {
-    float xk[3];
-    CellData tet;
-    const CellData* cd = SlotCell(c->cb, k < n ? c->cb->slot[k] : c->cb->slot[0], &tet);
-    SampleCell(cd, u[0][k], u[1][k], u[2][k], xk, &s[k], &detJ[k], &cs[k]);
-    x[0][k] = xk[0]; x[1][k] = xk[1]; x[2][k] = xk[2];
+  IsoparametricCells iso;
+  for (int i = 0; i < 24; ++i) iso.v[i] = c->v[i];
+  for (int i = 0; i < 8; ++i) iso.sv[i] = c->sv[i];
+#ifdef PBVR_COLOR_FIELD
+  for (int i = 0; i < 8; ++i) iso.cv[i] = c->cv[i];
+#endif
+  iso.kind = c->kind;
+  iso.kinds = c->kinds;
+  SampleLanes r;
+  SampleMixedLanes(&iso, uL[0], uL[1], uL[2], &r);
+  if (c->kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) {
+    SampleLanes t = SampleTetraLanes(c, uL[0], uL[1], uL[2]);
+    intL tet = c->kind == PBVR_KIND_TETRA;
+    r.x0 = select(r.x0, t.x0, tet); r.x1 = select(r.x1, t.x1, tet); r.x2 = select(r.x2, t.x2, tet);
+    r.s = select(r.s, t.s, tet); r.detJ = select(r.detJ, t.detJ, tet); r.cs = select(r.cs, t.cs, tet);
   }
-  SampleLanes r = {vloadL(0, x[0]), vloadL(0, x[1]), vloadL(0, x[2]), vloadL(0, s), vloadL(0, detJ), vloadL(0, cs)};
   return r;
 }
 
@@ -505,6 +560,7 @@ PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const Cell
   if (*slot == 0) {
     cb->cells = 1;
     cb->tets = cb->f.kind[0] == PBVR_KIND_TETRA;
+    cb->kinds = PBVR_KIND_BIT(cb->f.kind[0]);
   } else {
     *slot = -1;
   }
@@ -587,7 +643,7 @@ PBVR_FN uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellD
   double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)b->wMax * (double)majorant;
   if (!(lambda > 0.0)) return 0u;
   b->lambda = (float)lambda;
-  b->bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
+  b->bound = majorant / SamplingVolume(cd->kind);  // tau_max * |J|_max
   if (lambda >= 10.0) return LargeMeanBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
   if (stratified) return StratifiedBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
   return IndependentBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
@@ -599,7 +655,7 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
                          float majorant, float integral, float wMax, uint seed, uint pass, uint j0,
                          uint j1, int hardCore, PassTarget zbuf, Splats* kept) {
   float k2 = vp->pixelScale * vp->pixelScale;
-  float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
+  float bound = majorant / SamplingVolume(cd->kind);  // tau_max * |J|_max
   RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
   float expected = k2 * wMax * integral;
   uint n = min((uint)floor(expected + RngUniform(&rc) - 0x1.0p-25f), j1);  // eq. 9
