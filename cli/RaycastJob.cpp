@@ -7,6 +7,7 @@
 #include "compositor/ImageWriter.h"
 #include "node/scene/Camera.h"
 #include "node/mesh/MeshReader.h"
+#include "node/model/LocalUnits.h"
 #include "node/reference/RayCaster.h"
 #include "node/model/TransferFunction.h"
 
@@ -21,10 +22,13 @@ double Now() {
 
 void RunRaycast(const Scene& scene, const std::string& output, int raysPerPixelSide, int threads) {
   const double start = Now();
-  const MeshPartition mesh = ReadMesh(scene.meshPath, scene.field);
-  const TransferFunction tf(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1]);
+  MeshPartition mesh = ReadMesh(scene.meshPath, scene.field);
+  SetOrigin(mesh, mesh.origin, LengthScaleOf(mesh.bounds));
+  const FieldFrame fieldFrame = FieldFrameOf(scene.transferFunction, mesh.scalarRange[0], mesh.scalarRange[1]);
+  NormaliseField(mesh, fieldFrame);  // local units, as the renderer's (node/model/LocalUnits.h)
+  const TransferFunction tf(LocalTransferFunction(scene.transferFunction, mesh.scale, fieldFrame), 0, 1);
   const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(mesh.bounds);
-  const device::ViewParams view = MakeViewParams(camera, scene.width, scene.height, mesh.origin);
+  const device::ViewParams view = MakeViewParams(camera, scene.width, scene.height, mesh.origin, mesh.scale);
   if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
   const double setup = Now();
   RayCastStats stats;

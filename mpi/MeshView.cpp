@@ -169,6 +169,7 @@ ViewedMesh ConvertMeshView(const MeshView& view, MPI_Comm comm) {
     for (size_t i = 0; out.identity && i < out.map.source.size(); ++i) out.identity = out.map.source[i] == int64_t(i);
     if (Borrowable(out, view.field)) {
       out.partition.scalars = {};
+      out.partition.fieldValues = {};  // the borrowed array is the source (LocalUnits.h)
       out.partition.borrowedScalars = static_cast<const float*>(view.field.values);
     }
   });
@@ -179,7 +180,7 @@ bool Borrowable(const ViewedMesh& mesh, const FieldView& field) {
   return field.borrow && field.type == ValueType::kFloat32 && field.components == 1 && mesh.identity;
 }
 
-void MapFieldView(const ViewedMesh& mesh, const FieldView& field, std::vector<float>& scalars,
+void MapFieldView(const ViewedMesh& mesh, const FieldView& field, std::vector<double>& scalars,
                   std::array<double, 2>& range, const float*& borrowed) {
   const std::string where = std::string("update field '") + field.name + "': ";
   if (field.association != mesh.association)
@@ -213,7 +214,7 @@ void MapFieldView(const ViewedMesh& mesh, const FieldView& field, std::vector<fl
   }
   MeshPartition m;
   MapField(mesh.map, field.values, field.type == ValueType::kFloat64, field.components, pick, m, where);
-  scalars = std::move(m.scalars);
+  scalars = std::move(m.fieldValues);  // in the field's units; the session normalises them
   range = m.scalarRange;
 }
 

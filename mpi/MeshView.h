@@ -34,7 +34,7 @@ bool Borrowable(const ViewedMesh& mesh, const FieldView& field);
 // The partition's scalars and their range from new values of the view's field (same association,
 // tuple count and components); `borrowed` is the caller's array where it is read in place (then
 // `scalars` stays empty), else null. Local; throws DataError or UsageError.
-void MapFieldView(const ViewedMesh& mesh, const FieldView& field, std::vector<float>& scalars,
+void MapFieldView(const ViewedMesh& mesh, const FieldView& field, std::vector<double>& scalars,
                   std::array<double, 2>& range, const float*& borrowed);
 
 }  // namespace pbvr

@@ -17,6 +17,7 @@
 #include "pbvr/Error.hpp"
 #include "node/mesh/MeshReader.h"
 #include "node/mesh/WorkBalance.h"
+#include "node/model/LocalUnits.h"
 
 namespace pbvr {
 
@@ -76,11 +77,14 @@ MeshPartition ReadBalanced(const std::string& path, const FieldRequest& field, c
                            int size) {
   MeshPartition whole = ReadMesh(path, field, rank, size, true);
   if (whole.CellCount() == 0) return whole;
-  const TransferFunction tf(frame.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
+  SetOrigin(whole, whole.origin, LengthScaleOf(whole.bounds));  // the unit AgreeOnGlobalMesh will agree on
+  const FieldFrame fieldFrame = FieldFrameOf(frame.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
+  NormaliseField(whole, fieldFrame);
+  const TransferFunction tf(LocalTransferFunction(frame.transferFunction, whole.scale, fieldFrame), 0, 1);
   const int level = frame.render.subpixelLevel;
   WorkEstimate estimate;
   estimate.view = MakeViewParams(frame.camera ? *frame.camera : FitCamera(whole.bounds), frame.width * level,
-                                 frame.height * level, whole.origin);
+                                 frame.height * level, whole.origin, whole.scale);
   estimate.passes = frame.render.passes;
   const auto [first, last] = CellRangeByWork(whole, tf, frame.render.subdivide, rank, size, &estimate);
   if (rank != 0) whole.skippedCellTypes.clear();  // counted once, by rank 0
@@ -169,11 +173,15 @@ GlobalMesh AgreeOnGlobalMesh(MeshPartition& mesh, const std::string& path, MPI_C
     if (g.cells == 0) throw DataError(path + ": no cells of a supported type");
   });
   if (size > 1) WarnSkippedCells(mesh, path, comm);
-  if (!mesh.worldPoints.empty() || mesh.points.empty()) {
-    SetOrigin(mesh, {0.5 * (g.bounds[0] + g.bounds[1]), 0.5 * (g.bounds[2] + g.bounds[3]),
-                     0.5 * (g.bounds[4] + g.bounds[5])});
-    std::vector<double>().swap(mesh.worldPoints);
-  }
+  RunAgreed(comm, [&] {
+    const double scale = LengthScaleOf(g.bounds);  // one local unit for all ranks (LocalUnits.h)
+    if (!mesh.worldPoints.empty() || mesh.points.empty()) {
+      SetOrigin(mesh, {0.5 * g.bounds[0] + 0.5 * g.bounds[1], 0.5 * g.bounds[2] + 0.5 * g.bounds[3],
+                       0.5 * g.bounds[4] + 0.5 * g.bounds[5]}, scale);
+      std::vector<double>().swap(mesh.worldPoints);
+    }
+    NormaliseField(mesh, ProvisionalFieldFrame(g.scalarRange[0], g.scalarRange[1]));
+  });
   return g;
 }
 
@@ -305,7 +313,7 @@ void RenderSession::AfterMesh(const std::string& name) {
   setupClock_.Lap("setup");
 }
 
-void RenderSession::SetScalars(std::vector<float> scalars, std::array<double, 2> range, const float* borrowed) {
+void RenderSession::SetScalars(std::vector<double> scalars, std::array<double, 2> range, const float* borrowed) {
   RunAgreed(comm_, [&] {
     if (!hasMesh_) throw UsageError("update field: no mesh (set or read one first)");
     if (!borrowed && scalars.size() != mesh_.ScalarCount())
@@ -313,12 +321,16 @@ void RenderSession::SetScalars(std::vector<float> scalars, std::array<double, 2>
                       std::to_string(mesh_.ScalarCount()));
     renderer_.reset();  // it reads the scalars in place
     tfSpec_.reset();
-    mesh_.scalars = std::move(scalars);
+    mesh_.scalars.clear();
+    mesh_.fieldValues = std::move(scalars);
     mesh_.borrowedScalars = borrowed;
     mesh_.scalarRange = range;
   });
   scalarRange_ = AgreeOnRange(mesh_, comm_);
-  RunAgreed(comm_, [&] { ranges_ = ComputeCellRanges(mesh_); });
+  RunAgreed(comm_, [&] {
+    NormaliseField(mesh_, ProvisionalFieldFrame(scalarRange_[0], scalarRange_[1]));
+    ranges_ = ComputeCellRanges(mesh_);
+  });
 }
 
 // Cell setup (culling, majorants, Morton order) for a new transfer function or count mode; the
@@ -329,7 +341,12 @@ void RenderSession::SetTransferFunction(const FrameSettings& frame) {
   RunAgreed(comm_, [&] {
     renderer_.reset();  // it reads tf_ and cells_ in place
     tfSpec_.reset();
-    tf_.emplace(frame.transferFunction, scalarRange_[0], scalarRange_[1]);
+    const FieldFrame fieldFrame = FieldFrameOf(frame.transferFunction, scalarRange_[0], scalarRange_[1]);
+    if (FieldFrame{mesh_.fieldFrame[0], mesh_.fieldFrame[1]} != fieldFrame) {  // the range moved: renormalise
+      NormaliseField(mesh_, fieldFrame);
+      ranges_ = ComputeCellRanges(mesh_);
+    }
+    tf_.emplace(LocalTransferFunction(frame.transferFunction, mesh_.scale, fieldFrame), 0, 1);
     cells_ = PrepareCells(mesh_, ranges_, *tf_, withIntegral);
     renderer_.emplace(*cl_, mesh_, *tf_, cells_, std::move(emptyZbuffers_));
     tfSpec_ = frame.transferFunction;
@@ -374,7 +391,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
   device::ViewParams view{};
   RunAgreed(comm_, [&] {
     const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(bounds_);
-    view = MakeViewParams(camera, fineW, fineH, mesh_.origin);
+    view = MakeViewParams(camera, fineW, fineH, mesh_.origin, mesh_.scale);
   });
   compositor_->Reset();
   report.clock.Lap("setup");

@@ -69,7 +69,8 @@ class RenderSession {
   void SetMesh(MeshPartition mesh, const std::string& name);
   // New scalars of the same partition (mesh.scalars' layout) and their range on this rank; or,
   // with `borrowed`, the caller's array of that layout, read in place until the next call.
-  void SetScalars(std::vector<float> scalars, std::array<double, 2> range, const float* borrowed = nullptr);
+  // (`scalars` in the field's own units: the session normalises them, node/model/LocalUnits.h.)
+  void SetScalars(std::vector<double> scalars, std::array<double, 2> range, const float* borrowed = nullptr);
   // The frame's setup (transfer function, compositor) without rendering.
   void Prepare(const FrameSettings& frame);
   FrameReport RenderFrame(const FrameSettings& frame);

@@ -68,7 +68,7 @@ void Renderer::ReadMesh(const std::string& path, const FieldRequest& field, cons
 }
 
 void Renderer::UpdateField(const FieldView& field) {
-  std::vector<float> scalars;
+  std::vector<double> scalars;  // in the field's own units
   std::array<double, 2> range{};
   const float* borrowed = nullptr;
   RunAgreed(impl_->comm, [&] {

@@ -390,21 +390,24 @@ MeshPartition MeshBuilder::Finish(bool allowEmpty) {
   mesh_.bounds = b;
   std::array<double, 3> centre{0, 0, 0};
   if (!mesh_.kinds.empty())
-    for (int d = 0; d < 3; ++d) centre[d] = 0.5 * (b[2 * d] + b[2 * d + 1]);
+    for (int d = 0; d < 3; ++d) centre[d] = 0.5 * b[2 * d] + 0.5 * b[2 * d + 1];  // no overflow near DBL_MAX
   mesh_.worldPoints = std::move(xyz_);
-  SetOrigin(mesh_, centre);
+  SetOrigin(mesh_, centre);  // world units: the session picks the unit all ranks share (LocalUnits.h)
   double lo = std::numeric_limits<double>::max(), hi = std::numeric_limits<double>::lowest();
-  mesh_.scalars.resize(value_.size());
   for (size_t i = 0; i < value_.size(); ++i) {
     const bool counts = cellField_ || used_[i];
     if (counts) {
       lo = std::min(lo, value_[i]);
       hi = std::max(hi, value_[i]);
     }
-    mesh_.scalars[i] = std::isfinite(value_[i]) ? static_cast<float>(value_[i]) : 0.0f;
   }
   mesh_.scalarRange = {lo, hi};
   mesh_.cellScalars = cellField_;
+  // The field's own units (frame lo 0, width 1) until the session normalises it (LocalUnits.h).
+  mesh_.scalars.resize(value_.size());
+  for (size_t i = 0; i < value_.size(); ++i)
+    mesh_.scalars[i] = std::isfinite(value_[i]) ? static_cast<float>(value_[i]) : 0.0f;
+  mesh_.fieldValues = std::move(value_);
   return std::move(mesh_);
 }
 
@@ -436,7 +439,7 @@ void MapTuples(const FieldMap& map, const T* tuples, int nComp, const ComponentP
                const std::string& where, const std::string& fieldName) {
   std::vector<double> tuple(static_cast<size_t>(nComp), 0.0);
   double lo = std::numeric_limits<double>::max(), hi = std::numeric_limits<double>::lowest();
-  mesh.scalars.resize(map.source.size());
+  mesh.fieldValues.resize(map.source.size());
   for (size_t i = 0; i < map.source.size(); ++i) {
     const int64_t s = map.source[i];
     if (s >= 0) {
@@ -456,9 +459,10 @@ void MapTuples(const FieldMap& map, const T* tuples, int nComp, const ComponentP
                       " array '" + fieldName + "'");
     lo = std::min(lo, v);
     hi = std::max(hi, v);
-    mesh.scalars[i] = static_cast<float>(v);
+    mesh.fieldValues[i] = v;
   }
   mesh.scalarRange = {lo, hi};
+  mesh.scalars.assign(mesh.fieldValues.begin(), mesh.fieldValues.end());  // the field's own units
 }
 
 }  // namespace

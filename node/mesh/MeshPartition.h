@@ -17,15 +17,20 @@ constexpr int NodesOf(uint8_t kind) { return kind == kTetra ? 4 : kind == kWedge
 
 struct MeshPartition {
   std::array<double, 3> origin{0, 0, 0};   // points are stored relative to this (partition centre)
-  std::vector<float> points;               // 3 floats per point, relative to origin
+  double scale = 1.0;                      // ... and in this unit (node/model/LocalUnits.h)
+  std::vector<float> points;               // 3 floats per point, (world - origin) / scale
   std::vector<double> worldPoints;         // the same in world coordinates (kept for SetOrigin)
   std::vector<int64_t> offsets{0};         // nCells + 1, into connectivity
   std::vector<int32_t> connectivity;       // VTK node order per kind
   std::vector<uint8_t> kinds;              // CellKind per cell
   std::vector<uint64_t> globalCellIds;     // per cell, independent of rank layout (RNG key)
-  std::vector<float> scalars;              // the requested field: per point, or per cell
+  std::vector<float> scalars;              // the requested field: per point, or per cell, normalised:
+                                           // (value - fieldFrame[0]) / fieldFrame[1] (LocalUnits.h)
+  std::vector<double> fieldValues;         // the same in the field's own units (empty: borrowed)
+  std::array<double, 2> fieldFrame{0, 1};  // lo and width of the normalisation of `scalars`
   // When set, the field's values are the caller's own array (a borrowed mesh-view field, read in
-  // place: zero-copy) and `scalars` is empty.
+  // place: zero-copy) and `scalars` is empty; where the field's normalisation is not the identity,
+  // `scalars` holds the normalised copy instead.
   const float* borrowedScalars = nullptr;
   bool cellScalars = false;                // true: scalars are cell data (constant per cell)
   std::array<double, 6> bounds{0, 0, 0, 0, 0, 0};  // world xmin,xmax,ymin,ymax,zmin,zmax
@@ -34,7 +39,7 @@ struct MeshPartition {
 
   int64_t CellCount() const { return static_cast<int64_t>(kinds.size()); }
   int64_t PointCount() const { return static_cast<int64_t>(points.size() / 3); }
-  const float* Scalars() const { return borrowedScalars ? borrowedScalars : scalars.data(); }
+  const float* Scalars() const { return borrowedScalars && scalars.empty() ? borrowedScalars : scalars.data(); }
   size_t ScalarCount() const { return size_t(cellScalars ? CellCount() : PointCount()); }
   // Cell c's node coordinates (x y z per node) into v[24]; returns the node count.
   int CellPoints(int64_t c, float v[24]) const {

@@ -156,11 +156,12 @@ vtkSmartPointer<vtkUnstructuredGrid> ReadWholeGrid(const std::string& path, cons
   return grid;
 }
 
-void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin) {
+void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin, double scale) {
   mesh.origin = origin;
+  mesh.scale = scale;
   mesh.points.resize(mesh.worldPoints.size());
   for (size_t i = 0; i < mesh.worldPoints.size(); ++i) {
-    const double x = mesh.worldPoints[i] - origin[i % 3];
+    const double x = (mesh.worldPoints[i] - origin[i % 3]) / scale;
     mesh.points[i] = std::isfinite(x) ? static_cast<float>(x) : 0.0f;
   }
 }

@@ -64,9 +64,9 @@ MeshPartition KeepCellRange(const MeshPartition& mesh, int rank, int ranks);
 // Cells [first, last) of an in-memory mesh; points are kept whole.
 MeshPartition KeepCells(const MeshPartition& mesh, int64_t first, int64_t last);
 
-// Re-expresses the float points relative to `origin` from mesh.worldPoints (ranks share one origin
-// so that images do not depend on the rank count).
-void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin);
+// Re-expresses the float points relative to `origin`, in units of `scale`, from mesh.worldPoints
+// (ranks share one origin and scale so that images do not depend on the rank count).
+void SetOrigin(MeshPartition& mesh, const std::array<double, 3>& origin, double scale = 1.0);
 
 // The whole of `path` as one grid (blocks appended in order), with every VTK array or only the point/cell
 // arrays named in `arrays` (plus GlobalCellIds and ghost markers); for `pbvr partition`. Cells are

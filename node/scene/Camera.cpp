@@ -1,6 +1,8 @@
 #include "node/scene/Camera.h"
 
 #include <cmath>
+#include <sstream>
+#include <string>
 
 #include "pbvr/Error.hpp"
 
@@ -21,6 +23,26 @@ V3 Unit(const V3& a, const char* what) {
 }
 void Store(float out[3], const V3& v) { for (int k = 0; k < 3; ++k) out[k] = static_cast<float>(v[k]); }
 
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// The view in local units must fit float: the kernels cube view depths (the perspective density
+// weight), so a camera more than 2^40 mesh extents away, or a parallel scale under 2^-40 of the
+// extent, cannot be rendered.
+void CheckLocalView(const device::ViewParams& vp, double scale) {
+  const float limit = 1099511627776.0f;  // 2^40
+  for (int k = 0; k < 3; ++k)
+    if (!(std::fabs(vp.eye[k]) <= limit))
+      throw UsageError("camera: position is more than 2^40 mesh extents (" + Num(scale) +
+                       ") from the mesh centre, beyond what float can hold");
+  if (!(vp.pixelScale > 0 && vp.pixelScale <= limit) || !(vp.nearZ < limit))
+    throw UsageError("camera: parallel_scale or focal distance beyond 2^+-40 mesh extents (" + Num(scale) +
+                     "), beyond what float can hold");
+}
+
 }  // namespace
 
 CameraSpec FitCamera(const std::array<double, 6>& b) {
@@ -36,14 +58,15 @@ CameraSpec FitCamera(const std::array<double, 6>& b) {
   return c;
 }
 
-device::ViewParams MakeViewParams(const CameraSpec& camera, int width, int height, const V3& origin) {
+device::ViewParams MakeViewParams(const CameraSpec& camera, int width, int height, const V3& origin, double scale) {
   device::ViewParams vp{};
   V3 dirRaw = Sub(camera.focalPoint, camera.position);
   double focalDistance = Norm(dirRaw);
   V3 dir = Unit(dirRaw, "position and focal_point coincide");
   V3 right = Unit(Cross(dir, camera.viewUp), "view_up is parallel to the view direction");
   V3 up = Cross(right, dir);
-  Store(vp.eye, Sub(camera.position, origin));
+  const V3 eye = Sub(camera.position, origin);
+  Store(vp.eye, {eye[0] / scale, eye[1] / scale, eye[2] / scale});  // local units (LocalUnits.h)
   Store(vp.dir, dir);
   Store(vp.right, right);
   Store(vp.up, up);
@@ -53,12 +76,13 @@ device::ViewParams MakeViewParams(const CameraSpec& camera, int width, int heigh
   vp.height = height;
   vp.perspective = camera.parallel ? 0 : 1;
   if (camera.parallel) {
-    double scale = camera.parallelScale.value_or(1.0);
-    vp.pixelScale = static_cast<float>(0.5 * height / scale);
+    double parallelScale = camera.parallelScale.value_or(1.0);
+    vp.pixelScale = static_cast<float>(0.5 * height / (parallelScale / scale));
   } else {
     vp.pixelScale = static_cast<float>(0.5 * height / std::tan(0.5 * camera.viewAngle * M_PI / 180.0));
   }
-  vp.nearZ = static_cast<float>(0.01 * focalDistance);
+  vp.nearZ = static_cast<float>(0.01 * focalDistance / scale);
+  CheckLocalView(vp, scale);
   return vp;
 }
 

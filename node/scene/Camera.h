@@ -12,8 +12,9 @@ namespace pbvr {
 CameraSpec FitCamera(const std::array<double, 6>& bounds);
 
 // World camera -> kernel view relative to `origin` (the partition centre, so float32 keeps its
-// precision far from the world origin). Throws UsageError for a degenerate camera.
+// precision far from the world origin), lengths in units of `scale` (the mesh's, LocalUnits.h).
+// Throws UsageError for a degenerate camera, or one too far from the mesh for float at its scale.
 device::ViewParams MakeViewParams(const CameraSpec& camera, int width, int height,
-                                  const std::array<double, 3>& origin);
+                                  const std::array<double, 3>& origin, double scale = 1.0);
 
 }  // namespace pbvr

@@ -53,6 +53,7 @@ MeshPartition MakeDemoMesh() {
         const double x = r * std::cos(t), y = r * std::sin(t);
         m.points.insert(m.points.end(), {float(x), float(y), float(z)});
         m.scalars.push_back(float(DemoField(x, y, z)));
+        m.fieldValues.push_back(double(m.scalars.back()));
       }
   for (int k = 0; k < kNz; ++k)
     for (int j = 0; j < kNt; ++j)
