@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mpi/CollectiveErrors.h"
+#include "mpi/GlobalIdCheck.h"
 #include "mpi/PassBatches.h"
 #include "mpi/StageStats.h"
 #include "node/scene/Camera.h"
@@ -173,6 +174,7 @@ GlobalMesh AgreeOnGlobalMesh(MeshPartition& mesh, const std::string& path, MPI_C
     if (g.cells == 0) throw DataError(path + ": no cells of a supported type");
   });
   if (size > 1) WarnSkippedCells(mesh, path, comm);
+  CheckGlobalIdsAcrossRanks(mesh, comm);
   RunAgreed(comm, [&] {
     const double scale = LengthScaleOf(g.bounds);  // one local unit for all ranks (LocalUnits.h)
     if (!mesh.worldPoints.empty() || mesh.points.empty()) {

@@ -10,6 +10,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <type_traits>
 #include <utility>
 
 #include <vtkCell.h>
@@ -22,6 +23,7 @@
 #include <vtkPoints.h>
 #include <vtkQuadraticHexahedron.h>
 #include <vtkTriQuadraticHexahedron.h>
+#include <vtkType.h>
 #include <vtkUnsignedCharArray.h>
 #include <vtkUnstructuredGrid.h>
 
@@ -188,6 +190,8 @@ void MeshBuilder::Append(vtkUnstructuredGrid* grid, const std::string& where, in
   globalIds_ = grid->GetCellData()->GetArray(kGlobalIdsName);
   if (globalIds_ && (globalIds_->GetNumberOfComponents() != 1 || globalIds_->GetNumberOfTuples() != grid->GetNumberOfCells()))
     throw DataError(where_ + "cell array '" + kGlobalIdsName + "' must have one value per cell");
+  idsFromArray_ = idsFromArray_ || globalIds_ != nullptr;
+  sources_.push_back({int64_t(mesh_.kinds.size()), where_, where});
   AppendCells(grid, first, last);
   CheckUsedPoints(nPts);
 }
@@ -250,11 +254,91 @@ void MeshBuilder::AppendCells(vtkUnstructuredGrid* grid, int64_t first, int64_t 
           throw DataError(where_ + "cell " + std::to_string(c) + ": non-finite value " + FormatValue(v) +
                           " in cell array '" + field_.name + "'");
       }
-      currentId_ = globalIds_ ? uint64_t(globalIds_->GetComponent(c, 0)) : idBase_ + uint64_t(c);
+      currentId_ = GlobalIdOf(c);
       children_ = 0;
       Convert(types[c], ids, c);
     }
   });
+}
+
+namespace {
+
+// Ids key the random numbers (node/device/kernels/Random.h) as 64 bits, of which the top byte
+// numbers the children of a subdivided quadratic cell: a file's id must be below 2^56, and one
+// stored as floating point must be an integer below 2^53, above which doubles skip integers.
+constexpr uint64_t kIdLimit = uint64_t(1) << 56;
+constexpr double kFloatIdLimit = 9007199254740992.0;  // 2^53
+
+template <typename T>
+bool ExactId(T v, uint64_t* id) {
+  if constexpr (std::is_floating_point_v<T>) {
+    if (!(v >= 0 && v < T(kFloatIdLimit) && v == std::floor(v))) return false;
+    *id = uint64_t(v);
+  } else {
+    if constexpr (std::is_signed_v<T>) {
+      if (v < 0) return false;
+    }
+    *id = uint64_t(v);
+    if (*id >= kIdLimit) return false;
+  }
+  return true;
+}
+
+template <typename T>
+std::string IdText(T v) {
+  if constexpr (std::is_floating_point_v<T>) {
+    std::ostringstream s;
+    s.precision(17);
+    s << v;
+    return s.str();
+  } else {
+    return std::to_string(v);
+  }
+}
+
+}  // namespace
+
+// The cell's global id: its GlobalCellIds value, read exactly by the array's own type, else idBase + index.
+uint64_t MeshBuilder::GlobalIdOf(int64_t c) const {
+  if (!globalIds_) return idBase_ + uint64_t(c);
+  uint64_t id = 0;
+  bool ok = false;
+  std::string shown;
+  switch (globalIds_->GetDataType()) {
+    vtkTemplateMacro({
+      const VTK_TT v = static_cast<const VTK_TT*>(globalIds_->GetVoidPointer(0))[c];
+      ok = ExactId(v, &id);
+      if (!ok) shown = IdText(v);
+    });
+    default: throw DataError(where_ + "cell array '" + kGlobalIdsName + "' is not numeric");
+  }
+  if (!ok)
+    throw DataError(where_ + "cell " + std::to_string(c) + ": " + kGlobalIdsName + " value " + shown +
+                    " is not an id pbvr can key exactly (an integer in [0, 2^56), in a floating-point array [0, 2^53))");
+  return id;
+}
+
+// Global ids key the random numbers: two cells with one id would draw the same particles.
+void MeshBuilder::CheckUniqueIds() const {
+  const std::vector<uint64_t>& ids = mesh_.globalCellIds;
+  std::vector<int64_t> order(ids.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = int64_t(i);
+  std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return ids[a] < ids[b] || (ids[a] == ids[b] && a < b); });
+  auto sourceOf = [&](int64_t cell) -> const Source& {
+    auto it = std::upper_bound(sources_.begin(), sources_.end(), cell,
+                               [](int64_t c, const Source& s) { return c < s.firstCell; });
+    return *(it - 1);
+  };
+  for (size_t k = 1; k < order.size(); ++k) {
+    const int64_t a = order[k - 1], b = order[k];
+    if (ids[a] != ids[b]) continue;
+    const Source& sa = sourceOf(a);
+    const Source& sb = sourceOf(b);
+    throw DataError(sb.where + "cell " + std::to_string(inputCell_[b]) + ": " + kGlobalIdsName + " value " +
+                    std::to_string(ids[b] & (kIdLimit - 1)) + " repeats the id of " +
+                    (sa.label.empty() ? std::string() : sa.label) + "cell " + std::to_string(inputCell_[a]) +
+                    " (global cell ids must be unique)");
+  }
 }
 
 // NaN/Inf in coordinates or point values is an error only where a kept cell uses the point.
@@ -343,6 +427,7 @@ void MeshBuilder::Emit(CellKind kind, std::initializer_list<int32_t> nodes, int6
   mesh_.globalCellIds.push_back(currentId_ | (children_ << 56));
   ++children_;
   mesh_.kinds.push_back(kind);
+  inputCell_.push_back(cell);
   if (cellField_) value_.push_back(pick_(&raw_[cell * nComp_], nComp_));
   if (map_ && cellField_) map_->source.push_back(cell);
 }
@@ -375,6 +460,10 @@ MeshPartition MeshBuilder::Finish(bool allowEmpty) {
     throw DataError(path_ + ": no cells of a supported type" + (skipped ? " (skipped " + skippedText + ")" : ""));
   if (skipped && !allowEmpty)
     std::cerr << "warning: " << path_ << ": skipped " << skipped << " cells of unsupported types (" << skippedText << ")\n";
+  if (idsFromArray_) CheckUniqueIds();
+  std::vector<int64_t>().swap(inputCell_);
+  mesh_.idsGiven = idsFromArray_;
+  for (const Source& s : sources_) mesh_.idSources.emplace_back(s.firstCell, s.where);
   CompactPoints();
   const int64_t nPts = static_cast<int64_t>(used_.size());
   std::array<double, 6> b{std::numeric_limits<double>::max(), std::numeric_limits<double>::lowest(),

@@ -51,6 +51,8 @@ class MeshBuilder {
   void Emit(CellKind kind, std::initializer_list<int32_t> nodes, int64_t cell);
   void EmitLatticeHexes(const int32_t* lattice, int64_t cell);
   int32_t NewPoint(const std::array<double, 20>& w, int weightSet, const int32_t* ids);
+  uint64_t GlobalIdOf(int64_t cell) const;
+  void CheckUniqueIds() const;
 
   std::string path_, where_;
   FieldRequest field_;
@@ -68,6 +70,14 @@ class MeshBuilder {
   uint64_t idBase_ = 0, currentId_ = 0;
   uint64_t children_ = 0;       // cells emitted for the current input cell
   FieldMap* map_ = nullptr;
+  // Where each output cell came from, for messages about repeated global ids.
+  struct Source {
+    int64_t firstCell;            // the first output cell of this Append
+    std::string where, label;     // where_ ("PATH: piece 3: ") and without the path ("piece 3: ")
+  };
+  std::vector<Source> sources_;
+  std::vector<int64_t> inputCell_;  // per output cell: its cell in its grid
+  bool idsFromArray_ = false;       // some grid gave a GlobalCellIds array (ids may repeat)
 };
 
 }  // namespace pbvr::mesh_detail

@@ -17,6 +17,9 @@ MeshPartition KeepCells(const MeshPartition& mesh, int64_t first, int64_t last) 
                           mesh.connectivity.begin() + mesh.offsets[last]);
   out.offsets.assign(mesh.offsets.begin() + first, mesh.offsets.begin() + last + 1);
   for (int64_t& o : out.offsets) o -= mesh.offsets[first];
+  // Cut from a mesh whose ids were checked whole (MeshBuilder::CheckUniqueIds): no cross-rank check.
+  out.idsGiven = false;
+  out.idSources.clear();
   if (mesh.cellScalars) out.scalars.assign(mesh.scalars.begin() + first, mesh.scalars.begin() + last);
   if (mesh.cellScalars && !mesh.fieldValues.empty())
     out.fieldValues.assign(mesh.fieldValues.begin() + first, mesh.fieldValues.begin() + last);

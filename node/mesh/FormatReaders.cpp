@@ -20,6 +20,7 @@
 #include <vtkXMLUnstructuredGridReader.h>
 
 #include "node/mesh/MeshReader.h"
+#include "node/mesh/PieceConsistency.h"
 #include "node/mesh/TruncationChecks.h"
 #include "pbvr/Error.hpp"
 
@@ -165,7 +166,7 @@ template <typename Reader>
 Loaded ReadXml(const std::string& path, const ArrayChoice& choice, QuietVtk& quiet) {
   CheckXmlTail(path);
   if (std::is_same_v<Reader, vtkXMLPUnstructuredGridReader>)
-    for (const std::string& piece : PvtuPieces(path)) CheckXmlTail(piece);
+    CheckPvtuPieces(path, PvtuPieces(path));  // complete, listed once, arrays declared alike
   vtkNew<Reader> reader;
   quiet.Watch(reader);
   reader->SetFileName(path.c_str());

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace pbvr {
@@ -36,6 +37,9 @@ struct MeshPartition {
   std::array<double, 6> bounds{0, 0, 0, 0, 0, 0};  // world xmin,xmax,ymin,ymax,zmin,zmax
   std::array<double, 2> scalarRange{0, 0};         // of the requested field over used values
   std::map<std::string, int64_t> skippedCellTypes; // VTK cell type name -> count skipped
+  // Where the cells came from, for messages about repeated global ids: (first cell, "PATH: piece 3: ").
+  std::vector<std::pair<int64_t, std::string>> idSources;
+  bool idsGiven = false;                   // some ids came from a GlobalCellIds array (they may repeat)
 
   int64_t CellCount() const { return static_cast<int64_t>(kinds.size()); }
   int64_t PointCount() const { return static_cast<int64_t>(points.size() / 3); }

@@ -25,6 +25,7 @@
 #include "node/mesh/CellConversion.h"
 #include "node/mesh/FormatReaders.h"
 #include "node/mesh/GridArrays.h"
+#include "node/mesh/PieceConsistency.h"
 #include "node/mesh/TruncationChecks.h"
 #include "node/mesh/VtkQuiet.h"
 #include "pbvr/Error.hpp"
@@ -43,10 +44,7 @@ struct CellRange {
 };
 
 // A .vtu's cell count from its <Piece NumberOfCells="..."> headers, without reading its data.
-int64_t PieceCellCount(const std::string& piece) {
-  CheckXmlTail(piece);
-  std::string head = ReadRange(piece, 0, size_t(std::min<uintmax_t>(FileSize(piece), 1 << 20)));
-  head = head.substr(0, head.find("<AppendedData"));
+int64_t PieceCellCount(const std::string& piece, const std::string& head) {
   int64_t cells = 0;
   bool found = false;
   const std::string key = "NumberOfCells=\"";
@@ -65,8 +63,11 @@ void AppendPvtuRange(const std::string& path, int rank, int ranks, const ArrayCh
   CheckXmlTail(path);
   const std::vector<std::string> pieces = PvtuPieces(path);
   if (pieces.empty()) throw DataError(path + ": no <Piece Source=...> entries");
+  std::vector<std::string> heads;
+  for (const std::string& piece : pieces) heads.push_back(PieceHead(piece));
+  CheckPvtuPieces(path, pieces, heads);
   std::vector<int64_t> start{0};
-  for (const std::string& piece : pieces) start.push_back(start.back() + PieceCellCount(piece));
+  for (size_t i = 0; i < pieces.size(); ++i) start.push_back(start.back() + PieceCellCount(pieces[i], heads[i]));
   const CellRange mine = CellRange::Of(start.back(), rank, ranks);
   for (size_t i = 0; i < pieces.size(); ++i) {
     const int64_t first = std::max(mine.first, start[i]), last = std::min(mine.last, start[i + 1]);
