@@ -321,6 +321,19 @@ uint64_t MeshBuilder::GlobalIdOf(int64_t c) const {
 // Global ids key the random numbers: two cells with one id would draw the same particles.
 void MeshBuilder::CheckUniqueIds() const {
   const std::vector<uint64_t>& ids = mesh_.globalCellIds;
+  // Dense ids (pbvr partition writes a permutation of the cell indices): one bit per id, no sort.
+  const uint64_t maxId = ids.empty() ? 0 : *std::max_element(ids.begin(), ids.end());
+  if (maxId < 64 * uint64_t(ids.size()) + 64) {
+    std::vector<uint64_t> seen(size_t(maxId / 64 + 1), 0);
+    bool repeat = false;
+    for (uint64_t id : ids) {
+      uint64_t& word = seen[size_t(id / 64)];
+      const uint64_t bit = uint64_t(1) << (id % 64);
+      repeat = repeat || (word & bit) != 0;
+      word |= bit;
+    }
+    if (!repeat) return;  // else the sort below names the cells
+  }
   std::vector<int64_t> order(ids.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = int64_t(i);
   std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) { return ids[a] < ids[b] || (ids[a] == ids[b] && a < b); });
