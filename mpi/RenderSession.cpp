@@ -11,12 +11,14 @@
 #include <nlohmann/json.hpp>
 
 #include "mpi/CollectiveErrors.h"
+#include "mpi/GlobalIdCheck.h"
 #include "mpi/PassBatches.h"
 #include "mpi/StageStats.h"
 #include "node/scene/Camera.h"
 #include "pbvr/Error.hpp"
 #include "node/mesh/MeshReader.h"
 #include "node/mesh/WorkBalance.h"
+#include "node/model/LocalUnits.h"
 
 namespace pbvr {
 
@@ -72,13 +74,16 @@ Start StartDevice(DeviceSelection selection, size_t zbufferBytes) {
 }
 
 // A single file read whole by every rank, cut into ranges of equal estimated work (node/mesh/WorkBalance.h).
-std::pair<int64_t, int64_t> WorkRange(const MeshPartition& whole, const FrameSettings& frame, int rank, int size) {
-  const TransferFunction tf(frame.transferFunction, whole.scalarRange[0], whole.scalarRange[1],
+std::pair<int64_t, int64_t> WorkRange(MeshPartition& whole, const FrameSettings& frame, int rank, int size) {
+  SetOrigin(whole, whole.origin, LengthScaleOf(whole.bounds));  // the unit AgreeOnGlobalMesh will agree on
+  const FieldFrame fieldFrame = FieldFrameOf(frame.transferFunction, whole.scalarRange[0], whole.scalarRange[1]);
+  NormaliseField(whole, fieldFrame);
+  const TransferFunction tf(LocalTransferFunction(frame.transferFunction, whole.scale, fieldFrame), 0, 1,
                             whole.HasColorField() ? std::optional(whole.colorScalarRange) : std::nullopt);
   const int level = frame.render.subpixelLevel;
   WorkEstimate estimate;
   estimate.view = MakeViewParams(frame.camera ? *frame.camera : FitCamera(whole.bounds), frame.width * level,
-                                 frame.height * level, whole.origin, whole.bounds);
+                                 frame.height * level, whole.origin, whole.bounds, whole.scale);
   estimate.passes = frame.render.passes;
   return CellRangeByWork(whole, tf, frame.render.subdivide, rank, size, &estimate);
 }
@@ -186,11 +191,16 @@ GlobalMesh AgreeOnGlobalMesh(MeshPartition& mesh, const std::string& path, MPI_C
     if (g.cells == 0) throw DataError(path + ": no cells of a supported type");
   });
   if (size > 1) WarnSkippedCells(mesh, path, comm);
-  if (!mesh.worldPoints.empty() || mesh.points.empty()) {
-    SetOrigin(mesh, {0.5 * (g.bounds[0] + g.bounds[1]), 0.5 * (g.bounds[2] + g.bounds[3]),
-                     0.5 * (g.bounds[4] + g.bounds[5])});
-    std::vector<double>().swap(mesh.worldPoints);
-  }
+  CheckGlobalIdsAcrossRanks(mesh, comm);
+  RunAgreed(comm, [&] {
+    const double scale = LengthScaleOf(g.bounds);  // one local unit for all ranks (LocalUnits.h)
+    if (!mesh.worldPoints.empty() || mesh.points.empty()) {
+      SetOrigin(mesh, {0.5 * g.bounds[0] + 0.5 * g.bounds[1], 0.5 * g.bounds[2] + 0.5 * g.bounds[3],
+                       0.5 * g.bounds[4] + 0.5 * g.bounds[5]}, scale);
+      std::vector<double>().swap(mesh.worldPoints);
+    }
+    NormaliseField(mesh, ProvisionalFieldFrame(g.scalarRange[0], g.scalarRange[1]));
+  });
   return g;
 }
 
@@ -315,8 +325,11 @@ bool RenderSession::ReadStep(const SeriesStep& step, const std::string& label, c
     }
     if (!whole) return;
     if (kept) {  // the field of the whole file: this rank's cut of it
-      if (next.cellScalars && int64_t(next.scalars.size()) >= stepRange_.second)
+      if (next.cellScalars && int64_t(next.scalars.size()) >= stepRange_.second) {
         next.scalars = std::vector<float>(next.scalars.begin() + stepRange_.first, next.scalars.begin() + stepRange_.second);
+        next.fieldValues = std::vector<double>(next.fieldValues.begin() + stepRange_.first,
+                                               next.fieldValues.begin() + stepRange_.second);
+      }
       return;
     }
     if (next.CellCount() == 0) return;
@@ -335,7 +348,7 @@ bool RenderSession::ReadStep(const SeriesStep& step, const std::string& label, c
     return false;
   }
   setupClock_.Lap("read");
-  SetScalars(std::move(next.scalars), next.scalarRange);
+  SetScalars(std::move(next.fieldValues), next.scalarRange);
   setupClock_.Lap("setup");
   return true;
 }
@@ -374,7 +387,7 @@ void RenderSession::AfterMesh(const std::string& name) {
   setupClock_.Lap("setup");
 }
 
-void RenderSession::SetScalars(std::vector<float> scalars, std::array<double, 2> range, const float* borrowed) {
+void RenderSession::SetScalars(std::vector<double> scalars, std::array<double, 2> range, const float* borrowed) {
   RunAgreed(comm_, [&] {
     if (!hasMesh_) throw UsageError("update field: no mesh (set or read one first)");
     if (!borrowed && scalars.size() != mesh_.ScalarCount())
@@ -382,12 +395,16 @@ void RenderSession::SetScalars(std::vector<float> scalars, std::array<double, 2>
                       std::to_string(mesh_.ScalarCount()));
     renderer_.reset();  // it reads the scalars in place
     tfSpec_.reset();
-    mesh_.scalars = std::move(scalars);
+    mesh_.scalars.clear();
+    mesh_.fieldValues = std::move(scalars);
     mesh_.borrowedScalars = borrowed;
     mesh_.scalarRange = range;
   });
   scalarRange_ = AgreeOnRange(mesh_, comm_);
-  RunAgreed(comm_, [&] { UpdateFieldRanges(mesh_, ranges_); });
+  RunAgreed(comm_, [&] {
+    NormaliseField(mesh_, ProvisionalFieldFrame(scalarRange_[0], scalarRange_[1]));
+    UpdateFieldRanges(mesh_, ranges_);  // the geometric part stays (CellRanges.h)
+  });
 }
 
 // Cell setup (culling, majorants, Morton order) for a new transfer function or count mode; the
@@ -398,7 +415,12 @@ void RenderSession::SetTransferFunction(const FrameSettings& frame) {
   RunAgreed(comm_, [&] {
     renderer_.reset();  // it reads tf_ and cells_ in place
     tfSpec_.reset();
-    tf_.emplace(frame.transferFunction, scalarRange_[0], scalarRange_[1], colourRange_);
+    const FieldFrame fieldFrame = FieldFrameOf(frame.transferFunction, scalarRange_[0], scalarRange_[1]);
+    if (FieldFrame{mesh_.fieldFrame[0], mesh_.fieldFrame[1]} != fieldFrame) {  // the range moved: renormalise
+      NormaliseField(mesh_, fieldFrame);
+      UpdateFieldRanges(mesh_, ranges_);
+    }
+    tf_.emplace(LocalTransferFunction(frame.transferFunction, mesh_.scale, fieldFrame), 0, 1, colourRange_);
     cells_ = PrepareCells(mesh_, ranges_, *tf_, withIntegral);
     renderer_.emplace(*cl_, mesh_, *tf_, cells_, std::move(emptyZbuffers_));
     tfSpec_ = frame.transferFunction;
@@ -445,7 +467,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   device::ViewParams view{};
   RunAgreed(comm_, [&] {
     const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(bounds_);
-    view = MakeViewParams(camera, fineW, fineH, mesh_.origin, bounds_);
+    view = MakeViewParams(camera, fineW, fineH, mesh_.origin, bounds_, mesh_.scale);
   });
   const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass);
   // The work budget, before anything is generated (mpi/WorkBudget.h).

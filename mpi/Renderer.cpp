@@ -100,7 +100,7 @@ StepRead Renderer::ReadTimeStep(const std::string& path, size_t step, const Fiel
 }
 
 void Renderer::UpdateField(const FieldView& field) {
-  std::vector<float> scalars;
+  std::vector<double> scalars;  // in the field's own units
   std::array<double, 2> range{};
   const float* borrowed = nullptr;
   RunAgreed(impl_->comm, [&] {

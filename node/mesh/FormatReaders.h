@@ -37,8 +37,10 @@ struct Loaded {
   std::vector<vtkUnstructuredGrid*> grids;
 };
 
-// A .vtu's cell count from its <Piece NumberOfCells="..."> headers, without reading its data.
+// A .vtu's cell count from its <Piece NumberOfCells="..."> headers, without reading its data
+// (`head`: the file's start, as PieceHead reads it).
 int64_t PieceCellCount(const std::string& piece);
+int64_t PieceCellCount(const std::string& piece, const std::string& head);
 
 // DataError "PATH: no point or cell array 'NAME' (arrays: ...)" listing the arrays there are.
 [[noreturn]] void ThrowMissingArray(const std::string& path, const std::string& name,
