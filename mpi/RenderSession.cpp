@@ -305,6 +305,10 @@ void RenderSession::ReadMesh(const std::string& path, const FieldRequest& field,
 
 bool RenderSession::ReadStep(const SeriesStep& step, const std::string& label, const FieldRequest& field,
                              const FrameSettings& balanceFor) {
+  if (!field.colorName.empty())  // the step reader converts the opacity field only
+    RunAgreed(comm_, [] {
+      throw UsageError("color_field: not supported for time series yet; render each step's file alone");
+    });
   if (setupClock_.stages.empty() && (hasMesh_ || !options_.firstFrame)) setupClock_.mark = StageClock::Now();
   MeshPartition next;
   bool kept = false;

@@ -425,7 +425,6 @@ PBVR_NOINLINE void SampleMixedLanes(const IsoparametricCells* c, floatL u0, floa
   out->cs = out->s;
 #endif
 }
-}
 
 // Any kinds: tetrahedra in lanes as above, the other kinds by SampleMixedLanes.
 PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
