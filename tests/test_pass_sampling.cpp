@@ -1,5 +1,7 @@
 // Pass sampling (node/device/kernels/PassSampling.h): every pass's count is exactly Poisson(lambda) in both
 // schemes; the stratified scheme's block totals vary far less; the enumeration matches direct inversion.
+// Statistical checks at 5 SE each (about 700 of them: family-wise false-alarm rate below 5e-4 by
+// Bonferroni, P(|Z| > 5) = 5.7e-7 each); variance ratios to 0.06 (6 SE); seeds from $PBVR_TEST_SEED.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -7,6 +9,7 @@
 #include <vector>
 
 #include "node/device/DeviceMath.h"
+#include "tests/StatTest.h"
 
 namespace pbvr::device {
 namespace {
@@ -14,11 +17,11 @@ namespace {
 constexpr int kB = PBVR_PASS_BLOCK;
 
 // Counts of the B passes of one block, by the kernel's enumeration (StratifiedBlock's loop).
-std::vector<int> StratifiedCounts(float lambda, float s) {
+std::vector<int> StratifiedCounts(float lambda, uint64_t s) {
   std::vector<int> count(kB, 0);
-  PoissonCdf c = PoissonCdfStart(lambda);
-  for (; c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
-    PassRanges r = StratifiedPassesAbove(c.F, s);
+  PoissonTail c = PoissonTailStart(lambda);
+  for (; c.m < PBVR_MAX_SMALL_COUNT; PoissonTailAdvance(&c)) {
+    PassRanges r = StratifiedPassesAbove(TailMeasure(c.Q), s);
     if (PassRangesEmpty(r)) break;
     for (int slot = r.lo0; slot < r.hi0; ++slot) ++count[PassSlot(slot)];
     for (int slot = r.lo1; slot < r.hi1; ++slot) ++count[PassSlot(slot)];
@@ -28,7 +31,7 @@ std::vector<int> StratifiedCounts(float lambda, float s) {
 
 std::vector<int> IndependentCounts(float lambda, uint64_t cell) {
   std::vector<int> count(kB, 0);
-  for (PassGaps it = PassGapsStart(9, 0, cell, lambda); it.g < kB; PassGapsNext(&it, it.g + 1))
+  for (PassGaps it = PassGapsStart(pbvr::test::TestSeed(9), 0, cell, lambda); it.g < kB; PassGapsNext(&it, it.g + 1))
     count[it.g] = int(it.count);
   return count;
 }
@@ -57,15 +60,14 @@ void ExpectPoisson(const std::vector<int>& samples, double lambda, const std::st
 }
 
 TEST(PassSampling, StratifiedEnumerationIsInversionOfTheShiftedGrid) {
-  RngStream rng = RngStart(1, 0, 5, 0, PBVR_TAG_COUNT);
+  RngStream rng = RngStart(pbvr::test::TestSeed(1), 0, 5, 0, PBVR_TAG_COUNT);
   for (float lambda : {0.01f, 0.3f, 1.0f, 4.5f, 9.9f})
     for (int trial = 0; trial < 200; ++trial) {
-      const float s = RngUniform(&rng);
+      const uint64_t s = RngUniform64(&rng);
       const std::vector<int> count = StratifiedCounts(lambda, s);
       int mismatches = 0;
       for (int g = 0; g < kB; ++g) {
-        double u = s + double(PassSlot(g)) / kB;
-        u -= std::floor(u);
+        const double u = double(s + (uint64_t(PassSlot(g)) << 58)) * 0x1p-64;
         // float rounding may move a grid point across a threshold only when it is within 1e-5 of it
         const int direct = InversePoisson(lambda, u);
         const int near = std::abs(InversePoisson(lambda, u + 1e-5) - InversePoisson(lambda, u - 1e-5));
@@ -78,12 +80,12 @@ TEST(PassSampling, StratifiedEnumerationIsInversionOfTheShiftedGrid) {
 // The kernel skips subdivided children for which this says no: it must never say no to a block with
 // a candidate, and should say no to most blocks of tiny means (else it saves nothing).
 TEST(PassSampling, StratifiedBlockMayEmitIsConservativeAndSharp) {
-  RngStream rng = RngStart(3, 0, 9, 0, PBVR_TAG_COUNT);
+  RngStream rng = RngStart(pbvr::test::TestSeed(3), 0, 9, 0, PBVR_TAG_COUNT);
   for (float lambda : {1e-7f, 1e-5f, 1e-3f, 0.005f, 0.0155f, 0.0157f, 0.1f, 2.0f}) {
     int skipped = 0;
     const int n = 200000;
     for (int trial = 0; trial < n; ++trial) {
-      const float s = RngUniform(&rng);
+      const uint64_t s = RngUniform64(&rng);
       const std::vector<int> count = StratifiedCounts(lambda, s);
       const bool any = std::any_of(count.begin(), count.end(), [](int c) { return c > 0; });
       if (StratifiedBlockMayEmit(lambda, s)) continue;
@@ -92,7 +94,7 @@ TEST(PassSampling, StratifiedBlockMayEmitIsConservativeAndSharp) {
     }
     // P(some pass of the block has a candidate) = min(1, B (1 - e^-lambda)): the rest may be skipped
     const double emptyShare = std::max(0.0, 1.0 - kB * -std::expm1(-double(lambda)));
-    EXPECT_NEAR(double(skipped) / n, emptyShare, 0.01) << "lambda " << lambda;  // the margin costs B * 1e-5
+    EXPECT_NEAR(double(skipped) / n, emptyShare, 0.01) << "lambda " << lambda;
   }
 }
 
@@ -116,14 +118,6 @@ TEST(PassSampling, PassSlotIsTheBitReversal) {
 
 // A batch covering passes [w0, w1) of a block enumerates the slots in SlotBits(range) & PassSlotMask:
 // exactly the slots of the range whose pass lies in [w0, w1), lowest first.
-TEST(PassSampling, FloorSmallIsFloorOnThePassGridRange) {
-  std::vector<float> xs = {0.0f, -0.0f, 1.0f, -1.0f, 0.5f, -0.5f, 63.999f, -63.999f, 64.0f, -64.0f, 128.0f};
-  for (float x = -130.0f; x <= 130.0f; x += 0.37f) xs.push_back(x);
-  for (int k = -130; k <= 130; ++k)
-    for (float x : {float(k), std::nextafter(float(k), -1e9f), std::nextafter(float(k), 1e9f)}) xs.push_back(x);
-  for (float x : xs) ASSERT_EQ(FloorSmall(x), std::floor(x)) << x;
-}
-
 TEST(PassSampling, SlotMasksSelectTheBatchPasses) {
   EXPECT_EQ(PassSlotMask(0, kB), ~uint64_t(0));
   EXPECT_EQ(SlotBits(0, kB), ~uint64_t(0));
@@ -141,11 +135,11 @@ TEST(PassSampling, SlotMasksSelectTheBatchPasses) {
 }
 
 TEST(PassSampling, EveryPassIsPoissonInBothSchemes) {
-  RngStream rng = RngStart(2, 0, 6, 0, PBVR_TAG_COUNT);
+  RngStream rng = RngStart(pbvr::test::TestSeed(2), 0, 6, 0, PBVR_TAG_COUNT);
   for (float lambda : {0.05f, 0.7f, 3.0f, 9.5f}) {
     std::vector<int> strat0, strat37, ind0, ind37;
     for (int cell = 0; cell < 40000; ++cell) {
-      const std::vector<int> s = StratifiedCounts(lambda, RngUniform(&rng));
+      const std::vector<int> s = StratifiedCounts(lambda, RngUniform64(&rng));
       const std::vector<int> i = IndependentCounts(lambda, uint64_t(cell));
       strat0.push_back(s[0]); strat37.push_back(s[37]);
       ind0.push_back(i[0]); ind37.push_back(i[37]);
@@ -160,14 +154,14 @@ TEST(PassSampling, EveryPassIsPoissonInBothSchemes) {
 // Totals over the first n passes of a block (what a frame of n passes sums): Poisson(n lambda) for
 // independent passes; for stratified ones nearly n lambda whatever the prefix (bit-reversed slots).
 TEST(PassSampling, PrefixTotalsIndependentArePoissonStratifiedAreNearlyExact) {
-  RngStream rng = RngStart(3, 0, 7, 0, PBVR_TAG_COUNT);
+  RngStream rng = RngStart(pbvr::test::TestSeed(3), 0, 7, 0, PBVR_TAG_COUNT);
   for (float lambda : {0.2f, 2.0f})
     for (int prefix : {16, 32, 49, 64}) {
       const int n = 20000;
       double si = 0, si2 = 0, ss = 0, ss2 = 0, cross = 0;
       for (int cell = 0; cell < n; ++cell) {
         const std::vector<int> ind = IndependentCounts(lambda, uint64_t(cell) + 1000000);
-        const std::vector<int> strat = StratifiedCounts(lambda, RngUniform(&rng));
+        const std::vector<int> strat = StratifiedCounts(lambda, RngUniform64(&rng));
         double ti = 0, ts = 0;
         for (int g = 0; g < prefix; ++g) { ti += ind[g]; ts += strat[g]; }
         si += ti; si2 += ti * ti; ss += ts; ss2 += ts * ts;

@@ -11,12 +11,14 @@
 namespace pbvr::device {
 using std::ceil;
 using std::exp;
+using std::expm1;
 using std::fabs;
 using std::floor;
 using std::fmax;
 using std::fmin;
 using std::lgamma;
 using std::log;
+using std::log1p;
 using std::max;
 using std::min;
 using std::sqrt;
@@ -26,6 +28,7 @@ using std::sqrt;
 #include "node/device/kernels/GenerateParams.h"
 #include "node/device/kernels/PassSampling.h"
 #include "node/device/kernels/PoissonSample.h"
+#include "node/device/kernels/PoissonTail.h"
 #include "node/device/kernels/Random.h"
 #include "node/device/kernels/TetraRefinement.h"
 #include "node/device/kernels/TransferLookup.h"

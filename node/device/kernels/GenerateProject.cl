@@ -175,8 +175,9 @@ typedef struct {  // one cell's share of a block of passes
   float lambda, wMax, bound;         // candidates per pass, perspective bound, tau|J| bound
   int qoff;                          // pass block*B + g is pass qoff + g of the batch
   uint stride;                       // passes in the batch
-  float s;                           // >= 0: the stratification uniform, given; else drawn
+  ulong s;                           // the stratification uniform S / 2^64 where sGiven, else drawn
   ulong slots;                       // stratified: the grid slots of passes [w0, w1)
+  int sGiven;
 } CellBlock;
 
 PBVR_FN PassTarget PassBuffer(__global ulong* zbuf, const CellBlock* b, int g) {
@@ -479,19 +480,19 @@ PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, con
 // Stratified counts, mean below 10: candidate m exists in the passes whose grid value exceeds F(m).
 PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
                             int hardCore, __global ulong* zbuf, CandidateBatch* cb, Splats* kept, int* slot) {
-  float s = b->s;
-  if (s < 0.0f) {
+  ulong s = b->s;
+  if (!b->sGiven) {
     RngStream rs = RngStart(b->seed, b->block, b->gid, 0u, PBVR_TAG_BLOCK_COUNT);
-    s = RngUniform(&rs);
+    s = RngUniform64(&rs);
   }
-  PoissonCdf c = PoissonCdfStart(b->lambda);
-  while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
+  PoissonTail c = PoissonTailStart(b->lambda);
+  while (c.m < b->j0 && c.m < PBVR_MAX_SMALL_COUNT) PoissonTailAdvance(&c);
   uint n = 0;
   int batched = cb->n;
-  for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonCdfAdvance(&c)) {
-    PassRanges r = StratifiedPassesAbove(c.F, s);
+  for (; c.m < b->j1 && c.m < PBVR_MAX_SMALL_COUNT; PoissonTailAdvance(&c)) {
+    PassRanges r = StratifiedPassesAbove(TailMeasure(c.Q), s);
     ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots;
-    if (!bits) break;  // the slots above F(m) only shrink as m grows: none of the batch's passes is left
+    if (!bits) break;  // the slots with count > m only shrink as m grows: none of the batch's passes is left
     for (; bits; bits &= bits - 1ul) {
       PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, PassSlot(LowestBit(bits)), c.m, kept);
       ++n;
@@ -540,7 +541,8 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
   float bound = majorant / ReferenceVolume(cd->kind);  // tau_max * |J|_max
   RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
   float expected = k2 * wMax * integral;
-  uint n = min((uint)floor(expected + RngUniform(&rc) - 0x1.0p-25f), j1);  // eq. 9
+  float whole = floor(expected);  // eq. 9, rounding up with probability frac(expected) exactly (64-bit uniform)
+  uint n = min((uint)whole + (RngUniform64(&rc) < (ulong)((expected - whole) * 0x1p64f) ? 1u : 0u), j1);
   uint tries = 0;
   for (uint j = j0; j < n; ++j) {
     RngStream rng = RngStart(seed, pass, gid, j, PBVR_TAG_PARTICLE);
@@ -564,10 +566,11 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
 }
 
 // All blocks of passes [firstPass, firstPass + passCount) of one cell (or subdivided child).
-// childU >= 0: the cell's own uniform for stratified counts (subdivided children), else drawn per
-// block; givenS (>= 0): the first PBVR_FILTER_BLOCKS blocks', drawn already (LiveEntries).
+// sMode PBVR_S_CHILD: childS is the cell's own uniform for stratified counts (subdivided children),
+// rotated per block; PBVR_S_GIVEN: givenS are the first PBVR_FILTER_BLOCKS blocks', drawn already
+// (LiveEntries); else drawn per block.
 PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellData* cd, ulong gid, float wMax,
-                       float majorant, float tauIntegral, float childU, float4 givenS, uint seed,
+                       float majorant, float tauIntegral, ulong childS, ulong4 givenS, int sMode, uint seed,
                        uint firstPass, uint passCount, ulong2 edgeSlots, uint j0, uint j1, int countMode, int stratified, int hardCore,
                        __global ulong* zbuf, CandidateBatch* cb, uint* candidates, Splats* kept) {
   uint end = firstPass + passCount;
@@ -575,16 +578,14 @@ PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellDat
   for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
     uint base = block * PBVR_PASS_BLOCK;
     CellBlock b = {gid, seed, block, firstPass > base ? firstPass - base : 0u, min(end - base, (uint)PBVR_PASS_BLOCK),
-                   j0, j1, 0.0f, wMax, 0.0f, (int)base - (int)firstPass, passCount, -1.0f, ~0ul};
+                   j0, j1, 0.0f, wMax, 0.0f, (int)base - (int)firstPass, passCount, 0ul, ~0ul, 0};
     if (block == firstPass / PBVR_PASS_BLOCK) b.slots = edgeSlots.x;
     else if (b.w1 < PBVR_PASS_BLOCK) b.slots = edgeSlots.y;
-    if (childU >= 0.0f) {
-      float x = childU + (float)block * 0.61803399f;
-      b.s = x - floor(x);
-    } else if (block - firstPass / PBVR_PASS_BLOCK < PBVR_FILTER_BLOCKS) {
-      float given[PBVR_FILTER_BLOCKS];
-      vstore4(givenS, 0, given);
-      b.s = given[block - firstPass / PBVR_PASS_BLOCK];
+    if (sMode == PBVR_S_CHILD) {
+      b.s = childS + (ulong)block * PBVR_GOLDEN_64; b.sGiven = 1;
+    } else if (sMode == PBVR_S_GIVEN && block - firstPass / PBVR_PASS_BLOCK < PBVR_FILTER_BLOCKS) {
+      ulong given[PBVR_FILTER_BLOCKS] = {givenS.x, givenS.y, givenS.z, givenS.w};
+      b.s = given[block - firstPass / PBVR_PASS_BLOCK]; b.sGiven = 1;
     }
     if (countMode == PBVR_COUNT_POISSON) {
       *candidates += PoissonBlock(vp, t, cd, &b, majorant, stratified, hardCore, zbuf, cb, kept, &slot);
@@ -596,16 +597,15 @@ PBVR_FN void CellPasses(__constant const ViewParams* vp, Tables t, const CellDat
   }
 }
 
-// Whether a subdivided child (stratification uniform u, rotated per block as in CellPasses) may
-// have candidates in passes [firstPass, firstPass + passCount).
-PBVR_FN int StratifiedChildMayEmit(__constant const ViewParams* vp, float wMax, float majorant, float u,
+// Whether a subdivided child (stratification uniform u + [0, 2^32): its high word, rotated per block
+// as in CellPasses) may have candidates in passes [firstPass, firstPass + passCount).
+PBVR_FN int StratifiedChildMayEmit(__constant const ViewParams* vp, float wMax, float majorant, ulong u,
                                    uint firstPass, uint passCount) {
   double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)wMax * (double)majorant;  // as PoissonBlock
   if (!(lambda > 0.0)) return 0;
   uint end = firstPass + passCount;
   for (uint block = firstPass / PBVR_PASS_BLOCK; block * PBVR_PASS_BLOCK < end; ++block) {
-    float x = u + (float)block * 0.61803399f;
-    if (StratifiedBlockMayEmit((float)lambda, x - floor(x))) return 1;
+    if (StratifiedBlockMayEmitHigh((float)lambda, u + (ulong)block * PBVR_GOLDEN_64)) return 1;
   }
   return 0;
 }
@@ -613,8 +613,9 @@ PBVR_FN int StratifiedChildMayEmit(__constant const ViewParams* vp, float wMax, 
 // Children [c0, c1) of a tet refined `levels` times, never stored, derived depth-first: each is
 // culled by its own scalar range and sampled as a cell of its own (global id: child index + 1 in bits
 // 40-55), under the parent's perspective bound (a child's bound is never larger; thinning keeps the
-// count exact). Stratified counts draw one uniform per child from one Philox block per 4 children,
-// rotated by the golden ratio from block to block of passes.
+// count exact). Stratified counts draw one 64-bit uniform per child from two Philox blocks per 4
+// children, rotated by the golden ratio from block to block of passes: the high words decide most
+// skips; the low words' block is drawn only for the children that may have candidates.
 PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, const CellData* parent, ulong gid,
                             float wMax, int opaque, int levels, uint c0, uint c1, uint seed, uint firstPass,
                             uint passCount, ulong2 edgeSlots,
@@ -632,11 +633,13 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
   float parentTauMax = opaque ? (parent->tauConst >= 0.0f ? parent->tauConst
                                                           : MaxTauOverAt(t.tau, t.tauV, t.tauMax, parentLo, parentHi))
                               : 0.0f;
-  UniformBlock quad;
+  ulong quad[4], quadLow[4] = {0ul, 0ul, 0ul, 0ul};
+  int haveLow = 0;
   for (uint ch = c0; ch < c1; ++ch) {
     if (ch == c0 || (ch & 3u) == 0u) {
       RngStream r = RngStart(seed, 0u, gid, ch >> 2, PBVR_TAG_CHILD_COUNT);
-      quad = RngBlock(&r);
+      for (int i = 0; i < 4; ++i) quad[i] = (ulong)RngWord(&r) << 32;
+      haveLow = 0;
     }
     float tauMax = parentTauMax;
     if (!opaque) {
@@ -648,12 +651,19 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
     }
     float majorant = tauMax * kid.tetDetJ * ReferenceVolume(PBVR_KIND_TETRA);
     // Most children of a fine subdivision have no candidate in any pass: skip them before deriving them.
-    if (stratified && !StratifiedChildMayEmit(vp, wMax, majorant, quad.u[ch & 3u], firstPass, passCount)) continue;
+    if (stratified && !StratifiedChildMayEmit(vp, wMax, majorant, quad[ch & 3u], firstPass, passCount)) continue;
+    if (stratified && !haveLow) {  // the stream's second block
+      RngStream r = RngStart(seed, 0u, gid, ch >> 2, PBVR_TAG_CHILD_COUNT);
+      r.ctr.v[3] += 1u;
+      for (int i = 0; i < 4; ++i) quadLow[i] = RngWord(&r);
+      haveLow = 1;
+    }
     if (opaque) RefineTo(&st, ch, levels);
     CellData* cd = &kid;
     for (int i = 0; i < 12; ++i) cd->v[i] = st.v[levels][i];
     for (int i = 0; i < 4; ++i) cd->sv[i] = st.s[levels][i];
-    CellPasses(vp, t, cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad.u[ch & 3u], (float4)(-1.0f), seed,
+    CellPasses(vp, t, cd, gid | ((ulong)(ch + 1u) << 40), wMax, majorant, 0.0f, quad[ch & 3u] | quadLow[ch & 3u],
+               (ulong4)(0ul), PBVR_S_CHILD, seed,
                firstPass, passCount, edgeSlots, 0u, 0xFFFFFFFFu, PBVR_COUNT_POISSON, stratified, hardCore, zbuf, cb,
                candidates, kept);
   }
@@ -688,14 +698,15 @@ PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept,
 // in one of them, with those blocks' uniforms (sGiven; < 0: drawn in StratifiedBlock), w->n of them.
 typedef struct {
   uint entry[PBVR_ITEMS_PER_WORK];
-  float4 sGiven[PBVR_ITEMS_PER_WORK];
-  int n;
+  ulong4 sGiven[PBVR_ITEMS_PER_WORK];
+  int n, given;  // given: sGiven holds the blocks' uniforms
 } WorkEntries;
 
 PBVR_FN void LiveEntries(__constant const ViewParams* vp, __global const ulong* globalIds,
                          __global const uint* workCell, __global const float* workWMax, __global const float* majorant,
                          uint seed, uint firstPass, ulong2 edgeSlots, int blocks, uint first, uint end, WorkEntries* w) {
   w->n = 0;
+  w->given = 0;
 #if PBVR_ITEMS_PER_WORK >= PBVR_LANES
   if (blocks >= 1 && blocks <= PBVR_FILTER_BLOCKS) {
     uint block = firstPass / PBVR_PASS_BLOCK;
@@ -713,11 +724,11 @@ PBVR_FN void LiveEntries(__constant const ViewParams* vp, __global const ulong* 
       uintL ctr[4] = {vloadL(0, lo), vloadL(0, hi), (uintL)(0u), (uintL)(PBVR_TAG_BLOCK_COUNT << 24)};
       floatL lambdaL = vloadL(0, lambda);
       intL liveL = (intL)(0);
-      float sk[PBVR_FILTER_BLOCKS][PBVR_LANES];
-      for (int j = 0; j < PBVR_FILTER_BLOCKS; ++j) {  // RngUniform of RngStart(seed, block + j, gid, 0, tag)
-        floatL sL = (floatL)(-1.0f);
+      ulong sk[PBVR_FILTER_BLOCKS][PBVR_LANES];
+      for (int j = 0; j < PBVR_FILTER_BLOCKS; ++j) {  // RngUniform64 of RngStart(seed, block + j, gid, 0, tag)
+        ulongL sL = (ulongL)(0ul);
         if (j < blocks) {
-          sL = RngBlockLanes(key, ctr).u[0];
+          sL = RngUniform64Lanes(key, ctr);
           ulong slots = j == 0 ? edgeSlots.x : (j == blocks - 1 ? edgeSlots.y : ~0ul);
           liveL |= StratifiedVisitsMayEmit(lambdaL, sL, slots);
         }
@@ -729,14 +740,15 @@ PBVR_FN void LiveEntries(__constant const ViewParams* vp, __global const ulong* 
       for (int k = 0; k < PBVR_LANES && base + (uint)k < end; ++k)
         if (live[k]) {
           w->entry[w->n] = base + (uint)k;
-          w->sGiven[w->n] = (float4)(sk[0][k], sk[1][k], sk[2][k], sk[3][k]);
+          w->sGiven[w->n] = (ulong4)(sk[0][k], sk[1][k], sk[2][k], sk[3][k]);
           ++w->n;
         }
     }
+    w->given = 1;
     return;
   }
 #endif
-  for (uint e = first; e < end; ++e) { w->entry[w->n] = e; w->sGiven[w->n] = (float4)(-1.0f); ++w->n; }
+  for (uint e = first; e < end; ++e) { w->entry[w->n] = e; w->sGiven[w->n] = (ulong4)(0ul); ++w->n; }
 }
 
 // Entry k of the work item's visits, and past its last the next work item's first entries (a CPU
@@ -815,8 +827,8 @@ __kernel void GenerateProject(
       culled += SubdividedTetra(vp, t, cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
                                 edgeSlots, stratified, hardCore, zbuf, &cb, &candidates, &kept);
     else
-      CellPasses(vp, t, cd, gid, wMax, majorant[c], tauIntegral[c], -1.0f, w.sGiven[k], seed, firstPass, passCount,
-                 edgeSlots, j0, j1, countMode, stratified, hardCore, zbuf, &cb, &candidates, &kept);
+      CellPasses(vp, t, cd, gid, wMax, majorant[c], tauIntegral[c], 0ul, w.sGiven[k], w.given ? PBVR_S_GIVEN : 0, seed,
+                 firstPass, passCount, edgeSlots, j0, j1, countMode, stratified, hardCore, zbuf, &cb, &candidates, &kept);
   }
   FlushPending(vp, t, hardCore, zbuf, &cb, &kept);
   FlushDepthTests(&kept);

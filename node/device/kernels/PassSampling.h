@@ -9,8 +9,12 @@
 //   their average). Positions stay independent per pass and candidate: a shared low-discrepancy
 //   sequence across passes would move all of a cell's particles rigidly together, correlating the
 //   passes' coverage.
+// Both compare 64-bit uniforms with the tail Q(m) = P(N > m) (PoissonTail.h), so the probability
+// of each count is Q's float value exactly, down to means of 1e-12 per pass and below: s is a 64-bit
+// fixed-point number S / 2^64 and the grid values are S + rev(g) 2^58 mod 2^64, in integers.
 #ifndef PBVR_PASS_SAMPLING_H
 #define PBVR_PASS_SAMPLING_H
+#include "PoissonTail.h"
 #include "Random.h"
 
 #define PBVR_PASS_BLOCK 64  // a power of two
@@ -18,24 +22,9 @@
 #define PBVR_TAG_BLOCK_COUNT 3u
 #define PBVR_TAG_CHILD_COUNT 4u
 #define PBVR_MAX_SMALL_COUNT 64u  // inversion cap, as in SamplePoissonSmall
-
-// Running Poisson CDF F(m) = P(N <= m) in float (means below 10, as SamplePoissonSmall).
-typedef struct {
-  float lambda, p, F;
-  pbvr_u32 m;
-} PoissonCdf;
-
-PBVR_FN PoissonCdf PoissonCdfStart(float lambda) {
-  PoissonCdf c;
-  c.lambda = lambda; c.p = exp(-lambda); c.F = c.p; c.m = 0u;
-  return c;
-}
-
-PBVR_FN void PoissonCdfAdvance(PoissonCdf* c) {
-  c->m += 1u;
-  c->p *= c->lambda / (float)c->m;
-  c->F += c->p;
-}
+#define PBVR_GOLDEN_64 0x9E3779B97F4A7C15ul  // 2^64 / golden ratio: a child's S turns by it from block to block
+#define PBVR_S_CHILD 1  // CellPasses: S given per child (rotated per block)
+#define PBVR_S_GIVEN 2  // CellPasses: S given per block (the visit filter's)
 
 // Bit reversal of g in PBVR_PASS_BLOCK_BITS bits: the grid slot of pass g (and the pass of slot r).
 // A table: it runs once per candidate.
@@ -46,30 +35,24 @@ PBVR_TABLE pbvr_u8 kBitReversed6[PBVR_PASS_BLOCK] = {
 
 PBVR_FN int PassSlot(int g) { return kBitReversed6[g]; }
 
-// Stratified: grid slots r in [0, B) with frac(s + r/B) > F, i.e. count > m for F = F(m), in two
-// ranges; slot r belongs to pass PassSlot(r).
+// Stratified: grid slots r in [0, B) with count > m, in two ranges; slot r belongs to pass PassSlot(r).
 typedef struct {
   int lo0, hi0, lo1, hi1;
 } PassRanges;
 
-// floor(x) for |x| < 2^31 (the pass grid's arguments lie in [-64, 128]) in a few instructions; the
-// device library's floor, exact for every float, costs a dozen (once per candidate index).
-PBVR_FN float FloorSmall(float x) {
-  float t = (float)(int)x;  // truncated toward zero
-  return t > x ? t - 1.0f : t;
-}
-
-PBVR_FN int PassClamp(float x) { return x <= 0.0f ? 0 : (x >= (float)PBVR_PASS_BLOCK ? PBVR_PASS_BLOCK : (int)x); }
-
-PBVR_FN PassRanges StratifiedPassesAbove(float F, float s) {
-  const float B = (float)PBVR_PASS_BLOCK;
+// The slots whose grid value U_r = S + r 2^58 (mod 2^64) lies in the top n / 2^64 of [0, 1), i.e.
+// U_r >= T = 2^64 - n: count > m for n = TailMeasure(Q(m)). Slots [0, wrap) do not wrap around
+// 2^64 and hold U_r >= T from ceil((T - S) / 2^58) on where T > S; slots [wrap, B) hold U_r - 2^64
+// and reach T only where T < S, from ceil((2^64 + T - S) / 2^58) on. Both bounds are d / 2^58 + 1
+// for d = T - S - 1 mod 2^64.
+PBVR_FN PassRanges StratifiedPassesAbove(pbvr_u64 n, pbvr_u64 S) {
   PassRanges r;
-  int wrap = PassClamp(ceil(B * (1.0f - s)));  // first g with s + g/B >= 1
-  r.lo0 = PassClamp(FloorSmall(B * (F - s)) + 1.0f);
-  r.hi0 = wrap;
-  r.lo1 = PassClamp(FloorSmall(B * (1.0f + F - s)) + 1.0f);
-  if (r.lo1 < wrap) r.lo1 = wrap;
+  r.hi0 = (int)(~S >> 58) + 1;  // wrap = ceil((2^64 - S) / 2^58)
   r.hi1 = PBVR_PASS_BLOCK;
+  pbvr_u64 T = (pbvr_u64)0 - n;
+  int first = (int)((T - S - 1u) >> 58) + 1;
+  r.lo0 = n == 0u ? r.hi0 : (T > S ? min(first, r.hi0) : 0);
+  r.lo1 = n == 0u || T >= S ? PBVR_PASS_BLOCK : max(first, r.hi0);
   return r;
 }
 
@@ -99,38 +82,57 @@ PBVR_FN int LowestBit(pbvr_u64 x) {
 #endif
 }
 
-// Stratified, mean below 1/B per pass: the block's grid values are f + j/B (f = s mod 1/B), so no
-// pass has a candidate unless the top one, f + (B-1)/B, exceeds F(0) = exp(-lambda) >= 1 - lambda.
-// 0 only when no pass can have one (margin 1e-5 over float rounding); needs no exp.
-PBVR_FN int StratifiedBlockMayEmit(float lambda, float s) {
+// Stratified, mean below 1/B per pass: the block's grid values are S mod 2^58 + j 2^58, so no pass
+// has a candidate unless the top one, U = S mod 2^58 + 63 2^58, reaches 2^64 - TailMeasure(Q(0)),
+// i.e. 2^64 - 1 - U < TailMeasure(Q(0)) <= lambda 2^64 (Q(0) <= lambda, with room for expm1's
+// rounding). 0 only when no pass can have one; needs no exp.
+PBVR_FN int StratifiedBlockMayEmit(float lambda, pbvr_u64 S) {
   const float B = (float)PBVR_PASS_BLOCK;
   if (!(lambda < 1.0f / B)) return 1;
-  float f = s - floor(s * B) / B;
-  return f + (B - 1.0f) / B >= 1.0f - lambda - 1e-5f;
+  pbvr_u64 belowTop = ~S & ((((pbvr_u64)1) << 58) - 1u);  // 2^64 - 1 - U
+  return belowTop <= (pbvr_u64)(lambda * 1.000001f * 0x1p64f);
+}
+
+// Whether some S in [S0, S0 + 2^32) may emit (a subdivided child's S with its high word drawn, the
+// low word not yet): belowTop falls as S grows within a stretch of 2^58, so its least value is at
+// the top unless the range holds some k 2^58 - 1 (belowTop 0: a candidate whenever lambda > 0).
+PBVR_FN int StratifiedBlockMayEmitHigh(float lambda, pbvr_u64 S0) {
+  const pbvr_u64 below58 = (((pbvr_u64)1) << 58) - 1u;
+  pbvr_u64 top = S0 + 0xFFFFFFFFu;
+  if ((top & below58) < (S0 & below58)) return 1;
+  return StratifiedBlockMayEmit(lambda, top);
+}
+
+// -log(u) of the 64-bit uniform u = (W + 1/2) / 2^64 to float precision, near u = 1 too (where the
+// gaps of tiny means come from): -log1p(-(1 - u)) with 1 - u formed in integers.
+PBVR_FN float NegLogUniform64(pbvr_u64 W) {
+  if (W >> 63) return -log1p(-((float)(~W) + 0.5f) * 0x1p-64f);
+  return -log(((float)W + 0.5f) * 0x1p-64f);
 }
 
 // Independent: the next pass g (from g0) with count >= 1 and its count; g = PBVR_PASS_BLOCK at the end.
 typedef struct {
   RngStream rng;
-  float lambda, q0;  // q0 = P(N = 0)
+  float lambda, q1;  // q1 = P(N >= 1)
   int g;
   pbvr_u32 count;
 } PassGaps;
 
 PBVR_FN void PassGapsNext(PassGaps* it, int g0) {
-  float gap = floor(-log(RngUniform(&it->rng)) / it->lambda);  // zero passes before the next: geometric
+  float gap = floor(NegLogUniform64(RngUniform64(&it->rng)) / it->lambda);  // zero passes before the next: geometric
   it->g = gap >= (float)(PBVR_PASS_BLOCK - g0) ? PBVR_PASS_BLOCK : g0 + (int)gap;
   if (it->g >= PBVR_PASS_BLOCK) return;
-  float u = it->q0 + RngUniform(&it->rng) * (1.0f - it->q0);  // N given N >= 1, by inversion
-  PoissonCdf c = PoissonCdfStart(it->lambda);
-  while (u > c.F && c.m < PBVR_MAX_SMALL_COUNT) PoissonCdfAdvance(&c);
-  it->count = c.m > 0u ? c.m : 1u;
+  float u = RngUniform(&it->rng) * it->q1;  // N given N >= 1: N > m iff u < Q(m)
+  PoissonTail c = PoissonTailStart(it->lambda);
+  PoissonTailAdvance(&c);
+  while (u < c.Q && c.m < PBVR_MAX_SMALL_COUNT) PoissonTailAdvance(&c);
+  it->count = c.m;
 }
 
 PBVR_FN PassGaps PassGapsStart(pbvr_u32 seed, pbvr_u32 block, pbvr_u64 cellId, float lambda) {
   PassGaps it;
   it.rng = RngStart(seed, block, cellId, 0u, PBVR_TAG_BLOCK_COUNT);
-  it.lambda = lambda; it.q0 = exp(-lambda);
+  it.lambda = lambda; it.q1 = -expm1(-lambda);
   it.count = 0u;
   PassGapsNext(&it, 0);
   return it;

@@ -1,15 +1,13 @@
 // Poisson variates: inversion for small means, Hormann's PTRS transformed rejection otherwise.
 #ifndef PBVR_POISSON_SAMPLE_H
 #define PBVR_POISSON_SAMPLE_H
+#include "PoissonTail.h"
 #include "Random.h"
 
-// Inversion in float: the CDF of a mean below 10 is accurate to ~1e-6, far below the 2^-24 grain
-// of the uniform.
+// Inversion of the tail: N > m iff 2^64 - 1 - W < Q(m) 2^64 for a 64-bit uniform W (PoissonTail.h),
+// so every count has Q's float probability, at any mean below 10.
 PBVR_FN pbvr_u32 SamplePoissonSmall(float lambda, RngStream* rng) {
-  float p = exp(-lambda), cdf = p, u = RngUniform(rng);
-  pbvr_u32 k = 0;
-  while (u > cdf && k < 64u) { k += 1u; p *= lambda / (float)k; cdf += p; }
-  return k;
+  return PoissonTailCount(lambda, ~RngUniform64(rng));  // ~W is uniform on [0, 2^64) as W is
 }
 
 // PTRS's constants for one mean (a cell draws many counts of the same mean: one per pass).

@@ -33,6 +33,21 @@ PBVR_FN float RngUniform(RngStream* s) {
   return ((float)(x >> 8) + 0.5f) * (1.0f / 16777216.0f);
 }
 
+// The next raw 32-bit word of the stream (RngUniform's source).
+PBVR_FN pbvr_u32 RngWord(RngStream* s) {
+  if (s->used == 4) { s->out = philox4x32(s->ctr, s->key); s->ctr.v[3] += 1u; s->used = 0; }
+  pbvr_u32 x = s->out.v[s->used];
+  s->used += 1;
+  return x;
+}
+
+// A 64-bit fixed-point uniform W (the value (W + 1/2) / 2^64) from the next two words, high first:
+// probabilities far below the 2^-24 grain of RngUniform (tiny Poisson means) compare exactly.
+PBVR_FN pbvr_u64 RngUniform64(RngStream* s) {
+  pbvr_u64 hi = RngWord(s);
+  return (hi << 32) | (pbvr_u64)RngWord(s);
+}
+
 // One Philox block as four uniforms in (0,1) from the top 24 bits of each word; the low bytes of
 // words 0-2 give three coarse uniforms (8 bits, for colour dithering) at no extra cost.
 typedef struct {

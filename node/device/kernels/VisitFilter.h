@@ -1,11 +1,12 @@
 // Which cell visits of a batch can have candidates, PBVR_LANES visits at a time, before any cell is
 // loaded. Stratified counts in 1 to PBVR_FILTER_BLOCKS blocks of passes (the test per block;
 // PassSampling.h): pass g has a candidate iff its
-// grid value frac(s + rev(g)/B) exceeds F(0) = exp(-lambda), so a visit with no slot above F(0) has
-// none (on real meshes most visits of small cells, docs/performance.md). Conservative:
-// F(0) is taken from below (lambda and exp in float lanes, a 1e-5 margin), and a smaller F only
-// widens StratifiedPassesAbove's ranges, so a visit is dropped only where StratifiedBlock's first
-// step finds no slot either. s is exact: the Philox word StratifiedBlock would draw, handed on.
+// grid value frac(s + rev(g)/B) lies in the top Q(0) = 1 - exp(-lambda) of [0, 1), so a visit with
+// no slot above exp(-lambda) has none (on real meshes most visits of small cells,
+// docs/performance.md). Conservative: exp(-lambda) is taken from below (lambda and exp in float
+// lanes, a 1e-5 relative and a 2^-20 absolute margin, s to float from the 64-bit S), so a visit is
+// dropped only where StratifiedBlock's exact integer test finds no slot either. S is exact: the
+// Philox words StratifiedBlock would draw, handed on.
 // OpenCL only.
 #ifndef PBVR_VISIT_FILTER_H
 #define PBVR_VISIT_FILTER_H
@@ -30,12 +31,24 @@ PBVR_FN ulongL SlotBitsLanes(intL lo, intL hi) {
   return select(below & ~(((ulongL)(1ul) << l) - 1ul), (ulongL)(0ul), convert_longL(lo) >= convert_longL(hi));
 }
 
+// RngUniform64 of RngStart(seed, key[1], cell, 0, tag) per lane (words 0 and 1 of its first block).
+PBVR_FN ulongL RngUniform64Lanes(const uintL key[2], const uintL ctr[4]) {
+  ulongL c[4];
+  #pragma unroll
+  for (int i = 0; i < 4; ++i) c[i] = convert_ulongL(ctr[i]);
+  Philox4x32Lanes(c, convert_ulongL(key[0]), convert_ulongL(key[1]));
+  return ((c[0] & 0xFFFFFFFFul) << 32) | (c[1] & 0xFFFFFFFFul);
+}
+
 // -1 in the lanes whose visit may have a candidate in the block's slots `slots`: mean lambda per
-// pass, stratification uniform s.
-PBVR_FN intL StratifiedVisitsMayEmit(floatL lambda, floatL s, ulong slots) {
+// pass, stratification uniform S / 2^64. s = its top 24 bits, exact in float: at most 2^-24 below
+// S / 2^64, and s + r/B passes 1 exactly where S + r 2^58 passes 2^64 (the wrap slot is exact);
+// the absolute margin 2^-20 covers the 2^-24 and the float rounding of F - s.
+PBVR_FN intL StratifiedVisitsMayEmit(floatL lambda, ulongL S, ulong slots) {
   const float B = (float)PBVR_PASS_BLOCK;
-  floatL F = exp(-lambda) * (1.0f - PBVR_FILTER_MARGIN);  // <= F(0) of PoissonCdfStart
-  intL wrap = PassClampLanes(ceil(B * (1.0f - s)));     // as StratifiedPassesAbove
+  floatL s = convert_floatL(convert_uintL(S >> 40)) * (1.0f / 16777216.0f);
+  floatL F = exp(-lambda) * (1.0f - PBVR_FILTER_MARGIN) - 0x1p-20f;  // < 1 - Q(0) of PoissonTailStart
+  intL wrap = PassClampLanes(ceil(B * (1.0f - s)));  // first slot whose grid value passes 1
   intL lo0 = PassClampLanes(FloorSmallLanes(B * (F - s)) + 1.0f);
   intL lo1 = max(PassClampLanes(FloorSmallLanes(B * (1.0f + F - s)) + 1.0f), wrap);
   ulongL bits = (SlotBitsLanes(lo0, wrap) | SlotBitsLanes(lo1, (intL)(PBVR_PASS_BLOCK))) & slots;
