@@ -1,5 +1,7 @@
 #include "tests/RenderHarness.h"
 
+#include "tests/StatTest.h"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -279,7 +281,7 @@ nlohmann::json StandardScene(const std::string& mesh, int width, int height, con
            {{"RGBPoints", {0, 0, 0, 1, 0.5, 1, 1, 1, 1, 1, 0, 0}},
             {"Points", {0, 0.1, 0.5, 0, 1, 0.7, 0.5, 0}},
             {"unit_distance", 0.5}}},
-          {"render", {{"passes", 4}, {"seed", 42}}}};
+          {"render", {{"passes", 4}, {"seed", int(TestSeed(42) & 0x7FFFFFFFu)}}}};  // $PBVR_TEST_SEED
 }
 
 nlohmann::json FieldScene(const std::string& mesh, int width, int height, const std::array<double, 3>& background,
@@ -289,7 +291,7 @@ nlohmann::json FieldScene(const std::string& mesh, int width, int height, const 
           {"image", {{"width", width}, {"height", height}, {"background", background}}},
           {"camera", cam.ToJson()},
           {"transfer_function", tf.ToJson()},
-          {"render", {{"passes", passes}, {"seed", seed}}}};
+          {"render", {{"passes", passes}, {"seed", int(TestSeed(uint32_t(seed)) & 0x7FFFFFFFu)}}}};  // $PBVR_TEST_SEED
 }
 
 nlohmann::json CameraModel::ToJson() const {

@@ -8,12 +8,13 @@
 #include "common/Image.h"
 #include "node/scene/Camera.h"
 #include "node/device/DeviceMath.h"
+#include "tests/StatTest.h"
 
 namespace pbvr::device {
 namespace {
 
 TEST(KernelMath, UniformTetrahedronIsUniform) {
-  RngStream rng = RngStart(7, 0, 42, 0, PBVR_TAG_PARTICLE);
+  RngStream rng = RngStart(pbvr::test::TestSeed(7), 0, 42, 0, PBVR_TAG_PARTICLE);
   const int n = 200000;
   int nearVertex0 = 0;
   double mean[4] = {0, 0, 0, 0};
@@ -41,19 +42,22 @@ TEST(KernelMath, LogFactorialMatchesLgamma) {
   }
 }
 
+// 16 comparisons (mean and sample variance at 8 means, each against its sampling distribution under
+// Poisson) at a family-wise false-alarm rate of 1e-3 (Bonferroni); seed from $PBVR_TEST_SEED.
 TEST(KernelMath, PoissonMeanAndVariance) {
+  const double z = pbvr::test::BonferroniZ(1e-3, 16);
   for (double lambda : {0.05, 0.7, 4.0, 9.9, 10.1, 37.0, 2500.0, 1e6}) {
     const int n = 40000;
     double s = 0, s2 = 0;
     for (int i = 0; i < n; ++i) {
-      RngStream rng = RngStart(3, 1, uint64_t(i), 0, PBVR_TAG_COUNT);
+      RngStream rng = RngStart(pbvr::test::TestSeed(3), 1, uint64_t(i), 0, PBVR_TAG_COUNT);
       double k = SamplePoisson(lambda, &rng);
       s += k;
       s2 += k * k;
     }
-    const double mean = s / n, var = s2 / n - mean * mean;
-    EXPECT_NEAR(mean, lambda, 4.0 * std::sqrt(lambda / n)) << lambda;
-    EXPECT_NEAR(var / lambda, 1.0, 0.05) << lambda;
+    const double mean = s / n, var = (s2 - n * mean * mean) / (n - 1);
+    EXPECT_NEAR(mean, lambda, z * std::sqrt(lambda / n)) << lambda;
+    EXPECT_NEAR(var, lambda, z * std::sqrt((lambda + 2 * lambda * lambda) / n)) << lambda;  // (mu4 - sigma^4) / n
   }
   RngStream rng = RngStart(1, 1, 1, 0, 0);
   EXPECT_EQ(SamplePoisson(0.0, &rng), 0u);
