@@ -250,11 +250,21 @@ void MeshBuilder::AppendCells(vtkUnstructuredGrid* grid, int64_t first, int64_t 
           throw DataError(where_ + "cell " + std::to_string(c) + ": non-finite value " + FormatValue(v) +
                           " in cell array '" + field_.name + "'");
       }
-      currentId_ = globalIds_ ? uint64_t(globalIds_->GetComponent(c, 0)) : idBase_ + uint64_t(c);
+      currentId_ = globalIds_ ? GlobalIdOf(c) : idBase_ + uint64_t(c);
       children_ = 0;
       Convert(types[c], ids, c);
     }
   });
+}
+
+// Cell c's GlobalCellIds value as an id: a DataError unless it is an integer in [0, 2^53) (a
+// negative, fractional, NaN or huge value has no id; found by fuzz/fuzz_mesh.cpp).
+uint64_t MeshBuilder::GlobalIdOf(int64_t c) const {
+  const double g = globalIds_->GetComponent(c, 0);
+  if (!(g >= 0.0 && g < 9007199254740992.0 && g == std::floor(g)))
+    throw DataError(where_ + "cell " + std::to_string(c) + ": " + kGlobalIdsName + " value " + FormatValue(g) +
+                    " is not an integer in [0, 2^53)");
+  return uint64_t(g);
 }
 
 // NaN/Inf in coordinates or point values is an error only where a kept cell uses the point.
