@@ -26,3 +26,13 @@ add_test(NAME Package.InstalledExamplesBuildAndRun
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/package/check-installed-examples.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(Package.InstalledExamplesBuildAndRun PROPERTIES TIMEOUT 600 ENVIRONMENT
   "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;POCL_MAX_PTHREAD_COUNT=1")
+
+# The stress suite (tests/stress/): hostile and extreme inputs held to the contract (image, or
+# error and exit code), seconds in CI; PBVR_STRESS_LONG=1 for the long mode. Table: build/stress/.
+add_test(NAME Stress.Contract COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/stress/run_stress.py
+         --pbvr $<TARGET_FILE:pbvr> --out ${CMAKE_BINARY_DIR}/stress)
+set_tests_properties(Stress.Contract PROPERTIES TIMEOUT 900 LABELS stress)
+# A short libFuzzer run of fuzz/ (scripts/fuzz.sh; the long run: scripts/fuzz.sh alone); skipped
+# where clang-15 or libFuzzer is absent.
+add_test(NAME Fuzz.Short COMMAND ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh --seconds 12 --out ${CMAKE_BINARY_DIR}/fuzz-short)
+set_tests_properties(Fuzz.Short PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS fuzz)
