@@ -132,7 +132,8 @@ class Runner:
             if ok:
                 e_ref, e_noise = self.check_image(image)
                 observed = f"E {e_ref:.2f} (noise E {e_noise:.2f})"
-                ok = math.isfinite(e_ref) and e_ref <= 1.25 * e_noise / math.sqrt(2.0) + 1.0
+                # a volume in view renders with noise: none means an empty (background) image
+                ok = math.isfinite(e_ref) and e_noise > 0.5 and e_ref <= 1.25 * e_noise / math.sqrt(2.0) + 1.0
             else:
                 observed = (lines[0] if lines else err.splitlines()[-1] if err else "")[:110]
         else:
