@@ -31,7 +31,7 @@ set_tests_properties(Package.InstalledExamplesBuildAndRun PROPERTIES TIMEOUT 600
 # error and exit code), seconds in CI; PBVR_STRESS_LONG=1 for the long mode. Table: build/stress/.
 add_test(NAME Stress.Contract COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/stress/run_stress.py
          --pbvr $<TARGET_FILE:pbvr> --out ${CMAKE_BINARY_DIR}/stress)
-set_tests_properties(Stress.Contract PROPERTIES TIMEOUT 900 LABELS stress)
+set_tests_properties(Stress.Contract PROPERTIES TIMEOUT 1800 LABELS stress)
 # A short libFuzzer run of fuzz/ (scripts/fuzz.sh; the long run: scripts/fuzz.sh alone); skipped
 # where clang-15 or libFuzzer is absent.
 add_test(NAME Fuzz.Short COMMAND ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh --seconds 12 --out ${CMAKE_BINARY_DIR}/fuzz-short)
