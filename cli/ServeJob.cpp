@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "cli/OverlappedWrite.h"
 #include "common/SafeOutput.h"
 #include "compositor/ImageWriter.h"
 #include "mpi/CollectiveErrors.h"
@@ -65,8 +66,9 @@ void Answer(const nlohmann::json& j) {
 }  // namespace
 
 void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istream& requests, MPI_Comm comm) {
-  int rank;
+  int rank, size;
   MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
   std::string text, dir;
   Scene scene;
   RunAgreed(comm, [&] {
@@ -86,6 +88,7 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
   std::vector<std::string> inputs;
   RunAgreed(comm, [&] { inputs = SceneInputFiles(scene, scenePath); });
   std::string line;
+  OverlappedWrite writer;
   for (int n = 1; NextRequest(requests, line, n, comm); ++n) {
     SceneRequest req;
     RunAgreed(comm, [&] {
@@ -102,15 +105,20 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
     const double t0 = StageClock::Now();
     FrameSettings frame = req.scene;
     frame.firstPass = req.firstPass;
-    const Frame f = renderer.Render(frame);
-    nlohmann::json t = WriteFrame(f, req.output, comm);
-    double seconds = StageClock::Now() - t0;
-    MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, comm);
+    Frame f = renderer.Render(frame);
+    // The previous frame's image was written meanwhile (OverlappedWrite): this frame pays only
+    // what is left of it, as its "write" stage; its own image is written during the next frame.
+    const double wait = writer.Join(comm);
+    double agreed[3] = {StageClock::Now() - t0, wait, -wait};  // only rank 0 writes: the sum is its wait
+    MPI_Allreduce(MPI_IN_PLACE, agreed, 3, MPI_DOUBLE, MPI_MAX, comm);
+    nlohmann::json t = nlohmann::json::parse(f.timings.json);
+    t["stages_seconds"]["write"] = {{"min", -agreed[2]}, {"mean", agreed[1] / size}, {"max", agreed[1]}};
     t["request"] = n;
     t["output"] = req.output;
-    t["frame_seconds"] = seconds;
-    if (rank == 0) Answer(t);
+    t["frame_seconds"] = agreed[0];
+    writer.Start(std::move(f), req.output, std::move(t), rank);
   }
+  writer.Join(comm);
 }
 
 }  // namespace pbvr

@@ -8,6 +8,7 @@
 #include <mpi.h>
 
 #include "common/Image.h"
+#include "common/TileGrid.h"
 
 namespace pbvr {
 
@@ -30,6 +31,11 @@ class Compositor {
   // Expected eq. 17 error (0-255) of the current average against its converged image, from the
   // per-pixel variance over the passes so far. Collective; the same value on every rank.
   virtual double EstimatedError() = 0;
+  // Error-target tiles: adds, per tile of `grid`, the sum over this rank's pixels of Var(pixel
+  // mean) (RGB, 0-1 scale) into perTile (grid.Tiles() entries). Local: sum over ranks to get a tile's.
+  virtual void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const = 0;
+  // The pixels of grid's converged tiles take no further passes (PassAverager::Stop). Local.
+  virtual void StopTiles(const TileGrid& grid) = 0;
 };
 
 // The default: a reduce-scatter (direct send, local min) into per-rank tiles, tile averaging, MPI_Gatherv.

@@ -24,6 +24,13 @@ void PassAverager::Reset() {
   std::fill(sum_.begin(), sum_.end(), 0);
   std::fill(sumSq_.begin(), sumSq_.end(), 0);
   std::fill(hits_.begin(), hits_.end(), 0u);
+  stoppedAt_.clear();
+}
+
+void PassAverager::Stop(const std::vector<uint8_t>& stop) {
+  if (stoppedAt_.empty()) stoppedAt_.assign(hits_.size(), 0u);
+  for (size_t i = 0; i < hits_.size(); ++i)
+    if (stop[i] && stoppedAt_[i] == 0) stoppedAt_[i] = uint32_t(passes_);
 }
 
 // Branch-free: a slot without a particle of the batch adds nothing (its mask is 0). A pixel's sums
@@ -33,7 +40,9 @@ void PassAverager::Reset() {
 PBVR_AVX2_CLONE void PassAverager::Add(const uint64_t* fragments, int passes, uint32_t epoch) {
   constexpr int kChunk = 4096;
   const size_t pixels = hits_.size();
+  const uint32_t* stopped = stoppedAt_.empty() ? nullptr : stoppedAt_.data();
   for (size_t i = 0; i < pixels; ++i) {
+    if (stopped && stopped[i]) continue;  // a converged tile's pixel: its average is over its own passes
     const uint64_t* f = fragments + i * size_t(passes);
     for (int p0 = 0; p0 < passes; p0 += kChunk) {
       uint32_t s[3] = {0, 0, 0}, q[3] = {0, 0, 0}, hits = 0;
@@ -57,10 +66,29 @@ PBVR_AVX2_CLONE void PassAverager::Add(const uint64_t* fragments, int passes, ui
   passes_ += passes;
 }
 
+// Var(pixel mean) = unbiased sample variance over the pixel's own n passes / n (0-1 scale, summed over RGB).
+double PassAverager::MeanVarianceOf(size_t i) const {
+  const double n = PassesOf(i);
+  if (n < 2) return INFINITY;
+  const double perPass = 1.0 / n, miss = n - hits_[i];
+  double total = 0;
+  for (int c = 0; c < 3; ++c) {
+    const double b = background_[c];
+    const double mean = (double(sum_[3 * i + c]) * kCode + miss * b) * perPass;
+    const double sq = (double(sumSq_[3 * i + c]) * (kCode * kCode) + miss * b * b) * perPass;
+    total += std::max(0.0, sq - mean * mean);
+  }
+  return total / (n - 1.0);
+}
+
 double PassAverager::SumOfMeanVariance() const {
   if (passes_ < 2) return INFINITY;
-  const double n = passes_, perPass = 1.0 / n;
   double total = 0;
+  if (!stoppedAt_.empty()) {  // each pixel over its own passes
+    for (size_t i = 0; i < hits_.size(); ++i) total += MeanVarianceOf(i);
+    return total;
+  }
+  const double n = passes_, perPass = 1.0 / n;
   for (size_t i = 0; i < hits_.size(); ++i) {
     const double miss = n - hits_[i];
     for (int c = 0; c < 3; ++c) {
@@ -73,11 +101,15 @@ double PassAverager::SumOfMeanVariance() const {
   return total / (n - 1.0);  // unbiased sample variances / n
 }
 
+void PassAverager::AddMeanVarianceByTile(const std::vector<uint32_t>& tileOf, std::vector<double>& perTile) const {
+  for (size_t i = 0; i < hits_.size(); ++i) perTile[tileOf[i]] += MeanVarianceOf(i);
+}
+
 std::vector<float> PassAverager::Finish() const {
   std::vector<float> rgba(4 * hits_.size());
-  const double perPass = 1.0 / (passes_ > 0 ? passes_ : 1);
   for (size_t i = 0; i < hits_.size(); ++i) {
-    const double miss = double(passes_) - hits_[i];
+    const uint32_t n = PassesOf(i);
+    const double perPass = 1.0 / (n > 0 ? n : 1), miss = double(n) - hits_[i];
     for (int c = 0; c < 3; ++c)
       rgba[4 * i + c] = float((double(sum_[3 * i + c]) * kCode + miss * background_[c]) * perPass);
     rgba[4 * i + 3] = float(hits_[i] * perPass);

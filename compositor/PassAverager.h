@@ -25,6 +25,13 @@ class PassAverager {
   // Forgets all passes (a new image), keeping the memory.
   void Reset();
 
+  // Converged tiles (error-target mode): pixel i with stop[i] set takes no further passes; its mean
+  // and variance stay over the passes it had (a pixel's own count). Stopped pixels stay stopped
+  // until Reset.
+  void Stop(const std::vector<uint8_t>& stop);
+  // Adds each pixel's sum over RGB of Var(pixel mean) to perTile[tileOf[i]] (tileOf: one entry per pixel).
+  void AddMeanVarianceByTile(const std::vector<uint32_t>& tileOf, std::vector<double>& perTile) const;
+
  private:
   int passes_ = 0;
   std::array<double, 3> background_;
@@ -33,6 +40,9 @@ class PassAverager {
   std::vector<uint64_t> sum_;    // 3 per pixel: codes of the hits
   std::vector<uint64_t> sumSq_;  // 3 per pixel: squared codes of the hits
   std::vector<uint32_t> hits_;   // passes with a particle, per pixel
+  std::vector<uint32_t> stoppedAt_;  // per pixel (empty: none stopped): its passes if stopped, else 0
+  uint32_t PassesOf(size_t i) const { return stoppedAt_.empty() || stoppedAt_[i] == 0 ? uint32_t(passes_) : stoppedAt_[i]; }
+  double MeanVarianceOf(size_t i) const;
 };
 
 }  // namespace pbvr

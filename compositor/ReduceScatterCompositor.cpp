@@ -86,6 +86,14 @@ class ReduceScatterCompositor final : public Compositor {
     return 255.0 * std::sqrt(total / double(pixels_));
   }
 
+  void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const override {
+    if (mine_ > 0) averager_->AddMeanVarianceByTile(grid.TilesOf(TileFirst(rank_), mine_), perTile);
+  }
+
+  void StopTiles(const TileGrid& grid) override {
+    if (mine_ > 0) averager_->Stop(grid.StoppedPixels(TileFirst(rank_), mine_));
+  }
+
  private:
   size_t TileFirst(int r) const { return std::min(pixels_, tile_ * size_t(r)); }
   size_t TileSize(int r) const { return std::min(pixels_, TileFirst(r) + tile_) - TileFirst(r); }

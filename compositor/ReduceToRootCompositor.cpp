@@ -65,6 +65,14 @@ class ReduceToRootCompositor final : public Compositor {
     return 255.0 * std::sqrt(total / double(pixels_));
   }
 
+  void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const override {
+    if (rank_ == 0) averager_.AddMeanVarianceByTile(grid.TilesOf(0, pixels_), perTile);
+  }
+
+  void StopTiles(const TileGrid& grid) override {
+    if (rank_ == 0) averager_.Stop(grid.StoppedPixels(0, pixels_));
+  }
+
  private:
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1, width_, height_;

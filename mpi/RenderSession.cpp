@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "compositor/TileConvergence.h"
 #include "mpi/CollectiveErrors.h"
 #include "mpi/PassBatches.h"
 #include "mpi/StageStats.h"
@@ -247,13 +248,16 @@ void RenderSession::AwaitDevice() {
   emptyZbuffers_ = std::move(started.emptyZbuffers);
 }
 
+// Collective until every rank's device has started once; afterwards local (no collective per frame).
 std::string RenderSession::DeviceName() {
-  RunAgreed(comm_, [&] { AwaitDevice(); });
+  if (!deviceAgreed_) RunAgreed(comm_, [&] { AwaitDevice(); });
+  deviceAgreed_ = true;
   return cl_->description;
 }
 
 bool RenderSession::KernelFromCache() {
-  RunAgreed(comm_, [&] { AwaitDevice(); });
+  if (!deviceAgreed_) RunAgreed(comm_, [&] { AwaitDevice(); });
+  deviceAgreed_ = true;
   return cl_->programFromCache;
 }
 
@@ -297,6 +301,7 @@ void RenderSession::AfterMesh(const std::string& name) {
     ranges_ = ComputeCellRanges(mesh_);
     AwaitDevice();
   });
+  deviceAgreed_ = true;
   hasMesh_ = true;
   if (options_.firstFrame) {
     Prepare(*options_.firstFrame);
@@ -387,13 +392,24 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
   int done = 0;
   double estimate = 0;
   size_t batch = 0;
+  std::optional<TileGrid> tiles;  // error-target tiles that stop once converged (TileConvergence.h)
+  if (target > 0 && scene.render.convergedTiles > 0) {
+    tiles.emplace(fineW, fineH, scene.render.convergedTiles * level);
+    tiles->version = uint64_t(++tiledFrames_) << 32;  // the renderer's kept items are per version
+  }
   for (uint32_t next = target > 0 ? std::min<uint32_t>(budget, 8) : batches[0]; done < maxPasses;) {
     const uint32_t n = std::min<uint32_t>(next, uint32_t(maxPasses - done));
     FragmentBatch local;
+    const double planBefore = report.generate.planSeconds;
     RunAgreed(comm_, [&] {
-      local = renderer_->RenderPasses(view, scene.render, scene.firstPass + uint32_t(done), n, report.generate);
+      local = renderer_->RenderPasses(view, scene.render, scene.firstPass + uint32_t(done), n, report.generate,
+                                      tiles ? &*tiles : nullptr);
+      const double plan = report.generate.planSeconds - planBefore;  // stages are disjoint
+      report.clock.Lap("generate+project");
+      report.clock.Add("generate+project", -plan);
+      report.clock.Add("plan", plan);
     });
-    report.clock.Lap("generate+project");
+    report.clock.Lap("wait");  // for the slower rank's particles
     compositor_->AddPasses(local);
     done += int(n);
     if (target > 0) {
@@ -401,6 +417,12 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
       if (estimate <= target) break;
       const double needed = std::isfinite(estimate) ? done * (estimate / target) * (estimate / target) : 2.0 * done;
       next = uint32_t(std::clamp(needed - done, 1.0, double(budget)));
+      if (tiles) {  // batches that end where the next tile stops, growing by at least half
+        double tileNeeded = kMinTilePasses;
+        if (done >= kMinTilePasses) MarkConvergedTiles(*compositor_, *tiles, target, done, comm_, tileNeeded);
+        const double step = std::max(std::min(tileNeeded, needed) - done, 0.5 * done);
+        next = uint32_t(std::clamp(step, 1.0, double(budget)));
+      }
     } else if (++batch < batches.size()) {
       next = batches[batch];
     }
@@ -409,6 +431,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
   }
   report.clock.Lap("composite+average");
   report.passes = done;
+  if (tiles) report.tiles = tiles->Tiles(), report.tilesConverged = tiles->convergedCount;
   report.estimatedError = target > 0 ? estimate : compositor_->EstimatedError();
   report.image = compositor_->Finish();
   if (report.image && level > 1) *report.image = AverageSubpixels(*report.image, level);
@@ -417,6 +440,8 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings) {
   return report;
 }
 
+// Three collectives in all (min and max in one MPI_MAX, the double and the integer sums), whatever
+// the number of stages: each collective costs a frame about a millisecond on a loaded machine.
 std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, const FrameSettings& settings,
                              const StageClock* setup) {
   MPI_Comm comm = session.Comm();
@@ -425,28 +450,46 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
   StageClock clock;
   if (setup) clock.stages = setup->stages;
   for (auto& [name, sec] : frame.clock.stages) clock.Add(name, sec);
-  nlohmann::json stages = nlohmann::json::object();
-  for (auto& [name, sec] : clock.stages) stages[name] = MinMeanMax(sec, comm);
   const CompositeStats& cs = frame.composite;
-  stages["composite"] = MinMeanMax(cs.compositeSeconds, comm);
-  stages["average"] = MinMeanMax(cs.averageSeconds, comm);
+  clock.stages.emplace_back("composite", cs.compositeSeconds);
+  clock.stages.emplace_back("average", cs.averageSeconds);
+  const size_t n = clock.stages.size();
+  std::vector<double> extremes(2 * n), sums(n);  // max of v, max of -v; sum of v
+  for (size_t i = 0; i < n; ++i) {
+    extremes[i] = clock.stages[i].second;
+    extremes[n + i] = -clock.stages[i].second;
+    sums[i] = clock.stages[i].second;
+  }
+  MPI_Allreduce(MPI_IN_PLACE, extremes.data(), int(2 * n), MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(n), MPI_DOUBLE, MPI_SUM, comm);
+  nlohmann::json stages = nlohmann::json::object();
+  for (size_t i = 0; i < n; ++i)
+    stages[clock.stages[i].first] = {{"min", -extremes[n + i]}, {"mean", sums[i] / size}, {"max", extremes[i]}};
   const GenerateStats& gen = frame.generate;
-  const uint64_t tets = SumOverRanks(CountTetrahedra(session.Mesh()), comm);
-  const uint64_t cells = session.GlobalCells() + tets * ((uint64_t(1) << (3 * settings.render.subdivide)) - 1);
-  const nlohmann::json j = {
+  enum { kTets, kCulled, kDegenerate, kOutside, kCandidates, kChildrenCulled, kVisits, kSkipped, kParticles, kBytes, kCount };
+  uint64_t total[kCount] = {CountTetrahedra(session.Mesh()), uint64_t(session.Cells().culledByTransferFunction),
+                            uint64_t(session.Cells().degenerate), gen.cellsOutsideView, gen.candidates,
+                            gen.childrenCulled, gen.visits, gen.visitsSkipped, gen.particles, cs.bytesSent};
+  MPI_Allreduce(MPI_IN_PLACE, total, kCount, MPI_UINT64_T, MPI_SUM, comm);
+  const uint64_t cells = session.GlobalCells() + total[kTets] * ((uint64_t(1) << (3 * settings.render.subdivide)) - 1);
+  nlohmann::json j = {
       {"ranks", size}, {"passes", frame.passes}, {"width", settings.width}, {"height", settings.height},
       {"device", session.DeviceName()}, {"kernel_binary_cached", session.KernelFromCache()},
       {"stages_seconds", stages}, {"cells", cells},
-      {"cells_culled_transfer_function", SumOverRanks(uint64_t(session.Cells().culledByTransferFunction), comm)},
-      {"cells_degenerate", SumOverRanks(uint64_t(session.Cells().degenerate), comm)},
-      {"cells_outside_view", SumOverRanks(gen.cellsOutsideView, comm)},
-      {"candidates", SumOverRanks(gen.candidates, comm)}, {"subdivide", settings.render.subdivide},
+      {"cells_culled_transfer_function", total[kCulled]},
+      {"cells_degenerate", total[kDegenerate]},
+      {"cells_outside_view", total[kOutside]},
+      {"candidates", total[kCandidates]}, {"subdivide", settings.render.subdivide},
       {"mesh_cells", session.GlobalCells()},
-      {"subdivided_children_culled", SumOverRanks(gen.childrenCulled, comm)},
-      {"cell_visits", SumOverRanks(gen.visits, comm)},
-      {"cell_visits_skipped", SumOverRanks(gen.visitsSkipped, comm)},
-      {"particles", SumOverRanks(gen.particles, comm)}, {"bytes_sent", SumOverRanks(cs.bytesSent, comm)},
+      {"subdivided_children_culled", total[kChildrenCulled]},
+      {"cell_visits", total[kVisits]},
+      {"cell_visits_skipped", total[kSkipped]},
+      {"particles", total[kParticles]}, {"bytes_sent", total[kBytes]},
       {"target_error", settings.render.targetError}, {"estimated_error", frame.estimatedError}};
+  if (frame.tiles > 0) {
+    j["tiles"] = frame.tiles;
+    j["tiles_converged_early"] = frame.tilesConverged;
+  }
   return j.dump();
 }
 

@@ -51,6 +51,7 @@ struct SessionOptions {
 struct FrameReport {
   int passes = 0;             // rendered (fewer than asked when a target error was reached)
   double estimatedError = 0;  // eq. 17, 0-255
+  uint64_t tiles = 0, tilesConverged = 0;  // render.converged_tiles: tiles, and those that stopped early
   GenerateStats generate;
   CompositeStats composite;
   StageClock clock;           // this frame's stages on this rank
@@ -116,11 +117,13 @@ class RenderSession {
   cl::Device callerDevice_;
   std::future<DeviceStart> deviceStart_;
   std::optional<ClDevice> cl_;
+  bool deviceAgreed_ = false;  // every rank's device started (agreed once; later queries are local)
   std::optional<ParticleRenderer> renderer_;
   HugePageBuffer emptyZbuffers_;  // made during the read, for the first renderer (CPU devices)
   std::unique_ptr<Compositor> compositor_;
   std::array<double, 5> compositorShape_{};  // fine width, height, background of compositor_
   StageClock setupClock_;
+  uint64_t tiledFrames_ = 0;  // frames with converged tiles so far (their TileGrid versions)
 };
 
 // The --timings JSON of one frame: per-stage seconds (min/mean/max over ranks; `setup`'s stages, if

@@ -52,6 +52,8 @@ struct RenderSpec {
   double targetError = 0;       // > 0: stop once the estimated eq. 17 error is below it (passes = max)
   int subpixelLevel = 1;        // Algorithm 1: l x l sub-pixel z-buffers per pixel, averaged
   int subdivide = 0;            // each tet split into 8^subdivide children while streaming (Table 3)
+  int convergedTiles = 0;       // > 0 with targetError: square tiles of this many (fine) pixels a side
+                                // stop taking passes once their own estimate is below the target
   // The default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at least 128 MB
   // (the paper's 49 passes at 512^2 in one visit of each cell), at most 256. With subdivision every
   // batch re-derives all children, so fewer and bigger batches win: 256.

@@ -1,6 +1,7 @@
 #include "node/device/ParticleRenderer.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 
 #include "node/device/GenerateParamsLayout.h"
@@ -164,6 +165,8 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int 
   workFirst_ = ReadOnly(cl_.context, plan_.first, cpu_);
   workLast_ = ReadOnly(cl_.context, plan_.last, cpu_);
   workWMax_ = ReadOnly(cl_.context, plan_.wMax, cpu_);
+  tileBoxesValid_ = false;
+  keptVersion_ = UINT64_MAX;
   plannedView_ = view;
   plannedMode_ = int(mode);
   plannedSubdivide_ = subdivide;
@@ -179,7 +182,8 @@ void ParticleRenderer::Unmap() {
 }
 
 FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, const RenderSpec& spec,
-                                             uint32_t firstPass, uint32_t count, GenerateStats& stats) {
+                                             uint32_t firstPass, uint32_t count, GenerateStats& stats,
+                                             const TileGrid* tiles) {
   Unmap();
   const size_t pixels = static_cast<size_t>(view.width) * view.height;
   const size_t bytes = pixels * count * sizeof(uint64_t);
@@ -192,7 +196,24 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
     }
     nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
   }
+  const auto planStart = std::chrono::steady_clock::now();
   Plan(view, spec.count, spec.subdivide);
+  const bool skipTiles = tiles && tiles->convergedCount > 0 && workCount_ > 0;
+  if (skipTiles && keptVersion_ != tiles->version) {
+    if (!tileBoxesValid_) tileBoxes_ = TileBoxesOf(plan_, mesh_, view, *tiles);
+    tileBoxesValid_ = true;
+    keptCell_ = keptFirst_ = keptLast_ = keptWMax_ = cl::Buffer();
+    kept_ = KeepUnconvergedItems(plan_, tileBoxes_, *tiles);
+    if (!kept_.cell.empty()) {
+      keptCell_ = ReadOnly(cl_.context, kept_.cell, cpu_);
+      keptFirst_ = ReadOnly(cl_.context, kept_.first, cpu_);
+      keptLast_ = ReadOnly(cl_.context, kept_.last, cpu_);
+      keptWMax_ = ReadOnly(cl_.context, kept_.wMax, cpu_);
+    }
+    keptVersion_ = tiles->version;
+  }
+  const uint32_t items = skipTiles ? uint32_t(kept_.cell.size()) : workCount_;
+  stats.planSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - planStart).count();
   auto& q = cl_.queue;
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   // Emptied once in PBVR_FRAGMENT_EPOCHS batches; the batches between tag their fragments past the
@@ -205,7 +226,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   }
   const uint32_t epoch = nextEpoch_++;
   // Counters: one cache line per work group (no contention between the threads running groups).
-  const size_t workItems = RoundUpToGroup((std::max<uint32_t>(workCount_, 1) + cl_.itemsPerWorkItem - 1) /
+  const size_t workItems = RoundUpToGroup((std::max<uint32_t>(items, 1) + cl_.itemsPerWorkItem - 1) /
                                            cl_.itemsPerWorkItem);
   const size_t groups = workItems / kWorkGroupSize;
   const size_t statBytes = groups * kStatsPerGroup * sizeof(uint64_t);
@@ -214,9 +235,20 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
     statsBytes_ = statBytes;
   }
   q.enqueueFillBuffer(stats_, static_cast<cl_ulong>(0), 0, statBytes);
-  if (workCount_ > 0) {
-    for (cl_uint a = 0; a < kGenerateBuffers; ++a) kernel_.setArg(a, this->*kGenerateBufferArgs[a].buffer);
-    kernel_.setArg(kGenerateBuffers, BatchParams(spec, firstPass, count, epoch));
+  if (items > 0) {
+    for (cl_uint a = 0; a < kGenerateBuffers; ++a) {
+      cl::Buffer ParticleRenderer::*b = kGenerateBufferArgs[a].buffer;
+      if (skipTiles)  // the kept items instead of the plan's
+        b = b == &ParticleRenderer::workCell_    ? &ParticleRenderer::keptCell_
+            : b == &ParticleRenderer::workFirst_ ? &ParticleRenderer::keptFirst_
+            : b == &ParticleRenderer::workLast_  ? &ParticleRenderer::keptLast_
+            : b == &ParticleRenderer::workWMax_  ? &ParticleRenderer::keptWMax_
+                                                 : b;
+      kernel_.setArg(a, this->*b);
+    }
+    device::GenerateParams params = BatchParams(spec, firstPass, count, epoch);
+    params.nWork = items;
+    kernel_.setArg(kGenerateBuffers, params);
     q.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(workItems), cl::NDRange(kWorkGroupSize));
   }
   std::vector<uint64_t> s(groups * kStatsPerGroup);
@@ -238,7 +270,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   batch.firstPixel = lo < hi ? size_t(lo) : 0;
   batch.endPixel = lo < hi ? size_t(hi) : 0;
   stats.cellsOutsideView = outsideView_;
-  stats.visits += workCount_;
+  stats.visits += items;
   return batch;
 }
 

@@ -14,6 +14,7 @@
 #include "node/scene/Scene.h"
 #include "node/model/TransferFunction.h"
 #include "node/device/WorkPlan.h"
+#include "node/device/TileSkip.h"
 
 namespace pbvr {
 
@@ -24,6 +25,7 @@ struct GenerateStats {
   uint64_t childrenCulled = 0;     // subdivided children culled by their own scalar range, summed over batches
   uint64_t visits = 0;             // plan entries visited, summed over batches
   uint64_t visitsSkipped = 0;      // of which found to have no candidate before loading the cell
+  double planSeconds = 0;          // host seconds spent planning (PlanWork; 0 where the plan was kept)
 };
 
 class ParticleRenderer {
@@ -57,8 +59,10 @@ class ParticleRenderer {
   // of the 3 batches since the last fill); pixels outside the batch's [firstPixel, endPixel) got
   // none. The memory is the mapped device buffer (zero-copy on CPU devices), writable (the
   // compositor merges in place), valid until the next call.
+  // `tiles` (error-target mode, may be null): work items whose cells lie only in its converged
+  // tiles are not visited (TileSkip.h); their pixels' fragments are then incomplete, and unused.
   FragmentBatch RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
-                             uint32_t count, GenerateStats& stats);
+                             uint32_t count, GenerateStats& stats, const TileGrid* tiles = nullptr);
 
  private:
   void Plan(const device::ViewParams& view, CountMode mode, int subdivide);
@@ -76,6 +80,13 @@ class ParticleRenderer {
   WorkPlan plan_;  // read in place by the kernel on CPU devices
   uint64_t outsideView_ = 0;
   cl::Buffer workCell_, workFirst_, workLast_, workWMax_;
+  // Converged-tile filtering of plan_ (TileSkip.h): the tile boxes of plan_'s items (made at the
+  // first filtered batch after a new plan), and the kept items for tiles version `keptVersion_`.
+  std::vector<TileBox> tileBoxes_;
+  bool tileBoxesValid_ = false;
+  WorkPlan kept_;
+  uint64_t keptVersion_ = UINT64_MAX;  // none
+  cl::Buffer keptCell_, keptFirst_, keptLast_, keptWMax_;
   cl::Kernel kernel_;
   bool cpu_;  // CPU device: buffers alias host memory (mesh, cells, tables, plan, z-buffers)
   HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages

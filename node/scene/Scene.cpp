@@ -91,11 +91,16 @@ CameraSpec ParseCamera(const json& j, const std::string& origin) {
 
 void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
   CheckKeys(j, {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb", "subpixel_level",
-                "target_error", "subdivide"},
+                "target_error", "subdivide", "converged_tiles"},
             origin, "render");
   if (j.contains("target_error")) {
     r.targetError = Number(j["target_error"], origin, "render.target_error");
     if (!(r.targetError > 0)) Fail(origin, "render.target_error", "must be > 0 (eq. 17 error, 0-255 scale)");
+  }
+  if (j.contains("converged_tiles")) {
+    if (!j["converged_tiles"].is_number_unsigned() || j["converged_tiles"].get<uint64_t>() > 4096)
+      Fail(origin, "render.converged_tiles", "must be an integer in [0, 4096] (tile side in pixels; 0: off)");
+    r.convergedTiles = int(j["converged_tiles"].get<uint64_t>());
   }
   if (j.contains("subpixel_level")) {
     r.subpixelLevel = PositiveInt(j["subpixel_level"], origin, "render.subpixel_level");
@@ -251,7 +256,7 @@ SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& 
     if (req.contains(key)) doc[key] = req[key];
   if (req.contains("render")) {
     CheckKeys(req["render"], {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb",
-                              "target_error", "subdivide"}, origin, "render");
+                              "target_error", "subdivide", "converged_tiles"}, origin, "render");
     if (!doc.contains("render")) doc["render"] = json::object();
     for (auto it = req["render"].begin(); it != req["render"].end(); ++it) doc["render"][it.key()] = it.value();
   }
