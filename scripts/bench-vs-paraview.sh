@@ -85,10 +85,16 @@ for arg in "$@"; do
     "$PBVR" partition "$mesh" --pieces "$NP" -o "$pv/pbvr.pvtu" --arrays "$field" >/dev/null
     /usr/bin/python3 scripts/paraview/strip_pieces.py "$pv/pbvr.pvtu" "$pv/pieces.pvtu" "$field"
   fi
-  pv_run() {  # ranks
-    xvfb-run -a -s "-screen 0 1024x1024x24" mpirun --bind-to none -np "$1" pvbatch --force-offscreen-rendering \
-      scripts/paraview/pv_frame.py "$scene" "$pv/pieces.pvtu" "$pv/pv_np$1.png" "$pv/pv_np$1.json" "$PV_FRAMES" \
-      > "$pv/pvbatch_np$1.log" 2>&1
+  pv_run() {  # ranks; a lost X server (xvfb-run -a racing another one for a display) is retried
+    local try
+    for try in 1 2 3; do
+      xvfb-run -a -s "-screen 0 1024x1024x24" mpirun --bind-to none -np "$1" pvbatch --force-offscreen-rendering \
+        scripts/paraview/pv_frame.py "$scene" "$pv/pieces.pvtu" "$pv/pv_np$1.png" "$pv/pv_np$1.json" "$PV_FRAMES" \
+        > "$pv/pvbatch_np$1.log" 2>&1 && return 0
+      grep -q 'bad X server connection' "$pv/pvbatch_np$1.log" || return 1
+      echo "$name: pvbatch lost its X server (try $try), again" >&2
+    done
+    return 1
   }
   pv_row() {  # ranks
     local st rf
@@ -99,7 +105,7 @@ for arg in "$@"; do
   else
     rc=$?
     why=$(grep -ao 'Signal: [A-Z]*' "$pv/pvbatch_np$NP.log" | head -1 || true)
-    where=$(grep -aoE 'vtk[A-Za-z]+::[A-Za-z]+' "$pv/pvbatch_np$NP.log" | grep -v 'Python\|ProcessRequest\|Update\|Execute\|CallAlgorithm\|ClientServer\|Session\|ProcessRMI\|ProcessStream\|ProcessOneMessage\|ProcessCommandInvoke' | head -3 | tr '\n' ' ' || true)
+    where=$(grep -aoE 'vtk[A-Za-z]+::[A-Za-z]+' "$pv/pvbatch_np$NP.log" | grep -v 'Python\|ProcessRequest\|Update\|Execute\|CallAlgorithm\|ClientServer\|Session\|ProcessRMI\|ProcessStream\|ProcessOneMessage\|ProcessCommandInvoke' | tail -4 | tr '\n' ' ' || true)
     echo "$name: pvbatch on $NP ranks failed (exit $rc, ${why:-no signal}; in: ${where:-?}), log $pv/pvbatch_np$NP.log" | tee -a "$OUT/failures.txt"
     row "$name $cells paraview failed $NP - - - - $(load)"
     if [ -n "$PV_FALLBACK_NP" ] && [ "$PV_FALLBACK_NP" != "$NP" ]; then
@@ -118,10 +124,10 @@ for L in ls:
     for r in range(repeat):
         print(json.dumps({"output": f"{prefix}_L{L}.exr", "render": {"passes": int(L)}}))
 if target:
-    for r in range(repeat):
-        print(json.dumps({"output": f"{prefix}_target.exr", "render": {"passes": 16384, "target_error": float(target)}}))
-        print(json.dumps({"output": f"{prefix}_target_tiles.exr",
-                          "render": {"passes": 16384, "target_error": float(target), "converged_tiles": 32}}))
+    for tiles in (0, 32):
+        for r in range(repeat):
+            print(json.dumps({"output": f"{prefix}_target{'_tiles' if tiles else ''}.exr",
+                              "render": {"passes": 16384, "target_error": float(target), "converged_tiles": tiles}}))
 PY
   if ! mpirun --bind-to none -np "$NP" "$PBVR" serve "$scene" < "$req" > "$log" 2> "$OUT/${name}_serve.log"; then
     echo "$name: pbvr serve failed: $(tail -1 "$OUT/${name}_serve.log")" | tee -a "$OUT/failures.txt"
@@ -132,7 +138,7 @@ answers = [json.loads(l) for l in open(sys.argv[1])][2:]  # the ready line and t
 repeat = int(sys.argv[2])
 for k in range(repeat - 1, len(answers), repeat):
     a = answers[k]
-    mode = "serve" if not a.get("target_error") else ("target-tiles" if "tiles" in a["output"] else "target")
+    mode = "serve" if not a.get("target_error") else ("target-tiles" if a.get("tiles") else "target")
     print(a["output"], mode, a["passes"], a["frame_seconds"], a.get("estimated_error", ""))
 PY
   while read -r img mode passes sec est; do
