@@ -47,7 +47,6 @@ class MeshBuilder {
   void AppendCells(vtkUnstructuredGrid* grid, int64_t first, int64_t last);
   void CompactPoints();
   void CheckUsedPoints(int64_t nPts);
-  uint64_t GlobalIdOf(int64_t cell) const;
   void Convert(int type, const int32_t* ids, int64_t cell);
   void Emit(CellKind kind, std::initializer_list<int32_t> nodes, int64_t cell);
   void EmitLatticeHexes(const int32_t* lattice, int64_t cell);

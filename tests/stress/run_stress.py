@@ -28,17 +28,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # Cases whose contract needs work on other branches; the integrator removes a name once its
 # branch is merged (the suite then holds it to the contract like every other case).
 EXPECTED_TO_FAIL_UNTIL_MERGED = {
-    "scale-1e13": "scalefree",         # mesh at 1e13: renders black
-    "scale-1e-14": "scalefree",        # mesh at 1e-14: renders black
-    "field-1e-38": "scalefree",        # field near float's lower range: black or too dark
-    "constant-no-range": "scalefree",  # a constant field without a range: culled to black
-    "duplicate-ids": "scalefree",      # repeated GlobalCellIds collide: must be a data error
-    "pvtu-piece-twice": "scalefree",   # a .pvtu listing a piece twice: must be a data error
-    "pvtu-components": "scalefree",    # pieces disagreeing on components: must be a data error
-    "camera-inside": "budget",         # camera inside the mesh: runaway work, must be refused or fast
-    "tiny-view-angle": "budget",       # view angle 1e-4 degrees: runaway work
-    "far-focal-point": "budget",       # near plane at 1 % of a far focal distance clips the volume
-    "huge-cell": "budget",             # a cell 1e4 times the view: billions of thinned candidates
+    # empty: the work budget, near-eye refinement, clipping range, local units and id checks are in
 }
 
 # Contract breaks the suite found that no branch has taken on yet: reported as "open", not failing CI.
