@@ -25,10 +25,13 @@ if ! command -v node >/dev/null 2>&1; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends nodejs npm
 fi
 if ! dpkg-query -W -f='${Status}' chromium 2>/dev/null | grep -q "install ok installed"; then
+  $SUDO apt-get update -q
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends chromium
 fi
 NPM_DIR="${PBVR_NPM_DIR:-$HOME/.cache/pbvr-npm}"
 if [ ! -d "$NPM_DIR/node_modules/puppeteer-core" ]; then
   mkdir -p "$NPM_DIR"
-  PUPPETEER_SKIP_DOWNLOAD=1 npm install --no-audit --no-fund --prefix "$NPM_DIR" puppeteer-core@22
+  # Without npm's registry the browser test skips (ctest Service.ViewerInChromium); the rest stands.
+  PUPPETEER_SKIP_DOWNLOAD=1 npm install --no-audit --no-fund --prefix "$NPM_DIR" puppeteer-core@22 ||
+    echo "setup: npm could not install puppeteer-core: the browser test will be skipped" >&2
 fi
