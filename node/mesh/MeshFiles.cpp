@@ -9,9 +9,7 @@
 #include "node/mesh/TimeSeries.h"
 
 namespace pbvr {
-namespace {
 
-// The five predefined XML entities of an attribute value.
 std::string XmlUnescape(const std::string& s) {
   static const std::pair<const char*, char> kEntities[] = {
       {"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'}, {"&apos;", '\''}};
@@ -29,6 +27,8 @@ std::string XmlUnescape(const std::string& s) {
   }
   return out;
 }
+
+namespace {
 
 // A .pvd collection or a file pattern: the files of every step (and their pieces).
 std::vector<std::string> SeriesFiles(const std::string& meshPath) {

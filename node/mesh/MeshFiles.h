@@ -11,4 +11,7 @@ namespace pbvr {
 // (node/mesh/TimeSeries.h) stands for the files of all its steps (and their pieces), the .pvd too.
 std::vector<std::string> MeshFiles(const std::string& meshPath);
 
+// The five predefined XML entities of an attribute value decoded (.pvtu and .pvd file names).
+std::string XmlUnescape(const std::string& s);
+
 }  // namespace pbvr

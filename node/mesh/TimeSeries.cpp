@@ -15,6 +15,7 @@
 #include <vtkStreamingDemandDrivenPipeline.h>
 
 #include "node/mesh/FormatReaders.h"
+#include "node/mesh/MeshFiles.h"
 #include "node/mesh/TruncationChecks.h"
 #include "node/mesh/VtkQuiet.h"
 #include "pbvr/Error.hpp"
@@ -29,24 +30,6 @@ std::string Extension(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   return ext;
-}
-
-std::string XmlUnescape(const std::string& s) {
-  static const std::pair<const char*, char> kEntities[] = {
-      {"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'}, {"&apos;", '\''}};
-  std::string out;
-  for (size_t i = 0; i < s.size();) {
-    bool decoded = false;
-    for (const auto& [name, ch] : kEntities)
-      if (s.compare(i, std::char_traits<char>::length(name), name) == 0) {
-        out += ch;
-        i += std::char_traits<char>::length(name);
-        decoded = true;
-        break;
-      }
-    if (!decoded) out += s[i++];
-  }
-  return out;
 }
 
 // The value of attribute `key` in one tag's text ("" and false when absent).
