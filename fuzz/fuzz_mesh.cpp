@@ -38,7 +38,9 @@ struct Bytes {
   }
 };
 
-const int kTypes[] = {10, 12, 13, 14, 24, 25, 1, 3, 5, 9, 7, 42, 255, 0};  // tets, hexes, wedges, pyramids, quadratic, others
+// Tets, hexes, wedges, pyramids, quadratic, and types pbvr skips. Not VTK_POLYHEDRON (42): VTK's
+// InsertNextCell reads a polyhedron's ids as a face stream and itself reads past them.
+const int kTypes[] = {10, 12, 13, 14, 24, 25, 1, 3, 5, 9, 7, 11, 255, 0};
 
 }  // namespace
 

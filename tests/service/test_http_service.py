@@ -211,23 +211,24 @@ def run(tmp):
         check(b - a < 32, f"RSS grew {b - a:.1f} MiB after warm-up")
 
     # A stream cancelled by its client's newer request: the first stops early (or never starts).
-    def stream(client, passes, out):
+    def stream(client, passes, out, started=None):
         c = http.client.HTTPConnection("127.0.0.1", svc.port, timeout=300)
         c.request("POST", f"/stream?client={client}", json.dumps({"render": {"passes": passes}}))
         r = c.getresponse()
-        events = []
-        for raw in r.read().decode().split("\n\n"):
-            for line in raw.split("\n"):
-                if line.startswith("data: "):
-                    events.append(json.loads(line[6:]))
-        out.extend(events)
+        for line in r:  # events as they come: the first one tells the caller the frame is running
+            if line.startswith(b"data: "):
+                out.append(json.loads(line[6:]))
+                if started is not None:
+                    started.set()
     first, second = [], []
-    t1 = threading.Thread(target=stream, args=("c1", 4000, first))
+    running = threading.Event()
+    long_passes = 1 << 16  # far more than the time to cancel it takes, within the work budget
+    t1 = threading.Thread(target=stream, args=("c1", long_passes, first, running))
     t1.start()
-    time.sleep(1.0)
+    check(running.wait(120), "the first stream sent a running average")
     stream("c1", 12, second)
     t1.join()
-    check(first and first[-1]["final"] and first[-1]["cancelled"] and first[-1]["passes"] < 4000,
+    check(first and first[-1]["final"] and first[-1]["cancelled"] and first[-1]["passes"] < long_passes,
           f"the first stream was cancelled: {first[-1] if first else None}")
     check(second and second[-1]["final"] and not second[-1]["cancelled"] and second[-1]["passes"] == 12,
           "the newer stream converged")
@@ -236,7 +237,7 @@ def run(tmp):
     final = base64.b64decode(second[-1]["image"].split(",", 1)[1])
     status, _, direct = svc.call("POST", "/render", "{}")
     check(final == direct, "the stream's final PNG equals /render's for the same request")
-    print(f"stream: cancelled after {first[-1]['passes']} of 4000 passes; newer one: {len(second)} events", flush=True)
+    print(f"stream: cancelled after {first[-1]['passes']} of {long_passes} passes; newer one: {len(second)} events", flush=True)
 
     check(svc.call("GET", "/health")[0] == 200, "still answering after the load")
     os.kill(pids[0], signal.SIGTERM)

@@ -181,8 +181,12 @@ class Runner:
         # meshes: a correct image
         for name, mesh in (("box", "box.vtu"), ("degenerate-cells", "degenerate.vtu"), ("inverted-cells", "inverted.vtu"),
                            ("twisted-hexes", "twisted-hex.vtu"), ("duplicate-cells", "duplicate.vtu"),
-                           ("huge-cell", "huge-cell.vtu"), ("legacy-vtk", "box.vtk"), ("pvtu-two-pieces", "two-pieces.pvtu")):
+                           ("legacy-vtk", "box.vtk"), ("pvtu-two-pieces", "two-pieces.pvtu")):
             self.image_case(name, "mesh: " + name.replace("-", " "), mesh)
+        # Work that would run away (about 1e12 candidates and more): refused by the work budget, exit 2,
+        # with what to change (docs/scene.md, render.work_budget).
+        self.error_case("huge-cell", "mesh: huge cell", 2, scene("huge-cell.vtu", passes=self.passes),
+                        words=("work budget", "passes"))
         self.image_case("scale-1e13", "extreme scale", "scale-1e13.vtu", camera=cam_scaled(1e13, (3e13, 0, 0)),
                         extra={"transfer_function": {"unit_distance": 0.5e13}})
         self.image_case("scale-1e-14", "extreme scale", "scale-1e-14.vtu", camera=cam_scaled(1e-14, (1.0, 0, 0)),
@@ -192,9 +196,11 @@ class Runner:
         self.image_case("constant-no-range", "extreme field", "field-constant.vtu", tf_range=None)
         self.image_case("camera-inside", "extreme camera", "box.vtu",
                         camera={"position": [0.05, 0.02, 0.1], "focal_point": [0, 0, -1], "view_up": [0, 1, 0]})
-        self.image_case("tiny-view-angle", "extreme camera", "box.vtu",
-                        camera={"position": [0.4, 0.7, 2.5], "focal_point": [0, 0, 0], "view_up": [0, 1, 0],
-                                "view_angle": 1e-4})
+        self.error_case("tiny-view-angle", "extreme camera", 2,
+                        scene("box.vtu", passes=self.passes,
+                              camera={"position": [0.4, 0.7, 2.5], "focal_point": [0, 0, 0], "view_up": [0, 1, 0],
+                                      "view_angle": 1e-4}),
+                        words=("work budget", "passes"))
         self.image_case("far-focal-point", "extreme camera", "box.vtu",
                         camera={"position": [0.0, 0.0, 2.0], "focal_point": [0, 0, -500], "view_up": [0, 1, 0]})
         # data errors (3), scene errors (2)
