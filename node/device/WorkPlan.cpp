@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "common/ParallelFor.h"
+#include "node/device/ScreenOrder.h"
 
 namespace pbvr {
 namespace {
@@ -39,6 +40,8 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     for (int64_t p = begin; p < end; ++p) vertex[size_t(p)] = device::ViewOfVertex(&view, &mesh.points[3 * size_t(p)]);
   });
   std::vector<float> bound(visible.size(), -1.0f);  // < 0: outside the view
+  const int tileBits = ScreenTileBits(int(view.width), int(view.height));
+  std::vector<uint32_t> tile(visible.size());  // the screen tile of each cell's centre (ScreenOrder.h)
   ParallelFor(int64_t(visible.size()), [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const uint32_t c = visible[size_t(i)];
@@ -48,14 +51,21 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
       for (int k = 0; k < n; ++k) w[k] = vertex[size_t(mesh.connectivity[size_t(o + k)])];
       float wMax;
       if (device::CellViewBoundOf(&view, w, n, &wMax)) bound[size_t(i)] = wMax;
+      float x0 = w[0].sx, x1 = w[0].sx, y0 = w[0].sy, y1 = w[0].sy;
+      for (int k = 1; k < n; ++k) {
+        x0 = std::min(x0, w[k].sx), x1 = std::max(x1, w[k].sx);
+        y0 = std::min(y0, w[k].sy), y1 = std::max(y1, w[k].sy);
+      }
+      tile[size_t(i)] = ScreenTileKey(0.5f * (x0 + x1), 0.5f * (y0 + y1), int(view.width), int(view.height), tileBits);
     }
   });
+  const std::vector<uint32_t> order = OrderByKey(tile, tileBits);  // the visit order (ScreenOrder.h)
   const size_t entries = visible.size() + visible.size() / 8;  // about one per cell
   plan.cell.reserve(entries);
   plan.wMax.reserve(entries);
   plan.first.reserve(entries);
   plan.last.reserve(entries);
-  for (size_t i = 0; i < visible.size(); ++i) {
+  for (const uint32_t i : order) {
     const uint32_t c = visible[i];
     const float wMax = bound[i];
     if (wMax < 0) { ++plan.cellsOutsideView; continue; }
