@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
+#include <string>
 
 #include "common/Image.h"
 #include "compositor/MinZMerge.h"
@@ -20,6 +22,7 @@
 #include "tests/benchmarks/KernelLimits.h"
 
 namespace pbvr {
+extern const char* const kKernelSource;  // the embedded program (cmake/EmbedKernel.cmake)
 namespace {
 
 // A box of n^3 cubes split into 6 tets each, field = distance from the centre.
@@ -147,9 +150,23 @@ void BM_PlanWork(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanWork)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-void GenerateProject(benchmark::State& state, const ShellFrame& f, int passArg = 0) {
+// The process's CPU seconds (every thread's): rates per CPU second hold on a loaded machine, where the
+// wall-clock rates drop with the share of the cores the benchmark gets.
+double ProcessCpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+// `define`: a macro the program is built with besides the device's options (the kernel's
+// benchmark-only variants, GenerateProject.cl).
+void GenerateProject(benchmark::State& state, const ShellFrame& f, int passArg = 0, const char* define = nullptr) {
   const device::ViewParams& view = f.view;
   ClDevice cl = OpenClDevice();
+  if (define) {
+    cl.program = cl::Program(cl.context, std::string(kKernelSource));
+    cl.program.build({cl.device}, (cl.buildOptions + " -D" + define).c_str());
+  }
   ParticleRenderer renderer(cl, f.mesh, f.tf, f.cells);
   RenderSpec spec;
   GenerateStats stats;
@@ -157,13 +174,29 @@ void GenerateProject(benchmark::State& state, const ShellFrame& f, int passArg =
   renderer.RenderPasses(view, spec, 0, passes, stats);  // warm-up: kernel compile, plan
   stats = {};
   uint32_t first = 0;
+  const double cpu0 = ProcessCpuSeconds();
   for (auto _ : state)
     benchmark::DoNotOptimize(renderer.RenderPasses(view, spec, first += passes, passes, stats).fragments);
+  const double cpu = ProcessCpuSeconds() - cpu0;
   state.SetItemsProcessed(int64_t(stats.particles));
   state.counters["candidates/s"] = benchmark::Counter(double(stats.candidates), benchmark::Counter::kIsRate);
+  state.counters["particles/cpu_s"] = cpu > 0 ? double(stats.particles) / cpu : 0.0;
 }
 void BM_GenerateProject(benchmark::State& state) { GenerateProject(state, ShellFrame()); }
 BENCHMARK(BM_GenerateProject)->Arg(2)->Arg(16)->Arg(64)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The kernel against its z-buffer traffic (docs/performance.md, "The kernel's limit"): the same frame
+// with every depth test in the first 256 KB of the z-buffers, always cached (arg 1:
+// PBVR_BENCH_CACHED_DEPTH_TESTS), or with none at all (2: PBVR_BENCH_NO_DEPTH_TESTS); 0: the kernel.
+// Args: variant, passes.
+void BM_GenerateProjectDepthTests(benchmark::State& state) {
+  const char* const kDefines[] = {nullptr, "PBVR_BENCH_CACHED_DEPTH_TESTS", "PBVR_BENCH_NO_DEPTH_TESTS"};
+  GenerateProject(state, ShellFrame(), 1, kDefines[state.range(0)]);
+}
+BENCHMARK(BM_GenerateProjectDepthTests)
+    ->ArgsProduct({{0, 1, 2}, {64}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // The same frame with FineShellTransferFunction: the lookups of cells that straddle a breakpoint.
 void BM_GenerateProjectFineTable(benchmark::State& state) {

@@ -189,6 +189,10 @@ PBVR_FN void DepthTest(__global ulong* slot, ulong f, ulong seen) {
 
 PBVR_FN void FlushDepthTests(Splats* s) {
   if (!s->n) return;  // n is 0 or a whole batch
+#ifdef PBVR_BENCH_NO_DEPTH_TESTS  // benchmarks only (KernelLimits.h): the kernel without its z-buffer traffic
+  s->n = 0;
+  return;
+#endif
   ulong seen[PBVR_CANDIDATE_BATCH];
 #pragma unroll
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) seen[k] = *s->slot[k];
@@ -502,8 +506,13 @@ PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCel
   intL passL = select((intL)(0), vloadL(0, cb->g), keep);  // kept: in [0, stride)
   long index[PBVR_CANDIDATE_BATCH];  // PixelSlot in lanes
   vstoreL(convert_longL(max(pixelL, 0)) * (long)c->stride + convert_longL(passL), 0, index);
+#ifdef PBVR_BENCH_CACHED_DEPTH_TESTS  // benchmarks only (KernelLimits.h): every slot in the first 256 KB
+  for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) index[k] &= 0x7FFF;
+#endif
+#ifndef PBVR_BENCH_NO_DEPTH_TESTS
   #pragma unroll
   for (int k = 0; k < PBVR_CANDIDATE_BATCH; ++k) PBVR_PREFETCH(zbuf + index[k]);
+#endif
   uintL rgb[3];
   ColourCodes(t, c, x.cs, pixelL, u.dither, rgb);
   ulongL frag = (ulongL)(EpochTag(splats->epoch)) | (convert_ulongL(DepthKeyLanes(p.depth)) << 30) |
