@@ -2,6 +2,7 @@
 // "The kernel's limit"): one core's memory bandwidth (STREAM-like read and triad), random 64-bit
 // depth tests into a batch-sized z-buffer with the kernel's one-batch-ahead prefetch, and the cost of
 // one Philox4x32-10 block per candidate in the kernel's own lane code (CandidateLanes.h under PoCL).
+// The kernel itself without its z-buffer traffic is BM_GenerateProjectDepthTests (bench_pbvr.cpp).
 // Included once, by bench_pbvr.cpp.
 #pragma once
 #include <benchmark/benchmark.h>
