@@ -109,8 +109,7 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   view_ = cl::Buffer(ctx, CL_MEM_READ_ONLY, sizeof(device::ViewParams));
   if (cpu_ && emptyZbuffers.size() > 0) {
     UseHostZbuffers(std::move(emptyZbuffers));
-    nextEpoch_ = 0;
-    filledBytes_ = zbufBytes_;
+    zbufEmpty_ = true;  // the first batch's fill is already done
   }
 }
 
@@ -320,6 +319,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
       zbuf_ = cl::Buffer(cl_.context, CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes);
       zbufBytes_ = bytes;
     }
+    zbufEmpty_ = false;
     nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
   }
   const auto planStart = std::chrono::steady_clock::now();
@@ -347,13 +347,18 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
   q.enqueueWriteBuffer(view_, CL_FALSE, 0, sizeof view, &view);
   // Emptied once in PBVR_FRAGMENT_EPOCHS batches; the batches between tag their fragments past the
   // older ones (FragmentPack.h), which costs less than a fill per batch. CPU devices: the host
-  // fills its own memory (the queue is idle after Unmap), faster than PoCL's pattern fill.
+  // fills its own memory (the queue is idle after Unmap), faster than PoCL's pattern fill. Which
+  // batches fill, hence each batch's epoch, depends only on the batches' sizes, never on the
+  // memory's size or on a pre-emptied buffer: every rank's batch of the same passes has the same
+  // epoch (common/Image.h), whatever device each rank has.
   if (nextEpoch_ >= PBVR_FRAGMENT_EPOCHS || bytes > filledBytes_) {
-    if (cpu_) FillEmpty(hostZbuf_.data(), bytes);
+    if (zbufEmpty_) {}  // already empty
+    else if (cpu_) FillEmpty(hostZbuf_.data(), bytes);
     else q.enqueueFillBuffer(zbuf_, static_cast<cl_ulong>(PBVR_EMPTY_FRAGMENT), 0, bytes);
     nextEpoch_ = 0;
     filledBytes_ = bytes;
   }
+  zbufEmpty_ = false;
   const uint32_t epoch = nextEpoch_++;
   // Counters: one cache line per work group (no contention between the threads running groups).
   const size_t workItems = RoundUpToGroup((std::max<uint32_t>(items, 1) + cl_.itemsPerWorkItem - 1) /

@@ -116,8 +116,11 @@ class ParticleRenderer {
   // (0 after a fill: every fragment empty).
   uint32_t nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
   // Bytes emptied by the last fill: a larger batch (more passes) before the next fill would read
-  // memory past them, left by older batches with any tag, so it fills again first.
+  // memory past them, left by older batches (of this frame or an earlier one) with any tag, so it
+  // fills again first.
   size_t filledBytes_ = 0;
+  // Every fragment of zbuf_ empty (EmptyHostZBuffers' memory, no batch yet): the next fill is skipped.
+  bool zbufEmpty_ = false;
   static constexpr size_t kStatsPerGroup = 8;  // = PBVR_STATS_PER_GROUP: one 64-byte line
   void* mapped_ = nullptr;
   void Unmap();
