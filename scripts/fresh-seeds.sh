@@ -31,6 +31,7 @@ groups=(
   "render-slab|E2E/HomogeneousSlab.*:E2EIndependentPasses/HomogeneousSlab.*:E2E/LinearFieldSlab.*:AttenuationSlab.*:SubdividedSlab.ChildrenRenderTheSameFieldAndCullByTheirOwnRange|1e-3"
   "deep-subdivision|SubdividedSlab.DeepSubdivisionIsNotDarker|1e-3"
   "render-cells|CubeDecompositions.*|1e-3"
+  "repeated-frames|RepeatedFrames.ErrorTargetEstimateAgreesWithRayCastInEveryFrame|1e-3"
 )
 
 summary="$out/summary.md"

@@ -60,3 +60,9 @@ set_tests_properties(Stress.Contract PROPERTIES TIMEOUT 1800 LABELS stress)
 # where clang-15 or libFuzzer is absent.
 add_test(NAME Fuzz.Short COMMAND ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh --seconds 12 --out ${CMAKE_BINARY_DIR}/fuzz-short)
 set_tests_properties(Fuzz.Short PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS fuzz)
+# Repeated frames of one renderer against fresh renderers (tests/test_repeated_frames.cpp runs it
+# under mpirun, hex and tet, 1 and 2 ranks).
+add_executable(pbvr_repeat_driver api/repeat_driver.cpp)
+target_link_libraries(pbvr_repeat_driver PRIVATE pbvr::pbvr)
+target_compile_definitions(pbvr_tests PRIVATE PBVR_REPEAT_DRIVER="$<TARGET_FILE:pbvr_repeat_driver>")
+add_dependencies(pbvr_tests pbvr_repeat_driver)
