@@ -316,9 +316,15 @@ void LoadOpenClRuntimeFor(int argc, char** argv) {
   if (command == "render" || command == "demo" || command == "serve") LoadOpenClRuntime();
 }
 
+// Started without mpirun, Open MPI's singleton forks and waits for an `orted` daemon (which loads
+// hwloc's OpenCL plugin, hence PoCL and LLVM) that pbvr never uses (it spawns no processes): the
+// isolated singleton starts without it. Under mpirun the setting is not read; a caller's value wins.
+void SingletonWithoutDaemon() { setenv("OMPI_MCA_ess_singleton_isolated", "1", 0); }
+
 int main(int argc, char** argv) {
   KeepFreedMemory();
   LoadOpenClRuntimeFor(argc, argv);
+  SingletonWithoutDaemon();
   MPI_Init(&argc, &argv);
   DefaultPoclThreads();
   int code;
