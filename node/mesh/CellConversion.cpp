@@ -27,6 +27,7 @@
 #include <vtkUnsignedCharArray.h>
 #include <vtkUnstructuredGrid.h>
 
+#include "node/mesh/DuplicateCells.h"
 #include "node/mesh/FormatReaders.h"
 #include "node/mesh/GridArrays.h"
 #include "pbvr/Error.hpp"
@@ -142,6 +143,16 @@ std::string SkippedSummary(const std::map<std::string, int64_t>& skipped, int64_
   return s;
 }
 
+// The VTK cell types the conversion keeps (the others are counted and skipped).
+const std::array<bool, 256>& ConvertedTypes() {
+  static const std::array<bool, 256> kept = [] {
+    std::array<bool, 256> k{};
+    for (int t = 0; t < 256; ++t) k[t] = ShapeOf(t).nodes > 0;
+    return k;
+  }();
+  return kept;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -194,6 +205,7 @@ void MeshBuilder::Append(vtkUnstructuredGrid* grid, const std::string& where, in
   sources_.push_back({int64_t(mesh_.kinds.size()), where_, where});
   AppendCells(grid, first, last);
   CheckUsedPoints(nPts);
+  CheckDuplicateCells(grid, where_, ConvertedTypes());
 }
 
 // Finds the requested array (point data preferred) and checks the component.
