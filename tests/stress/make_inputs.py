@@ -88,6 +88,12 @@ write(box(n, hexes=True, twist=1.2), "twisted-hex.vtu")
 write(box(n, hexes=True), "hex.vtu")
 # duplicate: every cell listed twice (the density doubles: a valid, overlapping mesh)
 write(rebuilt(base, list(cells_of(base)) * 2), "duplicate.vtu")
+# overlapping: every cube as its 6 tets and again as 5 other tets (distinct cells covering the same
+# space): the density doubles, as with half the unit distance
+five = ((1, 0, 2, 5), (3, 2, 0, 7), (4, 5, 7, 0), (6, 7, 5, 2), (0, 2, 5, 7))
+hexes = list(cells_of(box(n, hexes=True)))
+write(rebuilt(base, list(cells_of(base)) + [(vtk.VTK_TETRA, [ids[v] for v in t]) for _, ids in hexes for t in five]),
+      "overlapping.vtu")
 # huge: one tet 1e4 times the box holding the box's field at its corners, plus the box
 huge = box(n)
 p0 = huge.GetPoints().GetNumberOfPoints()

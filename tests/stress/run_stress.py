@@ -8,10 +8,15 @@ right exit code (2 usage/scene, 3 data, 4 device) on every rank, within a time b
 changed (SHA-256 of every input before and after). Prints the table (case, class, expected,
 observed exit code, E or message, seconds, peak RSS) and writes it to OUT/stress-table.md.
 
-Usage: run_stress.py --pbvr BUILD/pbvr --out DIR [--long]
+Usage: run_stress.py --pbvr BUILD/pbvr --out DIR [--long] [--jobs N]
 --long (or PBVR_STRESS_LONG=1): finer meshes, more passes and randomly cut copies of every input.
+--jobs (or PBVR_STRESS_JOBS; default: the cores): cases run at once; the mpirun cases run alone
+after them. CI mode writes the images as 8-bit .png and computes E here (numpy, VTK's PNG reader;
+checked once against `pbvr compare`; the rounding to 8 bits is within the bound's one level); the
+long mode writes float .exr and asks `pbvr compare`.
 Exit status: 0 when every case not listed in EXPECTED_TO_FAIL_UNTIL_MERGED keeps its contract."""
 import argparse
+import concurrent.futures
 import hashlib
 import json
 import math
@@ -21,6 +26,7 @@ import re
 import shutil
 import subprocess
 import sys
+import threading
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -33,7 +39,6 @@ EXPECTED_TO_FAIL_UNTIL_MERGED = {
 
 # Contract breaks the suite found that no branch has taken on yet: reported as "open", not failing CI.
 OPEN_FINDINGS = {
-    "duplicate-cells": "open: pbvr and pbvr raycast disagree on overlapping (listed twice) cells",
 }
 
 
@@ -68,18 +73,21 @@ def cam_scaled(scale, shift=(0.0, 0.0, 0.0)):
 
 
 class Runner:
-    def __init__(self, pbvr, out, long):
-        self.pbvr, self.out, self.long = os.path.abspath(pbvr), out, long
+    def __init__(self, pbvr, out, long, jobs):
+        self.pbvr, self.out, self.long, self.jobs = os.path.abspath(pbvr), out, long, jobs
         self.inputs = os.path.join(out, "inputs")
-        self.rows, self.failures = [], []
+        self.rows, self.failures = {}, []
+        self.cases = []            # (name, klass, expected, argv, kw) in table order, run by run_all
+        self.lock = threading.Lock()
         self.n = 8 if long else 4
         self.passes = 64 if long else 16
+        self.ext = ".exr" if long else ".png"  # CI: 8-bit images whose E this script computes
         self.env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                         OMPI_MCA_mpi_yield_when_idle="1", POCL_MAX_PTHREAD_COUNT=os.environ.get("POCL_MAX_PTHREAD_COUNT", "1"))
 
-    def run(self, argv, limit):
+    def run(self, name, argv, limit):
         """(exit code, seconds, peak RSS MiB, stderr) of argv under /usr/bin/time, killed at `limit` s."""
-        rss_file = os.path.join(self.out, "rss.txt")
+        rss_file = os.path.join(self.out, name + ".rss")
         t0 = time.monotonic()
         try:
             p = subprocess.run(["/usr/bin/time", "-f", "%M", "-o", rss_file] + argv, cwd=self.inputs, env=self.env,
@@ -101,27 +109,53 @@ class Runner:
             f.write(s if isinstance(s, str) else json.dumps(s))
         return name + ".json"
 
-    def E(self, a, b):
-        p = subprocess.run([self.pbvr, "compare", a, b], cwd=self.out, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    def E_pbvr(self, a, b):
+        p = subprocess.run([self.pbvr, "compare", a, b], cwd=self.out, env=self.env, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE)
         m = re.search(r"\bE\s*[=:]?\s*([0-9.eE+-]+|nan|inf)", p.stdout.decode() + p.stderr.decode())
         return float(m.group(1)) if m else float("nan")
 
+    def E(self, a, b):
+        """Eq. 17 on the 0-255 scale, sqrt(sum over pixels of dR^2 + dG^2 + dB^2 / M), of two images."""
+        if self.long:
+            return self.E_pbvr(a, b)
+        import numpy
+        rgb = [self.read_png(p) for p in (a, b)]
+        if any(x is None for x in rgb) or rgb[0].shape != rgb[1].shape:
+            return float("nan")
+        d = 255.0 * (rgb[0][:, :3] - rgb[1][:, :3])
+        return math.sqrt(float(numpy.sum(d * d)) / rgb[0].shape[0])
+
+    def read_png(self, path):
+        """RGB per pixel in [0, 1] of an 8-bit .png (VTK's PNG reader), or None."""
+        if not os.path.exists(path):
+            return None
+        with self.lock:  # one VTK pipeline at a time
+            import vtk
+            from vtk.util.numpy_support import vtk_to_numpy
+            r = vtk.vtkPNGReader()
+            r.SetFileName(path)
+            r.Update()
+            a = r.GetOutput().GetPointData().GetScalars()
+            return None if a is None else vtk_to_numpy(a).astype("float64") / 255.0
+
     def case(self, name, klass, expected, argv, limit=60.0, words=(), image=None, mpi=0):
-        """expected: an exit code, or 'image' (exit 0 and E within the render's noise), or 'nonzero'."""
+        """Queues a case. expected: an exit code, 'image' (exit 0 and E within the render's noise) or 'nonzero'."""
+        self.cases.append((name, klass, expected, argv, dict(limit=limit, words=words, image=image, mpi=mpi)))
+
+    def run_case(self, name, klass, expected, argv, limit=60.0, words=(), image=None, mpi=0):
         before = tree_hashes(self.inputs)
         cmd = argv
         if mpi:
             cmd = ["mpirun", "--oversubscribe", "--bind-to", "none", "-np", str(mpi)] + argv
-        rc, secs, rss, err = self.run(cmd, limit)
-        after = tree_hashes(self.inputs)
-        changed = [k for k in before if after.get(k) != before[k]]
+        rc, secs, rss, err = self.run(name, cmd, limit)
         observed, ok = "", True
         lines = [l for l in err.splitlines() if "pbvr" in l or "error" in l.lower()]
         if expected == "image":
             ok = rc == 0
             if ok:
-                e_ref, e_noise = self.check_image(image)
-                observed = f"E {e_ref:.2f} (noise E {e_noise:.2f})"
+                e_ref, e_noise, problems = self.check_image(image)
+                observed = f"E {e_ref:.2f} (noise E {e_noise:.2f})" + "".join("; " + p for p in problems)
                 # a volume in view renders with noise: none means an empty (background) image
                 ok = math.isfinite(e_ref) and e_noise > 0.5 and e_ref <= 1.25 * e_noise / math.sqrt(2.0) + 1.0
             else:
@@ -135,54 +169,88 @@ class Runner:
                 ok = rc == expected
                 # one clear line per rank: no stack trace, the named words present
                 ok = ok and bool(msg) and all(w.lower() in err.lower() for w in words) and "terminate called" not in err
+        after = tree_hashes(self.inputs)
+        changed = [k for k in before if after.get(k) != before[k]]
         if changed:
             ok, observed = False, "INPUT CHANGED: " + ", ".join(changed)
         if rc == "timeout":
             ok = False
         xfail = EXPECTED_TO_FAIL_UNTIL_MERGED.get(name) or OPEN_FINDINGS.get(name)
         verdict = ("pass" if ok else "FAIL") if not xfail else ("XPASS (" + xfail + ")" if ok else "xfail (" + xfail + ")")
-        if not ok and not xfail:
-            self.failures.append(name)
-        self.rows.append((name, klass, str(expected), str(rc), observed.replace("|", "/"), f"{secs:.1f}", f"{rss:.0f}", verdict))
-        print(f"{name:24s} {str(rc):8s} {verdict:22s} {secs:6.1f}s {observed}", flush=True)
-
-    def render(self, scene_file, out, seed=None):
-        argv = [self.pbvr, "render", scene_file, "-o", os.path.join(self.out, out)]
-        return argv
+        with self.lock:
+            if not ok and not xfail:
+                self.failures.append(name)
+            self.rows[name] = (name, klass, str(expected), str(rc), observed.replace("|", "/"), f"{secs:.1f}",
+                               f"{rss:.0f}", verdict)
+            print(f"{name:24s} {str(rc):8s} {verdict:22s} {secs:6.1f}s {observed}", flush=True)
 
     def check_image(self, spec):
-        """E of the render against `pbvr raycast`, and E between two renders with different seeds."""
-        scene_file, first = spec
-        s = json.load(open(os.path.join(self.inputs, scene_file)))
-        s["render"]["seed"] = s["render"].get("seed", 1) + 1000
-        other = self.write_scene(scene_file[:-5] + "-seed2", s)
-        second = os.path.join(self.out, os.path.basename(first)[:-4] + "-seed2.exr")
-        ref = os.path.join(self.out, os.path.basename(first)[:-4] + "-ray.exr")
-        subprocess.run([self.pbvr, "render", other, "-o", second], cwd=self.inputs, env=self.env,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300)
-        subprocess.run([self.pbvr, "raycast", scene_file, "-o", ref], cwd=self.inputs, env=self.env,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300)
-        os.remove(os.path.join(self.inputs, other))
-        return self.E(first, ref), self.E(first, second)
+        """E of the render against `pbvr raycast` (of the reference scene), and E between the render and
+        a render with another seed. The scenes were written when the case was queued."""
+        first, other, reference = spec
+        stem = os.path.join(self.out, os.path.basename(first)[: -len(self.ext)])
+        second, ref = stem + "-seed2" + self.ext, stem + "-ray" + self.ext
+        problems = []
+        for argv in ([self.pbvr, "render", other, "-o", second], [self.pbvr, "raycast", reference, "-o", ref, "--threads", "1"]):
+            p = subprocess.run(argv, cwd=self.inputs, env=self.env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               timeout=300)
+            if p.returncode != 0:
+                problems.append(f"{argv[1]} {argv[2]}: exit {p.returncode}: " + p.stderr.decode(errors="replace").strip()[:200])
+        return self.E(first, ref), self.E(first, second), problems
 
-    def image_case(self, name, klass, mesh, **kw):
-        sf = self.write_scene(name, scene(mesh, passes=self.passes, **kw))
-        img = os.path.join(self.out, name + ".exr")
-        self.case(name, klass, "image", [self.pbvr, "render", sf, "-o", img], image=(sf, img))
+    def image_case(self, name, klass, mesh, reference=None, **kw):
+        """reference: the scene `pbvr raycast` renders for E (default: the case's own scene)."""
+        s = scene(mesh, passes=self.passes, **kw)
+        sf = self.write_scene(name, s)
+        other = dict(s, render=dict(s["render"], seed=s["render"]["seed"] + 1000))
+        of = self.write_scene(name + "-seed2", other)
+        rf = self.write_scene(name + "-reference", reference) if reference else sf
+        img = os.path.join(self.out, name + self.ext)
+        self.case(name, klass, "image", [self.pbvr, "render", sf, "-o", img], image=(img, of, rf))
 
     def error_case(self, name, klass, code, scene_text, words=(), mpi=0, limit=60.0):
         sf = self.write_scene(name, scene_text)
         self.case(name, klass, code, [self.pbvr, "render", sf, "-o", os.path.join(self.out, name + ".png")],
                   words=words, mpi=mpi, limit=limit)
 
+    def run_all(self):
+        """The queued cases: those without mpirun `jobs` at a time, then the mpirun ones alone (each
+        needs the cores, and the killed rank's timing would stretch under load)."""
+        alone = [c for c in self.cases if c[4]["mpi"]]
+        pooled = [c for c in self.cases if not c[4]["mpi"]]
+        with concurrent.futures.ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            for f in [pool.submit(self.run_case, n, k, e, a, **kw) for n, k, e, a, kw in pooled]:
+                f.result()
+        for n, k, e, a, kw in alone:
+            self.run_case(n, k, e, a, **kw)
+        if not self.long:
+            self.check_e_against_compare()
+
+    def check_e_against_compare(self):
+        """This script's E (CI mode) is `pbvr compare`'s: checked on one pair of the run's images."""
+        a, b = os.path.join(self.out, "box" + self.ext), os.path.join(self.out, "box-seed2" + self.ext)
+        mine, theirs = self.E(a, b), self.E_pbvr(a, b)
+        ok = math.isfinite(mine) and abs(mine - theirs) <= 1e-3 * max(1.0, theirs)
+        print(f"E of box vs box-seed2: {mine:.6f} here, {theirs:.6f} by pbvr compare", flush=True)
+        if not ok:
+            self.failures.append("E-check")
+
     def all(self):
         os.makedirs(self.inputs, exist_ok=True)
         subprocess.run(["/usr/bin/python3", os.path.join(HERE, "make_inputs.py"), self.inputs, str(self.n)], check=True)
         # meshes: a correct image
         for name, mesh in (("box", "box.vtu"), ("degenerate-cells", "degenerate.vtu"), ("inverted-cells", "inverted.vtu"),
-                           ("twisted-hexes", "twisted-hex.vtu"), ("duplicate-cells", "duplicate.vtu"),
-                           ("legacy-vtk", "box.vtk"), ("pvtu-two-pieces", "two-pieces.pvtu")):
+                           ("twisted-hexes", "twisted-hex.vtu"), ("legacy-vtk", "box.vtk"),
+                           ("pvtu-two-pieces", "two-pieces.pvtu")):
             self.image_case(name, "mesh: " + name.replace("-", " "), mesh)
+        # A cell listed twice is a broken mesh (both copies would render): a data error naming both cells.
+        self.error_case("duplicate-cells", "mesh: duplicate cells", 3, scene("duplicate.vtu"),
+                        words=("duplicate.vtu", "repeats cell", "same points"))
+        # Distinct cells that overlap are two media in one place: their extinction adds, so every cube
+        # covered twice renders as the box with half the unit distance (docs/stress.md).
+        self.image_case("overlapping-cells", "mesh: overlapping distinct cells", "overlapping.vtu",
+                        reference=scene("box.vtu", passes=self.passes,
+                                        extra={"transfer_function": {"unit_distance": 0.25}}))
         # Work that would run away (about 1e12 candidates and more): refused by the work budget, exit 2,
         # with what to change (docs/scene.md, render.work_budget).
         self.error_case("huge-cell", "mesh: huge cell", 2, scene("huge-cell.vtu", passes=self.passes),
@@ -234,6 +302,7 @@ class Runner:
                   ["sh", "-c", kill, self.pbvr, "render", sf, "-o", os.path.join(self.out, "killed.png")], mpi=2)
         if self.long:
             self.cut_copies()
+        self.run_all()
 
     def cut_copies(self):
         """Long mode: every input cut at random lengths: a data or scene error, never a crash or hang."""
@@ -249,7 +318,7 @@ class Runner:
     def table(self):
         head = ["case", "input class", "expected", "exit", "E or message", "s", "peak RSS MiB", "verdict"]
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        lines += ["| " + " | ".join(r) + " |" for r in self.rows]
+        lines += ["| " + " | ".join(self.rows[c[0]]) + " |" for c in self.cases if c[0] in self.rows]
         return "\n".join(lines) + "\n"
 
 
@@ -258,17 +327,19 @@ def main():
     ap.add_argument("--pbvr", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--long", action="store_true", default=os.environ.get("PBVR_STRESS_LONG") == "1")
+    ap.add_argument("--jobs", type=int, default=int(os.environ.get("PBVR_STRESS_JOBS", "0")) or os.cpu_count() or 2)
     a = ap.parse_args()
     a.out = os.path.abspath(a.out)
     if os.path.exists(a.out):
         shutil.rmtree(a.out)
     os.makedirs(a.out)
-    r = Runner(a.pbvr, a.out, a.long)
+    r = Runner(a.pbvr, a.out, a.long, max(1, a.jobs))
     t0 = time.monotonic()
     r.all()
     table = r.table()
     with open(os.path.join(a.out, "stress-table.md"), "w") as f:
-        f.write(f"Stress suite ({'long' if a.long else 'CI'} mode), {time.monotonic() - t0:.0f} s\n\n" + table)
+        f.write(f"Stress suite ({'long' if a.long else 'CI'} mode, {r.jobs} at a time), {time.monotonic() - t0:.0f} s\n\n"
+                + table)
     print(table)
     if r.failures:
         print("stress: contract broken by: " + ", ".join(r.failures), file=sys.stderr)
