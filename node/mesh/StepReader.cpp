@@ -19,6 +19,7 @@
 #include "node/mesh/FormatReaders.h"
 #include "node/mesh/GeometryFingerprint.h"
 #include "node/mesh/MeshReader.h"
+#include "node/mesh/PieceConsistency.h"
 #include "node/mesh/TruncationChecks.h"
 #include "node/mesh/VtkQuiet.h"
 #include "pbvr/Error.hpp"
@@ -112,6 +113,7 @@ std::vector<std::string> StepPieces(const SeriesStep& step) {
     CheckXmlTail(file);
     const std::vector<std::string> p = PvtuPieces(file);
     if (p.empty()) throw DataError(file + ": no <Piece Source=...> entries");
+    CheckPvtuPieces(file, p);  // listed once, arrays declared alike: as every other .pvtu read
     pieces.insert(pieces.end(), p.begin(), p.end());
   }
   return pieces;
@@ -147,6 +149,23 @@ MeshPartition StepReader::Read(const SeriesStep& step, const std::string& label,
   };
 
   MeshBuilder builder(label, field);
+  // The one grid a partition comes from, at `slot`: its field alone through the last Read's map
+  // where everything was kept (true: `fieldOnly` is the partition, and the map is kept again);
+  // else the builder records a new map for the next Read.
+  auto keptField = [&](const std::string& slot, vtkUnstructuredGrid* grid, const std::string& where,
+                       MeshPartition& fieldOnly) {
+    next->mapSource = slot;
+    next->hasMap = true;
+    if (allKept && previous->hasMap && previous->mapSource == slot &&
+        MapKeptField(previous->map, grid, field, where, fieldOnly)) {
+      next->map = std::move(previous->map);
+      kept_ = std::move(next);
+      geometryKept = true;
+      return true;
+    }
+    builder.RecordFieldMap(&next->map);
+    return false;
+  };
   if (IsSingleFileStep(step)) {
     const std::string& file = step.files[0];
     CheckReadable(file);
@@ -181,19 +200,7 @@ MeshPartition StepReader::Read(const SeriesStep& step, const std::string& label,
     const int64_t first = start.back() * r / n, last = start.back() * (r + 1) / n;
     if (m.grids.size() == 1) {
       MeshPartition fieldOnly;
-      const std::string slot = step.exodusStep >= 0 ? file : "file";
-      if (allKept && previous->hasMap && previous->mapSource == slot &&
-          MapKeptField(previous->map, m.grids[0], field, label + ": ", fieldOnly)) {
-        next->map = std::move(previous->map);
-        next->mapSource = slot;
-        next->hasMap = true;
-        kept_ = std::move(next);
-        geometryKept = true;
-        return fieldOnly;
-      }
-      next->mapSource = slot;
-      next->hasMap = true;
-      builder.RecordFieldMap(&next->map);
+      if (keptField(step.exodusStep >= 0 ? file : "file", m.grids[0], label + ": ", fieldOnly)) return fieldOnly;
     }
     builder.Reserve(m.grids);
     for (size_t i = 0; i < m.grids.size(); ++i) {
@@ -222,18 +229,7 @@ MeshPartition StepReader::Read(const SeriesStep& step, const std::string& label,
     const Loaded m = readVtu(pieces[i], slot);
     if (mine.size() == 1) {
       MeshPartition fieldOnly;
-      if (allKept && previous->hasMap && previous->mapSource == slot &&
-          MapKeptField(previous->map, m.grids[0], field, label + ": piece " + std::to_string(i) + ": ", fieldOnly)) {
-        next->map = std::move(previous->map);
-        next->mapSource = slot;
-        next->hasMap = true;
-        kept_ = std::move(next);
-        geometryKept = true;
-        return fieldOnly;
-      }
-      next->mapSource = slot;
-      next->hasMap = true;
-      builder.RecordFieldMap(&next->map);
+      if (keptField(slot, m.grids[0], label + ": piece " + std::to_string(i) + ": ", fieldOnly)) return fieldOnly;
       only = m.grids[0];
       onlyLoaded = m;
     }
