@@ -254,6 +254,8 @@ RenderSession::RenderSession(MPI_Comm comm, SessionOptions options) : comm_(comm
   if (options_.firstFrame) {
     const FrameSettings first = WithSessionDefaults(*options_.firstFrame);
     zbufferBytes = size_t(BytesPerPass(first)) * LargestBatch(SceneBatches(first, 0));
+    // Not ahead of the work budget's check where they would not fit (the frame is then refused).
+    if (double(zbufferBytes) > AvailableBytes()) zbufferBytes = 0;
   }
   if (options_.device.context) callerContext_ = cl::Context(options_.device.context, true);
   if (options_.device.device) callerDevice_ = cl::Device(options_.device.device, true);
@@ -447,10 +449,31 @@ void RenderSession::SetCompositor(const FrameSettings& frame) {
     if (frame.width <= 0 || frame.height <= 0 || level < 1)
       throw UsageError("image: width, height and subpixel level must be > 0");
     compositor_.reset();
+    const double pixels = double(fineW) * fineH, tile = std::ceil(pixels / size_);  // ReduceScatterCompositor's tiles
+    CheckPixelSumMemory(options_.compositor == "reduce" ? (rank_ == 0 ? pixels : 0.0)
+                                                        : std::clamp(pixels - tile * rank_, 0.0, tile),
+                        rank_);
     compositor_ = options_.compositor == "reduce" ? MakeReduceToRootCompositor(comm_, fineW, fineH, frame.background)
                                                   : MakeReduceScatterCompositor(comm_, fineW, fineH, frame.background);
     compositorShape_ = shape;
   });
+}
+
+FrameMemory RenderSession::SessionFrameMemory(const FrameSettings& frame, const std::vector<uint32_t>& batches) const {
+  FrameMemory m{};
+  const int level = frame.render.subpixelLevel;
+  const double fine = double(frame.width) * level * frame.height * level, rgba = 4 * sizeof(float);
+  const double batchBytes = BytesPerPass(frame) * LargestBatch(batches);
+  m[kZBufferBuffer] = std::max(0.0, batchBytes - double(renderer_->ZBufferBytesHeld()));
+  const bool reduce = options_.compositor == "reduce";
+  const double tile = std::ceil(fine / size_);
+  m[kImageTileBuffer] = rgba * (reduce ? (rank_ == 0 ? fine : 0.0) : std::clamp(fine - tile * rank_, 0.0, tile));
+  if (rank_ == 0) {
+    m[kGatheredImageBuffer] = rgba * ((size_ > 1 && !reduce ? fine : 0.0) +
+                                      (level > 1 ? double(frame.width) * frame.height : 0.0));
+    if (reduce && size_ > 1) m[kMergedBatchBuffer] = batchBytes;
+  }
+  return m;
 }
 
 void RenderSession::Prepare(const FrameSettings& frame) {
@@ -482,7 +505,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   // The work budget, before anything is generated (mpi/WorkBudget.h).
   WorkPrediction prediction;
   RunAgreed(comm_, [&] { prediction = renderer_->Predict(view, scene.render); });
-  report.work = AgreeOnFrameWork(prediction, scene, BytesPerPass(scene) * LargestBatch(batches), comm_);
+  report.work = AgreeOnFrameWork(prediction, scene, SessionFrameMemory(scene, batches), comm_);
   RunAgreed(comm_, [&] { CheckWorkBudget(report.work, scene); });
   compositor_->Reset();
   report.clock.Lap("setup");
@@ -607,6 +630,9 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
       {"cell_visits_skipped", total[kSkipped]},
       {"particles", total[kParticles]}, {"bytes_sent", total[kBytes]},
       {"predicted_candidates", frame.work.candidates}, {"work_budget", frame.work.budget},
+      {"predicted_particles", frame.work.particles},
+      {"predicted_particles_bounds", {frame.work.particlesLo, frame.work.particlesHi}},
+      {"predicted_memory_bytes", frame.work.hostBytes},
       {"near_cells_refined", frame.work.nearParents}, {"near_children", frame.work.nearChildren},
       {"target_error", settings.render.targetError}, {"estimated_error", frame.estimatedError}};
   if (frame.tiles > 0) {

@@ -110,6 +110,8 @@ class RenderSession {
   void AfterMesh(const std::string& name);
   void SetTransferFunction(const FrameSettings& frame);
   void SetCompositor(const FrameSettings& frame);
+  // This rank's bytes of the frame's buffers that the session allocates (WorkBudget.h's FrameBuffer).
+  FrameMemory SessionFrameMemory(const FrameSettings& frame, const std::vector<uint32_t>& batches) const;
   FrameSettings WithSessionDefaults(const FrameSettings& frame) const;
 
   MPI_Comm comm_;

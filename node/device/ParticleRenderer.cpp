@@ -203,13 +203,13 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int 
     if (r.parents > 0 || r.dropped > 0 || r.overflow) near_ = std::move(near);
   }
   const bool refined = near_ && (near_->refinement.parents > 0 || near_->refinement.dropped > 0);
-  plan_ = PlanWork(mesh_, cells_, view, mode, subdivide, refined ? &near_->refinement.refined : nullptr);
+  plan_ = PlanWork(mesh_, cells_, view, mode, subdivide, refined ? &near_->refinement.refined : nullptr, &tf_);
   if (refined) {
     plan_.cellsOutsideView += near_->refinement.dropped;
     NearCells& n = *near_;
     const MeshPartition& m = n.refinement.mesh;
     n.cells = PrepareCells(m, tf_, false);
-    n.plan = PlanWork(m, n.cells, view, mode, 0);
+    n.plan = PlanWork(m, n.cells, view, mode, 0, nullptr, &tf_);
     auto& ctx = cl_.context;
     n.points = ReadOnly(ctx, m.points, cpu_);
     n.scalars = ReadOnly(ctx, m.scalars, cpu_);
@@ -244,20 +244,34 @@ WorkPrediction ParticleRenderer::Predict(const device::ViewParams& view, const R
   w.candidatesPerPass = plan_.expectedCandidatesPerPass;
   w.planEntries = plan_.entriesNeeded;
   w.overflow = plan_.overflow;
-  w.hostBytes = double(plan_.entriesNeeded) * (3 * sizeof(uint32_t) + sizeof(float));
+  const double itemBytes = 3 * sizeof(uint32_t) + sizeof(float);
+  w.hostBytes = double(plan_.entriesNeeded) * itemBytes;
+  if (spec.targetError > 0 && spec.convergedTiles > 0)
+    w.tileFilterBytes = double(plan_.entriesNeeded) * (sizeof(TileBox) + itemBytes);
+  w.particlesPerPass = plan_.expectedParticlesPerPass;
+  w.particlesLo = plan_.particlesPerPassLo;
+  w.particlesHi = plan_.particlesPerPassHi;
   if (near_) {
     const NearCells& n = *near_;
     w.overflow = w.overflow || n.refinement.overflow || n.plan.overflow;
     w.nearParents = n.refinement.parents;
     w.nearChildren = uint64_t(n.refinement.mesh.CellCount());
     w.candidatesPerPass += n.plan.expectedCandidatesPerPass;
+    w.particlesPerPass += n.plan.expectedParticlesPerPass;
+    w.particlesLo += n.plan.particlesPerPassLo;
+    w.particlesHi += n.plan.particlesPerPassHi;
     w.planEntries += n.plan.entriesNeeded;
-    w.hostBytes += double(n.plan.entriesNeeded) * (3 * sizeof(uint32_t) + sizeof(float));
     const MeshPartition& m = n.refinement.mesh;
-    w.hostBytes += double(m.points.size() + m.scalars.size()) * sizeof(float) +
-                   double(m.connectivity.size()) * sizeof(int32_t) + double(m.offsets.size()) * sizeof(int64_t) +
-                   double(m.CellCount()) * (sizeof(uint64_t) + 2 * sizeof(float) + 2);
+    // The children's mesh (points, field, connectivity, offsets, kinds, global ids), their cell
+    // tables (ranges, majorant, tau~ integral and centroid, opaque flag, visible list) and items.
+    w.nearBytes = double(n.plan.entriesNeeded) * itemBytes +
+                  double(m.points.size() + m.scalars.size()) * sizeof(float) +
+                  double(m.connectivity.size()) * sizeof(int32_t) + double(m.offsets.size()) * sizeof(int64_t) +
+                  double(m.CellCount()) * (1 + sizeof(uint64_t) + 2 * sizeof(float) +  // kind, id, range
+                                           5 * sizeof(float) + 1 + sizeof(uint32_t) + 1);  // tables, state
+    w.hostBytes += w.nearBytes;
   }
+  if (spec.hardCore) w.particlesLo = 0;
   return w;
 }
 

@@ -25,6 +25,11 @@ struct WorkPrediction {
   uint64_t planEntries = 0;      // work items, including those of the refined near cells
   uint64_t nearParents = 0, nearChildren = 0;  // cells refined near the eye, and their children
   double hostBytes = 0;          // the plan's and the near children's memory
+  double nearBytes = 0;          // of which the near children's (mesh, cell tables, work items)
+  double tileFilterBytes = 0;    // converged tiles: the items' tile boxes and the kept items
+  // Expected particles per pass (ParticleExpectation.h) and sure bounds (hard core: lo 0, since the
+  // clamp only removes particles).
+  double particlesPerPass = 0, particlesLo = 0, particlesHi = 0;
   bool overflow = false;         // the plan or the refinement is past its cap (nothing stored)
 };
 
@@ -56,6 +61,8 @@ class ParticleRenderer {
   // GenerateProject's arguments: kGenerateBuffers buffers, each named as the kernel's parameter and
   // in its order, then the GenerateParams by value (argument kGenerateBuffers).
   static constexpr cl_uint kGenerateBuffers = 24;
+  // Bytes of the z-buffers held now (the next batch of at most this size allocates nothing).
+  size_t ZBufferBytesHeld() const { return zbufBytes_; }
   struct BufferArg {
     const char* name;
     cl::Buffer ParticleRenderer::*buffer;

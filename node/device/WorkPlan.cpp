@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "common/ParallelFor.h"
+#include "node/device/ParticleExpectation.h"
 
 namespace pbvr {
 namespace {
@@ -26,7 +27,7 @@ bool PartitionMayBeSeen(const CellSetup& cells, const device::ViewParams& view) 
 }  // namespace
 
 WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
-                  CountMode mode, int subdivide, const std::vector<uint8_t>* replaced) {
+                  CountMode mode, int subdivide, const std::vector<uint8_t>* replaced, const TransferFunction* tf) {
   WorkPlan plan;
   const double k2 = double(view.pixelScale) * view.pixelScale;
   const std::vector<uint32_t>& visible = cells.visible;
@@ -39,6 +40,9 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     for (int64_t p = begin; p < end; ++p) vertex[size_t(p)] = device::ViewOfVertex(&view, &mesh.points[3 * size_t(p)]);
   });
   std::vector<float> bound(visible.size(), -1.0f);  // < 0: outside the view
+  const bool withParticles = cells.tauIntegral.size() == size_t(mesh.CellCount()) &&
+                             cells.tauCentroid.size() == 3 * size_t(mesh.CellCount());
+  std::vector<CellParticles> particles(withParticles ? visible.size() : 0);
   ParallelFor(int64_t(visible.size()), [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const uint32_t c = visible[size_t(i)];
@@ -47,7 +51,11 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
       device::VertexView w[8];
       for (int k = 0; k < n; ++k) w[k] = vertex[size_t(mesh.connectivity[size_t(o + k)])];
       float wMax;
-      if (device::CellViewBoundOf(&view, w, n, &wMax)) bound[size_t(i)] = wMax;
+      if (!device::CellViewBoundOf(&view, w, n, &wMax)) continue;
+      bound[size_t(i)] = wMax;
+      if (withParticles)
+        particles[size_t(i)] = ExpectedCellParticles(view, mesh, c, w, n, wMax, cells.tauIntegral[c],
+                                                     &cells.tauCentroid[3 * size_t(c)], tf);
     }
   });
   const size_t entries = visible.size() + visible.size() / 8;  // about one per cell
@@ -63,6 +71,11 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     const double perCell = mode == CountMode::kRounding ? cells.tauIntegral[c] : cells.majorant[c];
     const double expected = k2 * wMax * perCell;
     plan.expectedCandidatesPerPass += expected;
+    if (withParticles) {
+      plan.expectedParticlesPerPass += particles[i].mean;
+      plan.particlesPerPassLo += particles[i].lo;
+      plan.particlesPerPassHi += particles[i].hi;
+    }
     if (subdivide > 0 && mesh.kinds[c] == PBVR_KIND_TETRA) {
       const uint32_t children = 1u << (3 * subdivide);
       const double byWork = std::ceil(expected / kCandidatesPerItem);

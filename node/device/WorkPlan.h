@@ -10,6 +10,7 @@
 #include "node/device/DeviceMath.h"
 #include "node/mesh/MeshPartition.h"
 #include "node/scene/Scene.h"
+#include "node/model/TransferFunction.h"
 
 namespace pbvr {
 
@@ -21,6 +22,8 @@ struct WorkPlan {
   std::vector<float> wMax;                   // per work item: the cell's perspective weight bound
   uint64_t cellsOutsideView = 0;
   double expectedCandidatesPerPass = 0;
+  // Expected particles per pass of the planned cells (ParticleExpectation.h), and sure bounds on them.
+  double expectedParticlesPerPass = 0, particlesPerPassLo = 0, particlesPerPassHi = 0;
   // Work items the view calls for; past kMaxPlanEntries none are stored (overflow): such a frame is
   // refused by the work budget before it renders.
   uint64_t entriesNeeded = 0;
@@ -32,8 +35,10 @@ constexpr uint64_t kMaxPlanEntries = uint64_t(1) << 28;
 // subdivide > 0: a tet's work items are ranges of its 8^subdivide children instead (at most
 // kChildrenPerItem each, and more when its expected candidates call for it).
 // `replaced` (per cell, optional): cells left out, whose refined children are planned apart
-// (NearRefinement.h).
+// (NearRefinement.h). `tf` (optional): the transfer function of `cells`, for the particle
+// prediction of cells near the eye or across the image's edge (ParticleExpectation.h).
 WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
-                  CountMode mode, int subdivide, const std::vector<uint8_t>* replaced = nullptr);
+                  CountMode mode, int subdivide, const std::vector<uint8_t>* replaced = nullptr,
+                  const TransferFunction* tf = nullptr);
 
 }  // namespace pbvr

@@ -665,4 +665,27 @@ double IntegrateTauOverCell(const TransferFunction& tf, uint8_t kind, const floa
   return std::isfinite(result) ? std::max(0.0, result) : 0.0;
 }
 
+void TauCentroid(uint8_t kind, const float* v, int n, const float* tauAt, float out[3]) {
+  const double beta = kind == PBVR_KIND_TETRA ? 0.2 : kind == PBVR_KIND_WEDGE ? 0.3 : 1.0 / 3.0;
+  double c[3] = {0, 0, 0}, m[3] = {0, 0, 0}, weight = 0;
+  int distinct = 0;
+  for (int i = 0; i < n; ++i) {
+    bool repeated = false;  // a collapsed node (a pyramid's apex, stored as a hex) counts once
+    for (int j = 0; j < i && !repeated; ++j)
+      repeated = v[3 * i] == v[3 * j] && v[3 * i + 1] == v[3 * j + 1] && v[3 * i + 2] == v[3 * j + 2];
+    if (repeated) continue;
+    ++distinct;
+    const double t = std::isfinite(tauAt[i]) ? std::max(0.0f, tauAt[i]) : 0.0;
+    weight += t;
+    for (int k = 0; k < 3; ++k) {
+      c[k] += v[3 * i + k];
+      m[k] += t * v[3 * i + k];
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    c[k] /= distinct;
+    out[k] = float(weight > 0 ? c[k] + beta * (m[k] / weight - c[k]) : c[k]);
+  }
+}
+
 }  // namespace pbvr

@@ -19,4 +19,12 @@ double MeanTauOverTetrahedron(const TransferFunction& tf, double s0, double s1, 
 double IntegrateTauOverCell(const TransferFunction& tf, uint8_t kind, const float* v, const float* sv,
                             double cellValue);
 
+// Where tau~ is centred in a cell of `kind` with n nodes v[3*i+k] and tau~ tauAt[i] at its nodes:
+// the centroid c of the nodes moved towards their tau~-weighted mean x_tau, c + beta (x_tau - c),
+// which is the exact first moment (integral of tau~ x dV / integral of tau~ dV) where tau~ is
+// linear over a tet (beta = 1/5) or trilinear over a parallelepiped hex (beta = 1/3); wedges take
+// 3/10 (1/4 across the triangle, 1/3 along it), and kinks of tau~ inside the cell's range make it
+// an estimate. The node centroid where tau~ is 0 at every node.
+void TauCentroid(uint8_t kind, const float* v, int n, const float* tauAt, float out[3]);
+
 }  // namespace pbvr
