@@ -27,6 +27,7 @@ double WeightAt(const device::ViewParams& view, const double x[3]) {
 struct Range {
   double lo = 0, hi = 0;  // least and largest weight over the cell (lo 0: not wholly on the image)
   bool inside = false;
+  bool valid = false;  // every vertex beyond the near plane
 };
 
 Range WeightRange(const device::ViewParams& view, const device::VertexView* w, int n, double wMax) {
@@ -41,6 +42,7 @@ Range WeightRange(const device::ViewParams& view, const device::VertexView* w, i
     y1 = std::max(y1, double(w[i].sy));
   }
   Range r;
+  r.valid = valid;
   r.hi = wMax;
   r.inside = valid && x0 >= 0 && y0 >= 0 && x1 <= view.width && y1 <= view.height;
   if (!r.inside) return r;
@@ -91,7 +93,10 @@ double MeanWeight(const device::ViewParams& view, uint8_t kind, const float* v, 
   float wMax = 0;
   if (!device::CellViewBoundOf(&view, w, n, &wMax)) return 0;
   const Range r = WeightRange(view, w, n, wMax);
-  if (levels == 0 || (r.inside && r.hi <= kSplitWeight * r.lo)) return NodeRule(view, kind, v, n, tau);
+  // Split where the weight varies much, or across the near plane; a cell across the image's edge
+  // only takes the rule (its points off the image weigh 0).
+  const bool split = r.valid ? r.inside && r.hi > kSplitWeight * r.lo : true;
+  if (levels == 0 || !split) return NodeRule(view, kind, v, n, tau);
   double sum = 0, weights = 0;
   for (int d = 0; d < 8; ++d) {
     float cv[24], ct[8];
@@ -106,30 +111,40 @@ double MeanWeight(const device::ViewParams& view, uint8_t kind, const float* v, 
 }  // namespace
 
 CellParticles ExpectedCellParticles(const device::ViewParams& view, const MeshPartition& mesh, uint32_t c,
-                                    const device::VertexView* w, int n, float wMax, float tauIntegral,
-                                    const float* centroid, const TransferFunction* tf) {
+                                    const device::VertexView* w, int n, float wMax, const TransferFunction& tf,
+                                    float tauIntegral) {
   CellParticles p;
-  const double k2 = double(view.pixelScale) * view.pixelScale, integral = k2 * double(tauIntegral);
-  if (!(integral > 0)) return p;
+  float v[24], tau[8];
+  mesh.CellPoints(c, v);
+  const float* s = mesh.Scalars();
+  float sv[8];
+  for (int i = 0; i < n; ++i) {
+    sv[i] = s[mesh.cellScalars ? size_t(c) : size_t(mesh.connectivity[size_t(mesh.offsets[c] + i)])];
+    tau[i] = float(std::max(0.0, tf.Tau(sv[i])));
+  }
+  const uint8_t kind = mesh.kinds[c];
+  const double integral =
+      double(view.pixelScale) * view.pixelScale *
+      (tauIntegral >= 0 ? double(tauIntegral)
+       : kind == PBVR_KIND_TETRA
+           ? device::TetraAbsDetJ(v) / 6.0 * 0.25 * (double(tau[0]) + tau[1] + tau[2] + tau[3])  // as ApproximateTauIntegral
+           : ApproximateTauIntegral(tf, kind, v, mesh.cellScalars ? nullptr : sv, sv[0]));
+  if (!(integral > 0) || !std::isfinite(integral)) return p;
   const Range r = WeightRange(view, w, n, wMax);
-  p.hi = integral * r.hi;
-  p.lo = integral * r.lo;
+  const double hi = integral * r.hi, lo = integral * r.lo;
+  p.hi = float(hi);
+  p.lo = float(lo);
   double mean;
   if (r.inside && r.hi <= kFlatWeight * r.lo) {
+    float centroid[3];
+    TauCentroid(kind, v, n, tau, centroid);
     const double x[3] = {centroid[0], centroid[1], centroid[2]};
     mean = view.perspective ? WeightAt(view, x) : 1.0;
     if (mean == 0) mean = r.lo;  // the centroid rounded off the image's edge
   } else {
-    float v[24], tau[8];
-    mesh.CellPoints(c, v);
-    const float* s = mesh.Scalars();
-    for (int i = 0; i < n; ++i) {
-      const float value = s[mesh.cellScalars ? size_t(c) : size_t(mesh.connectivity[size_t(mesh.offsets[c] + i)])];
-      tau[i] = tf ? float(tf->Tau(value)) : 1.0f;
-    }
-    mean = MeanWeight(view, mesh.kinds[c], v, n, tau, kMaxWeightLevels);
+    mean = MeanWeight(view, kind, v, n, tau, kMaxWeightLevels);
   }
-  p.mean = std::clamp(integral * mean, p.lo, p.hi);
+  p.mean = float(std::clamp(integral * mean, lo, hi));
   return p;
 }
 

@@ -40,8 +40,8 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     for (int64_t p = begin; p < end; ++p) vertex[size_t(p)] = device::ViewOfVertex(&view, &mesh.points[3 * size_t(p)]);
   });
   std::vector<float> bound(visible.size(), -1.0f);  // < 0: outside the view
-  const bool withParticles = cells.tauIntegral.size() == size_t(mesh.CellCount()) &&
-                             cells.tauCentroid.size() == 3 * size_t(mesh.CellCount());
+  const bool withParticles = tf != nullptr;
+  const bool exactIntegral = cells.tauIntegral.size() == size_t(mesh.CellCount());
   std::vector<CellParticles> particles(withParticles ? visible.size() : 0);
   ParallelFor(int64_t(visible.size()), [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
@@ -54,8 +54,8 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
       if (!device::CellViewBoundOf(&view, w, n, &wMax)) continue;
       bound[size_t(i)] = wMax;
       if (withParticles)
-        particles[size_t(i)] = ExpectedCellParticles(view, mesh, c, w, n, wMax, cells.tauIntegral[c],
-                                                     &cells.tauCentroid[3 * size_t(c)], tf);
+        particles[size_t(i)] =
+            ExpectedCellParticles(view, mesh, c, w, n, wMax, *tf, exactIntegral ? cells.tauIntegral[c] : -1.0f);
     }
   });
   const size_t entries = visible.size() + visible.size() / 8;  // about one per cell

@@ -35,8 +35,8 @@ constexpr uint64_t kMaxPlanEntries = uint64_t(1) << 28;
 // subdivide > 0: a tet's work items are ranges of its 8^subdivide children instead (at most
 // kChildrenPerItem each, and more when its expected candidates call for it).
 // `replaced` (per cell, optional): cells left out, whose refined children are planned apart
-// (NearRefinement.h). `tf` (optional): the transfer function of `cells`, for the particle
-// prediction of cells near the eye or across the image's edge (ParticleExpectation.h).
+// (NearRefinement.h). `tf` (optional): the transfer function of `cells`; with it the plan predicts
+// the particles too (ParticleExpectation.h), else expectedParticlesPerPass and its bounds are 0.
 WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
                   CountMode mode, int subdivide, const std::vector<uint8_t>* replaced = nullptr,
                   const TransferFunction* tf = nullptr);

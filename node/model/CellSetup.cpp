@@ -70,10 +70,8 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
                        bool withIntegral) {
   CellSetup out;
   const int64_t n = mesh.CellCount();
-  (void)withIntegral;
   out.majorant.assign(n, 0.0f);
-  out.tauIntegral.assign(n, 0.0f);
-  out.tauCentroid.assign(3 * size_t(n), 0.0f);
+  if (withIntegral) out.tauIntegral.assign(n, 0.0f);
   enum : uint8_t { kVisible, kCulled, kDegenerate };
   std::vector<uint8_t> state(size_t(n), kCulled);
   out.opaqueRange.assign(size_t(n), 0);
@@ -99,13 +97,10 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
       }
       if (!(jBound > 0)) { state[c] = kDegenerate; continue; }
       out.majorant[c] = static_cast<float>(tauMax * jBound * device::SamplingVolume(sampled));
-      {
+      if (withIntegral) {
         const CellVertices cv = Gather(mesh, c);
         out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(
             tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
-        float tauAt[8];
-        for (int i = 0; i < cv.n; ++i) tauAt[i] = float(tf.Tau(cv.s[mesh.cellScalars ? 0 : i]));
-        TauCentroid(mesh.kinds[c], cv.v, cv.n, tauAt, &out.tauCentroid[3 * size_t(c)]);
       }
       out.opaqueRange[size_t(c)] = tf.MinTau(lo, hi) > 0 ? 1 : 0;
       state[c] = kVisible;

@@ -15,10 +15,7 @@ namespace pbvr {
 
 struct CellSetup {
   std::vector<float> majorant;     // tau_max(cell's scalar range) * |det J| bound * reference volume
-  std::vector<float> tauIntegral;  // integral of tau~ dV (eq. 8 before the projection's factor; the
-                                   // eq. 9 rounding and the work budget's particle prediction)
-  std::vector<float> tauCentroid;  // 3 per cell: where tau~ is centred in the cell (TauCentroid,
-                                   // CountIntegral.h), at which the prediction takes the perspective weight
+  std::vector<float> tauIntegral;  // integral of tau~ dV (filled only when asked: eq. 9 rounding)
   std::vector<uint32_t> visible;   // cells that can emit particles, in Morton order of their centroids
   std::vector<uint8_t> opaqueRange; // per cell: 1 if tau~ > 0 on its whole scalar range (no part of it,
                                     // e.g. a subdivided child, can be culled; tau_max bounds them all)
@@ -28,11 +25,9 @@ struct CellSetup {
   int64_t degenerate = 0;          // zero-volume cells
 };
 
-// tauIntegral and tauCentroid are filled for every visible cell (`withIntegral` is kept for the
-// callers that still pass it; it changes nothing).
-CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bool withIntegral = true);
+CellSetup PrepareCells(const MeshPartition& mesh, const TransferFunction& tf, bool withIntegral);
 // The same with the per-cell ranges computed once for this mesh and field (CellRanges.h).
 CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, const TransferFunction& tf,
-                       bool withIntegral = true);
+                       bool withIntegral);
 
 }  // namespace pbvr

@@ -665,6 +665,28 @@ double IntegrateTauOverCell(const TransferFunction& tf, uint8_t kind, const floa
   return std::isfinite(result) ? std::max(0.0, result) : 0.0;
 }
 
+double ApproximateTauIntegral(const TransferFunction& tf, uint8_t kind, const float* v, const float* sv,
+                              double cellValue) {
+  const TauCurve tau(tf.Tables());
+  auto at = [&](double s) { return std::max(0.0, tau(Sane(s))); };
+  double result;
+  if (kind == PBVR_KIND_TETRA) {
+    const double mean = sv ? 0.25 * (at(sv[0]) + at(sv[1]) + at(sv[2]) + at(sv[3])) : at(cellValue);
+    result = device::TetraAbsDetJ(v) / 6.0 * mean;
+  } else if (kind == PBVR_KIND_HEXAHEDRON || kind == PBVR_KIND_WEDGE) {
+    const Hex h = MakeHex(kind, v, sv, cellValue);
+    result = 0.0;
+    for (int q = 0; q < 8; ++q) {
+      double r = q & 1 ? 1 - kG2 : kG2, s = q & 2 ? 1 - kG2 : kG2, t = q & 4 ? 1 - kG2 : kG2;
+      result += at(Trilinear(h.f, r, s, t)) * std::fabs(DetJ(h, float(r), float(s), float(t)));
+    }
+    result /= 8.0;
+  } else {
+    throw std::invalid_argument("ApproximateTauIntegral: unknown cell kind " + std::to_string(kind));
+  }
+  return std::isfinite(result) ? std::max(0.0, result) : 0.0;
+}
+
 void TauCentroid(uint8_t kind, const float* v, int n, const float* tauAt, float out[3]) {
   const double beta = kind == PBVR_KIND_TETRA ? 0.2 : kind == PBVR_KIND_WEDGE ? 0.3 : 1.0 / 3.0;
   double c[3] = {0, 0, 0}, m[3] = {0, 0, 0}, weight = 0;

@@ -19,6 +19,14 @@ double MeanTauOverTetrahedron(const TransferFunction& tf, double s0, double s1, 
 double IntegrateTauOverCell(const TransferFunction& tf, uint8_t kind, const float* v, const float* sv,
                             double cellValue);
 
+// The same integral by a fixed rule: |det J| / 6 times the mean of tau~ at the nodes on a tet,
+// 2x2x2 Gauss of tau~(s) |det J| on hexes and wedges. Exact where tau~ is linear over the cell's
+// field range (as IntegrateTauOverCell's fast path); else it errs by tau~'s curvature over that
+// range (the nodal mean is the trapezoid rule's: it overestimates where tau~ is convex). A few
+// evaluations per cell: the work budget's prediction, where eq. 9 rounding does not need the exact one.
+double ApproximateTauIntegral(const TransferFunction& tf, uint8_t kind, const float* v, const float* sv,
+                              double cellValue);
+
 // Where tau~ is centred in a cell of `kind` with n nodes v[3*i+k] and tau~ tauAt[i] at its nodes:
 // the centroid c of the nodes moved towards their tau~-weighted mean x_tau, c + beta (x_tau - c),
 // which is the exact first moment (integral of tau~ x dV / integral of tau~ dV) where tau~ is

@@ -140,7 +140,7 @@ struct ShellFrame {
 void BM_PlanWork(benchmark::State& state) {
   const ShellFrame f;
   for (auto _ : state) {
-    WorkPlan plan = PlanWork(f.mesh, f.cells, f.view, CountMode::kPoisson, 0);
+    WorkPlan plan = PlanWork(f.mesh, f.cells, f.view, CountMode::kPoisson, 0, nullptr, &f.tf);
     benchmark::DoNotOptimize(plan.cell.data());
   }
   state.SetItemsProcessed(state.iterations() * int64_t(f.cells.visible.size()));
