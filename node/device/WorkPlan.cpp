@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "common/ParallelFor.h"
+#include "node/device/ParticleExpectation.h"
 #include "node/device/ScreenOrder.h"
 
 namespace pbvr {
@@ -27,7 +28,7 @@ bool PartitionMayBeSeen(const CellSetup& cells, const device::ViewParams& view) 
 }  // namespace
 
 WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
-                  CountMode mode, int subdivide, const std::vector<uint8_t>* replaced) {
+                  CountMode mode, int subdivide, const std::vector<uint8_t>* replaced, const TransferFunction* tf) {
   WorkPlan plan;
   const double k2 = double(view.pixelScale) * view.pixelScale;
   const std::vector<uint32_t>& visible = cells.visible;
@@ -42,6 +43,9 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
   std::vector<float> bound(visible.size(), -1.0f);  // < 0: outside the view
   const int tileBits = ScreenTileBits(int(view.width), int(view.height));
   std::vector<uint32_t> tile(visible.size());  // the screen tile of each cell's centre (ScreenOrder.h)
+  const bool withParticles = tf != nullptr;
+  const bool exactIntegral = cells.tauIntegral.size() == size_t(mesh.CellCount());
+  std::vector<CellParticles> particles(withParticles ? visible.size() : 0);
   ParallelFor(int64_t(visible.size()), [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const uint32_t c = visible[size_t(i)];
@@ -50,13 +54,17 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
       device::VertexView w[8];
       for (int k = 0; k < n; ++k) w[k] = vertex[size_t(mesh.connectivity[size_t(o + k)])];
       float wMax;
-      if (device::CellViewBoundOf(&view, w, n, &wMax)) bound[size_t(i)] = wMax;
+      if (!device::CellViewBoundOf(&view, w, n, &wMax)) continue;
+      bound[size_t(i)] = wMax;
       float x0 = w[0].sx, x1 = w[0].sx, y0 = w[0].sy, y1 = w[0].sy;
       for (int k = 1; k < n; ++k) {
         x0 = std::min(x0, w[k].sx), x1 = std::max(x1, w[k].sx);
         y0 = std::min(y0, w[k].sy), y1 = std::max(y1, w[k].sy);
       }
       tile[size_t(i)] = ScreenTileKey(0.5f * (x0 + x1), 0.5f * (y0 + y1), int(view.width), int(view.height), tileBits);
+      if (withParticles)
+        particles[size_t(i)] =
+            ExpectedCellParticles(view, mesh, c, w, n, wMax, *tf, exactIntegral ? cells.tauIntegral[c] : -1.0f);
     }
   });
   const std::vector<uint32_t> order = OrderByKey(tile, tileBits);  // the visit order (ScreenOrder.h)
@@ -73,6 +81,11 @@ WorkPlan PlanWork(const MeshPartition& mesh, const CellSetup& cells, const devic
     const double perCell = mode == CountMode::kRounding ? cells.tauIntegral[c] : cells.majorant[c];
     const double expected = k2 * wMax * perCell;
     plan.expectedCandidatesPerPass += expected;
+    if (withParticles) {
+      plan.expectedParticlesPerPass += particles[i].mean;
+      plan.particlesPerPassLo += particles[i].lo;
+      plan.particlesPerPassHi += particles[i].hi;
+    }
     if (subdivide > 0 && mesh.kinds[c] == PBVR_KIND_TETRA) {
       const uint32_t children = 1u << (3 * subdivide);
       const double byWork = std::ceil(expected / kCandidatesPerItem);
