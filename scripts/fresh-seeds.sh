@@ -31,6 +31,14 @@ groups=(
   "render-slab|E2E/HomogeneousSlab.*:E2EIndependentPasses/HomogeneousSlab.*:E2E/LinearFieldSlab.*:AttenuationSlab.*:SubdividedSlab.ChildrenRenderTheSameFieldAndCullByTheirOwnRange|1e-3"
   "deep-subdivision|SubdividedSlab.DeepSubdivisionIsNotDarker|1e-3"
   "render-cells|CubeDecompositions.*|1e-3"
+  "accuracy|Meshes/Accuracy.*|1e-3"
+  "converged-tiles|ConvergedTiles.EstimateAgreesWithErrorAgainstRayCastAndTilesStopEarly|1e-3"
+  "colour-field|Kinds/ColourFieldSlab.*|6e-3"
+  "camera-clipping|CameraClippingSlab.FarFocalPointRendersAsNearOne:CameraClippingSlab.CameraInsideRendersWhatLiesInFront|1e-3"
+  "constant-field|ScaleInvariance.ConstantFieldWithoutRangeRendersTheFirstControlPoint|1e-3"
+  # exact checks on random inputs (any seed must pass: rate 0)
+  "random-inputs|RayCast*.*:Splits/RayCast*.*:CellBvh.*:RayCellInterval.*:RayIntegrator.*:TetraRefinement.*:CountIntegral*.*:CellShape.*:WorkBalance.*:WorkPlan.*:SegmentGrid.*:TransferSupport.*:PassAverager.*|0"
+  "seeded-renders|NanModes.*:Partition.*:E2E/RealData.*:ScaleInvariance.SweepTranslationScaleAndFieldScale:ScaleInvariance.FieldScaleWithDataRange|0"
 )
 
 summary="$out/summary.md"

@@ -6,9 +6,10 @@
 // near-eye refinement (node/device/NearRefinement.h), so it tests that refinement keeps the image
 // unbiased.
 //
-// False alarms: each image is tested per channel (4) by |mean residual| <= 4.0 SE, a two-sided
-// normal tail of 6.3e-5 per comparison; 3 images x 4 channels = 12 comparisons, family-wise rate
-// at most 7.6e-4 (Bonferroni). PBVR_TEST_SEED picks another seed.
+// False alarms: each image is tested per channel (4) by |mean residual| <= z SE; 2 images x 4
+// channels = 8 comparisons at a family-wise rate of 1e-3 (Bonferroni, z = BonferroniZ(1e-3, 8) =
+// 3.8). The render seeds come from $PBVR_TEST_SEED where set (FieldScene, StatTest.h). Power: the
+// old near plane (beyond the slab) renders the background, hundreds of SE away.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,19 +17,15 @@
 
 #include "node/scene/Camera.h"
 #include "tests/RenderHarness.h"
+#include "tests/StatTest.h"
 #include "tests/TestMeshes.h"
 
 namespace pbvr::test {
 namespace {
 
-constexpr double kSigmas = 4.0;
+const double kSigmas = BonferroniZ(1e-3, 8);
 constexpr int kW = 40, kH = 40;
 const Vec3 kLo{-2, -2, -0.5}, kHi{2, 2, 0.5};  // slab: thickness 1 along z, 4 x 4 across
-
-int Seed(int base) {
-  const char* s = std::getenv("PBVR_TEST_SEED");
-  return s ? base + std::atoi(s) : base;
-}
 
 TEST(ClippingRange, OutsideTheBoxAsVtk) {
   // Box [-1,1]^3 seen from z = 5 down -z: corner depths [4, 6]; near = 0.99*4 - 0.5*(6-4) = 2.96,
@@ -139,7 +136,7 @@ TEST_F(CameraClippingSlab, FarFocalPointRendersAsNearOne) {
   near.viewAngle = 30;  // the far face's view is +-1.47: inside the slab's +-2
   CameraModel far = near;
   far.focalPoint = {0, 0, -1000};
-  const int passes = 16, seed = Seed(4101);
+  const int passes = 16, seed = 4101;
   const SlabRender a = RenderSlab(dir_, near, Tf(), passes, seed, "near.exr");
   const SlabRender b = RenderSlab(dir_, far, Tf(), passes, seed, "far.exr");
   ASSERT_FALSE(a.bytes.empty());
@@ -165,7 +162,7 @@ TEST_F(CameraClippingSlab, CameraInsideRendersWhatLiesInFront) {
   // 0.5*(0.7 + 0.35) = 1.232; near = 0.001 far.
   EXPECT_NEAR(nearZ, 0.001232, 1e-9);
   const int passes = 16;
-  const SlabRender a = RenderSlab(dir_, cam, Tf(), passes, Seed(4202), "inside.exr");
+  const SlabRender a = RenderSlab(dir_, cam, Tf(), passes, 4202, "inside.exr");
   ASSERT_FALSE(a.bytes.empty());
   ExpectClosedForm(a.img, cam, Tau(), c_, bg_, passes,
                    [&](const Ray& r) { return (0.7 - nearZ) / std::abs(r.dir[2]); }, "camera inside");

@@ -5,9 +5,12 @@
 // in the depth t,
 //   I = A (1 - e^{-tau L}) + B (1 - e^{-tau L} (1 + tau L)) / tau + bg e^{-tau L},  c(t) = A + B t,
 // (the footprint average of a colour linear across the pixel is its centre's). Tolerances come from
-// the predicted noise of independent passes; the false-alarm rate of each test is 1e-3 in all,
-// split over its comparisons (Bonferroni). Also: a colour field equal to the opacity field gives
-// the bytes of no colour field, and the reference ray caster renders the same model.
+// the predicted noise of independent passes; the false-alarm rate of each test is 1e-3 in all
+// (5e-4 for the per-pixel z tests, 5e-4 for the 12 column-quarter means, each split over its
+// comparisons by Bonferroni); 6 cases, 6e-3 for the suite. Seeds from $PBVR_TEST_SEED (StatTest.h).
+// Power: back-to-front compositing (the colour ramp along the rays reversed) is more than 2 z away
+// in some column quarter. Also: a colour field equal to the opacity field gives the bytes of no
+// colour field, and the reference ray caster renders the same model.
 #include <gtest/gtest.h>
 
 #include <vtkCellData.h>
@@ -19,6 +22,7 @@
 #include <tuple>
 
 #include "tests/RenderHarness.h"
+#include "tests/StatTest.h"
 #include "tests/TestMeshes.h"
 
 namespace pbvr::test {
@@ -31,16 +35,6 @@ constexpr double kFalseAlarm = 1e-3;
 // The colour field g = kG0 + kGx x + kGz z over the slab; the colour map is linear in g on [0, 1].
 constexpr double kG0 = 0.5, kGx = 0.2, kGz = 0.3;
 const std::array<double, 3> kC0{0.0, 0.2, 1.0}, kC1{1.0, 0.6, 0.0}, kBg{0.1, 0.1, 0.1};
-
-// z with P(|N(0,1)| > z) = p (bisection on erfc).
-double TwoSidedZ(double p) {
-  double lo = 0, hi = 40;
-  for (int i = 0; i < 200; ++i) {
-    const double m = 0.5 * (lo + hi);
-    (std::erfc(m / std::sqrt(2.0)) > p ? lo : hi) = m;
-  }
-  return 0.5 * (lo + hi);
-}
 
 CameraModel SlabCamera() {
   CameraModel cam;
@@ -82,7 +76,7 @@ nlohmann::json ColourScene(double alpha, int passes, int seed) {
         {"range", {0, 2}},
         {"color_range", {0, 1}},
         {"unit_distance", 1.0}}},
-      {"render", {{"passes", passes}, {"seed", seed}, {"pass_sampling", "independent"}}}};
+      {"render", {{"passes", passes}, {"seed", int(TestSeed(uint32_t(seed)) & 0x7FFFFFFFu)}, {"pass_sampling", "independent"}}}};
   return scene;
 }
 
@@ -91,7 +85,8 @@ struct PixelModel {
 };
 
 // Pixel at x: c(t) = A + B t along the ray (t from the front face z = 0.5, z = 0.5 - t).
-PixelModel PointColourPixel(double x, double tau) {
+// reversed: the rays composited back to front (a wrong model, for the test's power).
+PixelModel PointColourPixel(double x, double tau, bool reversed = false) {
   const double E = std::exp(-tau * kL), opaque = 1 - E;
   const double m1 = (1 - E * (1 + tau * kL)) / tau;                                 // int t tau e^{-tau t}
   const double m2 = (2 - E * (2 + 2 * tau * kL + tau * tau * kL * kL)) / (tau * tau);  // int t^2 tau e^{-tau t}
@@ -99,7 +94,7 @@ PixelModel PointColourPixel(double x, double tau) {
   PixelModel m;
   for (int k = 0; k < 3; ++k) {
     const double slope = kC1[k] - kC0[k];
-    const double A = kC0[k] + slope * LinearG(x, 0.5), B = -slope * kGz;
+    const double A = kC0[k] + slope * LinearG(x, reversed ? -0.5 : 0.5), B = (reversed ? slope : -slope) * kGz;
     m.mean[k] = A * opaque + B * m1 + kBg[k] * E;
     const double second = A * A * opaque + 2 * A * B * m1 + B * B * m2 + kBg[k] * kBg[k] * E;
     // across the footprint (pixel width h) the colour varies by slope kGx h: its variance is added
@@ -110,12 +105,13 @@ PixelModel PointColourPixel(double x, double tau) {
 }
 
 // Two cells deep (z in [0, 0.5] and [-0.5, 0]), colour constant per cell: the cell centroids' g.
-PixelModel CellColourPixel(double xCentroid, double tau) {
+PixelModel CellColourPixel(double xCentroid, double tau, bool reversed = false) {
   const double half = std::exp(-tau * kL / 2), q = 1.0 / 1023.0;
   PixelModel m;
   for (int k = 0; k < 3; ++k) {
     const double slope = kC1[k] - kC0[k];
-    const double top = kC0[k] + slope * LinearG(xCentroid, 0.25), bottom = kC0[k] + slope * LinearG(xCentroid, -0.25);
+    const double top = kC0[k] + slope * LinearG(xCentroid, reversed ? -0.25 : 0.25),
+                 bottom = kC0[k] + slope * LinearG(xCentroid, reversed ? 0.25 : -0.25);
     const double pTop = 1 - half, pBottom = half * (1 - half), pBg = half * half;
     m.mean[k] = top * pTop + bottom * pBottom + kBg[k] * pBg;
     const double second = top * top * pTop + bottom * bottom * pBottom + kBg[k] * kBg[k] * pBg;
@@ -154,7 +150,7 @@ TEST_P(ColourFieldSlab, PixelsMatchTheClosedForm) {
 
   const CameraModel cam = SlabCamera();
   std::vector<int> pixels;
-  std::vector<PixelModel> model;
+  std::vector<PixelModel> model, wrong;
   for (int j = 0; j < kH; ++j)
     for (int i = 0; i < kW; ++i) {
       const Ray ray = PixelRay(cam, kW, kH, i, j);
@@ -164,15 +160,17 @@ TEST_P(ColourFieldSlab, PixelsMatchTheClosedForm) {
         // per sub-cell, so only hexes are modelled cell by cell
         if (std::fabs(x - std::round(x)) < 1.5 * 2.0 / kW) continue;
         model.push_back(CellColourPixel(std::floor(x) + 0.5, tau));
+        wrong.push_back(CellColourPixel(std::floor(x) + 0.5, tau, true));
       } else {
         model.push_back(PointColourPixel(x, tau));
+        wrong.push_back(PointColourPixel(x, tau, true));
       }
       pixels.push_back(j * kW + i);
     }
   ASSERT_GT(pixels.size(), size_t(kW * kH / 2));
 
   // Per pixel and channel.
-  const double zPixel = TwoSidedZ(kFalseAlarm / double(3 * pixels.size()));
+  const double zPixel = BonferroniZ(kFalseAlarm / 2, int(3 * pixels.size()));
   int bad = 0;
   for (size_t n = 0; n < pixels.size(); ++n)
     for (int k = 0; k < 3; ++k) {
@@ -184,22 +182,27 @@ TEST_P(ColourFieldSlab, PixelsMatchTheClosedForm) {
   EXPECT_EQ(bad, 0);
   // Mean residual per quarter of the image's columns (the colour ramps across x, so a wrong slope or
   // offset cannot cancel) and channel: 12 comparisons.
-  const double zBin = TwoSidedZ(kFalseAlarm / 12.0);
+  const double zBin = BonferroniZ(kFalseAlarm / 2, 12);
+  double power = 0;  // the largest |wrong model - model| in SE over the bins
   for (int b = 0; b < 4; ++b)
     for (int k = 0; k < 3; ++k) {
-      double sum = 0, var = 0;
+      double sum = 0, var = 0, wrongSum = 0;
       int count = 0;
       for (size_t n = 0; n < pixels.size(); ++n) {
         if ((pixels[n] % kW) * 4 / kW != b) continue;
         sum += img.At(pixels[n] % kW, pixels[n] / kW, k) - model[n].mean[k];
+        wrongSum += wrong[n].mean[k] - model[n].mean[k];
         var += model[n].var[k] / passes;
         ++count;
       }
       ASSERT_GT(count, 0);
       const double mean = sum / count, se = std::sqrt(var) / count;
+      power = std::max(power, std::fabs(wrongSum / count) / se);
       EXPECT_LE(std::fabs(mean), zBin * se + 1e-6) << "columns quarter " << b << " channel " << k << ": mean residual "
                                                    << mean << ", se " << se;
     }
+  RecordProperty("power_back_to_front", std::to_string(power));
+  EXPECT_GT(power, 2 * zBin) << "the bins cannot tell back-to-front compositing from the model";
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinds, ColourFieldSlab,

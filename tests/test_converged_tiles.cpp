@@ -1,24 +1,30 @@
 // Error-target mode with converged tiles (render.converged_tiles, issue 21): tiles whose own error
 // estimate reached the target stop taking passes and their cells are no longer visited, and still
 // the frame's estimate agrees with the error measured against the independent CPU ray caster (the
-// only reference for this transfer function on a mesh; 4 x 4 rays per pixel, PBVR's pixel being a
-// box filter over its footprint), and the image is unbiased.
+// only reference for this transfer function on a mesh; PBVR's pixel being a box filter over its
+// footprint), and the image is unbiased.
 //
-// Tolerances: E is the RMS over 64 x 64 x 3 values; with about 100 or more passes per pixel the
-// scatter of E around its expectation is about 1 % (relative s.d. ~ 1/sqrt(2 * 12288) of E^2, halved
-// for E), so the bounds below (estimate within a factor 1.3 either way of the measured E, as
-// test_accuracy's converged check) are over 20 s.d. away for an unbiased image: a false alarm rate
-// far below 1e-6 for each of the 2 comparisons per mode (4 in all). A bias of 1/3 of the target
-// would fail them. Seeds are fresh: the test draws a new one each run.
+// Statistics (tests/TwoRenderBias.h): each mode is rendered twice with independent seeds, which
+// gives the squared bias B^2 against the 4 x 4-ray reference and the noise E^2 of a render, each
+// with its standard error over the 4096 pixels. Per mode 2 sampling comparisons (bias; estimate not
+// optimistic), 4 in all, at a family-wise false-alarm rate of 1e-3 (Bonferroni, z = 3.5):
+//  - B^2 <= beta^2 + z SE, beta = E(2 x 2 rays, 4 x 4 rays) bounding the reference's own error
+//    (test_accuracy.cpp derives it: a bias allowance for the reference, not a sampling bound);
+//  - mean of the two estimates^2 >= noise E^2 - z SE.
+// Fixed design tolerances (not sampling statistics): the estimate at most 1.3x the measured noise
+// E (with z SE of slack on the measurement): an over-pessimistic estimate would waste passes; the
+// target met; fewer particles per pass with tiles (counts in the millions: relative scatter about
+// 0.1 %, far inside the 1 % margin). Seeds from $PBVR_TEST_SEED (StatTest.h).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
-#include <random>
 #include <sstream>
 
 #include "tests/RenderHarness.h"
+#include "tests/StatTest.h"
 #include "tests/TestMeshes.h"
+#include "tests/TwoRenderBias.h"
 
 namespace pbvr::test {
 namespace {
@@ -28,7 +34,7 @@ constexpr double kTarget = 3.0;
 
 // A box with a linear field through a kinked transfer function, seen obliquely in perspective, so
 // that background, thin and thick parts give tiles that converge at very different pass counts.
-std::string WriteScene(const std::string& dir, uint32_t seed) {
+std::string WriteScene(const std::string& dir, uint32_t seed, const std::string& name = "scene") {
   auto grid = MakeBoxMesh(Box{{-1, -1, -1}, {1, 1, 1}}, 8, 8, 8, CubeSplit::kSixTets);
   AddLinearPointField(grid, "f", 0.0, {0.25, 0.15, 0.1});
   WriteMesh(grid, dir + "/box.vtu");
@@ -44,19 +50,9 @@ std::string WriteScene(const std::string& dir, uint32_t seed) {
        {{"RGBPoints", {-0.5, 0.1, 0.2, 0.9, 0.0, 0.9, 0.9, 0.9, 0.5, 0.9, 0.1, 0.1}},
         {"Points", {-0.5, 0.02, 0.5, 0.0, 0.0, 0.1, 0.5, 0.0, 0.3, 0.05, 0.5, 0.0, 0.5, 0.9, 0.5, 0.0}},
         {"unit_distance", 0.8}}},
-      {"render", {{"passes", 8192}, {"seed", seed}, {"target_error", kTarget}}}};
-  WriteJson(scene, dir + "/scene.json");
-  return dir + "/scene.json";
-}
-
-double CompareE(const std::string& a, const std::string& b) {
-  RunResult r = RunPbvr({"compare", a, b});
-  EXPECT_EQ(r.exitCode, 0) << r.err;
-  std::istringstream in(r.out);
-  std::string tag;
-  double e = NAN;
-  in >> tag >> e;
-  return e;
+      {"render", {{"passes", 8192}, {"seed", int(seed & 0x7FFFFFFFu)}, {"target_error", kTarget}}}};
+  WriteJson(scene, dir + "/" + name + ".json");
+  return dir + "/" + name + ".json";
 }
 
 nlohmann::json ReadTimings(const std::string& path) {
@@ -66,40 +62,60 @@ nlohmann::json ReadTimings(const std::string& path) {
 
 TEST(ConvergedTiles, EstimateAgreesWithErrorAgainstRayCastAndTilesStopEarly) {
   const std::string dir = MakeTempDir("converged-tiles");
-  const uint32_t seed = std::random_device{}();
-  const std::string scene = WriteScene(dir, seed);
+  const uint32_t seeds[2] = {TestSeed(31), TestSeed(32)};  // $PBVR_TEST_SEED
+  const double z = BonferroniZ(1e-3, 4);
+  const std::string scene = WriteScene(dir, seeds[0]);
   RunResult ref = RunPbvr({"raycast", scene, "-o", dir + "/ref.exr", "--rays-per-pixel", "4"});
   ASSERT_EQ(ref.exitCode, 0) << ref.err;
+  RunResult ref2 = RunPbvr({"raycast", scene, "-o", dir + "/ref2.exr", "--rays-per-pixel", "2"});
+  ASSERT_EQ(ref2.exitCode, 0) << ref2.err;
+  const Image reference = ReadImage(dir + "/ref.exr");
+  const double beta = E17(ReadImage(dir + "/ref2.exr"), reference);
 
   // The same scene with tiles of 8 x 8 pixels (64 tiles) and without: both must meet the target as
   // measured, and their estimates must say so.
-  nlohmann::json tiled = nlohmann::json::parse(ReadBytes(scene));
-  tiled["render"]["converged_tiles"] = 8;
-  WriteJson(tiled, dir + "/tiled.json");
   double particlesPerPass[2] = {0, 0};
   for (const std::string mode : {"scene", "tiled"}) {
-    const std::string img = dir + "/" + mode + ".exr", timings = dir + "/" + mode + "_timings.json";
-    RunResult r = RunPbvr({"render", dir + "/" + mode + ".json", "-o", img, "--timings", timings});
-    ASSERT_EQ(r.exitCode, 0) << r.err;
-    const nlohmann::json t = ReadTimings(timings);
-    const double estimate = t["estimated_error"].get<double>(), e = CompareE(img, dir + "/ref.exr");
-    SCOPED_TRACE(mode + ": seed " + std::to_string(seed) + ", passes " + std::to_string(t["passes"].get<int>()) +
-                 ", estimate " + std::to_string(estimate) + ", E against the ray cast " + std::to_string(e));
-    EXPECT_LE(estimate, kTarget);
-    EXPECT_LT(t["passes"].get<int>(), 8192) << "the target was not reached";
-    EXPECT_LT(e, 1.3 * estimate) << "measured E above what the estimate predicts: biased or the estimate too low";
-    EXPECT_GT(e, estimate / 1.3) << "measured E far below the estimate: the estimate is too pessimistic";
-    particlesPerPass[mode == "tiled"] = t["particles"].get<double>() / t["passes"].get<double>();
-    if (mode == "tiled") {
-      ASSERT_TRUE(t.contains("tiles_converged_early"));
-      EXPECT_EQ(t["tiles"].get<int>(), 64);
-      EXPECT_GT(t["tiles_converged_early"].get<int>(), 0) << "no tile stopped before the frame did";
-    } else {
-      EXPECT_FALSE(t.contains("tiles"));
+    Image img[2];
+    double estimate2 = 0;
+    std::string passes;
+    for (int k = 0; k < 2; ++k) {
+      nlohmann::json doc = nlohmann::json::parse(ReadBytes(WriteScene(dir, seeds[k], mode + std::to_string(k))));
+      if (mode == "tiled") doc["render"]["converged_tiles"] = 8;
+      const std::string sceneK = dir + "/" + mode + std::to_string(k) + ".json";
+      WriteJson(doc, sceneK);
+      const std::string out = dir + "/" + mode + std::to_string(k) + ".exr", timings = out + ".json";
+      RunResult r = RunPbvr({"render", sceneK, "-o", out, "--timings", timings});
+      ASSERT_EQ(r.exitCode, 0) << r.err;
+      img[k] = ReadImage(out);
+      const nlohmann::json t = ReadTimings(timings);
+      const double estimate = t["estimated_error"].get<double>();
+      estimate2 += 0.5 * estimate * estimate;
+      passes += std::to_string(t["passes"].get<int>()) + " ";
+      EXPECT_LE(estimate, kTarget) << mode << " seed " << seeds[k];
+      EXPECT_LT(t["passes"].get<int>(), 8192) << "the target was not reached";
+      if (k > 0) continue;
+      particlesPerPass[mode == "tiled"] = t["particles"].get<double>() / t["passes"].get<double>();
+      if (mode == "tiled") {
+        ASSERT_TRUE(t.contains("tiles_converged_early"));
+        EXPECT_EQ(t["tiles"].get<int>(), 64);
+        EXPECT_GT(t["tiles_converged_early"].get<int>(), 0) << "no tile stopped before the frame did";
+      } else {
+        EXPECT_FALSE(t.contains("tiles"));
+      }
     }
+    const TwoRenderStats s = CompareTwoRenders(img[0], img[1], reference);
+    const std::string what = mode + ": seeds " + std::to_string(seeds[0]) + ", " + std::to_string(seeds[1]) +
+                             ", passes " + passes + ", B^2 " + std::to_string(s.bias2) + " +- " +
+                             std::to_string(s.bias2Se) + ", beta^2 " + std::to_string(beta * beta) + ", noise E^2 " +
+                             std::to_string(s.noise2) + " +- " + std::to_string(s.noise2Se) + ", estimate^2 " +
+                             std::to_string(estimate2);
+    RecordProperty(mode, what);
+    EXPECT_LE(s.bias2, beta * beta + z * s.bias2Se) << "biased: " << what;
+    EXPECT_GE(estimate2, s.noise2 - z * s.noise2Se) << "the estimate is optimistic: " << what;
+    EXPECT_LE(estimate2, 1.3 * 1.3 * (s.noise2 + z * s.noise2Se)) << "the estimate is too pessimistic: " << what;
   }
-  // Cells lying only in stopped tiles are not visited: fewer particles per pass. (Particle counts
-  // here are in the millions: their relative scatter is about 0.1 %, far inside the 1 % margin.)
+  // Cells lying only in stopped tiles are not visited: fewer particles per pass.
   EXPECT_LT(particlesPerPass[1], 0.99 * particlesPerPass[0]) << "no work was skipped in converged tiles";
 }
 

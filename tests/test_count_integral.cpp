@@ -13,6 +13,7 @@
 #include "node/model/CountIntegral.h"
 #include "node/device/DeviceMath.h"
 #include "node/model/TransferFunction.h"
+#include "tests/StatTest.h"
 
 namespace pbvr {
 namespace {
@@ -112,7 +113,7 @@ void ToFloats(const Tet& t, float v[12], float sv[4]) {
 }
 
 TEST(CountIntegralBrute, ClippedVolumesAreConsistent) {
-  std::mt19937 rng(1);
+  std::mt19937 rng(pbvr::test::TestSeed(1));  // $PBVR_TEST_SEED
   for (int trial = 0; trial < 100; ++trial) {
     Tet t = RandomTet(rng), mirror = t;
     for (double& s : mirror.s) s = -s;
@@ -128,7 +129,7 @@ TEST(CountIntegralBrute, ClippedVolumesAreConsistent) {
 }
 
 TEST(CountIntegral, TetMeanMatchesClippedVolumes) {
-  std::mt19937 rng(2);
+  std::mt19937 rng(pbvr::test::TestSeed(2));  // $PBVR_TEST_SEED
   for (int trial = 0; trial < 80; ++trial) {
     TransferFunction tf = RandomTf(rng, trial % 2 == 1);
     Tet t = RandomTet(rng);
@@ -185,7 +186,7 @@ int RandomCell(std::mt19937& rng, int kind, double amount, float v[24], float sv
 }
 
 TEST(CountIntegral, HexesAndWedgesMatchMidpointRule) {
-  std::mt19937 rng(3);
+  std::mt19937 rng(pbvr::test::TestSeed(3));  // $PBVR_TEST_SEED
   for (int trial = 0; trial < 8; ++trial) {
     int kind = trial % 2 ? PBVR_KIND_WEDGE : PBVR_KIND_HEXAHEDRON;
     TransferFunction tf = RandomTf(rng, false);
@@ -202,7 +203,7 @@ TEST(CountIntegral, AffineCellsWithLinearFieldsMatchTets) {
   static const int kWedgeTets[3][4] = {{0, 1, 2, 5}, {0, 1, 5, 4}, {0, 4, 5, 3}};
   static const float kHex[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
   static const float kWedge[6][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}};
-  std::mt19937 rng(4);
+  std::mt19937 rng(pbvr::test::TestSeed(4));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> U(0, 1);
   for (int trial = 0; trial < 20; ++trial) {
     TransferFunction tf = RandomTf(rng, true);
@@ -251,7 +252,7 @@ struct Cell {
 };
 
 std::vector<Cell> SampleCells() {
-  std::mt19937 rng(5);
+  std::mt19937 rng(pbvr::test::TestSeed(5));  // $PBVR_TEST_SEED
   std::vector<Cell> cells;
   for (int kind : {PBVR_KIND_TETRA, PBVR_KIND_HEXAHEDRON, PBVR_KIND_WEDGE}) {
     Cell c{kind, {}, {}};
@@ -287,7 +288,7 @@ TEST(CountIntegral, AlphaZeroGivesZeroAndAlphaOneIsFinite) {
 }
 
 TEST(CountIntegral, ConstantAndNearlyConstantCells) {
-  std::mt19937 rng(6);
+  std::mt19937 rng(pbvr::test::TestSeed(6));  // $PBVR_TEST_SEED
   TransferFunction tf = RandomTf(rng, true);
   for (Cell c : SampleCells()) {
     double volume = ReferenceVolume(c);
@@ -308,7 +309,7 @@ TEST(CountIntegral, ConstantAndNearlyConstantCells) {
 }
 
 TEST(CountIntegral, DegenerateCellsGiveZero) {
-  std::mt19937 rng(7);
+  std::mt19937 rng(pbvr::test::TestSeed(7));  // $PBVR_TEST_SEED
   TransferFunction tf = RandomTf(rng, false);
   for (Cell c : SampleCells()) {
     int n = device::CellNodeCount(c.kind);
@@ -332,7 +333,7 @@ TEST(CountIntegral, DegenerateCellsGiveZero) {
 }
 
 TEST(CountIntegral, InvertedCellsUseAbsDetJ) {
-  std::mt19937 rng(8);
+  std::mt19937 rng(pbvr::test::TestSeed(8));  // $PBVR_TEST_SEED
   TransferFunction tf = RandomTf(rng, false);
   for (const Cell& c : SampleCells()) {
     Cell mirror = c;
@@ -344,7 +345,7 @@ TEST(CountIntegral, InvertedCellsUseAbsDetJ) {
 }
 
 TEST(CountIntegral, TangledHexIsFiniteAndMatchesMidpointRule) {
-  std::mt19937 rng(9);
+  std::mt19937 rng(pbvr::test::TestSeed(9));  // $PBVR_TEST_SEED
   TransferFunction tf = RandomTf(rng, false);
   float v[24], sv[8];
   RandomCell(rng, PBVR_KIND_HEXAHEDRON, 0.2, v, sv);
@@ -356,7 +357,7 @@ TEST(CountIntegral, TangledHexIsFiniteAndMatchesMidpointRule) {
 }
 
 TEST(CountIntegral, NonFiniteValuesGiveFiniteResults) {
-  std::mt19937 rng(10);
+  std::mt19937 rng(pbvr::test::TestSeed(10));  // $PBVR_TEST_SEED
   TransferFunction tf = RandomTf(rng, true);
   for (Cell c : SampleCells()) {
     for (float bad : {NAN, INFINITY, -INFINITY, 1e30f}) {
@@ -374,7 +375,7 @@ TEST(CountIntegral, NonFiniteValuesGiveFiniteResults) {
 // ---- the |det J| bound of CellShape.h --------------------------------------------------------
 
 TEST(CellShape, AbsDetJBoundBoundsTwistedCells) {
-  std::mt19937 rng(11);
+  std::mt19937 rng(pbvr::test::TestSeed(11));  // $PBVR_TEST_SEED
   for (int trial = 0; trial < 200; ++trial) {
     int kind = trial % 2 ? PBVR_KIND_WEDGE : PBVR_KIND_HEXAHEDRON;
     float v[24], sv[8];

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "node/model/CountIntegral.h"
+#include "tests/StatTest.h"
 
 namespace pbvr {
 namespace {
@@ -83,7 +84,7 @@ TransferFunction RandomTransferFunction(std::mt19937& rng) {
 }
 
 TEST(CountIntegral, TetMeanMatchesBSplineBruteForce) {
-  std::mt19937 rng(12345);
+  std::mt19937 rng(pbvr::test::TestSeed(12345));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> u(-0.2, 1.2);
   double worst = 0;
   for (int trial = 0; trial < 300; ++trial) {
@@ -107,7 +108,7 @@ TEST(CountIntegral, TetMeanMatchesBSplineBruteForce) {
 }
 
 TEST(CountIntegral, EdgeCasesAreFiniteAndNonNegative) {
-  std::mt19937 rng(7);
+  std::mt19937 rng(pbvr::test::TestSeed(7));  // $PBVR_TEST_SEED
   for (int trial = 0; trial < 50; ++trial) {
     TransferFunction tf = RandomTransferFunction(rng);
     for (auto s : {std::array<double, 4>{0.5, 0.5, 0.5, 0.5}, std::array<double, 4>{0.3, 0.3, 0.3 + 1e-7, 0.3},

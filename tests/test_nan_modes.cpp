@@ -17,6 +17,7 @@
 
 #include "tests/RenderHarness.h"
 #include "tests/TestMeshes.h"
+#include "tests/StatTest.h"
 
 namespace pbvr::test {
 namespace {
@@ -37,7 +38,7 @@ nlohmann::json Scene(const std::string& mesh) {
             {"Points", {0, 0.2, 0.5, 0, 1, 0.9, 0.5, 0}},
             {"range", {0, 1}},
             {"nan", "transparent"}}},
-          {"render", {{"passes", 6}, {"seed", 5}}}};
+          {"render", {{"passes", 6}, {"seed", int(TestSeed(5) & 0x7FFFFFFFu)}}}};  // $PBVR_TEST_SEED
 }
 
 // The grid's cells except `drop`, with their GlobalCellIds kept.

@@ -22,6 +22,7 @@
 #include "node/mesh/MeshReader.h"
 #include "tests/RenderHarness.h"
 #include "tests/TestMeshes.h"
+#include "tests/StatTest.h"
 
 namespace pbvr::test {
 namespace {
@@ -50,7 +51,7 @@ Grid MakeLongBox() {
 Grid Shuffled(vtkUnstructuredGrid* in, unsigned seed) {
   std::vector<vtkIdType> order(in->GetNumberOfCells());
   std::iota(order.begin(), order.end(), vtkIdType(0));
-  std::shuffle(order.begin(), order.end(), std::mt19937(seed));
+  std::shuffle(order.begin(), order.end(), std::mt19937(TestSeed(seed)));  // $PBVR_TEST_SEED
   Grid out = Grid::New();
   out->SetPoints(in->GetPoints());
   out->Allocate(in->GetNumberOfCells());
@@ -178,7 +179,7 @@ nlohmann::json SceneFor(const std::string& mesh, const std::string& field) {
            {{"RGBPoints", {0, 0, 0, 1, 0.5, 1, 1, 1, 1, 1, 0, 0}},
             {"Points", {0, 0.2, 0.5, 0, 1, 0.8, 0.5, 0}},
             {"unit_distance", 1.0}}},
-          {"render", {{"passes", 4}, {"seed", 7}}}};
+          {"render", {{"passes", 4}, {"seed", int(TestSeed(7) & 0x7FFFFFFFu)}}}};  // $PBVR_TEST_SEED
 }
 
 // Renders `mesh` (field `field`) to dir/out (EXR) and returns the file's bytes.

@@ -9,6 +9,7 @@
 
 #include "common/Image.h"
 #include "compositor/PassAverager.h"
+#include "tests/StatTest.h"
 
 namespace pbvr {
 namespace {
@@ -22,7 +23,7 @@ uint64_t Fragment(uint32_t epoch, uint32_t depthKey, uint32_t r, uint32_t g, uin
 // `emptyShare` of them empty, and `staleShare` left by the batches of earlier epochs.
 std::vector<uint64_t> RandomFragments(size_t pixels, int passes, double emptyShare, uint32_t seed,
                                       uint32_t minCode = 0, uint32_t epoch = 0, double staleShare = 0) {
-  std::mt19937 gen(seed);
+  std::mt19937 gen(pbvr::test::TestSeed(seed));  // $PBVR_TEST_SEED
   std::uniform_int_distribution<uint32_t> code(minCode, 1023), depth, older(0, epoch > 0 ? epoch - 1 : 0);
   std::bernoulli_distribution empty(emptyShare), stale(staleShare);
   std::vector<uint64_t> f(pixels * size_t(passes));

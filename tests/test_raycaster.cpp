@@ -29,6 +29,7 @@
 #include "node/reference/RayCellInterval.h"
 #include "node/reference/RayIntegrator.h"
 #include "tests/TestMeshes.h"
+#include "tests/StatTest.h"
 
 namespace pbvr::test {
 namespace {
@@ -89,7 +90,7 @@ vtkSmartPointer<vtkUnstructuredGrid> Rebuild(vtkUnstructuredGrid* g, const std::
 // Moves every point by up to `amount` per axis, except along the axes where it lies on the box's
 // boundary: internal faces become non-planar, the union stays the box.
 void Jitter(vtkUnstructuredGrid* g, V3 lo, V3 hi, double amount, unsigned seed) {
-  std::mt19937 rng(seed);
+  std::mt19937 rng(pbvr::test::TestSeed(seed));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> u(-amount, amount);
   for (vtkIdType p = 0; p < g->GetNumberOfPoints(); ++p) {
     double x[3];
@@ -603,7 +604,7 @@ TEST(CellBvh, QueryFindsEveryCellWhoseBoxTheRayMeets) {
   std::vector<int64_t> all(mesh.CellCount());
   for (int64_t c = 0; c < mesh.CellCount(); ++c) all[c] = c;
   const CellBvh bvh(mesh, all);
-  std::mt19937 rng(5);
+  std::mt19937 rng(pbvr::test::TestSeed(5));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> u(-1.5, 1.5);
   for (int k = 0; k < 200; ++k) {
     const V3 o{u(rng), u(rng), u(rng)};
@@ -627,7 +628,7 @@ TEST(CellBvh, QueryFindsEveryCellWhoseBoxTheRayMeets) {
 }
 
 TEST(RayCellInterval, ShapeFunctionsMatchTheKernels) {
-  std::mt19937 rng(9);
+  std::mt19937 rng(pbvr::test::TestSeed(9));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> u(0, 1);
   for (uint8_t kind : {uint8_t(kHexahedron), uint8_t(kWedge)}) {
     CellNodes c;

@@ -8,6 +8,7 @@
 
 #include "tests/RenderHarness.h"
 #include "tests/TestMeshes.h"
+#include "tests/StatTest.h"
 
 namespace pbvr::test {
 namespace {
@@ -40,7 +41,7 @@ TEST_P(RealData, RendersFiniteNonTrivialImage) {
        {{"RGBPoints", {0, 0.23, 0.30, 0.75, 0.5, 0.87, 0.87, 0.87, 1, 0.71, 0.016, 0.15}},
         {"Points", {0, 0.0, 0.5, 0, 0.3, 0.05, 0.5, 0, 1, 0.6, 0.5, 0}},
         {"unit_distance", rc.unitDistance}}},
-      {"render", {{"passes", 4}, {"seed", 9}}}};
+      {"render", {{"passes", 4}, {"seed", int(TestSeed(9) & 0x7FFFFFFFu)}}}};  // $PBVR_TEST_SEED
   if (!rc.component.empty()) scene["component"] = rc.component;
   const RunResult r = RenderScene(dir, scene, "o.exr");
   ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;

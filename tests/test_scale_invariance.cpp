@@ -30,6 +30,7 @@
 #include <vtkPoints.h>
 
 #include "tests/RenderHarness.h"
+#include "tests/StatTest.h"
 #include "tests/TestMeshes.h"
 
 namespace pbvr::test {
@@ -83,7 +84,7 @@ nlohmann::json VariantScene(const Variant& v, int seed) {
        {{"RGBPoints", {0, 0.1, 0.2, 0.9, 0.5, 0.9, 0.9, 0.9, 1, 0.9, 0.1, 0.1}},
         {"Points", {0, 0.1, 0.5, 0, 0.6, 0.5, 0.5, 0, 1, 0.9, 0.5, 0}},
         {"unit_distance", 0.2 * v.scale}}},
-      {"render", {{"passes", kPasses}, {"seed", seed}}}};
+      {"render", {{"passes", kPasses}, {"seed", int(TestSeed(uint32_t(seed)) & 0x7FFFFFFFu)}}}};  // $PBVR_TEST_SEED
   if (!v.rangeFromData) scene["transfer_function"]["range"] = {0.0, v.fieldScale};
   return scene;
 }
@@ -263,8 +264,9 @@ TEST(ScaleInvariance, ConstantFieldWithoutRangeRendersTheFirstControlPoint) {
   const std::vector<int> pixels = InteriorPixels(cam, 32, 32, lo, hi, 2);
   ASSERT_FALSE(pixels.empty());
   const Rgba expected = HomogeneousPixel(-std::log(1 - alpha0) / d, 1.0, c0, bg);
-  // Bonferroni over the 4 magnitudes x 3 channels = 12 comparisons at family-wise 1e-3: |z| < 4.0.
-  constexpr double kZ = 4.0;
+  // Bonferroni over the 4 magnitudes x 3 channels = 12 comparisons at family-wise 1e-3: |z| < 3.9.
+  // (1e-4 covers float rounding of the closed form, far below the SE of about 1e-3.)
+  const double kZ = BonferroniZ(1e-3, 12);
   for (double value : {0.0, 1e-38, 3.0, 1e30}) {
     const std::string dir = MakeTempDir("constant-field");
     auto grid = MakeBoxMesh(Box{lo, hi}, 4, 4, 2, CubeSplit::kSixTets);

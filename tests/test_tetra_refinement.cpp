@@ -7,6 +7,7 @@
 #include <random>
 
 #include "node/device/DeviceMath.h"
+#include "tests/StatTest.h"
 
 namespace pbvr::device {
 namespace {
@@ -56,7 +57,7 @@ TEST(TetraRefinement, ChildrenHaveAnEighthOfTheVolumeAndKeepTheLinearField) {
 }
 
 TEST(TetraRefinement, ChildrenTileTheParent) {
-  std::mt19937 rng(5);
+  std::mt19937 rng(pbvr::test::TestSeed(5));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> u(0, 1);
   const int levels = 2;
   std::vector<std::array<float, 12>> children(64);
@@ -82,7 +83,7 @@ TEST(TetraRefinement, ChildrenTileTheParent) {
 }
 
 TEST(TetraRefinement, DepthFirstStackMatchesDirectRefinement) {
-  std::mt19937 rng(9);
+  std::mt19937 rng(pbvr::test::TestSeed(9));  // $PBVR_TEST_SEED
   for (int levels = 1; levels <= PBVR_MAX_SUBDIVIDE; ++levels) {
     const uint32_t n = 1u << (3 * levels);
     float v0[12], s0[4];

@@ -13,6 +13,7 @@
 #include "node/model/TransferFunction.h"
 #include "node/mesh/WorkBalance.h"
 #include "node/device/WorkPlan.h"
+#include "tests/StatTest.h"
 
 namespace pbvr {
 namespace {
@@ -141,7 +142,7 @@ TEST(SegmentGrid, OverfullCellsRefineOrFallBack) {
 }
 
 TEST(SegmentGrid, GridSearchEqualsBinarySearch) {
-  std::mt19937 rng(3);
+  std::mt19937 rng(pbvr::test::TestSeed(3));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> u(0, 1);
   for (int trial = 0; trial < 50; ++trial) {
     // breakpoints with clusters, steps (repeated x) and a wide span
@@ -192,7 +193,7 @@ TransferFunction RandomTransferFunction(std::mt19937& rng, int knots, double zer
 // The cheap culling test never culls a range the exact supremum calls visible, and culls ranges
 // that miss the support.
 TEST(TransferSupport, RangeCheckIsConservativeAndTight) {
-  std::mt19937 rng(11);
+  std::mt19937 rng(pbvr::test::TestSeed(11));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> u(0, 1);
   for (int trial = 0; trial < 40; ++trial) {
     const TransferFunction tf = RandomTransferFunction(rng, 8, 0.5);
@@ -212,7 +213,7 @@ TEST(TransferSupport, RangeCheckIsConservativeAndTight) {
 
 // MinTau (which lets subdivided children share their parent's tau_max) against dense sampling.
 TEST(TransferSupport, MinTauIsTheMinimumOverTheRange) {
-  std::mt19937 rng(12);
+  std::mt19937 rng(pbvr::test::TestSeed(12));  // $PBVR_TEST_SEED
   std::uniform_real_distribution<double> u(0, 1);
   for (int trial = 0; trial < 20; ++trial) {
     const TransferFunction tf = RandomTransferFunction(rng, 6, 0.3);
