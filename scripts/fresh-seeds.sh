@@ -31,7 +31,7 @@ groups=(
   "render-slab|E2E/HomogeneousSlab.*:E2EIndependentPasses/HomogeneousSlab.*:E2E/LinearFieldSlab.*:AttenuationSlab.*:SubdividedSlab.ChildrenRenderTheSameFieldAndCullByTheirOwnRange|1e-3"
   "deep-subdivision|SubdividedSlab.DeepSubdivisionIsNotDarker|1e-3"
   "render-cells|CubeDecompositions.*|1e-3"
-  "accuracy|Meshes/Accuracy.*|1e-3"
+  "accuracy|Meshes/Accuracy.ConvergedImageIsUnbiasedAndItsEstimateIsNotOptimistic/*|1e-3"
   "converged-tiles|ConvergedTiles.EstimateAgreesWithErrorAgainstRayCastAndTilesStopEarly|1e-3"
   "colour-field|Kinds/ColourFieldSlab.*|6e-3"
   "camera-clipping|CameraClippingSlab.FarFocalPointRendersAsNearOne:CameraClippingSlab.CameraInsideRendersWhatLiesInFront|1e-3"
@@ -56,8 +56,13 @@ for g in "${groups[@]}"; do
   for ((i = 0; i < seeds; ++i)); do
     seed=$((first + i))
     xml="$out/$name-$seed.xml"
-    PBVR_TEST_SEED=$seed nice -n 10 "$bin" --gtest_filter="$filter" --gtest_output="xml:$xml" > "$out/$name-$seed.log" 2>&1
+    # An Open MPI session directory of its own: concurrent singletons sharing /tmp/ompi.* race on
+    # creating and removing it ("orte_init failed"), which is no false alarm of the test.
+    session=$(mktemp -d)
+    OMPI_MCA_orte_tmpdir_base=$session PBVR_TEST_SEED=$seed nice -n 10 "$bin" --gtest_filter="$filter" \
+      --gtest_output="xml:$xml" > "$out/$name-$seed.log" 2>&1
     rc=$?
+    rm -rf "$session"
     if [ $rc -ne 0 ]; then
       failed=$((failed + 1))
       tests=$(grep -o '^\[  FAILED  \] [^ ,]*' "$out/$name-$seed.log" | sort -u | sed 's/^\[  FAILED  \] //' | tr '\n' ' ')

@@ -17,9 +17,14 @@ namespace pbvr::test {
 namespace {
 
 constexpr int kSize = 40;
+// The converged check's image: smaller, as its power allows (a 10 % wrong unit distance gives a
+// squared bias of about 43 against a bound 2 z SE of about 3 at 40 x 40; SE grows as 1 / sqrt(pixels),
+// so about 5 at 24 x 24); the reference ray cast, its dearest part, costs a third.
+constexpr int kConvergedSize = 24;
 
 // A 6^3-cube box with a linear field through a kinked transfer function, seen obliquely in perspective.
-std::string WriteBlobScene(const std::string& dir, CubeSplit split, uint32_t seed = 7, double unitDistance = 0.8) {
+std::string WriteBlobScene(const std::string& dir, CubeSplit split, uint32_t seed = 7, double unitDistance = 0.8,
+                           int size = kSize) {
   auto grid = MakeBoxMesh(Box{{-1, -1, -1}, {1, 1, 1}}, 6, 6, 6, split);
   AddLinearPointField(grid, "f", 0.0, {0.25, 0.15, 0.1});
   WriteMesh(grid, dir + "/blob.vtu");
@@ -29,7 +34,7 @@ std::string WriteBlobScene(const std::string& dir, CubeSplit split, uint32_t see
   cam.viewUp = {0, 0, 1};
   nlohmann::json scene = {
       {"mesh", "blob.vtu"}, {"field", "f"},
-      {"image", {{"width", kSize}, {"height", kSize}, {"background", {0.1, 0.1, 0.1}}}},
+      {"image", {{"width", size}, {"height", size}, {"background", {0.1, 0.1, 0.1}}}},
       {"camera", cam.ToJson()},
       {"transfer_function",
        {{"RGBPoints", {-0.5, 0.1, 0.2, 0.9, 0.0, 0.9, 0.9, 0.9, 0.5, 0.9, 0.1, 0.1}},
@@ -68,7 +73,7 @@ Image Raycast(const std::string& scene, const std::string& out, int rays) {
 
 class Accuracy : public ::testing::TestWithParam<CubeSplit> {};
 
-TEST_P(Accuracy, ErrorFallsAsInverseSquareRootOfPassesAndConvergesToTheReference) {
+TEST_P(Accuracy, ErrorFallsAsInverseSquareRootOfPasses) {
   const std::string dir = MakeTempDir("accuracy");
   const std::string scene = WriteBlobScene(dir, GetParam());
   // The reference with 4 x 4 rays per pixel: PBVR's pixel is a box filter over its footprint.
@@ -93,7 +98,13 @@ TEST_P(Accuracy, ErrorFallsAsInverseSquareRootOfPassesAndConvergesToTheReference
   const double slope = sxy / sxx;
   EXPECT_GE(slope, -0.65);
   EXPECT_LE(slope, -0.35);
+}
 
+TEST_P(Accuracy, ConvergedImageIsUnbiasedAndItsEstimateIsNotOptimistic) {
+  const std::string dir = MakeTempDir("accuracy-converged");
+  const std::string scene = WriteBlobScene(dir, GetParam(), 7, 0.8, kConvergedSize);
+  RunResult ref = RunPbvr({"raycast", scene, "-o", dir + "/ref.exr", "--rays-per-pixel", "4"});
+  ASSERT_EQ(ref.exitCode, 0) << ref.err;
   // Converged (L = 1024): no bias, and the renderer's error estimate is not optimistic. Two renders
   // with independent seeds give, exactly in expectation and whatever the noise's shape
   // (tests/TwoRenderBias.h), the squared bias B^2 against a reference and the noise E^2 of one
@@ -110,8 +121,8 @@ TEST_P(Accuracy, ErrorFallsAsInverseSquareRootOfPassesAndConvergesToTheReference
   // Power: a unit_distance 10 % off changes the reference by E(2 x 2 rays, the same with the wrong
   // unit distance), whose square must lie more than 2 z SE above the bias bound.
   const double z = BonferroniZ(1e-3, kConvergedComparisons);
-  const std::string other = WriteBlobScene(dir, GetParam(), 8);
-  const std::string wrong = WriteBlobScene(dir, GetParam(), 7, 0.8 * 1.1);
+  const std::string other = WriteBlobScene(dir, GetParam(), 8, 0.8, kConvergedSize);
+  const std::string wrong = WriteBlobScene(dir, GetParam(), 7, 0.8 * 1.1, kConvergedSize);
   const Image ref4 = ReadImage(dir + "/ref.exr"), ref2 = Raycast(scene, dir + "/ref2.exr", 2);
   const Image refWrong = Raycast(wrong, dir + "/ref2-wrong.exr", 2);
   const std::string imgA = dir + "/L1024.exr", imgB = dir + "/L1024-other.exr", timings = dir + "/L1024.json";
