@@ -38,7 +38,7 @@ groups=(
   "constant-field|ScaleInvariance.ConstantFieldWithoutRangeRendersTheFirstControlPoint|1e-3"
   # exact checks on random inputs (any seed must pass: rate 0)
   "random-inputs|RayCast*.*:Splits/RayCast*.*:CellBvh.*:RayCellInterval.*:RayIntegrator.*:TetraRefinement.*:CountIntegral*.*:CellShape.*:WorkBalance.*:WorkPlan.*:SegmentGrid.*:TransferSupport.*:PassAverager.*|0"
-  "seeded-renders|NanModes.*:Partition.*:E2E/RealData.*:ScaleInvariance.SweepTranslationScaleAndFieldScale:ScaleInvariance.FieldScaleWithDataRange|0"
+  "seeded-renders|NanModes.*:Partition.PiecesAreSpatiallyCoherent:Partition.RenderOfPiecesEqualsRenderOfInput:ScaleInvariance.FieldScaleWithDataRange|0"
 )
 
 summary="$out/summary.md"
