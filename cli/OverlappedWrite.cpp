@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <utility>
 
 #include "compositor/ImageWriter.h"
 #include "mpi/CollectiveErrors.h"
@@ -31,6 +32,23 @@ double OverlappedWrite::Join(MPI_Comm comm) {
     if (pending_.valid()) pending_.get();
   });
   return Now() - t0;
+}
+
+double OverlappedWrite::Wait() {
+  const double t0 = Now();
+  try {
+    if (pending_.valid()) pending_.get();
+  } catch (...) {
+    error_ = std::current_exception();
+  }
+  return Now() - t0;
+}
+
+void OverlappedWrite::Raise(MPI_Comm comm) {
+  std::exception_ptr error = std::exchange(error_, nullptr);
+  RunAgreed(comm, [&] {
+    if (error) std::rethrow_exception(error);
+  });
 }
 
 OverlappedWrite::~OverlappedWrite() {

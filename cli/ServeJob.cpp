@@ -1,6 +1,8 @@
 #include "cli/ServeJob.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 
@@ -46,15 +48,21 @@ bool NextRequest(std::istream& in, std::string& line, int n, MPI_Comm comm) {
       }
     }
   }
-  MPI_Bcast(&length, 1, MPI_LONG_LONG, 0, comm);
-  RunAgreed(comm, [&] {
-    if (length == -2)
-      throw UsageError("request " + std::to_string(n) + ": line longer than the request line limit of " +
-                       std::to_string(kMaxRequestBytes) + " bytes");
-  });
+  // One broadcast carries the length and a line of up to kInline bytes (a second one the rest).
+  constexpr size_t kHead = 4096, kInline = kHead - sizeof length;
+  char head[kHead] = {};
+  std::memcpy(head, &length, sizeof length);
+  if (rank == 0 && length > 0) std::memcpy(head + sizeof length, line.data(), std::min(size_t(length), kInline));
+  MPI_Bcast(head, int(kHead), MPI_CHAR, 0, comm);
+  std::memcpy(&length, head, sizeof length);
+  if (length == -2)  // every rank has the broadcast length: all throw alike, no agreement needed
+    throw UsageError("request " + std::to_string(n) + ": line longer than the request line limit of " +
+                         std::to_string(kMaxRequestBytes) + " bytes",
+                     true);
   if (length < 0) return false;
   line.resize(size_t(length));
-  MPI_Bcast(line.data(), int(length), MPI_CHAR, 0, comm);
+  std::memcpy(line.data(), head + sizeof length, std::min(size_t(length), kInline));
+  if (size_t(length) > kInline) MPI_Bcast(line.data() + kInline, int(size_t(length) - kInline), MPI_CHAR, 0, comm);
   return true;
 }
 
@@ -114,9 +122,11 @@ void RunServe(const std::string& scenePath, const RenderOptions& opt, std::istre
     }
     // The previous frame's image was written meanwhile (OverlappedWrite): this frame pays only
     // what is left of it, as its "write" stage; its own image is written during the next frame.
-    const double wait = writer.Join(comm);
-    double agreed[3] = {StageClock::Now() - t0, wait, -wait};  // only rank 0 writes: the sum is its wait
-    MPI_Allreduce(MPI_IN_PLACE, agreed, 3, MPI_DOUBLE, MPI_MAX, comm);
+    // The write's outcome travels in the frame's own agreement (OverlappedWrite::Wait).
+    const double wait = writer.Wait();
+    double agreed[4] = {StageClock::Now() - t0, wait, -wait, writer.Failed() ? 1.0 : 0.0};  // only rank 0 writes
+    MPI_Allreduce(MPI_IN_PLACE, agreed, 4, MPI_DOUBLE, MPI_MAX, comm);
+    if (agreed[3] > 0) writer.Raise(comm);
     nlohmann::json t = nlohmann::json::parse(f.timings.json);
     t["stages_seconds"]["write"] = {{"min", -agreed[2]}, {"mean", agreed[1] / size}, {"max", agreed[1]}};
     t["request"] = n;

@@ -2,6 +2,7 @@
 // out on rank 0, over a communicator. Strategies are swappable behind it.
 #pragma once
 #include <array>
+#include <cmath>
 #include <memory>
 #include <optional>
 
@@ -31,12 +32,18 @@ class Compositor {
   // Expected eq. 17 error (0-255) of the current average against its converged image, from the
   // per-pixel variance over the passes so far. Collective; the same value on every rank.
   virtual double EstimatedError() = 0;
+  // This rank's term of EstimatedError's sum over the ranks (local), so that a caller can carry it
+  // in a collective of its own: EstimatedError() = ErrorOfVarianceSum(sum of the terms, Pixels()).
+  virtual double LocalVarianceSum() const = 0;
+  virtual size_t Pixels() const = 0;
   // Error-target tiles: adds, per tile of `grid`, the sum over this rank's pixels of Var(pixel
   // mean) (RGB, 0-1 scale) into perTile (grid.Tiles() entries). Local: sum over ranks to get a tile's.
   virtual void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const = 0;
   // The pixels of grid's converged tiles take no further passes (PassAverager::Stop). Local.
   virtual void StopTiles(const TileGrid& grid) = 0;
 };
+
+inline double ErrorOfVarianceSum(double total, size_t pixels) { return 255.0 * std::sqrt(total / double(pixels)); }
 
 // The default: a reduce-scatter (direct send, local min) into per-rank tiles, tile averaging, MPI_Gatherv.
 std::unique_ptr<Compositor> MakeReduceScatterCompositor(MPI_Comm comm, int width, int height,

@@ -21,10 +21,21 @@ PassAverager::PassAverager(size_t pixels, std::array<double, 3> background)
 
 void PassAverager::Reset() {
   passes_ = 0;
-  std::fill(sum_.begin(), sum_.end(), 0);
-  std::fill(sumSq_.begin(), sumSq_.end(), 0);
-  std::fill(hits_.begin(), hits_.end(), 0u);
+  const auto [a, b] = Covered();  // outside it the sums are zero already
+  std::fill(sum_.begin() + 3 * a, sum_.begin() + 3 * b, 0);
+  std::fill(sumSq_.begin() + 3 * a, sumSq_.begin() + 3 * b, 0);
+  std::fill(hits_.begin() + a, hits_.begin() + b, 0u);
+  coveredFirst_ = SIZE_MAX;
+  coveredEnd_ = 0;
   stoppedAt_.clear();
+}
+
+std::array<float, 4> PassAverager::NoParticle(uint32_t n, const std::array<double, 3>& background) {
+  const double perPass = 1.0 / (n > 0 ? n : 1), miss = double(n);
+  std::array<float, 4> rgba{};
+  for (int c = 0; c < 3; ++c) rgba[c] = float((double(uint64_t(0)) * kCode + miss * background[c]) * perPass);
+  rgba[3] = float(0u * perPass);
+  return rgba;
 }
 
 void PassAverager::Stop(const std::vector<uint8_t>& stop) {
@@ -37,11 +48,13 @@ void PassAverager::Stop(const std::vector<uint8_t>& stop) {
 // over at most kChunk passes fit 32 bits (1023^2 * 4096 < 2^32). An AVX2 clone, chosen at load time
 // where the CPU has it, vectorises the pass loop (BM_PassAveraging; the batch-tag test costs a
 // little of that, the fills it saves several times more: docs/performance.md).
-PBVR_AVX2_CLONE void PassAverager::Add(const uint64_t* fragments, int passes, uint32_t epoch) {
+PBVR_AVX2_CLONE void PassAverager::Add(const uint64_t* fragments, int passes, uint32_t epoch, size_t first,
+                                        size_t end) {
   constexpr int kChunk = 4096;
-  const size_t pixels = hits_.size();
+  end = std::min(end, hits_.size());
+  if (first < end) coveredFirst_ = std::min(coveredFirst_, first), coveredEnd_ = std::max(coveredEnd_, end);
   const uint32_t* stopped = stoppedAt_.empty() ? nullptr : stoppedAt_.data();
-  for (size_t i = 0; i < pixels; ++i) {
+  for (size_t i = first; i < end; ++i) {
     if (stopped && stopped[i]) continue;  // a converged tile's pixel: its average is over its own passes
     const uint64_t* f = fragments + i * size_t(passes);
     for (int p0 = 0; p0 < passes; p0 += kChunk) {
@@ -89,7 +102,7 @@ double PassAverager::SumOfMeanVariance() const {
     return total;
   }
   const double n = passes_, perPass = 1.0 / n;
-  for (size_t i = 0; i < hits_.size(); ++i) {
+  const auto pixel = [&](size_t i) {
     const double miss = n - hits_[i];
     for (int c = 0; c < 3; ++c) {
       const double b = background_[c];
@@ -97,7 +110,17 @@ double PassAverager::SumOfMeanVariance() const {
       const double sq = (double(sumSq_[3 * i + c]) * (kCode * kCode) + miss * b * b) * perPass;
       total += std::max(0.0, sq - mean * mean);
     }
+  };
+  // A pixel no pass reached adds the background's rounding residue, the same for each: exactly 0
+  // for most backgrounds (black, white), and adding 0 leaves the sum's bits as they were, so only
+  // the covered run is visited then; otherwise every pixel, in order, as before.
+  bool residue = false;
+  for (int c = 0; c < 3; ++c) {
+    const double b = background_[c], mean = (0.0 * kCode + n * b) * perPass, sq = (0.0 * (kCode * kCode) + n * b * b) * perPass;
+    residue = residue || std::max(0.0, sq - mean * mean) != 0.0;
   }
+  const auto [a, e] = Covered();
+  for (size_t i = residue ? 0 : a, end = residue ? hits_.size() : e; i < end; ++i) pixel(i);
   return total / (n - 1.0);  // unbiased sample variances / n
 }
 
@@ -105,15 +128,31 @@ void PassAverager::AddMeanVarianceByTile(const std::vector<uint32_t>& tileOf, st
   for (size_t i = 0; i < hits_.size(); ++i) perTile[tileOf[i]] += MeanVarianceOf(i);
 }
 
-std::vector<float> PassAverager::Finish() const {
-  std::vector<float> rgba(4 * hits_.size());
-  for (size_t i = 0; i < hits_.size(); ++i) {
+void PassAverager::FinishInto(size_t first, size_t end, float* rgba) const {
+  for (size_t i = first; i < end; ++i, rgba += 4) {
     const uint32_t n = PassesOf(i);
     const double perPass = 1.0 / (n > 0 ? n : 1), miss = double(n) - hits_[i];
     for (int c = 0; c < 3; ++c)
-      rgba[4 * i + c] = float((double(sum_[3 * i + c]) * kCode + miss * background_[c]) * perPass);
-    rgba[4 * i + 3] = float(hits_[i] * perPass);
+      rgba[c] = float((double(sum_[3 * i + c]) * kCode + miss * background_[c]) * perPass);
+    rgba[3] = float(hits_[i] * perPass);
   }
+}
+
+// The covered run from the sums, the rest the background of each pixel's pass count.
+std::vector<float> PassAverager::Finish() const {
+  const size_t pixels = hits_.size();
+  std::vector<float> rgba(4 * pixels);
+  const auto [a, b] = Covered();
+  FinishInto(a, b, rgba.data() + 4 * a);
+  const std::array<float, 4> none = NoParticle(uint32_t(passes_), background_);
+  const auto fill = [&](size_t from, size_t to) {
+    for (size_t i = from; i < to; ++i) {
+      const std::array<float, 4> v = stoppedAt_.empty() ? none : NoParticle(PassesOf(i), background_);
+      std::copy(v.begin(), v.end(), rgba.begin() + 4 * i);
+    }
+  };
+  fill(0, a);
+  fill(b, pixels);
   return rgba;
 }
 

@@ -2,7 +2,10 @@
 // owner merging into its own tile of its batch in place), so each rank holds the merged passes of one
 // image tile (a contiguous pixel range), averages them, and MPI_Gatherv brings the averaged tiles to
 // rank 0. A rank sends only the part of its non-empty pixel range (FragmentBatch) inside each other
-// rank's tile, so empty image regions cost nothing; no rank receives whole images.
+// rank's tile, so empty image regions cost nothing; no rank receives whole images. Every rank knows
+// every rank's ranges, so each tile's averaging and its part of the gather cover only the pixels
+// some batch reached (the hull of the ranges inside the tile); rank 0 fills the rest with the
+// background, as the averager would have (PassAverager::NoParticle).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -29,13 +32,15 @@ class ReduceScatterCompositor final : public Compositor {
     tile_ = (pixels_ + size_t(size_) - 1) / size_t(size_);
     mine_ = TileSize(rank_);
     averager_ = std::make_unique<PassAverager>(mine_, background);
+    background_ = background;
+    hulls_.assign(size_t(size_), {0, 0});
   }
 
   void AddPasses(const FragmentBatch& local) override {
     const double t0 = Now();
     const size_t passes = size_t(local.passes);
     if (size_ == 1) {  // one rank owns the whole image: nothing to merge
-      averager_->Add(local.fragments, local.passes, local.epoch);
+      averager_->Add(local.fragments, local.passes, local.epoch, local.First(), local.End());
       stats_.averageSeconds += Now() - t0;
       return;
     }
@@ -43,28 +48,44 @@ class ReduceScatterCompositor final : public Compositor {
     stats_.bytesSent += ReduceScatter(local, passes);
     const double t1 = Now();
     stats_.compositeSeconds += t1 - t0;
-    averager_->Add(local.fragments + TileFirst(rank_) * passes, int(passes), local.epoch);
+    const auto [a, b] = batchHull_;  // this tile's pixels that any rank's batch reached
+    averager_->Add(local.fragments + TileFirst(rank_) * passes, int(passes), local.epoch, a - TileFirst(rank_),
+                   b - TileFirst(rank_));
     stats_.averageSeconds += Now() - t1;
   }
 
   std::optional<AveragedImage> Finish() override {
     const double t0 = Now();
-    std::vector<float> tile = averager_->Finish();
-    std::vector<int> counts(size_), displs(size_);
-    for (int r = 0; r < size_; ++r) {
-      const size_t first = std::min(pixels_, tile_ * size_t(r));
-      counts[r] = int(4 * (std::min(pixels_, first + tile_) - first));
-      displs[r] = int(4 * first);
-    }
     AveragedImage img;
     img.width = width_;
     img.height = height_;
     if (size_ == 1) {  // the one tile is the image: no copy into fresh memory
-      img.rgba = std::move(tile);
+      img.rgba = averager_->Finish();
       stats_.gatherSeconds += Now() - t0;
       return img;
     }
-    if (rank_ == 0) img.rgba.resize(4 * pixels_);
+    // Each tile's covered hull; the whole tile where pixels differ in their pass counts (stopped
+    // tiles), since rank 0 could not make another rank's background then.
+    std::vector<int> counts(size_), displs(size_);
+    for (int r = 0; r < size_; ++r) {
+      const auto [a, b] = stopped_ ? std::pair<size_t, size_t>{TileFirst(r), TileFirst(r) + TileSize(r)} : hulls_[r];
+      counts[r] = int(4 * (b - a));
+      displs[r] = int(4 * a);
+    }
+    const auto [a, b] = std::pair<size_t, size_t>{size_t(displs[rank_]) / 4, size_t(displs[rank_] + counts[rank_]) / 4};
+    std::vector<float> tile(4 * (b - a));
+    averager_->FinishInto(a - TileFirst(rank_), b - TileFirst(rank_), tile.data());
+    if (rank_ == 0) {
+      img.rgba.resize(4 * pixels_);
+      const std::array<float, 4> none = PassAverager::NoParticle(uint32_t(averager_->passes()), background_);
+      const auto fill = [&](size_t from, size_t to) {  // pixels no rank's batch reached
+        for (size_t i = from; i < to; ++i) std::copy(none.begin(), none.end(), img.rgba.begin() + 4 * i);
+      };
+      size_t next = 0;
+      for (int r = 0; r < size_; ++r)
+        if (counts[r] > 0) fill(next, size_t(displs[r]) / 4), next = size_t(displs[r] + counts[r]) / 4;
+      fill(next, pixels_);
+    }
     MPI_Gatherv(tile.data(), int(tile.size()), MPI_FLOAT, img.rgba.data(), counts.data(), displs.data(),
                 MPI_FLOAT, 0, comm_);
     if (rank_ != 0) stats_.bytesSent += tile.size() * sizeof(float);
@@ -78,19 +99,24 @@ class ReduceScatterCompositor final : public Compositor {
   void Reset() override {
     averager_->Reset();
     stats_ = CompositeStats{};
+    hulls_.assign(size_t(size_), {0, 0});
+    stopped_ = false;
   }
 
   double EstimatedError() override {
-    double local = mine_ > 0 ? averager_->SumOfMeanVariance() : 0.0, total = 0;
+    double local = LocalVarianceSum(), total = 0;
     MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
-    return 255.0 * std::sqrt(total / double(pixels_));
+    return ErrorOfVarianceSum(total, pixels_);
   }
+  double LocalVarianceSum() const override { return mine_ > 0 ? averager_->SumOfMeanVariance() : 0.0; }
+  size_t Pixels() const override { return pixels_; }
 
   void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const override {
     if (mine_ > 0) averager_->AddMeanVarianceByTile(grid.TilesOf(TileFirst(rank_), mine_), perTile);
   }
 
   void StopTiles(const TileGrid& grid) override {
+    stopped_ = stopped_ || grid.convergedCount > 0;  // the same grid on every rank
     if (mine_ > 0) averager_->Stop(grid.StoppedPixels(TileFirst(rank_), mine_));
   }
 
@@ -115,6 +141,16 @@ class ReduceScatterCompositor final : public Compositor {
       const size_t b = std::min<size_t>(ranges[2 * from + 1], TileFirst(to) + TileSize(to));
       return std::pair<size_t, size_t>{a, std::max(a, b)};
     };
+    for (int t = 0; t < size_; ++t) {  // each tile's hull of the ranks' parts, and of the frame's batches
+      std::pair<size_t, size_t> hull{SIZE_MAX, 0};
+      for (int from = 0; from < size_; ++from)
+        if (const auto [a, b] = part(from, t); a < b) hull = {std::min(hull.first, a), std::max(hull.second, b)};
+      if (hull.first >= hull.second) hull = {TileFirst(t), TileFirst(t)};
+      if (t == rank_) batchHull_ = hull;
+      auto& frame = hulls_[size_t(t)];
+      if (frame.first >= frame.second) frame = hull;
+      else if (hull.first < hull.second) frame = {std::min(frame.first, hull.first), std::max(frame.second, hull.second)};
+    }
     const size_t chunk = std::max<size_t>(1, kChunkBytes / (passes * sizeof(uint64_t)));  // pixels
     staging_.Reserve(2 * chunk * passes * sizeof(uint64_t));
     size_t sent = 0;
@@ -154,6 +190,12 @@ class ReduceScatterCompositor final : public Compositor {
   int rank_ = 0, size_ = 1, width_, height_;
   size_t pixels_, tile_ = 0, mine_ = 0;
   std::unique_ptr<PassAverager> averager_;
+  std::array<double, 3> background_{};
+  // Pixels [first, end) of tile r that some batch of the frame reached (first = end: none), on every
+  // rank; this tile's part of the last batch; whether any tile stopped (error-target tiles).
+  std::vector<std::pair<size_t, size_t>> hulls_;
+  std::pair<size_t, size_t> batchHull_{0, 0};
+  bool stopped_ = false;
   uint64_t* Staging() const { return static_cast<uint64_t*>(staging_.data()); }
   HugePageBuffer staging_;  // two chunks of received fragments
   CompositeStats stats_;

@@ -60,10 +60,12 @@ class ReduceToRootCompositor final : public Compositor {
   }
 
   double EstimatedError() override {
-    double local = rank_ == 0 ? averager_.SumOfMeanVariance() : 0.0, total = 0;
+    double local = LocalVarianceSum(), total = 0;
     MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
-    return 255.0 * std::sqrt(total / double(pixels_));
+    return ErrorOfVarianceSum(total, pixels_);
   }
+  double LocalVarianceSum() const override { return rank_ == 0 ? averager_.SumOfMeanVariance() : 0.0; }
+  size_t Pixels() const override { return pixels_; }
 
   void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const override {
     if (rank_ == 0) averager_.AddMeanVarianceByTile(grid.TilesOf(0, pixels_), perTile);

@@ -464,26 +464,32 @@ void RenderSession::Prepare(const FrameSettings& frame) {
 FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const BatchHook* hook) {
   const FrameSettings scene = WithSessionDefaults(settings);
   FrameReport report;
+  // Three collectives before the particles of a frame that keeps its transfer function and image
+  // size (each costs a loaded machine about a millisecond): the checks with the view, the plan,
+  // and the work budget's agreement (docs/performance.md, Fixed cost per steady frame).
+  const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
+  device::ViewParams view{};
   RunAgreed(comm_, [&] {
     if (!hasMesh_) throw UsageError("no mesh: set or read one before rendering");
     if (scene.render.passes < 1) throw UsageError("render.passes: must be >= 1");
     if (scene.render.subdivide > 0) CheckIdsLeaveRoomForChildren(mesh_);
     if (scene.render.subdivide > 0 && mesh_.HasColorField())
       throw UsageError("render.subdivide: not supported with a colour field (color_field)");
-  });
-  Prepare(scene);
-  const int level = scene.render.subpixelLevel, fineW = scene.width * level, fineH = scene.height * level;
-  device::ViewParams view{};
-  RunAgreed(comm_, [&] {
     const CameraSpec camera = scene.camera ? *scene.camera : FitCamera(bounds_);
     view = MakeViewParams(camera, fineW, fineH, mesh_.origin, bounds_, mesh_.scale);
   });
+  SetTransferFunction(scene);  // Prepare without its mesh check, done above
+  SetCompositor(scene);
   const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass);
   // The work budget, before anything is generated (mpi/WorkBudget.h).
   WorkPrediction prediction;
   RunAgreed(comm_, [&] { prediction = renderer_->Predict(view, scene.render); });
   report.work = AgreeOnFrameWork(prediction, scene, BytesPerPass(scene) * LargestBatch(batches), comm_);
-  RunAgreed(comm_, [&] { CheckWorkBudget(report.work, scene); });
+  try {  // decided on agreed numbers: every rank throws alike, no collective needed
+    CheckWorkBudget(report.work, scene);
+  } catch (const UsageError& e) {
+    throw UsageError(e.what(), true);
+  }
   compositor_->Reset();
   report.clock.Lap("setup");
 
@@ -553,7 +559,12 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   report.clock.Lap("composite+average");
   report.passes = done;
   if (tiles) report.tiles = tiles->Tiles(), report.tilesConverged = tiles->convergedCount;
-  report.estimatedError = target > 0 ? estimate : compositor_->EstimatedError();
+  if (target > 0) {
+    report.estimatedError = estimate;
+  } else {  // summed over the ranks in FrameSummaryJson's collective, not one of its own
+    report.varianceTerm = compositor_->LocalVarianceSum();
+    report.pixels = compositor_->Pixels();
+  }
   report.image = compositor_->Finish();
   if (report.image && level > 1) *report.image = AverageSubpixels(*report.image, level);
   report.clock.Lap("gather");
@@ -561,10 +572,11 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   return report;
 }
 
-// Three collectives in all (min and max in one MPI_MAX, the double and the integer sums), whatever
-// the number of stages: each collective costs a frame about a millisecond on a loaded machine.
+// Two collectives in all (min and max in one MPI_MAX; the stage seconds and the counts in one
+// MPI_SUM), whatever the number of stages: each collective costs a frame about a millisecond on a
+// loaded machine. A count travels as its two 32-bit halves in doubles, each sum exact below 2^21 ranks.
 std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, const FrameSettings& settings,
-                             const StageClock* setup) {
+                             const StageClock* setup, FrameTotals* totals) {
   MPI_Comm comm = session.Comm();
   int size;
   MPI_Comm_size(comm, &size);
@@ -575,23 +587,31 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
   clock.stages.emplace_back("composite", cs.compositeSeconds);
   clock.stages.emplace_back("average", cs.averageSeconds);
   const size_t n = clock.stages.size();
-  std::vector<double> extremes(2 * n), sums(n);  // max of v, max of -v; sum of v
-  for (size_t i = 0; i < n; ++i) {
-    extremes[i] = clock.stages[i].second;
-    extremes[n + i] = -clock.stages[i].second;
-    sums[i] = clock.stages[i].second;
-  }
-  MPI_Allreduce(MPI_IN_PLACE, extremes.data(), int(2 * n), MPI_DOUBLE, MPI_MAX, comm);
-  MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(n), MPI_DOUBLE, MPI_SUM, comm);
-  nlohmann::json stages = nlohmann::json::object();
-  for (size_t i = 0; i < n; ++i)
-    stages[clock.stages[i].first] = {{"min", -extremes[n + i]}, {"mean", sums[i] / size}, {"max", extremes[i]}};
   const GenerateStats& gen = frame.generate;
   enum { kTets, kCulled, kDegenerate, kOutside, kCandidates, kChildrenCulled, kVisits, kSkipped, kParticles, kBytes, kCount };
   uint64_t total[kCount] = {CountTetrahedra(session.Mesh()), uint64_t(session.Cells().culledByTransferFunction),
                             uint64_t(session.Cells().degenerate), gen.cellsOutsideView, gen.candidates,
                             gen.childrenCulled, gen.visits, gen.visitsSkipped, gen.particles, cs.bytesSent};
-  MPI_Allreduce(MPI_IN_PLACE, total, kCount, MPI_UINT64_T, MPI_SUM, comm);
+  std::vector<double> extremes(2 * n), sums(n + 2 * kCount + 1);  // max of v, max of -v; sum of v, counts, variance
+  const bool pending = !std::isnan(frame.varianceTerm);
+  sums.back() = pending ? frame.varianceTerm : 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    extremes[i] = clock.stages[i].second;
+    extremes[n + i] = -clock.stages[i].second;
+    sums[i] = clock.stages[i].second;
+  }
+  for (size_t k = 0; k < kCount; ++k) {
+    sums[n + 2 * k] = double(total[k] >> 32);
+    sums[n + 2 * k + 1] = double(total[k] & 0xFFFFFFFFu);
+  }
+  MPI_Allreduce(MPI_IN_PLACE, extremes.data(), int(2 * n), MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_DOUBLE, MPI_SUM, comm);
+  for (size_t k = 0; k < kCount; ++k) total[k] = (uint64_t(sums[n + 2 * k]) << 32) + uint64_t(sums[n + 2 * k + 1]);
+  const double estimatedError = pending ? ErrorOfVarianceSum(sums.back(), frame.pixels) : frame.estimatedError;
+  if (totals) *totals = {total[kParticles], total[kCandidates], total[kVisits], estimatedError};
+  nlohmann::json stages = nlohmann::json::object();
+  for (size_t i = 0; i < n; ++i)
+    stages[clock.stages[i].first] = {{"min", -extremes[n + i]}, {"mean", sums[i] / size}, {"max", extremes[i]}};
   const uint64_t cells = session.GlobalCells() + total[kTets] * ((uint64_t(1) << (3 * settings.render.subdivide)) - 1);
   nlohmann::json j = {
       {"ranks", size}, {"passes", frame.passes}, {"width", settings.width}, {"height", settings.height},
@@ -608,7 +628,7 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
       {"particles", total[kParticles]}, {"bytes_sent", total[kBytes]},
       {"predicted_candidates", frame.work.candidates}, {"work_budget", frame.work.budget},
       {"near_cells_refined", frame.work.nearParents}, {"near_children", frame.work.nearChildren},
-      {"target_error", settings.render.targetError}, {"estimated_error", frame.estimatedError}};
+      {"target_error", settings.render.targetError}, {"estimated_error", estimatedError}};
   if (frame.tiles > 0) {
     j["tiles"] = frame.tiles;
     j["tiles_converged_early"] = frame.tilesConverged;

@@ -4,6 +4,7 @@
 // its plan, particles, composite and average. Every method is collective over the communicator
 // and raises the typed errors of pbvr/Error.hpp on every rank alike (RunAgreed).
 #pragma once
+#include <cmath>
 #include <future>
 #include <memory>
 #include <optional>
@@ -54,7 +55,11 @@ struct SessionOptions {
 
 struct FrameReport {
   int passes = 0;             // rendered (fewer than asked when a target error was reached)
-  double estimatedError = 0;  // eq. 17, 0-255
+  double estimatedError = 0;  // eq. 17, 0-255 (where varianceTerm is set: made by FrameSummaryJson)
+  // A frame without a target error: this rank's term of the estimate's sum, which FrameSummaryJson
+  // adds up in its own collective (Compositor::LocalVarianceSum); NaN where estimatedError is final.
+  double varianceTerm = NAN;
+  size_t pixels = 0;
   uint64_t tiles = 0, tilesConverged = 0;  // render.converged_tiles: tiles, and those that stopped early
   GenerateStats generate;
   FrameWork work;             // predicted before generating, agreed over the ranks
@@ -145,7 +150,12 @@ class RenderSession {
 
 // The --timings JSON of one frame: per-stage seconds (min/mean/max over ranks; `setup`'s stages, if
 // given, first), particles, cells, culled cells, bytes sent. Collective; the same on every rank.
+// `totals` (may be null): the frame's particles, candidates and cell visits over all ranks.
+struct FrameTotals {
+  uint64_t particles = 0, candidates = 0, visits = 0;
+  double estimatedError = 0;  // the frame's (FrameReport::varianceTerm)
+};
 std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, const FrameSettings& settings,
-                             const StageClock* setup);
+                             const StageClock* setup, FrameTotals* totals = nullptr);
 
 }  // namespace pbvr

@@ -35,16 +35,17 @@ struct Renderer::Impl {
   FrameTimings Timings(const FrameReport& report, const FrameSettings& settings, const StageClock* setup) {
     FrameTimings t;
     t.passes = report.passes;
-    t.estimatedError = report.estimatedError;
     if (setup) t.stages = setup->stages;
     for (const auto& [name, sec] : report.clock.stages) {
       auto it = std::find_if(t.stages.begin(), t.stages.end(), [&](auto& s) { return s.first == name; });
       if (it == t.stages.end()) t.stages.emplace_back(name, sec); else it->second += sec;
     }
-    t.particles = SumOverRanks(report.generate.particles, comm);
-    t.candidates = SumOverRanks(report.generate.candidates, comm);
-    t.cellVisits = SumOverRanks(report.generate.visits, comm);
-    t.json = FrameSummaryJson(session, report, settings, setup);
+    FrameTotals totals;  // from the summary's own sums: no collectives of their own
+    t.json = FrameSummaryJson(session, report, settings, setup, &totals);
+    t.particles = totals.particles;
+    t.candidates = totals.candidates;
+    t.cellVisits = totals.visits;
+    t.estimatedError = totals.estimatedError;
     return t;
   }
 };

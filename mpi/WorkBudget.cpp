@@ -42,8 +42,12 @@ FrameWork AgreeOnFrameWork(const WorkPrediction& local, const FrameSettings& fra
   // the rank short of memory by the most (or nearest to it), its need and what it has
   double worst[2] = {need - available, local.overflow ? 1.0 : 0.0};
   MPI_Allreduce(MPI_IN_PLACE, worst, 2, MPI_DOUBLE, MPI_MAX, comm);
-  double mine[2] = {need - available == worst[0] ? need : -1.0, need - available == worst[0] ? available : -1.0};
-  MPI_Allreduce(MPI_IN_PLACE, mine, 2, MPI_DOUBLE, MPI_MAX, comm);
+  double mine[2] = {need, available};  // no rank short of memory: this rank's (every rank decides alike)
+  if (!(worst[0] <= 0)) {  // the short rank's, named in the error (the same test on every rank)
+    mine[0] = need - available == worst[0] ? need : -1.0;
+    mine[1] = need - available == worst[0] ? available : -1.0;
+    MPI_Allreduce(MPI_IN_PLACE, mine, 2, MPI_DOUBLE, MPI_MAX, comm);
+  }
   w.candidatesPerPass = sums[0];
   w.candidates = sums[0] * double(std::max(frame.render.passes, 1));
   w.nearParents = uint64_t(sums[1]);

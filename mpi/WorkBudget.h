@@ -19,7 +19,7 @@ struct FrameWork {
   double candidatesPerPass = 0;
   double budget = 0;          // the frame's budget in candidates
   double hostBytes = 0;       // the most any rank needs beyond what it holds (plan, near children, z-buffers)
-  double availableBytes = 0;  // on that rank
+  double availableBytes = 0;  // on that rank (where no rank is short of memory: this rank's need and memory)
   uint64_t nearParents = 0, nearChildren = 0, planEntries = 0;  // all ranks
   bool overflow = false;      // a rank's plan or refinement is past its cap
 };

@@ -260,5 +260,45 @@ TEST(Mpi, EmptyImageRowsAreNotExchanged) {
   EXPECT_LT(sent, full * 6 / 10);
 }
 
+// Averaging and the gather cover only the pixels some batch reached; rank 0 fills the rest with
+// the background. The mesh in the upper rows, a coloured background: the image is the same bytes
+// on 1, 2 and 3 ranks and with the reduce compositor (which averages every pixel), the empty
+// pixels are the background, and 2 ranks send no more than the covered rows' fragments and
+// averaged pixels.
+TEST(Mpi, OnlyCoveredPixelsAreAveragedAndGathered) {
+  const std::string dir = MakeTempDir("mpi-covered");
+  CameraModel cam;
+  cam.position = {0.0, -1.6, 4.5};
+  cam.focalPoint = {0.0, -1.6, 0.0};
+  cam.viewAngle = 45;
+  nlohmann::json doc = StandardScene(WriteStandardMesh(dir), 64, 64, cam);
+  doc["image"]["background"] = {0.2, 0.5, 1.0};
+  const std::string scene = dir + "/scene.json";
+  WriteJson(doc, scene);
+  const std::string one = Render(dir, 1, scene, "one.exr");
+  ASSERT_FALSE(one.empty());
+  EXPECT_TRUE(Render(dir, 2, scene, "two.exr", {"--timings", dir + "/t.json"}) == one) << dir;
+  EXPECT_TRUE(Render(dir, 3, scene, "three.exr") == one) << dir;
+  EXPECT_TRUE(Render(dir, 3, scene, "reduce.exr", {"--compositor", "reduce"}) == one) << dir;
+  const Image img = ReadImage(dir + "/two.exr");
+  int first = img.height, last = -1;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      if (img.At(x, y, 3) > 0) {
+        first = std::min(first, y), last = std::max(last, y);
+      } else {
+        EXPECT_NEAR(img.At(x, y, 0), 0.2, 1e-7) << x << "," << y;
+        EXPECT_NEAR(img.At(x, y, 1), 0.5, 1e-7) << x << "," << y;
+        EXPECT_NEAR(img.At(x, y, 2), 1.0, 1e-7) << x << "," << y;
+      }
+  ASSERT_LE(first, last) << "nothing rendered";
+  ASSERT_LT(last, img.height / 2) << "the test needs a mesh in the upper half (rank 0's tile on 2 ranks)";
+  const nlohmann::json t = nlohmann::json::parse(ReadBytes(dir + "/t.json"));
+  const uint64_t passes = t.at("passes"), sent = t.at("bytes_sent");
+  // Rank 1 owns the empty lower half: it sends rank 0 its fragments of the covered rows only, and
+  // gathers nothing (before, its whole averaged tile: 64 x 32 x 4 floats).
+  EXPECT_LE(sent, uint64_t(last - first + 1) * 64 * passes * 8) << dir;
+}
+
 }  // namespace
 }  // namespace pbvr::test

@@ -118,5 +118,79 @@ TEST(PassAverager, AnySplitIntoBatchesGivesTheSameImage) {
   EXPECT_EQ(whole.SumOfMeanVariance(), split.SumOfMeanVariance());
 }
 
+// A batch's covered run (FragmentBatch's range): fragments only in pixels [first, end), the rest
+// empty. Averaging only the run must give the dense average bit for bit, and the background
+// outside it, for a black background (whose residue in the variance sum is exactly 0, so only the
+// run is summed) and a coloured one (whose residue is summed pixel by pixel, as before).
+TEST(PassAverager, CoveredRunOnlyGivesTheDenseImageBitForBit) {
+  const size_t pixels = 211, first = 67, end = 150;
+  const int passes = 12;
+  for (const std::array<double, 3> bg : {std::array<double, 3>{0, 0, 0}, std::array<double, 3>{0.1, 0.5, 0.9}}) {
+    std::vector<uint64_t> f = RandomFragments(pixels, passes, 0.5, 11);
+    for (size_t i = 0; i < pixels; ++i)
+      if (i < first || i >= end) std::fill_n(f.begin() + i * passes, passes, kEmptyFragment);
+    PassAverager dense(pixels, bg), sparse(pixels, bg);
+    dense.Add(f.data(), passes, 0);
+    sparse.Add(f.data(), passes, 0, first, end);
+    EXPECT_EQ(sparse.Covered(), (std::pair<size_t, size_t>{first, end}));
+    EXPECT_EQ(dense.Finish(), sparse.Finish());
+    EXPECT_EQ(dense.SumOfMeanVariance(), sparse.SumOfMeanVariance());
+    const Reference ref = Average(f, pixels, passes, bg);  // the plain double-precision average
+    const std::vector<float> rgba = sparse.Finish();
+    for (size_t i = 0; i < pixels; ++i)
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(rgba[4 * i + size_t(c)], ref.rgb[3 * i + size_t(c)], 1e-6) << i;
+    EXPECT_NEAR(sparse.SumOfMeanVariance(), ref.sumOfMeanVariance, 1e-9 * ref.sumOfMeanVariance);
+  }
+}
+
+// Closed form on a 3-pixel image of 2 passes: one particle, codes (1023, 0, 511), in pass 0 of
+// pixel 1; background (0.5, 0.25, 0). Pixel 1 = (particle + background) / 2, alpha 1/2; pixels 0
+// and 2 the background, alpha 0.
+TEST(PassAverager, OneParticleClosedForm) {
+  const std::array<double, 3> bg{0.5, 0.25, 0.0};
+  std::vector<uint64_t> f(3 * 2, kEmptyFragment);
+  f[1 * 2 + 0] = Fragment(0, 12345, 1023, 0, 511);
+  PassAverager avg(3, bg);
+  avg.Add(f.data(), 2, 0, 1, 2);
+  const std::vector<float> rgba = avg.Finish();
+  const float expected[12] = {0.5f, 0.25f, 0.0f, 0.0f, 0.75f, 0.125f, float(511.0 / 1023.0 / 2.0), 0.5f,
+                              0.5f, 0.25f, 0.0f, 0.0f};
+  for (int k = 0; k < 12; ++k) EXPECT_FLOAT_EQ(rgba[size_t(k)], expected[k]) << k;
+  // Var(pixel mean) of pixel 1 per channel: two samples x, b: (x - b)^2 / 2 / 2 (unbiased / n).
+  const double r = 1.0 - 0.5, g = 0.0 - 0.25, b = 511.0 / 1023.0;
+  EXPECT_NEAR(avg.SumOfMeanVariance(), (r * r + g * g + b * b) / 4.0, 1e-12);
+}
+
+// Reset clears only the run the frame covered: a second frame over another run, after a first
+// that covered a different one, equals the same frame in a fresh averager.
+TEST(PassAverager, ResetAfterACoveredRunForgetsIt) {
+  const size_t pixels = 120;
+  const int passes = 5;
+  const std::array<double, 3> bg{0.3, 0.3, 0.3};
+  const std::vector<uint64_t> a = RandomFragments(pixels, passes, 0.3, 21);
+  const std::vector<uint64_t> b = RandomFragments(pixels, passes, 0.3, 22, 0, 1);  // the next batch's epoch
+  PassAverager reused(pixels, bg), fresh(pixels, bg);
+  reused.Add(a.data(), passes, 0, 10, 70);
+  reused.Reset();
+  EXPECT_EQ(reused.Covered(), (std::pair<size_t, size_t>{0, 0}));
+  reused.Add(b.data(), passes, 1, 50, 110);
+  fresh.Add(b.data(), passes, 1, 50, 110);
+  EXPECT_EQ(reused.Finish(), fresh.Finish());
+  EXPECT_EQ(reused.SumOfMeanVariance(), fresh.SumOfMeanVariance());
+}
+
+// NoParticle is what Finish gives a pixel no pass reached, bit for bit, for any pass count.
+TEST(PassAverager, NoParticleIsFinishOfAnEmptyPixel) {
+  const std::array<double, 3> bg{0.1, 1.0 / 3.0, 0.7};
+  for (int n : {1, 3, 49, 1000, 4097}) {
+    std::vector<uint64_t> f(size_t(n), kEmptyFragment);
+    PassAverager avg(1, bg);
+    avg.Add(f.data(), n, 0);
+    const std::vector<float> rgba = avg.Finish();
+    const std::array<float, 4> none = PassAverager::NoParticle(uint32_t(n), bg);
+    EXPECT_EQ(std::vector<float>(none.begin(), none.end()), rgba) << n;
+  }
+}
+
 }  // namespace
 }  // namespace pbvr
