@@ -112,8 +112,9 @@ double PassAverager::SumOfMeanVariance() const {
     }
   };
   // A pixel no pass reached adds the background's rounding residue, the same for each: exactly 0
-  // for most backgrounds (black, white), and adding 0 leaves the sum's bits as they were, so only
-  // the covered run is visited then; otherwise every pixel, in order, as before.
+  // for a black background (and any whose n * b / n rounds back to b), and adding 0 leaves the
+  // sum's bits as they were, so only the covered run is visited then; otherwise every pixel, in
+  // order, as before.
   bool residue = false;
   for (int c = 0; c < 3; ++c) {
     const double b = background_[c], mean = (0.0 * kCode + n * b) * perPass, sq = (0.0 * (kCode * kCode) + n * b * b) * perPass;
