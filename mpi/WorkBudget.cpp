@@ -52,9 +52,12 @@ FrameWork AgreeOnFrameWork(const WorkPrediction& local, const FrameSettings& fra
   MPI_Comm_size(comm, &size);
   MPI_Comm_rank(comm, &rank);
   FrameWork w;
-  double sums[7] = {local.candidatesPerPass, double(local.nearParents), double(local.nearChildren),
-                    double(local.planEntries), local.particlesPerPass, local.particlesLo, local.particlesHi};
-  MPI_Allreduce(MPI_IN_PLACE, sums, 7, MPI_DOUBLE, MPI_SUM, comm);
+  // One sum (the predictions and the ranks whose plan overflowed) and one MAXLOC (the rank short
+  // of memory by the most); that rank's buffers are broadcast only where some rank is short.
+  double sums[8] = {local.candidatesPerPass, double(local.nearParents), double(local.nearChildren),
+                    double(local.planEntries), local.particlesPerPass, local.particlesLo, local.particlesHi,
+                    local.overflow ? 1.0 : 0.0};
+  MPI_Allreduce(MPI_IN_PLACE, sums, 8, MPI_DOUBLE, MPI_SUM, comm);
   FrameMemory memory = session;
   memory[kPlanBuffer] = local.hostBytes - local.nearBytes;
   memory[kNearBuffer] = local.nearBytes;
@@ -62,7 +65,6 @@ FrameWork AgreeOnFrameWork(const WorkPrediction& local, const FrameSettings& fra
   double need = 0;
   for (double b : memory) need += b;
   const double available = AvailableBytes();
-  // The rank short of memory by the most (or nearest to it), lowest rank on ties; its buffers.
   struct {
     double shortfall;
     int rank;
@@ -73,9 +75,8 @@ FrameWork AgreeOnFrameWork(const WorkPrediction& local, const FrameSettings& fra
   std::copy(memory.begin(), memory.end(), theirs);
   theirs[kFrameBufferCount] = need;
   theirs[kFrameBufferCount + 1] = available;
-  MPI_Bcast(theirs, kFrameBufferCount + 2, MPI_DOUBLE, worst.rank, comm);
-  int overflow = local.overflow ? 1 : 0;
-  MPI_Allreduce(MPI_IN_PLACE, &overflow, 1, MPI_INT, MPI_MAX, comm);
+  w.memoryShort = worst.shortfall > 0;
+  if (w.memoryShort) MPI_Bcast(theirs, kFrameBufferCount + 2, MPI_DOUBLE, worst.rank, comm);
   const double passes = double(std::max(frame.render.passes, 1));
   w.candidatesPerPass = sums[0];
   w.candidates = sums[0] * passes;
@@ -88,8 +89,8 @@ FrameWork AgreeOnFrameWork(const WorkPrediction& local, const FrameSettings& fra
   std::copy(theirs, theirs + kFrameBufferCount, w.memory.begin());
   w.hostBytes = theirs[kFrameBufferCount];
   w.availableBytes = theirs[kFrameBufferCount + 1];
-  w.memoryRank = worst.rank;
-  w.overflow = overflow > 0;
+  w.memoryRank = w.memoryShort ? worst.rank : rank;
+  w.overflow = sums[7] > 0;
   w.budget = frame.render.workBudget > 0 ? frame.render.workBudget
                                          : kDefaultBudgetSeconds * kCandidatesPerRankSecond * size;
   return w;
@@ -114,7 +115,7 @@ void CheckWorkBudget(const FrameWork& w, const FrameSettings& frame) {
         (w.overflow ? " (the view's plan is past its cap)" : "") + ": choose " + change +
         ", or raise render.work_budget / --work-budget");
   }
-  if (!(w.hostBytes <= w.availableBytes)) {
+  if (w.memoryShort) {
     const int largest = int(std::max_element(w.memory.begin(), w.memory.end()) - w.memory.begin());
     std::string parts;
     for (int b = 0; b < kFrameBufferCount; ++b)

@@ -39,9 +39,10 @@ struct FrameWork {
   double particlesLo = 0, particlesHi = 0;  // sure bounds on `particles` (hard core: lo 0)
   double budget = 0;          // the frame's budget in candidates
   double hostBytes = 0;       // the most any rank needs beyond what it holds (the sum of `memory`)
-  double availableBytes = 0;  // on that rank
+  double availableBytes = 0;  // on that rank (where no rank is short of memory: this rank's)
   FrameMemory memory{};       // that rank's buffers
   int memoryRank = 0;         // that rank
+  bool memoryShort = false;   // some rank needs more than it has (the same on every rank)
   uint64_t nearParents = 0, nearChildren = 0, planEntries = 0;  // all ranks
   bool overflow = false;      // a rank's plan or refinement is past its cap
 };
