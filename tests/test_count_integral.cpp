@@ -128,6 +128,26 @@ TEST(CountIntegralBrute, ClippedVolumesAreConsistent) {
   }
 }
 
+// The hex and wedge rule's designed accuracy (node/model/CountIntegral.cpp: seams whose effect is
+// below kSeamFloor = 1e-4 of max tau~ are dropped; mild kinks stay in runs until their distance from
+// a cubic is below kRunTolerance = 3e-4 of mean tau~ times the field range): at most
+// (1e-4 max tau~ + 3e-4 mean tau~) * volume, allowed here as 4e-4 * max tau~ * volume.
+double RuleAllowance(const TransferFunction& tf, double volume) { return 4e-4 * tf.MaxTau(0, 1) * volume; }
+
+// The float rounding of a tet's volume: each of the 3x3 determinant's 6 products of edge vectors
+// (themselves differences of floats) carries a few ulps, so |error| <= 16 eps |a||b||c| / 6.
+double TetVolumeRounding(const float* v) {
+  double len[3];
+  for (int e = 0; e < 3; ++e) {
+    double s = 0;
+    for (int k = 0; k < 3; ++k) s += std::pow(double(v[3 * (e + 1) + k]) - v[k], 2);
+    len[e] = std::sqrt(s);
+  }
+  return 16.0 * 1.1920929e-7 * len[0] * len[1] * len[2] / 6.0;
+}
+
+TransferFunction ConstantAlpha(double alpha);  // below
+
 TEST(CountIntegral, TetMeanMatchesClippedVolumes) {
   std::mt19937 rng(pbvr::test::TestSeed(2));  // $PBVR_TEST_SEED
   for (int trial = 0; trial < 80; ++trial) {
@@ -143,7 +163,8 @@ TEST(CountIntegral, TetMeanMatchesClippedVolumes) {
     EXPECT_NEAR(MeanTauOverTetrahedron(tf, t.s[3], t.s[1], t.s[0], t.s[2]), mean, 1e-12 * (1 + mean));
     float v[12], sv[4];
     ToFloats(t, v, sv);
-    EXPECT_NEAR(IntegrateTauOverCell(tf, PBVR_KIND_TETRA, v, sv, 0), volume * mean, 1e-5 * volume * mean + 1e-15);
+    EXPECT_NEAR(IntegrateTauOverCell(tf, PBVR_KIND_TETRA, v, sv, 0), volume * mean,
+                1e-6 * volume * mean + TetVolumeRounding(v) * mean + 1e-15);
   }
 }
 
@@ -193,7 +214,13 @@ TEST(CountIntegral, HexesAndWedgesMatchMidpointRule) {
     float v[24], sv[8];
     RandomCell(rng, kind, 0.4, v, sv);
     double brute = BruteIsoparametric(tf, kind, v, sv, 200);
-    EXPECT_NEAR(IntegrateTauOverCell(tf, kind, v, sv, 0), brute, 1e-5 * brute) << "trial " << trial;
+    // the midpoint rule's own error, O(h^2) where tau~ has kinks: Richardson |B(N) - B(N/2)| is
+    // about 3x its estimate |B(N) - B(N/2)| / 3
+    double reference = std::fabs(brute - BruteIsoparametric(tf, kind, v, sv, 100));
+    TransferFunction unit = ConstantAlpha(0.5);
+    double volume = BruteIsoparametric(unit, kind, v, sv, 40) / unit.Tau(0.5);
+    EXPECT_NEAR(IntegrateTauOverCell(tf, kind, v, sv, 0), brute, 1e-5 * brute + reference + RuleAllowance(tf, volume))
+        << "trial " << trial;
   }
 }
 
@@ -232,8 +259,10 @@ TEST(CountIntegral, AffineCellsWithLinearFieldsMatchTets) {
       }
       tets += IntegrateTauOverCell(tf, PBVR_KIND_TETRA, tv, ts, 0);
     }
+    const double detM = M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+                        M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
     EXPECT_NEAR(IntegrateTauOverCell(tf, wedge ? PBVR_KIND_WEDGE : PBVR_KIND_HEXAHEDRON, v, sv, 0), tets,
-                1e-5 * tets + 1e-12) << "trial " << trial;
+                1e-5 * tets + 1e-12 + RuleAllowance(tf, std::fabs(detM) * (wedge ? 0.5 : 1.0))) << "trial " << trial;
   }
 }
 
@@ -304,7 +333,8 @@ TEST(CountIntegral, ConstantAndNearlyConstantCells) {
       EXPECT_NEAR(nearly, tf.Tau(value) * volume, 1e-4 * volume * (1 + tf.MaxTau(0, 1))) << "value " << value << " kind " << c.kind;
     }
   }
-  EXPECT_NEAR(MeanTauOverTetrahedron(tf, 0.4, 0.4, 0.4, 0.4), tf.Tau(0.4), 1e-7);
+  // tau~ is tabulated in float: the mean of equal values is tau~ to a float ulp (2^-23 relative)
+  EXPECT_NEAR(MeanTauOverTetrahedron(tf, 0.4, 0.4, 0.4, 0.4), tf.Tau(0.4), 2.4e-7 * (1 + tf.Tau(0.4)));
   EXPECT_NEAR(MeanTauOverTetrahedron(tf, 0.4, 0.4, 0.4, 0.4 + 1e-12), tf.Tau(0.4), 1e-5 * (1 + tf.Tau(0.4)));
 }
 
@@ -339,7 +369,9 @@ TEST(CountIntegral, InvertedCellsUseAbsDetJ) {
     Cell mirror = c;
     for (int i = 0; i < 8; ++i) mirror.v[3 * i] = -mirror.v[3 * i];  // det J < 0 everywhere
     double a = IntegrateTauOverCell(tf, c.kind, c.v, c.sv, 0), b = IntegrateTauOverCell(tf, mirror.kind, mirror.v, mirror.sv, 0);
-    EXPECT_GT(a, 0.0);
+    double nodeTau = 0;  // a random transfer function may be transparent over the cell's values
+    for (int i = 0; i < device::CellNodeCount(c.kind); ++i) nodeTau = std::max(nodeTau, double(tf.Tau(c.sv[i])));
+    if (nodeTau > 0) EXPECT_GT(a, 0.0);
     EXPECT_NEAR(a, b, 1e-6 * a);
   }
 }
@@ -353,7 +385,10 @@ TEST(CountIntegral, TangledHexIsFiniteAndMatchesMidpointRule) {
   double r = IntegrateTauOverCell(tf, PBVR_KIND_HEXAHEDRON, v, sv, 0);
   ASSERT_TRUE(std::isfinite(r));
   double brute = BruteIsoparametric(tf, PBVR_KIND_HEXAHEDRON, v, sv, 120);
-  EXPECT_NEAR(r, brute, 1e-3 * brute);
+  double reference = std::fabs(brute - BruteIsoparametric(tf, PBVR_KIND_HEXAHEDRON, v, sv, 60));  // Richardson, as above
+  TransferFunction unit = ConstantAlpha(0.5);
+  double volume = BruteIsoparametric(unit, PBVR_KIND_HEXAHEDRON, v, sv, 60) / unit.Tau(0.5);
+  EXPECT_NEAR(r, brute, 1e-3 * brute + reference + RuleAllowance(tf, volume));
 }
 
 TEST(CountIntegral, NonFiniteValuesGiveFiniteResults) {

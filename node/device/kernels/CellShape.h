@@ -98,16 +98,22 @@ PBVR_FN float BernsteinBound3(float f0, float fh, float f1) {
 // quadratic in t and linear in (r,s): Bernstein coefficients of the exact polynomial bound it.
 PBVR_FN float CellAbsDetJBound(int kind, const float* v) {
   if (kind == PBVR_KIND_TETRA) return TetraAbsDetJ(v);
-  float x[3], f, d;
-  float sv[8] = {0, 0, 0, 0, 0, 0, 0, 0};
   if (kind == PBVR_KIND_WEDGE) {
+    // det J = sum over the triangle's corners of lambda_c(r, s) q_c(t), q_c quadratic: the bound is
+    // the largest Bernstein coefficient of the *signed* q_c (|q_c| is no polynomial where a
+    // tangled wedge's det J changes sign, and its three values do not bound it).
     const float rs[6] = {0, 0, 1, 0, 0, 1};
     float bound = 0.0f;
     for (int c = 0; c < 3; ++c) {
       float g[3];
       for (int q = 0; q < 3; ++q) {
-        EvalIsoparametric(kind, v, sv, rs[2 * c], rs[2 * c + 1], 0.5f * (float)q, x, &f, &d);
-        g[q] = d;
+        float N[6], dN[18], j0[3] = {0, 0, 0}, j1[3] = {0, 0, 0}, j2[3] = {0, 0, 0};
+        WedgeShape(rs[2 * c], rs[2 * c + 1], 0.5f * (float)q, N, dN);
+        for (int n = 0; n < 6; ++n)
+          for (int a = 0; a < 3; ++a) {
+            j0[a] += dN[3 * n] * v[3 * n + a]; j1[a] += dN[3 * n + 1] * v[3 * n + a]; j2[a] += dN[3 * n + 2] * v[3 * n + a];
+          }
+        g[q] = Det3(j0, j1, j2);
       }
       bound = fmax(bound, BernsteinBound3(g[0], g[1], g[2]));
     }
