@@ -4,13 +4,22 @@ partitioned .pvtu (one piece per rank). Writes the image and a JSON of its times
 read_first_frame_seconds (reader made -> first frame rendered: read, tetrahedralize, redistribute,
 first sort and projection) and the steady frame seconds (each later frame; the camera is marked
 modified so that every frame sorts and projects again, as a new view would).
+PV_DATA_PARTITIONS=1 (environment) sets the representation's UseDataPartitions: the pieces are
+composited in their own order (their bounding boxes sorted along the view) instead of being
+redistributed first by vtkRedistributeDataSetFilter, which crashes in 5.11 on several meshes; the
+pieces must then be disjoint convex regions (make_tet_box.py's slabs, pbvr partition's boxes).
+A `preset` colour map is read from pbvr's own copy of ParaView's presets (share/pbvr/presets/); with
+`color_field` the colour comes from that array (ParaView's UseSeparateOpacityArray: opacity from
+`field`), its map spanning `color_range` or the colour array's range.
 
 The transfer function is pbvr's model (docs/scene.md): the opacity curve alpha(s) with honoured
 midpoints, range-mapped, resampled densely and converted to VTK's attenuation semantics
 (a / d_vtk = tau = -ln(1 - alpha) / d, environment notes: "Traps"); colours as the scene's points.
 Usage: pvbatch pv_frame.py SCENE.json PIECES.pvtu OUT.png TIMES.json [FRAMES]"""
+import glob
 import json
 import math
+import os
 import sys
 import time
 
@@ -23,6 +32,20 @@ frames = int(sys.argv[5]) if len(sys.argv) > 5 else 6
 scene = json.load(open(scene_path))
 tf = scene["transfer_function"]
 field, component = scene["field"], scene.get("component")
+color_field = scene.get("color_field")
+if scene.get("color_component") is not None:
+    raise SystemExit("pv_frame.py: color_component is not supported")
+if "preset" in tf:  # the colour map by ParaView's name (a file preset is not supported here)
+    name = tf["preset"] if isinstance(tf["preset"], str) else tf["preset"].get("name")
+    here = os.path.dirname(os.path.abspath(__file__))
+    for f in glob.glob(os.path.join(here, "..", "..", "share", "pbvr", "presets", "*.json")):
+        p = json.load(open(f))
+        p = p[0] if isinstance(p, list) else p
+        if p.get("Name") == name:
+            tf = dict({k: p[k] for k in ("RGBPoints", "ColorSpace") if k in p}, **tf)
+            break
+    else:
+        raise SystemExit(f"pv_frame.py: preset {name!r} not found in share/pbvr/presets/")
 img = scene.get("image", {})
 width, height = int(img.get("width", 512)), int(img.get("height", 512))
 background = img.get("background", [0, 0, 0])
@@ -49,7 +72,7 @@ def opacity_at(points, x):
 
 t0 = time.time()
 reader = XMLPartitionedUnstructuredGridReader(FileName=[pvtu])
-reader.PointArrayStatus = [field]
+reader.PointArrayStatus = [field] + ([color_field] if color_field else [])
 view = CreateView("RenderView")
 view.ViewSize = [width, height]
 view.OrientationAxesVisibility = 0
@@ -62,18 +85,29 @@ disp = Show(reader, view)
 vector = component is not None
 if vector and component != "magnitude":
     raise SystemExit("pv_frame.py: only scalar fields and 'magnitude' are supported")
-ColorBy(disp, ("POINTS", field, "Magnitude") if vector else ("POINTS", field))
 disp.Representation = "Volume"
 disp.SelectMapper = "Projected tetra"
+if os.environ.get("PV_DATA_PARTITIONS") == "1":
+    disp.UseDataPartitions = 1
 reader.UpdatePipeline()
 arr = reader.PointData[field]
 lo, hi = (tf["range"] if "range" in tf else arr.GetRange(-1 if vector else 0))
+if color_field:
+    ColorBy(disp, ("POINTS", color_field))
+    disp.UseSeparateOpacityArray = 1
+    disp.OpacityArrayName = ["POINTS", field]
+    if vector:
+        disp.OpacityComponent = "Magnitude"
+    clo, chi = tf.get("color_range") or reader.PointData[color_field].GetRange(0)
+else:
+    ColorBy(disp, ("POINTS", field, "Magnitude") if vector else ("POINTS", field))
+    clo, chi = lo, hi
 
 # Colours: the scene's RGB points, their x span mapped onto [lo, hi] (ParaView's Rescale).
 rgb = tf["RGBPoints"]
 cx = rgb[0::4]
-cmap = lambda x: lo + (x - cx[0]) * (hi - lo) / (cx[-1] - cx[0]) if cx[-1] > cx[0] else lo
-lut = GetColorTransferFunction(field)
+cmap = lambda x: clo + (x - cx[0]) * (chi - clo) / (cx[-1] - cx[0]) if cx[-1] > cx[0] else clo
+lut = GetColorTransferFunction(color_field or field)
 lut.AutomaticRescaleRangeMode = "Never"
 if vector:
     lut.VectorMode = "Magnitude"
@@ -124,7 +158,7 @@ for _ in range(frames):
     steady.append(time.time() - t)
 SaveScreenshot(out_png, view, ImageResolution=[width, height], TransparentBackground=0)
 steady.sort()
-json.dump({"read_first_frame_seconds": first, "steady_frame_seconds": steady[len(steady) // 2],
+json.dump({"data_partitions": os.environ.get("PV_DATA_PARTITIONS") == "1", "read_first_frame_seconds": first, "steady_frame_seconds": steady[len(steady) // 2],
            "steady_frames": steady, "opacity_samples": len(xs), "unit_distance_vtk": d_vtk,
            "range": [lo, hi], "script_seconds": time.time() - t_script}, open(out_json, "w"), indent=1)
 print(f"pvbatch: read+first {first:.3f} s, steady {steady[len(steady) // 2]:.4f} s -> {out_png}")
