@@ -137,7 +137,7 @@ for arg in "$@"; do
     echo "== $name: $cells cells, load $(load)"
 
     # Reference, cached by scene text, mesh identity and rays; REF_FROM borrows another scene's.
-    other=$(for m in $REF_FROM; do [ "${m%%=*}" = "$name" ] && echo "${m#*=}"; done)
+    other=$(for m in $REF_FROM; do [ "${m%%=*}" != "$name" ] || echo "${m#*=}"; done)
     if [ -n "$other" ]; then
       ref=$(awk -v n="$other" '$1 == n {print $3}' "$refs")
       [ -n "$ref" ] || { log "$name: REF_FROM $other: $other has not run before it"; ref=-; }
@@ -146,7 +146,7 @@ for arg in "$@"; do
       key=$( (cat "$scene"; stat -c '%s %Y' "$mesh"; echo "$RAYS") | sha1sum | cut -c1-16)
       ref="$CACHE/${name}_${key}.exr"
       if [ ! -f "$ref" ]; then
-        capped /usr/bin/time -f "$name: raycast %e s, %M KB" "$PBVR" raycast "$scene" -o "$ref" --rays-per-pixel "$RAYS" 2>&1 | tail -1
+        capped /usr/bin/time -f "$name: raycast %e s, %M KB" "$PBVR" raycast "$scene" -o "$ref" --rays-per-pixel "$RAYS" 2>&1 | tail -1 || true
         [ -f "$ref" ] || { log "$name: raycast failed"; ref=-; }
       fi
     else

@@ -120,8 +120,8 @@ if gen:
     ax.loglog([g[0] for g in gen], [g[1] for g in gen], "s-", label="ParaView steady frame (generated boxes)")
     ax.loglog([g[0] for g in gen], [g[2] for g in gen], "o-", label="pbvr to ParaView's E (generated boxes)")
 if real:
-    ax.loglog([g[0] for g in real], [g[1] for g in real], "s", mfc="none", label="ParaView (real scenes)")
-    ax.loglog([g[0] for g in real], [g[2] for g in real], "o", mfc="none", label="pbvr to ParaView's E (real)")
+    ax.loglog([g[0] for g in real], [g[1] for g in real], "s", mfc="none", label="ParaView (scenes/)")
+    ax.loglog([g[0] for g in real], [g[2] for g in real], "o", mfc="none", label="pbvr to ParaView's E (scenes/)")
 ax.set_title("time at ParaView's E against cells", fontsize=9)
 ax.set_xlabel("cells", fontsize=8)
 ax.set_ylabel("seconds", fontsize=8)
