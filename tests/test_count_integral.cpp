@@ -330,7 +330,18 @@ TEST(CountIntegral, ConstantAndNearlyConstantCells) {
       for (int i = 0; i < 8; ++i) c.sv[i] = static_cast<float>(value + 1e-7 * (i % 3));
       double nearly = IntegrateTauOverCell(tf, c.kind, c.v, c.sv, 0);
       EXPECT_TRUE(std::isfinite(nearly));
-      EXPECT_NEAR(nearly, tf.Tau(value) * volume, 1e-4 * volume * (1 + tf.MaxTau(0, 1))) << "value " << value << " kind " << c.kind;
+      // The values span [value, value + 2e-7]: where a breakpoint of tau~ (a step, or a steep ramp
+      // one float ulp wide) lies in that span, the mean of tau~ lies anywhere between its least and
+      // largest value there (at the span's ends and the breakpoints inside), not at tau~(value).
+      const float s0 = c.sv[0], s2 = c.sv[2];
+      double tauLo = std::min(tf.Tau(s0), tf.Tau(s2)), tauHi = std::max(tf.Tau(s0), tf.Tau(s2));
+      for (float x : xs)
+        if (x >= s0 && x <= s2)
+          for (float y : {x, std::nextafter(x, -INFINITY), std::nextafter(x, INFINITY)})
+            tauLo = std::min(tauLo, double(tf.Tau(y))), tauHi = std::max(tauHi, double(tf.Tau(y)));
+      const double slack = 1e-4 * volume * (1 + tf.MaxTau(0, 1));
+      EXPECT_GE(nearly, tauLo * volume - slack) << "value " << value << " kind " << c.kind;
+      EXPECT_LE(nearly, tauHi * volume + slack) << "value " << value << " kind " << c.kind;
     }
   }
   // tau~ is tabulated in float: the mean of equal values is tau~ to a float ulp (2^-23 relative)

@@ -650,6 +650,45 @@ double MeanTauOverTetrahedron(const TransferFunction& tf, double s0, double s1, 
   return std::isfinite(mean) ? std::max(0.0, mean) : 0.0;
 }
 
+// A tangled cell (det J changes sign) is split into the 8 octants of its reference cube, each again
+// a trilinear hex (the map restricted to an octant is trilinear, and so is the field), until det J
+// keeps one sign at the octant's 27 nodes or kTangledDepth levels: |det J| is no polynomial where it
+// changes sign, so the rules of IntegrateHex are exact only away from that surface. Only the octants
+// the surface crosses split again, so a level costs about 4x the one before.
+constexpr int kTangledDepth = 5;
+
+bool DetJChangesSign(const Hex& h) {
+  double d[3][3][3];
+  NodalDetJ(h, d);
+  bool positive = false, negative = false;
+  for (auto& plane : d)
+    for (auto& row : plane)
+      for (double x : row) positive |= x > 0, negative |= x < 0;
+  return positive && negative;
+}
+
+double IntegrateUntangled(const TransferFunction& tf, const Hex& h, int depth) {
+  if (depth >= kTangledDepth || !DetJChangesSign(h)) return IntegrateHex(tf, h);
+  double sum = 0.0;
+  for (int o = 0; o < 8; ++o) {
+    float v[24], sv[8];
+    for (int i = 0; i < 8; ++i) {
+      const double r = 0.5 * ((o & 1) + kCorner[i][0]), s = 0.5 * (((o >> 1) & 1) + kCorner[i][1]),
+                   t = 0.5 * (((o >> 2) & 1) + kCorner[i][2]);
+      float N[8], dN[24];
+      device::HexShape(float(r), float(s), float(t), N, dN);
+      for (int k = 0; k < 3; ++k) {
+        float x = 0.0f;
+        for (int n = 0; n < 8; ++n) x += N[n] * h.v[3 * n + k];
+        v[3 * i + k] = x;
+      }
+      sv[i] = float(Trilinear(h.f, r, s, t));
+    }
+    sum += IntegrateUntangled(tf, MakeHex(PBVR_KIND_HEXAHEDRON, v, sv, 0.0), depth + 1);
+  }
+  return sum;
+}
+
 double IntegrateTauOverCell(const TransferFunction& tf, uint8_t kind, const float* v, const float* sv,
                             double cellValue) {
   double result;
@@ -658,7 +697,7 @@ double IntegrateTauOverCell(const TransferFunction& tf, uint8_t kind, const floa
                      : std::max(0.0, TauCurve(tf.Tables())(Sane(cellValue)));
     result = device::TetraAbsDetJ(v) / 6.0 * mean;
   } else if (kind == PBVR_KIND_HEXAHEDRON || kind == PBVR_KIND_WEDGE) {
-    result = IntegrateHex(tf, MakeHex(kind, v, sv, cellValue));
+    result = IntegrateUntangled(tf, MakeHex(kind, v, sv, cellValue), 0);
   } else {
     throw std::invalid_argument("IntegrateTauOverCell: unknown cell kind " + std::to_string(kind));
   }
