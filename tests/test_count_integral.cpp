@@ -136,14 +136,29 @@ double RuleAllowance(const TransferFunction& tf, double volume) { return 4e-4 * 
 
 // The float rounding of a tet's volume: each of the 3x3 determinant's 6 products of edge vectors
 // (themselves differences of floats) carries a few ulps, so |error| <= 16 eps |a||b||c| / 6.
+// Each edge is a difference of floats, off by a float ulp of the coordinates' magnitude M, so the
+// determinant is off by at most eps (6 |a||b||c| + 2 sqrt(3) M (|b||c| + |a||c| + |a||b|)), over 6.
 double TetVolumeRounding(const float* v) {
-  double len[3];
+  double len[3], m = 0;
   for (int e = 0; e < 3; ++e) {
     double s = 0;
     for (int k = 0; k < 3; ++k) s += std::pow(double(v[3 * (e + 1) + k]) - v[k], 2);
     len[e] = std::sqrt(s);
   }
-  return 16.0 * 1.1920929e-7 * len[0] * len[1] * len[2] / 6.0;
+  for (int i = 0; i < 12; ++i) m = std::max(m, double(std::fabs(v[i])));
+  const double eps = 1.1920929e-7;
+  return 2.0 * eps *
+         (6.0 * len[0] * len[1] * len[2] + 2.0 * std::sqrt(3.0) * m * (len[1] * len[2] + len[0] * len[2] + len[0] * len[1])) / 6.0;
+}
+
+// The steepest slope of tau~ between its table's breakpoints, over pieces at least 1e-4 wide (a step
+// or a ramp a few ulps wide moves only the few brute-force levels within an ulp of it).
+double MaxTauSlope(const TransferFunction& tf) {
+  const auto& t = tf.Tables();
+  double slope = 0;
+  for (size_t i = 1; i < t.tauS.size() && i < t.tauV.size(); ++i)
+    if (double(t.tauS[i]) - t.tauS[i - 1] >= 1e-4) slope = std::max(slope, std::fabs(double(t.tauV[i]) - t.tauV[i - 1]) / (double(t.tauS[i]) - t.tauS[i - 1]));
+  return slope;
 }
 
 TransferFunction ConstantAlpha(double alpha);  // below
@@ -158,7 +173,9 @@ TEST(CountIntegral, TetMeanMatchesClippedVolumes) {
     double volume = TetVolume(t.p[0], t.p[1], t.p[2], t.p[3]);
     double brute = BruteTetIntegral(tf, t) / volume;
     double mean = MeanTauOverTetrahedron(tf, t.s[0], t.s[1], t.s[2], t.s[3]);
-    EXPECT_NEAR(mean, brute, 1e-6 * brute + 1e-12 * tf.MaxTau(0, 1)) << "trial " << trial;
+    // tau~ is tabulated and evaluated in float (TransferFunction::Tau rounds its argument to float):
+    // each value carries a float ulp of tau~ plus the slope times a float ulp of s
+    EXPECT_NEAR(mean, brute, 1e-6 * brute + 1.2e-7 * (tf.MaxTau(0, 1) + 1.2 * MaxTauSlope(tf))) << "trial " << trial;
     // Order of the vertex values does not matter.
     EXPECT_NEAR(MeanTauOverTetrahedron(tf, t.s[3], t.s[1], t.s[0], t.s[2]), mean, 1e-12 * (1 + mean));
     float v[12], sv[4];
