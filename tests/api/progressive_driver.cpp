@@ -23,55 +23,12 @@
 
 #include <pbvr/pbvr.hpp>
 
-namespace {
+#include "BoxMesh.h"
 
-int failures = 0;
-void Check(bool ok, const std::string& what, int rank) {
-  if (ok) return;
-  ++failures;
-  std::fprintf(stderr, "rank %d: FAIL: %s\n", rank, what.c_str());
-}
-
-struct Box {
-  std::vector<double> xyz, field;
-  std::vector<int64_t> conn, offsets{0};
-  std::vector<uint8_t> types;
-  std::vector<uint64_t> ids;
-};
-
-// n^3 cubes of 6 tets each over [-0.5, 0.5]^3; this rank's cells are a contiguous range of them.
-Box MakeBox(int n, int rank, int size) {
-  Box b;
-  const auto idx = [n](int i, int j, int k) { return int64_t((k * (n + 1) + j) * (n + 1) + i); };
-  for (int k = 0; k <= n; ++k)
-    for (int j = 0; j <= n; ++j)
-      for (int i = 0; i <= n; ++i) {
-        const double x = double(i) / n - 0.5, y = double(j) / n - 0.5, z = double(k) / n - 0.5;
-        b.xyz.insert(b.xyz.end(), {x, y, z});
-        b.field.push_back(std::exp(-30 * ((x - 0.15) * (x - 0.15) + y * y + z * z)));
-      }
-  const int64_t cells = int64_t(6) * n * n * n, first = cells * rank / size, last = cells * (rank + 1) / size;
-  int64_t c = 0;
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) {
-        const int64_t a = idx(i, j, k), bb = idx(i + 1, j, k), cc = idx(i + 1, j + 1, k), d = idx(i, j + 1, k);
-        const int64_t e = idx(i, j, k + 1), f = idx(i + 1, j, k + 1), g = idx(i + 1, j + 1, k + 1), h = idx(i, j + 1, k + 1);
-        const int64_t tets[6][4] = {{a, bb, cc, g}, {a, cc, d, g}, {a, d, h, g}, {a, h, e, g}, {a, e, f, g}, {a, f, bb, g}};
-        for (const auto& t : tets) {
-          if (c >= first && c < last) {
-            b.conn.insert(b.conn.end(), t, t + 4);
-            b.offsets.push_back(int64_t(b.conn.size()));
-            b.types.push_back(pbvr::cell::kTetra);
-            b.ids.push_back(uint64_t(c));
-          }
-          ++c;
-        }
-      }
-  return b;
-}
-
-}  // namespace
+using box_mesh::Box;
+using box_mesh::Check;
+using box_mesh::MakeBox;
+using box_mesh::failures;
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
@@ -80,7 +37,7 @@ int main(int argc, char** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &size);
   const int passes = argc > 1 ? std::atoi(argv[1]) : 40;
   {
-    Box box = MakeBox(10, rank, size);
+    Box box = MakeBox(10, false, 30, rank, size);
     pbvr::MeshView v;
     v.points = box.xyz.data();
     v.pointCount = int64_t(box.xyz.size() / 3);
