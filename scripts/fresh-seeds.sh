@@ -34,12 +34,13 @@ groups=(
   "repeated-frames|RepeatedFrames.ErrorTargetEstimateAgreesWithRayCastInEveryFrame|1e-3"
   "particle-prediction|ParticlePrediction.CubeOfTetsWithALinearRampMatchesTheAnalyticIntegral:ParticlePrediction.DrawnParticlesArePoissonWithThePredictedMean|2e-3"
   "accuracy|Meshes/Accuracy.ConvergedImageIsUnbiasedAndItsEstimateIsNotOptimistic/*|1e-3"
+  "linear-majorant|LinearMajorant.HexCountsAreTheAnalyticIntegralWithFewCandidates:LinearMajorant.ParticlesFollowTauAcrossTheImage|2e-3"
   "converged-tiles|ConvergedTiles.EstimateAgreesWithErrorAgainstRayCastAndTilesStopEarly|1e-3"
   "colour-field|Kinds/ColourFieldSlab.*|6e-3"
   "camera-clipping|CameraClippingSlab.FarFocalPointRendersAsNearOne:CameraClippingSlab.CameraInsideRendersWhatLiesInFront|1e-3"
   "constant-field|ScaleInvariance.ConstantFieldWithoutRangeRendersTheFirstControlPoint|1e-3"
   # exact checks on random inputs (any seed must pass: rate 0)
-  "random-inputs|RayCast*.*:Splits/RayCast*.*:CellBvh.*:RayCellInterval.*:RayIntegrator.*:TetraRefinement.*:CountIntegral*.*:CellShape.*:WorkBalance.*:WorkPlan.*:SegmentGrid.*:TransferSupport.*:PassAverager.*|0"
+  "random-inputs|LinearMajorant.LineBoundsTauTimesTheJacobianBoundOverTheRange:RayCast*.*:Splits/RayCast*.*:CellBvh.*:RayCellInterval.*:RayIntegrator.*:TetraRefinement.*:CountIntegral*.*:CellShape.*:WorkBalance.*:WorkPlan.*:SegmentGrid.*:TransferSupport.*:PassAverager.*|0"
   "seeded-renders|NanModes.*:Partition.PiecesAreSpatiallyCoherent:Partition.RenderOfPiecesEqualsRenderOfInput:ScaleInvariance.FieldScaleWithDataRange|0"
 )
 

@@ -167,9 +167,15 @@ NearRefinement RefineNearCells(const MeshPartition& mesh, const CellSetup& cells
       const int n = mesh.CellPoints(c, root.v);
       const int64_t o = mesh.offsets[c];
       for (int k = 0; k < n; ++k) root.s[k] = mesh.Scalars()[mesh.cellScalars ? c : mesh.connectivity[size_t(o + k)]];
-      // tau_max of the parent's range: its majorant over its |det J| bound and reference volume
+      // tau_max of the parent's range: its constant majorant over its |det J| bound and reference
+      // volume, or its line's largest value over its range (LinearMajorant.h) over the bound
       const double jRoot = device::CellAbsDetJBound(root.kind, root.v);
-      const double tauMax = cells.majorant[c] / (jRoot * device::ReferenceVolume(root.kind));
+      const float t0 = cells.boundLine[2 * size_t(c)], slope = cells.boundLine[2 * size_t(c) + 1];
+      double tauMax = cells.majorant[c] / (jRoot * device::ReferenceVolume(root.kind));
+      if (slope != 0) {
+        const float lo = *std::min_element(root.s, root.s + n), hi = *std::max_element(root.s, root.s + n);
+        tauMax = (double(t0) + std::max(0.0, double(slope) * (double(hi) - lo))) / jRoot;
+      }
       std::vector<Piece> stack{root};
       std::vector<Piece>& mine = leaves[size_t(i)];
       while (!stack.empty() && !tooMany.load(std::memory_order_relaxed)) {

@@ -50,16 +50,17 @@ struct ParticleRenderer::NearCells {
   NearRefinement refinement;
   CellSetup cells;
   WorkPlan plan;
-  cl::Buffer points, scalars, offsets, conn, kinds, globalIds, majorant, integral, opaque;
+  cl::Buffer points, scalars, offsets, conn, kinds, globalIds, majorant, boundLine, integral, opaque;
   cl::Buffer workCell, workFirst, workLast, workWMax, stats;
   size_t statsBytes = 0;
   // The near buffer standing in for kernel argument `name`, or null where the renderer's serves.
   const cl::Buffer* Arg(const std::string& name) const {
     static const char* const kNames[] = {"points", "scalars", "offsets", "conn", "kinds", "globalIds", "workCell",
-                                         "workFirst", "workLast", "workWMax", "majorant", "tauIntegral",
-                                         "opaqueRange", "stats"};
+                                         "workFirst", "workLast", "workWMax", "majorant", "boundLine",
+                                         "tauIntegral", "opaqueRange", "stats"};
     const cl::Buffer* const kBuffers[] = {&points, &scalars, &offsets, &conn, &kinds, &globalIds, &workCell,
-                                          &workFirst, &workLast, &workWMax, &majorant, &integral, &opaque, &stats};
+                                          &workFirst, &workLast, &workWMax, &majorant, &boundLine, &integral, &opaque,
+                                          &stats};
     for (size_t i = 0; i < std::size(kNames); ++i)
       if (name == kNames[i]) return kBuffers[i];
     return nullptr;
@@ -79,6 +80,7 @@ ParticleRenderer::ParticleRenderer(ClDevice& cl, const MeshPartition& mesh, cons
   kinds_ = ReadOnly(ctx, mesh.kinds, cpu_);
   globalIds_ = ReadOnly(ctx, mesh.globalCellIds, cpu_);
   majorant_ = ReadOnly(ctx, cells.majorant, cpu_);
+  boundLine_ = ReadOnly(ctx, cells.boundLine, cpu_);
   integral_ = ReadOnly(ctx, cells.tauIntegral.empty() ? cells.majorant : cells.tauIntegral, cpu_);
   opaque_ = ReadOnly(ctx, cells.opaqueRange, cpu_);
   const TransferTables& t = tf.Tables();
@@ -157,6 +159,7 @@ const std::array<ParticleRenderer::BufferArg, ParticleRenderer::kGenerateBuffers
         {"workLast", &ParticleRenderer::workLast_},
         {"workWMax", &ParticleRenderer::workWMax_},
         {"majorant", &ParticleRenderer::majorant_},
+        {"boundLine", &ParticleRenderer::boundLine_},
         {"tauIntegral", &ParticleRenderer::integral_},
         {"opaqueRange", &ParticleRenderer::opaque_},
         {"tauS", &ParticleRenderer::tauS_},
@@ -217,6 +220,7 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int 
     n.kinds = ReadOnly(ctx, m.kinds, cpu_);
     n.globalIds = ReadOnly(ctx, m.globalCellIds, cpu_);
     n.majorant = ReadOnly(ctx, n.cells.majorant, cpu_);
+    n.boundLine = ReadOnly(ctx, n.cells.boundLine, cpu_);
     n.integral = ReadOnly(ctx, n.cells.majorant, cpu_);  // read only by eq. 9 rounding, never refined
     n.opaque = ReadOnly(ctx, n.cells.opaqueRange, cpu_);
     n.workCell = ReadOnly(ctx, n.plan.cell, cpu_);
@@ -262,12 +266,12 @@ WorkPrediction ParticleRenderer::Predict(const device::ViewParams& view, const R
     w.planEntries += n.plan.entriesNeeded;
     const MeshPartition& m = n.refinement.mesh;
     // The children's mesh (points, field, connectivity, offsets, kinds, global ids), their cell
-    // tables (ranges, majorant, tau~ integral and centroid, opaque flag, visible list) and items.
+    // tables (ranges, majorant, bound line, tau~ integral and centroid, opaque flag, visible list) and items.
     w.nearBytes = double(n.plan.entriesNeeded) * itemBytes +
                   double(m.points.size() + m.scalars.size()) * sizeof(float) +
                   double(m.connectivity.size()) * sizeof(int32_t) + double(m.offsets.size()) * sizeof(int64_t) +
                   double(m.CellCount()) * (1 + sizeof(uint64_t) + 2 * sizeof(float) +  // kind, id, range
-                                           5 * sizeof(float) + 1 + sizeof(uint32_t) + 1);  // tables, state
+                                           7 * sizeof(float) + 1 + sizeof(uint32_t) + 1);  // tables, state
     w.hostBytes += w.nearBytes;
   }
   if (spec.hardCore) w.particlesLo = 0;

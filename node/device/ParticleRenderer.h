@@ -60,7 +60,7 @@ class ParticleRenderer {
   static bool WarmUp(const ClDevice& cl);
   // GenerateProject's arguments: kGenerateBuffers buffers, each named as the kernel's parameter and
   // in its order, then the GenerateParams by value (argument kGenerateBuffers).
-  static constexpr cl_uint kGenerateBuffers = 24;
+  static constexpr cl_uint kGenerateBuffers = 25;
   // Bytes of the z-buffers held now (the next batch of at most this size allocates nothing).
   size_t ZBufferBytesHeld() const { return zbufBytes_; }
   struct BufferArg {
@@ -114,7 +114,7 @@ class ParticleRenderer {
   cl::Kernel kernel_;
   bool cpu_;  // CPU device: buffers alias host memory (mesh, cells, tables, plan, z-buffers)
   HugePageBuffer hostZbuf_;  // CPU devices: the z-buffers' memory (outlives zbuf_), in huge pages
-  cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, integral_, opaque_;
+  cl::Buffer points_, scalars_, offsets_, conn_, kinds_, globalIds_, majorant_, boundLine_, integral_, opaque_;
   cl::Buffer tauS_, tauV_, tauMax_, tauGrid_, colS_, colRGB_, colGrid_, view_, stats_, zbuf_;
   cl::Buffer colorScalars_;            // the colour field (ColourField.h); without one, scalars_ again
   std::vector<float> colRGBWithNan_;   // colour field: colRGB and NanColor after it (read in place)

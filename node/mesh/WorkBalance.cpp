@@ -4,19 +4,29 @@
 #include <vector>
 
 #include "node/model/CellRanges.h"
+#include "node/model/LinearMajorant.h"
 #include "common/ParallelFor.h"
 
 namespace pbvr {
 namespace {
 
-// Expected candidates of visible cell c over the estimate's passes (0 outside the view).
-double ExpectedCandidates(const MeshPartition& mesh, int64_t c, double tauMax, const WorkEstimate& e) {
+// Expected candidates of visible cell c over the estimate's passes (0 outside the view), with the
+// majorant CellSetup gives it (a hexahedron's line where it takes one).
+double ExpectedCandidates(const MeshPartition& mesh, int64_t c, const TransferFunction& tf, float lo, float hi,
+                          double tauMax, const WorkEstimate& e) {
   float v[24];
   const int n = mesh.CellPoints(c, v);
   float wMax;
   if (!device::CellViewBound(&e.view, v, n, &wMax)) return 0.0;
   const int kind = device::SamplingKind(mesh.kinds[c], v);
-  const double majorant = tauMax * device::SamplingWeightBound(kind, v) * device::SamplingVolume(kind);
+  const double jBound = device::SamplingWeightBound(kind, v);
+  double majorant = tauMax * jBound * device::SamplingVolume(kind);
+  if (kind == PBVR_KIND_HEXAHEDRON && !mesh.cellScalars) {
+    float s[8];
+    for (int k = 0; k < 8; ++k) s[k] = mesh.Scalars()[size_t(mesh.connectivity[size_t(mesh.offsets[size_t(c)] + k)])];
+    const LinearMajorant line = HexLinearMajorant(tf, s, lo, hi, jBound, tauMax);
+    if (line.slope != 0) majorant = line.mass;
+  }
   return double(e.view.pixelScale) * e.view.pixelScale * wMax * majorant * e.passes;
 }
 
@@ -34,7 +44,7 @@ std::pair<int64_t, int64_t> CellRangeByWork(const MeshPartition& whole, const Tr
       if (tf.MayBeVisible(lo, hi) && (tauMax = tf.MaxTau(lo, hi)) > 0) {
         work = whole.kinds[c] == kTetra && subdivide > 0 ? kChildWork * double(int64_t(1) << (3 * subdivide))
                                                          : kVisitWork;
-        if (estimate) work += ExpectedCandidates(whole, c, tauMax, *estimate);
+        if (estimate) work += ExpectedCandidates(whole, c, tf, lo, hi, tauMax, *estimate);
       }
       prefix[size_t(c) + 1] = work;
     }

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "node/model/CountIntegral.h"
+#include "node/model/LinearMajorant.h"
 #include "node/device/DeviceMath.h"
 #include "node/model/MortonOrder.h"
 #include "common/ParallelFor.h"
@@ -71,6 +72,7 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
   CellSetup out;
   const int64_t n = mesh.CellCount();
   out.majorant.assign(n, 0.0f);
+  out.boundLine.assign(2 * size_t(n), 0.0f);
   if (withIntegral) out.tauIntegral.assign(n, 0.0f);
   enum : uint8_t { kVisible, kCulled, kDegenerate };
   std::vector<uint8_t> state(size_t(n), kCulled);
@@ -97,6 +99,15 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
       }
       if (!(jBound > 0)) { state[c] = kDegenerate; continue; }
       out.majorant[c] = static_cast<float>(tauMax * jBound * device::SamplingVolume(sampled));
+      if (sampled == PBVR_KIND_HEXAHEDRON && !mesh.cellScalars) {
+        const CellVertices cv = Gather(mesh, c);
+        const LinearMajorant line = HexLinearMajorant(tf, cv.s, lo, hi, jBound, tauMax);
+        if (line.slope != 0) {
+          out.majorant[c] = static_cast<float>(line.mass);
+          out.boundLine[2 * size_t(c)] = line.t0;
+          out.boundLine[2 * size_t(c) + 1] = line.slope;
+        }
+      }
       if (withIntegral) {
         const CellVertices cv = Gather(mesh, c);
         out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(

@@ -14,7 +14,10 @@
 namespace pbvr {
 
 struct CellSetup {
-  std::vector<float> majorant;     // tau_max(cell's scalar range) * |det J| bound * reference volume
+  std::vector<float> majorant;     // the thinning majorant's mass: candidates per pass per unit weight
+                                   // (tau_max(cell's scalar range) * |det J| bound * reference volume,
+                                   // or a hexahedron's LinearMajorant mass)
+  std::vector<float> boundLine;    // per cell (t0, slope) of its LinearMajorant.h line; slope 0: none
   std::vector<float> tauIntegral;  // integral of tau~ dV (filled only when asked: eq. 9 rounding)
   std::vector<uint32_t> visible;   // cells that can emit particles, in Morton order of their centroids
   std::vector<uint8_t> opaqueRange; // per cell: 1 if tau~ > 0 on its whole scalar range (no part of it,

@@ -45,6 +45,8 @@ typedef struct {
   TablePair tauPair;    // tau~'s segment at the cell's mean value, with its neighbour where the cell reaches it
   TableSegment colSeg;  // the colour table's segment at the cell's mean value (most samples fall there)
   int tauWide;          // the cell's values reach past tauPair: its lanes take the full lookup
+  float lo, hi;         // the field's least and largest node value
+  float lineT0, lineSlope;  // a hexahedron's majorant line t0 + slope (s - lo) (LinearMajorant.h); slope 0: none
 #ifdef PBVR_COLOR_FIELD
   float cv[8];          // the colour field at the nodes (ColourField.h)
 #endif
@@ -57,7 +59,7 @@ typedef struct {
 
 PBVR_FN void LoadCell(__global const float* points, __global const float* scalars, int cellScalars,
                      __global const float* colorScalars, __global const long* offsets, __global const int* conn,
-                     __global const uchar* kinds, uint c, Tables t, CellData* cd) {
+                     __global const uchar* kinds, __global const float* boundLine, uint c, Tables t, CellData* cd) {
   int meshKind = kinds[c];
   cd->n = CellNodeCount(meshKind);
   long o = offsets[c];
@@ -75,6 +77,9 @@ PBVR_FN void LoadCell(__global const float* points, __global const float* scalar
   float lo = cd->sv[0], hi = cd->sv[0];
   for (int i = 1; i < cd->n; ++i) { lo = fmin(lo, cd->sv[i]); hi = fmax(hi, cd->sv[i]); }
   cd->tauPair = PairAt(t.tau, t.tauV, mean, lo, hi);
+  cd->lo = lo; cd->hi = hi;
+  cd->lineT0 = boundLine[2 * (size_t)c];
+  cd->lineSlope = cd->kind == PBVR_KIND_HEXAHEDRON ? boundLine[2 * (size_t)c + 1] : 0.0f;
 #ifdef PBVR_COLOR_FIELD
   float cmean = 0.0f;
   for (int i = 0; i < cd->n; ++i) {
@@ -251,6 +256,7 @@ typedef struct {
   uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by cell
   int kind[PBVR_LANES];
   float vHi[12][PBVR_LANES], svHi[4][PBVR_LANES];  // nodes 4-7 (kinds other than tetrahedra)
+  float slope[PBVR_LANES], lo[PBVR_LANES];  // a hexahedron's majorant line (CellData; bound holds t0)
 } CellSlots;
 
 typedef struct {
@@ -287,6 +293,8 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
     for (int i = 0; i < 12; ++i) f->vHi[i][s] = 12 + i < 3 * cd->n ? cd->v[12 + i] : 0.0f;
 #pragma unroll
     for (int i = 0; i < 4; ++i) f->svHi[i][s] = 4 + i < cd->n ? cd->sv[4 + i] : 0.0f;
+    f->slope[s] = cd->lineSlope;
+    f->lo[s] = cd->lo;
   }
 #ifdef PBVR_COLOR_FIELD
 #pragma unroll
@@ -319,7 +327,9 @@ typedef struct {
   intL tauWide;         // the lane's cell reaches past its tau pair: the full lookup
   PairLanes tauPair;
   SegmentLanes colSeg;
-  floatL bound, wMax;   // tau|J| bound, perspective bound
+  floatL bound, wMax;   // tau|J| bound (a line's t0), perspective bound
+  floatL slope, lo;     // a hexahedron's majorant line t0 + slope (s - lo); slope 0: the constant bound
+  int lines;            // some lane has a line
   uintL key1, ctr0, ctr1, ctr3;  // the Philox words of RngStart(seed, firstPass, gid, m, tag) but g and m
   uint key0;
   uint stride;
@@ -333,6 +343,9 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   c.cb = cb;
   c.tets = cb->tets;
   c.kinds = cb->kinds;
+  c.slope = (floatL)(0.0f);
+  c.lo = (floatL)(0.0f);
+  c.lines = 0;
   if (c.tets) {
 #pragma unroll
     for (int i = 0; i < 12; ++i) c.v[i] = SlotLanes(f->v[i], one, idx);
@@ -350,6 +363,9 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
     for (int i = 0; i < 4; ++i) { c.sv[i] = SlotLanes(f->sv[i], one, idx); c.sv[4 + i] = SlotLanes(f->svHi[i], one, idx); }
     if (c.kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) c.detJ = SlotLanes(f->detJ, one, idx);
     c.kind = SlotIntLanes(f->kind, one, idx);
+    c.slope = (c.kinds & PBVR_KIND_BIT(PBVR_KIND_HEXAHEDRON)) ? SlotLanes(f->slope, one, idx) : (floatL)(0.0f);
+    c.lo = SlotLanes(f->lo, one, idx);
+    c.lines = any(c.slope != 0.0f);
 #ifdef PBVR_COLOR_FIELD
 #pragma unroll
     for (int i = 0; i < 8; ++i) c.cv[i] = SlotLanes(f->cv[i], one, idx);
@@ -464,6 +480,46 @@ PBVR_FN floatL TauLanes(const LaneCells* c, Tables t, floatL s) {
   return select(tau, c->tauConst, given);
 }
 
+// Hexahedra with a majorant line (LinearMajorant.h): the candidate's reference point drawn with density
+// proportional to t0 + slope (s(xi) - lo) = sum_k N_k(xi) t_k, t_k the line at node k: node k with
+// probability t_k / sum t (by u3, whose remainder within t_k stays a uniform for the thinning), then
+// each axis with density 2 xi where node k's coordinate is 1, else 2 (1 - xi): xi = sqrt(u) or
+// 1 - sqrt(u). Returns the lanes it applies to; the others' uniforms are left as they were.
+PBVR_FN intL LinearMajorantLanes(const LaneCells* c, floatL u[4]) {
+  intL line = (c->kind == PBVR_KIND_HEXAHEDRON) & (c->slope != 0.0f);
+  floatL t[8];
+  #pragma unroll
+  for (int k = 0; k < 8; ++k) t[k] = fmax(c->bound + c->slope * (c->sv[k] - c->lo), 0.0f);
+  floatL acc = t[0];
+  #pragma unroll
+  for (int k = 1; k < 8; ++k) acc += t[k];
+  floatL r = u[3] * acc;
+  intL node = (intL)(7), chosen = (intL)(0);
+  floatL below = (floatL)(0.0f), width = t[7];
+  acc = (floatL)(0.0f);
+  #pragma unroll
+  for (int k = 0; k < 7; ++k) {
+    floatL next = acc + t[k];
+    intL pick = ~chosen & (r < next);
+    node = select(node, (intL)(k), pick);
+    below = select(below, acc, pick);
+    width = select(width, t[k], pick);
+    chosen |= pick;
+    acc = next;
+  }
+  below = select(acc, below, chosen);  // node 7: everything below it
+  floatL rest = fmin(fmax((r - below) / width, 0.0f), 0x1.fffffep-1f);
+  // VTK's node order: node k sits at (((k + 1) >> 1) & 1, (k >> 1) & 1, k >> 2).
+  intL bit[3] = {((node + 1) >> 1) & 1, (node >> 1) & 1, node >> 2};
+  #pragma unroll
+  for (int i = 0; i < 3; ++i) {
+    floatL q = sqrt(u[i]);
+    u[i] = select(u[i], select(1.0f - q, q, bit[i] != 0), line);
+  }
+  u[3] = select(u[3], rest, line);
+  return line;
+}
+
 // The fragments' colour codes: the lane's colour segment, the full lookup in lanes where a lane with
 // a pixel is outside it (the others are never used), quantization in lanes.
 PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, const floatL dither[3], uintL rgb[3]) {
@@ -492,14 +548,18 @@ PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, con
 PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCells* c, int hardCore,
                         __global ulong* zbuf, const CandidateBatch* cb, int n, Splats* splats) {
   UniformBlockLanes u = UniformLanes(c, cb, n);
+  intL line = (intL)(0);
+  if (c->lines) line = LinearMajorantLanes(c, u.u);
   SampleLanes x = SampleCellLanes(c, u.u, n);
   ProjectionLanes p = ProjectPointLanes(vp, x.x0, x.x1, x.x2);
   intL pixelL = SplatPixelLanes(vp, p);
   // Kept with probability tau*w*|J| / (tau|J|max * wMax).
   floatL tw = TauLanes(c, t, x.s) * p.weight;
   if (hardCore) tw = fmin(tw, HardCoreWeightLanes(vp, p.depth));
+  floatL bound = c->bound;
+  if (c->lines) bound = select(bound, c->bound + c->slope * (x.s - c->lo), line);
   intL keep = (PBVR_LANE_INDEX < n) & (pixelL >= 0) &
-              (u.u[3] * c->bound * c->wMax < tw * x.detJ);  // thinning, on the image
+              (u.u[3] * bound * c->wMax < tw * x.detJ);  // thinning, on the image
   pixelL = select((intL)(-1), pixelL, keep);
   // Every lane gets a slot, prefetched now, its depth test one batch later (FlushDepthTests): a
   // dropped lane's is the batch's first slot (pixel 0, pass 0), tested with the empty fragment.
@@ -652,7 +712,8 @@ PBVR_FN uint PoissonBlock(__constant const ViewParams* vp, Tables t, const CellD
   double lambda = (double)(vp->pixelScale * vp->pixelScale) * (double)b->wMax * (double)majorant;
   if (!(lambda > 0.0)) return 0u;
   b->lambda = (float)lambda;
-  b->bound = majorant / SamplingVolume(cd->kind);  // tau_max * |J|_max
+  // tau_max * |J|_max, or the line's t0 (its candidates' majorant is t0 + slope (s - lo))
+  b->bound = cd->lineSlope != 0.0f ? cd->lineT0 : majorant / SamplingVolume(cd->kind);
   if (lambda >= 10.0) return LargeMeanBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
   if (stratified) return StratifiedBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
   return IndependentBlock(vp, t, cd, b, hardCore, zbuf, cb, kept, slot);
@@ -665,6 +726,7 @@ PBVR_NOINLINE uint RoundingPass(__constant const ViewParams* vp, Tables t, const
                          uint j1, int hardCore, PassTarget zbuf, Splats* kept) {
   float k2 = vp->pixelScale * vp->pixelScale;
   float bound = majorant / SamplingVolume(cd->kind);  // tau_max * |J|_max
+  if (cd->lineSlope != 0.0f) bound = cd->lineT0 + fmax(cd->lineSlope * (cd->hi - cd->lo), 0.0f);  // the line's top
   RngStream rc = RngStart(seed, pass, gid, 0u, PBVR_TAG_COUNT);
   float expected = k2 * wMax * integral;
   float whole = floor(expected);  // eq. 9, rounding up with probability frac(expected) exactly (64-bit uniform)
@@ -915,8 +977,8 @@ __kernel void GenerateProject(
     __global const float* points, __global const float* scalars, __global const long* offsets,
     __global const int* conn, __global const uchar* kinds, __global const ulong* globalIds,
     __global const uint* workCell, __global const uint* workFirst, __global const uint* workLast,
-    __global const float* workWMax, __global const float* majorant, __global const float* tauIntegral,
-    __global const uchar* opaqueRange, __global const float* tauS, __global const float* tauV,
+    __global const float* workWMax, __global const float* majorant, __global const float* boundLine,
+    __global const float* tauIntegral, __global const uchar* opaqueRange, __global const float* tauS, __global const float* tauV,
     __global const float* tauMax, __global const int* tauGrid, __global const float* colS,
     __global const float* colRGB, __global const int* colGrid, __constant const ViewParams* vp,
     __global ulong* zbuf, __global ulong* stats, __global const float* colorScalars, GenerateParams params) {
@@ -946,7 +1008,7 @@ __kernel void GenerateProject(
                       nWork);
     uint i = w.entry[k], c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
     CellData* cd = &cell;
-    LoadCell(points, scalars, cellScalars, colorScalars, offsets, conn, kinds, c, t, cd);
+    LoadCell(points, scalars, cellScalars, colorScalars, offsets, conn, kinds, boundLine, c, t, cd);
     float wMax = workWMax[i];  // the plan's CellViewBound (cells outside the view have no items)
     ulong gid = globalIds[c];
     if (subdivide > 0 && cd->kind == PBVR_KIND_TETRA)  // j0, j1: a range of children

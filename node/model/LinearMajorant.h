@@ -1,0 +1,27 @@
+// A hexahedron's thinning majorant that follows tau~ along the field instead of holding its largest
+// value: t(s) = t0 + slope (s - lo) >= tau~(s) |det J|max over the cell's range [lo, hi]. The field is
+// trilinear in the reference cube, s(xi) = sum_k N_k(xi) s_k, so t(s(xi)) = sum_k N_k(xi) t(s_k):
+// the candidates' density is a mixture of the 8 corner products, drawn exactly (GenerateProject.cl's
+// LinearMajorantLanes), and its mass is the mean of the t(s_k). On a cell across a ramp of tau~ the
+// constant bound tau_max |J|max thins away half the candidates; the line keeps most of them.
+#pragma once
+
+namespace pbvr {
+
+class TransferFunction;
+
+struct LinearMajorant {
+  float t0 = 0, slope = 0;  // slope 0: not used (the constant bound serves)
+  double mass = 0;          // integral of t(s(xi)) over the reference cube: the mean of t(s_k)
+};
+
+// The line over [lo, hi] (lo, hi: min and max of s[0..8)) for a hexahedron of |det J| bound jBound:
+// the chord of tau~ from lo to hi, raised by the most tau~ rises above it at a breakpoint inside, and
+// by a relative margin of float rounding. Returned with slope 0 where it would save less than
+// kMinLineGain of the constant bound's mass tauMax * jBound.
+LinearMajorant HexLinearMajorant(const TransferFunction& tf, const float s[8], float lo, float hi, double jBound,
+                                 double tauMax);
+
+constexpr double kMinLineGain = 0.03;
+
+}  // namespace pbvr
