@@ -50,11 +50,22 @@ double BytesPerPass(const FrameSettings& s) {
   return double(s.width) * s.height * l * l * sizeof(uint64_t);
 }
 
-// The frame's batches of passes from `firstPass` (PassBatches.h).
-std::vector<uint32_t> SceneBatches(const FrameSettings& s, uint32_t firstPass) {
+// A cell visit yields few particles where each rank holds this many cells per (fine) pixel or more:
+// its frame's work is the visits, and bigger batches visit each cell fewer times.
+constexpr double kVisitBoundCellsPerPixel = 4;
+constexpr double kVisitBoundMaxMB = 1024;
+constexpr int kFilteredBlocks = 4;  // PBVR_FILTER_BLOCKS (kernels/VisitFilter.h): the blocks one visit filters
+
+// The frame's batches of passes from `firstPass` (PassBatches.h); `globalCells` over `ranks` sets
+// whether the visits are the work (0: unknown, the default).
+std::vector<uint32_t> SceneBatches(const FrameSettings& s, uint32_t firstPass, uint64_t globalCells = 0, int ranks = 1) {
   const uint32_t passes = uint32_t(std::max(s.render.passes, 1));
   const double perPass = BytesPerPass(s), mb = 1024.0 * 1024.0;
-  const double budget = s.render.BatchMemoryMB(passes * perPass / mb) * mb;
+  const double pixels = perPass / sizeof(uint64_t);
+  const bool visitBound = double(globalCells) >= kVisitBoundCellsPerPixel * pixels * std::max(ranks, 1);
+  const double blocksMB = kFilteredBlocks * PBVR_PASS_BLOCK * perPass / mb;  // one visit's blocks
+  const double budget =
+      s.render.BatchMemoryMB(passes * perPass / mb, visitBound, std::min(blocksMB, kVisitBoundMaxMB)) * mb;
   return CutPasses(firstPass, passes, uint32_t(std::clamp(budget / perPass, 1.0, double(passes))));
 }
 
@@ -503,7 +514,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   });
   SetTransferFunction(scene);  // Prepare without its mesh check, done above
   SetCompositor(scene);
-  const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass);
+  const std::vector<uint32_t> batches = SceneBatches(scene, scene.firstPass, globalCells_, size_);
   // The work budget, before anything is generated (mpi/WorkBudget.h).
   WorkPrediction prediction;
   RunAgreed(comm_, [&] { prediction = renderer_->Predict(view, scene.render); });

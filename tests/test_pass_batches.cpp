@@ -83,5 +83,23 @@ TEST(PassBatches, DefaultBatchMemoryGrowsWithTheFrame) {
   EXPECT_EQ(r.BatchMemoryMB(1024 * perPass), 10.0);
 }
 
+// Where the visits are the work (many more cells than pixels): a frame whose passes' z-buffers fit
+// the given cap (RenderSession: the 4 blocks one visit filters, at most 1 GB) in one batch, at least
+// 128 MB; bigger frames, subdivision and a set value as before.
+TEST(PassBatches, VisitBoundFramesTakeOneBatch) {
+  RenderSpec r;
+  const double perPass = 2.0, cap = 4 * 64 * perPass;  // 512 MB: 256 passes at 512^2
+  EXPECT_EQ(r.BatchMemoryMB(49 * perPass, true, cap), 128.0);
+  EXPECT_EQ(r.BatchMemoryMB(256 * perPass, true, cap), 512.0);  // one visit of each cell
+  EXPECT_EQ(CutPasses(0, 256, uint32_t(r.BatchMemoryMB(256 * perPass, true, cap) / perPass)),
+            std::vector<uint32_t>{256});
+  EXPECT_EQ(r.BatchMemoryMB(256 * perPass, false, cap), 128.0);  // the default: 4 batches of 64
+  EXPECT_EQ(r.BatchMemoryMB(1024 * perPass, true, cap), 256.0);  // past the cap: the default
+  r.subdivide = 1;
+  EXPECT_EQ(r.BatchMemoryMB(256 * perPass, true, cap), 256.0);
+  r.batchMemoryMB = 10;
+  EXPECT_EQ(r.BatchMemoryMB(256 * perPass, true, cap), 10.0);
+}
+
 }  // namespace
 }  // namespace pbvr

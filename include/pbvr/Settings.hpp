@@ -75,10 +75,14 @@ struct RenderSpec {
                                 // stop taking passes once their own estimate is below the target
   // The default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at least 128 MB
   // (the paper's 49 passes at 512^2 in one visit of each cell), at most 256. With subdivision every
-  // batch re-derives all children, so fewer and bigger batches win: 256.
-  double BatchMemoryMB(double allPassesMB) const {
+  // batch re-derives all children, so fewer and bigger batches win: 256. Where a cell visit yields
+  // few particles (`visitBound`: many more cells than pixels) the visits are the work: a frame whose
+  // passes' z-buffers fit `visitBoundMB` (the kernel filters 4 blocks of 64 passes in one visit)
+  // takes them in one batch. (Frames of several such batches composited slowly: docs/performance.md.)
+  double BatchMemoryMB(double allPassesMB, bool visitBound = false, double visitBoundMB = 0) const {
     if (batchMemoryMB > 0) return batchMemoryMB;
     if (subdivide > 0) return 256;
+    if (visitBound && allPassesMB <= visitBoundMB) return std::max(allPassesMB, 128.0);
     return std::clamp(allPassesMB / 8, 128.0, 256.0);
   }
 };
