@@ -26,6 +26,7 @@
 
 #include "node/model/LinearMajorant.h"
 #include "node/model/TransferFunction.h"
+#include "tests/GaussLegendre.h"
 #include "tests/RenderHarness.h"
 #include "tests/StatTest.h"
 #include "tests/TestMeshes.h"
@@ -121,27 +122,11 @@ std::array<double, 8> Shape(double r, double s, double t) {
 }
 
 // integral over the hexes of tau(s) dV: s and x trilinear in xi from the nodes, a 16^3 Gauss rule
-// per cell (Gauss-Legendre nodes by Newton on P_16), |det J| from finite differences of x(xi).
+// per cell (tests/GaussLegendre.h), |det J| from finite differences of x(xi).
 double HexIntegral(vtkUnstructuredGrid* grid, const TfModel& tf) {
   constexpr int kN = 16;
-  std::array<double, kN> x{}, wt{};
-  for (int i = 0; i < kN; ++i) {
-    double t = std::cos(M_PI * (i + 0.75) / (kN + 0.5)), dp = 1;
-    for (int it = 0; it < 100; ++it) {
-      double p0 = 1, p1 = t;
-      for (int k = 2; k <= kN; ++k) {
-        const double p2 = ((2 * k - 1) * t * p1 - (k - 1) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-      }
-      dp = kN * (t * p1 - p0) / (t * t - 1);
-      const double step = p1 / dp;
-      t -= step;
-      if (std::fabs(step) < 1e-16) break;
-    }
-    x[size_t(i)] = 0.5 * (1 - t);
-    wt[size_t(i)] = 1.0 / ((1 - t * t) * dp * dp);
-  }
+  const GaussRule rule = GaussLegendre01(kN);
+  const std::vector<double>&x = rule.x, &wt = rule.w;
   vtkDataArray* f = grid->GetPointData()->GetArray("f");
   double sum = 0;
   for (vtkIdType c = 0; c < grid->GetNumberOfCells(); ++c) {
@@ -227,7 +212,9 @@ TEST(LinearMajorant, HexCountsAreTheAnalyticIntegralWithFewCandidates) {
     // The box: |J| is constant and tau linear, so the line keeps every candidate but the rounding
     // margin's (the constant bound tau_max |J|max kept about 60 %). The distorted hexes' |J| varies
     // (their thinning by |J| / |J|max remains).
-    if (!c.distort) EXPECT_LT(candidates, 1.01 * drawn) << c.name;
+    if (!c.distort) {
+      EXPECT_LT(candidates, 1.01 * drawn) << c.name;
+    }
   }
 }
 

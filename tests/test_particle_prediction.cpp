@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/GaussLegendre.h"
 #include "tests/RenderHarness.h"
 #include "tests/StatTest.h"
 #include "tests/TestMeshes.h"
@@ -64,26 +65,9 @@ std::string CubeOfTets(const std::string& dir, double a, const Vec3& g, int n = 
 // integral over the unit cube of tau(a + g.x) * w(x), w = |x - eye| / ((x - eye).dir)^3, by a
 // 24^3-point Gauss-Legendre rule (the integrand is smooth: the eye is well outside the cube).
 double PerspectiveIntegral(const TfModel& tf, double a, const Vec3& g, const CameraModel& cam) {
-  // 24-point Gauss-Legendre on [0, 1] by Newton on P_24 (independent of pbvr's rules).
   constexpr int kN = 24;
-  std::array<double, kN> x{}, wt{};
-  for (int i = 0; i < kN; ++i) {
-    double t = std::cos(M_PI * (i + 0.75) / (kN + 0.5)), dp = 1;
-    for (int it = 0; it < 100; ++it) {
-      double p0 = 1, p1 = t;
-      for (int k = 2; k <= kN; ++k) {
-        const double p2 = ((2 * k - 1) * t * p1 - (k - 1) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-      }
-      dp = kN * (t * p1 - p0) / (t * t - 1);
-      const double step = p1 / dp;
-      t -= step;
-      if (std::fabs(step) < 1e-16) break;
-    }
-    x[size_t(i)] = 0.5 * (1 - t);
-    wt[size_t(i)] = 1.0 / ((1 - t * t) * dp * dp);  // = 2 / ((1 - t^2) P'^2) / 2
-  }
+  const GaussRule rule = GaussLegendre01(kN);
+  const std::vector<double>&x = rule.x, &wt = rule.w;
   Vec3 dir{cam.focalPoint[0] - cam.position[0], cam.focalPoint[1] - cam.position[1], cam.focalPoint[2] - cam.position[2]};
   const double len = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
   for (double& d : dir) d /= len;
