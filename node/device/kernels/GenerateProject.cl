@@ -553,7 +553,7 @@ PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCel
   SampleLanes x = SampleCellLanes(c, u.u, n);
   ProjectionLanes p = ProjectPointLanes(vp, x.x0, x.x1, x.x2);
   intL pixelL = SplatPixelLanes(vp, p);
-  // Kept with probability tau*w*|J| / (tau|J|max * wMax).
+  // Kept with probability tau*w*|J| / (tau|J|max * wMax), a hexahedron's line t(s) in place of tau|J|max.
   floatL tw = TauLanes(c, t, x.s) * p.weight;
   if (hardCore) tw = fmin(tw, HardCoreWeightLanes(vp, p.depth));
   floatL bound = c->bound;
