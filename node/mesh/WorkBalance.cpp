@@ -21,10 +21,10 @@ double ExpectedCandidates(const MeshPartition& mesh, int64_t c, const TransferFu
   const int kind = device::SamplingKind(mesh.kinds[c], v);
   const double jBound = device::SamplingWeightBound(kind, v);
   double majorant = tauMax * jBound * device::SamplingVolume(kind);
-  if (kind == PBVR_KIND_HEXAHEDRON && !mesh.cellScalars) {
+  if (kind == PBVR_KIND_HEXAHEDRON && !mesh.cellScalars) {  // only then a line (its node values gathered)
     float s[8];
     for (int k = 0; k < 8; ++k) s[k] = mesh.Scalars()[size_t(mesh.connectivity[size_t(mesh.offsets[size_t(c)] + k)])];
-    const LinearMajorant line = HexLinearMajorant(tf, s, lo, hi, jBound, tauMax);
+    const LinearMajorant line = CellLinearMajorant(tf, kind, false, s, lo, hi, jBound, tauMax);
     if (line.slope != 0) majorant = line.mass;
   }
   return double(e.view.pixelScale) * e.view.pixelScale * wMax * majorant * e.passes;

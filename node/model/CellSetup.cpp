@@ -99,17 +99,17 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
       }
       if (!(jBound > 0)) { state[c] = kDegenerate; continue; }
       out.majorant[c] = static_cast<float>(tauMax * jBound * device::SamplingVolume(sampled));
-      if (sampled == PBVR_KIND_HEXAHEDRON && !mesh.cellScalars) {
-        const CellVertices cv = Gather(mesh, c);
-        const LinearMajorant line = HexLinearMajorant(tf, cv.s, lo, hi, jBound, tauMax);
-        if (line.slope != 0) {
-          out.majorant[c] = static_cast<float>(line.mass);
-          out.boundLine[2 * size_t(c)] = line.t0;
-          out.boundLine[2 * size_t(c) + 1] = line.slope;
-        }
+      const bool mayTakeLine = sampled == PBVR_KIND_HEXAHEDRON && !mesh.cellScalars;
+      CellVertices cv{};
+      if (mayTakeLine || withIntegral) cv = Gather(mesh, c);  // once for both
+      const LinearMajorant line =
+          mayTakeLine ? CellLinearMajorant(tf, sampled, false, cv.s, lo, hi, jBound, tauMax) : LinearMajorant{};
+      if (line.slope != 0) {
+        out.majorant[c] = static_cast<float>(line.mass);
+        out.boundLine[2 * size_t(c)] = line.t0;
+        out.boundLine[2 * size_t(c) + 1] = line.slope;
       }
       if (withIntegral) {
-        const CellVertices cv = Gather(mesh, c);
         out.tauIntegral[c] = static_cast<float>(IntegrateTauOverCell(
             tf, mesh.kinds[c], cv.v, mesh.cellScalars ? nullptr : cv.s, mesh.cellScalars ? cv.s[0] : 0.0));
       }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "node/device/DeviceMath.h"
 #include "node/model/TransferFunction.h"
 
 namespace pbvr {
@@ -36,6 +37,12 @@ LinearMajorant HexLinearMajorant(const TransferFunction& tf, const float s[8], f
   }
   m.mass /= 8;
   return m;
+}
+
+LinearMajorant CellLinearMajorant(const TransferFunction& tf, int sampledKind, bool cellScalars, const float s[8],
+                                  float lo, float hi, double jBound, double tauMax) {
+  if (sampledKind != PBVR_KIND_HEXAHEDRON || cellScalars) return {};
+  return HexLinearMajorant(tf, s, lo, hi, jBound, tauMax);
 }
 
 }  // namespace pbvr
