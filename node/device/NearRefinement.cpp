@@ -117,6 +117,21 @@ int ClippedCellViewBound(const device::ViewParams& view, const float* v, int n, 
   return 1;
 }
 
+bool NoCellNearTheEye(const device::ViewParams& view, const std::array<float, 6>& box) {
+  double zMin = INFINITY, zMax = -INFINITY, rMax = 0.0;
+  for (int k = 0; k < 8; ++k) {  // depth is linear and distance convex: both take their extremes at corners
+    const double d[3] = {double(box[k & 1]) - view.eye[0], double(box[2 + ((k >> 1) & 1)]) - view.eye[1],
+                         double(box[4 + ((k >> 2) & 1)]) - view.eye[2]};
+    const double z = d[0] * view.dir[0] + d[1] * view.dir[1] + d[2] * view.dir[2];
+    zMin = std::min(zMin, z);
+    zMax = std::max(zMax, z);
+    rMax = std::max(rMax, std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+  }
+  if (!(zMin > double(view.nearZ))) return false;
+  // A cell's wMax * zMax^2 (each rounded to float) is at most the box's times 1 + 3 ulp.
+  return rMax / (zMin * zMin * zMin) * zMax * zMax * (1 + 1e-6) <= kNearWaste;
+}
+
 NearRefinement RefineNearCells(const MeshPartition& mesh, const CellSetup& cells, const device::ViewParams& view,
                                double minCandidates) {
   NearRefinement out;
@@ -124,28 +139,34 @@ NearRefinement RefineNearCells(const MeshPartition& mesh, const CellSetup& cells
   out.mesh.origin = mesh.origin;
   out.mesh.cellScalars = mesh.cellScalars;
   out.mesh.scalarRange = mesh.scalarRange;
-  if (!view.perspective || cells.visible.empty()) return out;
+  if (!view.perspective || cells.visible.empty() || NoCellNearTheEye(view, cells.visibleBounds)) return out;
   const double k2 = double(view.pixelScale) * view.pixelScale;
   const std::vector<uint32_t>& visible = cells.visible;
   // Which cells are refined: the cheap test on each visible cell.
+  // Runs of kVisibleChunk cells whose box passes NoCellNearTheEye are skipped as a whole.
   std::vector<uint8_t> refine(visible.size(), 0);
-  ParallelFor(int64_t(visible.size()), [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) {
-      const uint32_t c = visible[size_t(i)];
-      if ((mesh.globalCellIds[c] >> 40) & 0xFFFFu) continue;
-      float v[24], wMax, zMax;
-      const int n = mesh.CellPoints(c, v);
-      if (!ClippedCellViewBound(view, v, n, &wMax, &zMax)) {
-        // Nothing of it in front of the near plane reaches the image, where the plan's own test
-        // (CellView.h) must keep a cell with a vertex behind the eye: it is dropped.
-        bool behind = false;
-        for (int k = 0; k < n; ++k) behind = behind || !device::ProjectPoint(&view, &v[3 * k]).valid;
-        refine[size_t(i)] = behind ? 2 : 0;
-        continue;
+  const bool chunked = cells.visibleChunkBounds.size() == (visible.size() + kVisibleChunk - 1) / kVisibleChunk;
+  const size_t chunk = chunked ? kVisibleChunk : visible.size();
+  ParallelFor(int64_t((visible.size() + chunk - 1) / chunk), [&](int64_t firstRun, int64_t endRun) {
+    for (int64_t run = firstRun; run < endRun; ++run) {
+      if (chunked && NoCellNearTheEye(view, cells.visibleChunkBounds[size_t(run)])) continue;
+      for (size_t i = size_t(run) * chunk; i < std::min(visible.size(), size_t(run + 1) * chunk); ++i) {
+        const uint32_t c = visible[i];
+        if ((mesh.globalCellIds[c] >> 40) & 0xFFFFu) continue;
+        float v[24], wMax, zMax;
+        const int n = mesh.CellPoints(c, v);
+        if (!ClippedCellViewBound(view, v, n, &wMax, &zMax)) {
+          // Nothing of it in front of the near plane reaches the image, where the plan's own test
+          // (CellView.h) must keep a cell with a vertex behind the eye: it is dropped.
+          bool behind = false;
+          for (int k = 0; k < n; ++k) behind = behind || !device::ProjectPoint(&view, &v[3 * k]).valid;
+          refine[i] = behind ? 2 : 0;
+          continue;
+        }
+        refine[i] = Wasteful(k2 * wMax * cells.majorant[c], wMax, zMax, minCandidates) ? 1 : 0;
       }
-      refine[size_t(i)] = Wasteful(k2 * wMax * cells.majorant[c], wMax, zMax, minCandidates) ? 1 : 0;
     }
-  });
+  }, int64_t(4096 / chunk) + 1);
   std::vector<uint32_t> parents;
   for (size_t i = 0; i < visible.size(); ++i) {
     if (refine[i] == 1) parents.push_back(visible[i]);

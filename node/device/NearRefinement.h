@@ -9,6 +9,7 @@
 // code), so the expected particles per parent are unchanged (a Poisson process restricted to the
 // parts of a partition of the cell).
 #pragma once
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -50,5 +51,11 @@ NearRefinement RefineNearCells(const MeshPartition& mesh, const CellSetup& cells
 // of the cell is in front or on screen; else 1 with *wMax = max |v| / max(zMin, nearZ)^3 and
 // *zMax the largest vertex depth.
 int ClippedCellViewBound(const device::ViewParams& view, const float* v, int n, float* wMax, float* zMax);
+
+// Whether no cell inside `box` (x0 x1 y0 y1 z0 z1, partition coordinates) can be refined for this
+// view: the box lies beyond the near plane and its own nearest depth, farthest depth and largest
+// distance from the eye, which bound every such cell's, pass the waste test. RefineNearCells then
+// skips its per-cell test (a view from outside the mesh: the usual case).
+bool NoCellNearTheEye(const device::ViewParams& view, const std::array<float, 6>& box);
 
 }  // namespace pbvr

@@ -123,6 +123,23 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
     out.degenerate += state[c] == kDegenerate;
   }
   out.visibleBounds = SortAlongMortonCurve(mesh, out.visible);
+  out.visibleChunkBounds.resize((out.visible.size() + kVisibleChunk - 1) / kVisibleChunk);
+  ParallelFor(int64_t(out.visibleChunkBounds.size()), [&](int64_t begin, int64_t end) {
+    for (int64_t k = begin; k < end; ++k) {
+      std::array<float, 6> box{INFINITY, -INFINITY, INFINITY, -INFINITY, INFINITY, -INFINITY};
+      const size_t last = std::min(out.visible.size(), size_t(k + 1) * kVisibleChunk);
+      for (size_t i = size_t(k) * kVisibleChunk; i < last; ++i) {
+        const uint32_t c = out.visible[i];
+        for (int64_t o = mesh.offsets[c]; o < mesh.offsets[size_t(c) + 1]; ++o)
+          for (int d = 0; d < 3; ++d) {
+            const float x = mesh.points[3 * size_t(mesh.connectivity[size_t(o)]) + d];
+            box[2 * d] = std::min(box[2 * d], x);
+            box[2 * d + 1] = std::max(box[2 * d + 1], x);
+          }
+      }
+      out.visibleChunkBounds[size_t(k)] = box;
+    }
+  }, 4096 / int64_t(kVisibleChunk));
   return out;
 }
 

@@ -13,6 +13,8 @@
 
 namespace pbvr {
 
+constexpr size_t kVisibleChunk = 256;  // cells per box of CellSetup::visibleChunkBounds
+
 struct CellSetup {
   std::vector<float> majorant;     // the thinning majorant's mass: candidates per pass per unit weight
                                    // (tau_max(cell's scalar range) * |det J| bound * reference volume,
@@ -24,6 +26,9 @@ struct CellSetup {
                                     // e.g. a subdivided child, can be culled; tau_max bounds them all)
   std::array<float, 6> visibleBounds{};  // box of the visible cells (partition coordinates): the
                                          // whole partition is culled when it is outside the view
+  // The box of each run of kVisibleChunk consecutive cells of `visible` (close together in Morton
+  // order): a view's near-eye refinement tests these before the cells (NearRefinement.h).
+  std::vector<std::array<float, 6>> visibleChunkBounds;
   int64_t culledByTransferFunction = 0;
   int64_t degenerate = 0;          // zero-volume cells
 };
