@@ -62,6 +62,7 @@ void RenderOne(const Scene& scene, const RenderOptions& opt, MPI_Comm comm,
   ro.progress = opt.progress;
   FrameSettings frame = scene;
   frame.firstPass = opt.firstPass;
+  if (!opt.timingsPath.empty()) frame.render.predictParticles = true;  // the timings name the predicted particles
   ro.firstFrame = frame;
   Renderer renderer(comm, ro);
   setMesh(renderer);

@@ -200,6 +200,7 @@ void RunSeries(const Scene& scene, const RenderOptions& render, const SeriesOpti
   ro.progress = render.progress;
   FrameSettings base = scene;
   base.firstPass = render.firstPass;
+  if (!render.timingsPath.empty()) base.render.predictParticles = true;  // the timings name the predicted particles
   ro.firstFrame = base;
   Renderer renderer(comm, ro);
   nlohmann::json records = nlohmann::json::array();

@@ -519,6 +519,12 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   WorkPrediction prediction;
   RunAgreed(comm_, [&] { prediction = renderer_->Predict(view, scene.render); });
   report.work = AgreeOnFrameWork(prediction, scene, SessionFrameMemory(scene, batches), comm_);
+  if (PastWorkBudget(report.work) && !report.work.particlesPredicted) {  // the refusal names the particles
+    RenderSpec withParticles = scene.render;
+    withParticles.predictParticles = true;
+    RunAgreed(comm_, [&] { prediction = renderer_->Predict(view, withParticles); });
+    report.work = AgreeOnFrameWork(prediction, scene, SessionFrameMemory(scene, batches), comm_);
+  }
   try {  // decided on agreed numbers: every rank throws alike, no collective needed
     CheckWorkBudget(report.work, scene);
   } catch (const UsageError& e) {
@@ -661,11 +667,13 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
       {"cell_visits_skipped", total[kSkipped]},
       {"particles", total[kParticles]}, {"bytes_sent", total[kBytes]},
       {"predicted_candidates", frame.work.candidates}, {"work_budget", frame.work.budget},
-      {"predicted_particles", frame.work.particles},
-      {"predicted_particles_bounds", {frame.work.particlesLo, frame.work.particlesHi}},
       {"predicted_memory_bytes", frame.work.hostBytes},
       {"near_cells_refined", frame.work.nearParents}, {"near_children", frame.work.nearChildren},
       {"target_error", settings.render.targetError}, {"estimated_error", estimatedError}};
+  if (frame.work.particlesPredicted) {  // render.predict_particles (`pbvr render --timings` sets it)
+    j["predicted_particles"] = frame.work.particles;
+    j["predicted_particles_bounds"] = {frame.work.particlesLo, frame.work.particlesHi};
+  }
   if (frame.tiles > 0) {
     j["tiles"] = frame.tiles;
     j["tiles_converged_early"] = frame.tilesConverged;

@@ -86,6 +86,7 @@ FrameWork AgreeOnFrameWork(const WorkPrediction& local, const FrameSettings& fra
   w.particles = sums[4] * passes;
   w.particlesLo = sums[5] * passes;
   w.particlesHi = sums[6] * passes;
+  w.particlesPredicted = local.particlesPredicted;  // from the frame's spec: alike on every rank
   std::copy(theirs, theirs + kFrameBufferCount, w.memory.begin());
   w.hostBytes = theirs[kFrameBufferCount];
   w.availableBytes = theirs[kFrameBufferCount + 1];
@@ -96,21 +97,25 @@ FrameWork AgreeOnFrameWork(const WorkPrediction& local, const FrameSettings& fra
   return w;
 }
 
+bool PastWorkBudget(const FrameWork& w) { return w.overflow || !(w.candidates <= w.budget); }
+
 void CheckWorkBudget(const FrameWork& w, const FrameSettings& frame) {
   const std::string change =
       "fewer render.passes, a smaller image, the camera farther from the cells, or a larger "
       "transfer_function.unit_distance";
-  if (w.overflow || !(w.candidates <= w.budget)) {
+  if (PastWorkBudget(w)) {
     // Candidates far above particles: the bounds are loose (cells near the eye bounded at their
     // nearest depth, or tau~ far below its maximum over most of a cell), not the image's needs.
-    const bool loose = w.candidates > 10 * w.particles;
+    const bool loose = w.particlesPredicted && w.candidates > 10 * w.particles;
     throw UsageError(
         "work budget: the frame would draw about " + Sci(w.candidates) + " particle candidates (" +
-        Sci(w.candidatesPerPass) + " per pass x " + std::to_string(frame.render.passes) + " passes) for about " +
-        Sci(w.particles) + " particles (at most " + Sci(w.particlesHi) + ")" +
-        (loose ? ": the thinning bound is loose here (cells near or around the eye, bounded at their nearest "
-                 "depth), so moving the camera away from the cells helps most"
-               : ": the particles themselves are past it") +
+        Sci(w.candidatesPerPass) + " per pass x " + std::to_string(frame.render.passes) + " passes)" +
+        (w.particlesPredicted ? " for about " + Sci(w.particles) + " particles (at most " + Sci(w.particlesHi) + ")" +
+                                    (loose ? ": the thinning bound is loose here (cells near or around the eye, "
+                                             "bounded at their nearest depth), so moving the camera away from the "
+                                             "cells helps most"
+                                           : ": the particles themselves are past it")
+                              : std::string()) +
         "; that is more than the budget of " + Sci(w.budget) + " candidates" +
         (w.overflow ? " (the view's plan is past its cap)" : "") + ": choose " + change +
         ", or raise render.work_budget / --work-budget");

@@ -37,6 +37,7 @@ struct FrameWork {
   double candidatesPerPass = 0;
   double particles = 0;       // expected over all ranks and passes (ParticleExpectation.h)
   double particlesLo = 0, particlesHi = 0;  // sure bounds on `particles` (hard core: lo 0)
+  bool particlesPredicted = false;  // the three above were computed (else 0: RenderSpec::predictParticles)
   double budget = 0;          // the frame's budget in candidates
   double hostBytes = 0;       // the most any rank needs beyond what it holds (the sum of `memory`)
   double availableBytes = 0;  // on that rank (where no rank is short of memory: this rank's)
@@ -57,8 +58,11 @@ double AvailableBytes();
 FrameWork AgreeOnFrameWork(const WorkPrediction& local, const FrameSettings& frame, const FrameMemory& session,
                            MPI_Comm comm);
 
+// Whether the frame's candidates are past its budget (or a plan past its cap).
+bool PastWorkBudget(const FrameWork& work);
+
 // Throws UsageError when the frame is past its budget or memory (the same on every rank: `work`
-// is agreed).
+// is agreed). Its message names the predicted particles where they were predicted.
 void CheckWorkBudget(const FrameWork& work, const FrameSettings& frame);
 
 // Bytes of the compositor's pixel sums on a rank (PassAverager: 3 sums, 3 sums of squares, hits

@@ -125,8 +125,44 @@ TEST(Serve, BadRequestsEndTheServerNamingRequestAndKey) {
   ExpectBadRequest(d, "{\"output\": \"" + o + "\", \"camera\": {\"position\": [0, 0, 1]}}", "camera");
   ExpectBadRequest(d, "{\"output\": \"" + o + "\", \"transfer_function\": {\"Points\": [0, 2, 0.5, 0]}}",
                    "transfer_function");
+  ExpectBadRequest(d, "{\"output\": \"" + o + "\", \"render\": {\"predict_particles\": 1}}",
+                   "render.predict_particles");
   ExpectBadRequest(d, "{\"output\": \"" + d.dir + "/x.jpg\"}", "x.jpg");
   ExpectBadRequest(d, "{\"output\": \"" + d.dir + "/no/such/dir/x.exr\"}", "no such directory");
+}
+
+// The particle prediction (ParticleExpectation.h) runs only for a frame that asks for it
+// (render.predict_particles), whose answer alone names it; it never changes the image.
+TEST(Serve, ParticlesArePredictedOnlyWhereAsked) {
+  const ServeDir d = MakeServeDir("serve_predict");
+  const std::string o = d.dir + "/";
+  CameraModel side;
+  side.position = {4.0, 1.0, 2.5};
+  RunResult r = Serve(d, {{{"output", o + "a.exr"}},
+                          {{"output", o + "b.exr"}, {"render", {{"predict_particles", true}}}},
+                          {{"output", o + "c.exr"}},
+                          {{"output", o + "d.exr"}, {"camera", side.ToJson()}, {"render", {{"predict_particles", true}}}},
+                          {{"output", o + "e.exr"}, {"camera", side.ToJson()}}});
+  ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+  const auto answers = Answers(r.out);
+  ASSERT_EQ(answers.size(), 6u) << r.out;
+  for (int k : {1, 3, 5}) {
+    EXPECT_FALSE(answers[size_t(k)].contains("predicted_particles")) << answers[size_t(k)].dump();
+    EXPECT_FALSE(answers[size_t(k)].contains("predicted_particles_bounds")) << answers[size_t(k)].dump();
+  }
+  for (int k : {2, 4}) {
+    const nlohmann::json& t = answers[size_t(k)];
+    ASSERT_TRUE(t.contains("predicted_particles")) << t.dump();
+    const double lo = t["predicted_particles_bounds"][0].get<double>(), hi = t["predicted_particles_bounds"][1].get<double>();
+    EXPECT_GT(t["predicted_particles"].get<double>(), 0.0);
+    EXPECT_LE(lo, t["predicted_particles"].get<double>());
+    EXPECT_LE(t["predicted_particles"].get<double>(), hi);
+  }
+  const std::string a = ReadBytes(o + "a.exr");
+  ASSERT_FALSE(a.empty());
+  EXPECT_TRUE(ReadBytes(o + "b.exr") == a) << "predicting the particles changed the image";
+  EXPECT_TRUE(ReadBytes(o + "c.exr") == a);
+  EXPECT_TRUE(ReadBytes(o + "e.exr") == ReadBytes(o + "d.exr")) << "predicting the particles changed the image";
 }
 
 TEST(Serve, EmptyInputRendersNothing) {

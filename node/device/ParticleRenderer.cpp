@@ -191,9 +191,11 @@ device::GenerateParams ParticleRenderer::BatchParams(const RenderSpec& spec, uin
   return p;
 }
 
-void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int subdivide) {
-  if (plannedMode_ == int(mode) && plannedSubdivide_ == subdivide && std::memcmp(&plannedView_, &view, sizeof view) == 0)
+void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int subdivide, bool particles) {
+  if (plannedMode_ == int(mode) && plannedSubdivide_ == subdivide && (plannedParticles_ || !particles) &&
+      std::memcmp(&plannedView_, &view, sizeof view) == 0)
     return;
+  const TransferFunction* predictWith = particles ? &tf_ : nullptr;
   workCell_ = workFirst_ = workLast_ = workWMax_ = cl::Buffer();  // before the plan they may point into goes
   near_.reset();
   // Cells near the eye refined for this view (Poisson counts, no subdivision, no colour field,
@@ -205,13 +207,13 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int 
     if (r.parents > 0 || r.dropped > 0 || r.overflow) near_ = std::move(near);
   }
   const bool refined = near_ && (near_->refinement.parents > 0 || near_->refinement.dropped > 0);
-  plan_ = PlanWork(mesh_, cells_, view, mode, subdivide, refined ? &near_->refinement.refined : nullptr, &tf_);
+  plan_ = PlanWork(mesh_, cells_, view, mode, subdivide, refined ? &near_->refinement.refined : nullptr, predictWith);
   if (refined) {
     plan_.cellsOutsideView += near_->refinement.dropped;
     NearCells& n = *near_;
     const MeshPartition& m = n.refinement.mesh;
     n.cells = PrepareCells(m, tf_, false);
-    n.plan = PlanWork(m, n.cells, view, mode, 0, nullptr, &tf_);
+    n.plan = PlanWork(m, n.cells, view, mode, 0, nullptr, predictWith);
     auto& ctx = cl_.context;
     n.points = ReadOnly(ctx, m.points, cpu_);
     n.scalars = ReadOnly(ctx, m.scalars, cpu_);
@@ -239,11 +241,13 @@ void ParticleRenderer::Plan(const device::ViewParams& view, CountMode mode, int 
   plannedView_ = view;
   plannedMode_ = int(mode);
   plannedSubdivide_ = subdivide;
+  plannedParticles_ = particles;
 }
 
 WorkPrediction ParticleRenderer::Predict(const device::ViewParams& view, const RenderSpec& spec) {
-  Plan(view, spec.count, spec.subdivide);
+  Plan(view, spec.count, spec.subdivide, spec.predictParticles);
   WorkPrediction w;
+  w.particlesPredicted = spec.predictParticles;  // reported only where asked, even where a kept plan has them
   w.candidatesPerPass = plan_.expectedCandidatesPerPass;
   w.planEntries = plan_.entriesNeeded;
   w.overflow = plan_.overflow;
@@ -341,7 +345,7 @@ FragmentBatch ParticleRenderer::RenderPasses(const device::ViewParams& view, con
     nextEpoch_ = PBVR_FRAGMENT_EPOCHS;
   }
   const auto planStart = std::chrono::steady_clock::now();
-  Plan(view, spec.count, spec.subdivide);
+  Plan(view, spec.count, spec.subdivide, spec.predictParticles);
   if (plan_.overflow || (near_ && (near_->refinement.overflow || near_->plan.overflow)))
     throw UsageError("work plan: the view needs more than " + std::to_string(kMaxPlanEntries) +
                      " work items or near-eye children (move the camera away from the cells)");

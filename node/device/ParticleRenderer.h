@@ -30,6 +30,7 @@ struct WorkPrediction {
   // Expected particles per pass (ParticleExpectation.h) and sure bounds (hard core: lo 0, since the
   // clamp only removes particles).
   double particlesPerPass = 0, particlesLo = 0, particlesHi = 0;
+  bool particlesPredicted = false;  // the three above were computed (RenderSpec::predictParticles)
   bool overflow = false;         // the plan or the refinement is past its cap (nothing stored)
 };
 
@@ -80,14 +81,16 @@ class ParticleRenderer {
   // tiles are not visited (TileSkip.h); their pixels' fragments are then incomplete, and unused.
   FragmentBatch RenderPasses(const device::ViewParams& view, const RenderSpec& spec, uint32_t firstPass,
                              uint32_t count, GenerateStats& stats, const TileGrid* tiles = nullptr);
-  // Plans the view (kept for RenderPasses) and says what it predicts.
+  // Plans the view (kept for RenderPasses) and says what it predicts; the particles only where
+  // spec.predictParticles asks (about half the plan's time: ParticleExpectation.h).
   WorkPrediction Predict(const device::ViewParams& view, const RenderSpec& spec);
 
  private:
   struct NearCells;  // cells near the eye refined for the planned view (NearRefinement.h)
   void LaunchNear(const RenderSpec& spec, uint32_t firstPass, uint32_t count, uint32_t epoch, GenerateStats& stats,
                   uint64_t& lo, uint64_t& hi);
-  void Plan(const device::ViewParams& view, CountMode mode, int subdivide);
+  // `particles`: predict each cell's particles too (a plan that has them serves one that does not).
+  void Plan(const device::ViewParams& view, CountMode mode, int subdivide, bool particles);
   void UseHostZbuffers(HugePageBuffer memory);
   // The launch's parameters: the mesh's and tables' (params_) with the batch's.
   device::GenerateParams BatchParams(const RenderSpec& spec, uint32_t firstPass, uint32_t count,
@@ -100,6 +103,7 @@ class ParticleRenderer {
   const CellSetup& cells_;
   device::ViewParams plannedView_{};
   int plannedMode_ = -1, plannedSubdivide_ = -1;
+  bool plannedParticles_ = false;
   uint32_t workCount_ = 0;
   WorkPlan plan_;  // read in place by the kernel on CPU devices
   uint64_t outsideView_ = 0;

@@ -93,7 +93,7 @@ CameraSpec ParseCamera(const json& j, const std::string& origin) {
 
 void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
   CheckKeys(j, {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb", "subpixel_level",
-                "target_error", "subdivide", "work_budget", "converged_tiles"},
+                "target_error", "subdivide", "work_budget", "converged_tiles", "predict_particles"},
             origin, "render");
   if (j.contains("target_error")) {
     r.targetError = Number(j["target_error"], origin, "render.target_error");
@@ -130,6 +130,10 @@ void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
     if (m == "stratified") r.passSampling = PassSampling::kStratified;
     else if (m == "independent") r.passSampling = PassSampling::kIndependent;
     else Fail(origin, "render.pass_sampling", "must be \"stratified\" or \"independent\"");
+  }
+  if (j.contains("predict_particles")) {
+    if (!j["predict_particles"].is_boolean()) Fail(origin, "render.predict_particles", "must be true or false");
+    r.predictParticles = j["predict_particles"].get<bool>();
   }
   if (j.contains("hard_core")) {
     if (!j["hard_core"].is_boolean()) Fail(origin, "render.hard_core", "must be true or false");
@@ -292,7 +296,7 @@ SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& 
     if (req.contains(key)) doc[key] = req[key];
   if (req.contains("render")) {
     CheckKeys(req["render"], {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb",
-                              "target_error", "subdivide", "work_budget", "converged_tiles"}, origin, "render");
+                              "target_error", "subdivide", "work_budget", "converged_tiles", "predict_particles"}, origin, "render");
     if (!doc.contains("render")) doc["render"] = json::object();
     for (auto it = req["render"].begin(); it != req["render"].end(); ++it) doc["render"][it.key()] = it.value();
   }
