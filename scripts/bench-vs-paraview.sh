@@ -14,7 +14,7 @@
 #     ray-cast references of the earlier run in DIR (its vs-paraview.csv and references.txt) are
 #     taken as they are; no pvbatch and no ray cast runs. Scene arguments then select scenes by
 #     name (default: every scene of DIR).
-# env: NP (2), LS (pass counts, "16 64 256 1024 4096"), REPEAT (2 frames per L; the last counts),
+# env: NP (2), LS (pass counts, "16 64 256 1024 4096"), REPEAT (2 frames per L; the median of all but the first counts),
 #   PV_FRAMES (4; PV_FRAMES_BIG, 1, above BIG_CELLS, 2e6, cells), RAYS (4), ONESHOT_L (256),
 #   GENERATED ("1e6 1e7 1e8"), PV_FALLBACK_NP (1: where pvbatch fails on NP ranks, run it on this
 #   many instead and say so; empty: no fallback), PV_DATA_PARTITIONS (1: ParaView composites the
@@ -196,7 +196,7 @@ for arg in "$@"; do
     fi
   fi
 
-  # pbvr: one serve session, REPEAT frames per L (same camera), the last of each counted.
+  # pbvr: one serve session, REPEAT frames per L (same camera), the median of each L's frames after its first counted.
   req="$OUT/${name}_serve.jsonl"; answers="$OUT/${name}_serve_answers.jsonl"
   /usr/bin/python3 - "$LS" "$REPEAT" "$OUT/${name}_pbvr" "$TARGET_E" > "$req" <<'PY'
 import json, sys
@@ -218,12 +218,16 @@ PY
 import json, sys
 answers = [json.loads(l) for l in open(sys.argv[1])][2:]  # the ready line and the warm-up frame
 repeat = int(sys.argv[2])
-for k in range(repeat - 1, len(answers), repeat):
-    a = answers[k]
-    if "frame_seconds" not in a:
+# Per L, the median of the frames after its first (ParaView's steady frame is the median of its
+# frames after a warm-up): the upper median, as pv_frame.py takes it. Same seed and camera: the
+# frames' images are identical, so the last one's file serves for E.
+for k in range(0, len(answers) - repeat + 1, repeat):
+    group = [a for a in answers[k + (1 if repeat > 1 else 0):k + repeat] if "frame_seconds" in a]
+    if not group:
         continue
+    a, times = group[-1], sorted(g["frame_seconds"] for g in group)
     mode = "serve" if not a.get("target_error") else ("target-tiles" if a.get("tiles") else "target")
-    print(a["output"], mode, a["passes"], a["frame_seconds"], a.get("estimated_error", ""))
+    print(a["output"], mode, a["passes"], times[len(times) // 2], a.get("estimated_error", ""))
 PY
   while read -r img mode passes sec est; do
     row "$name $cells pbvr $mode $NP $passes $sec - $(E_of "$img" "$ref") $(load)"

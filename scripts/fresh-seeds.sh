@@ -40,7 +40,7 @@ groups=(
   "camera-clipping|CameraClippingSlab.FarFocalPointRendersAsNearOne:CameraClippingSlab.CameraInsideRendersWhatLiesInFront|1e-3"
   "constant-field|ScaleInvariance.ConstantFieldWithoutRangeRendersTheFirstControlPoint|1e-3"
   # exact checks on random inputs (any seed must pass: rate 0)
-  "random-inputs|LinearMajorant.LineBoundsTauTimesTheJacobianBoundOverTheRange:RayCast*.*:Splits/RayCast*.*:CellBvh.*:RayCellInterval.*:RayIntegrator.*:TetraRefinement.*:CountIntegral*.*:CellShape.*:WorkBalance.*:WorkPlan.*:SegmentGrid.*:TransferSupport.*:PassAverager.*|0"
+  "random-inputs|LinearMajorant.LineBoundsTauTimesTheJacobianBoundOverTheRange:RayCast*.*:Splits/RayCast*.*:CellBvh.*:RayCellInterval.*:RayIntegrator.*:TetraRefinement.*:CountIntegral*.*:CellShape.*:WorkBalance.*:WorkPlan.*:SegmentGrid.*:TransferSupport.*:PassAverager.*:NearRefinement.BoxTestNeverHidesAWastefulCell:NearRefinement.RunFarFromTheEyeIsSkippedNearOneRefined|0"
   "seeded-renders|NanModes.*:Partition.PiecesAreSpatiallyCoherent:Partition.RenderOfPiecesEqualsRenderOfInput:ScaleInvariance.FieldScaleWithDataRange|0"
 )
 
