@@ -39,26 +39,42 @@ bool ColourTouchesNan(const MeshPartition& mesh, int64_t c) {
   return false;
 }
 
-// Also returns the cells' bounding box (xmin, xmax, ymin, ymax, zmin, zmax; partition coordinates).
-std::array<float, 6> SortAlongMortonCurve(const MeshPartition& mesh, std::vector<uint32_t>& cells) {
+// Orders the cells along the Morton curve of their centroids.
+void SortAlongMortonCurve(const MeshPartition& mesh, std::vector<uint32_t>& cells) {
   std::vector<double> centroid(3 * cells.size(), 0.0);
-  std::array<float, 6> box{INFINITY, -INFINITY, INFINITY, -INFINITY, INFINITY, -INFINITY};
   for (size_t i = 0; i < cells.size(); ++i) {
     const int n = NodesOf(mesh.kinds[cells[i]]);
     const int64_t o = mesh.offsets[cells[i]];
     for (int k = 0; k < n; ++k)
-      for (int d = 0; d < 3; ++d) {
-        const float x = mesh.points[3 * size_t(mesh.connectivity[o + k]) + d];
-        centroid[3 * i + d] += x / n;
-        box[2 * d] = std::min(box[2 * d], x);
-        box[2 * d + 1] = std::max(box[2 * d + 1], x);
-      }
+      for (int d = 0; d < 3; ++d) centroid[3 * i + d] += mesh.points[3 * size_t(mesh.connectivity[o + k]) + d] / n;
   }
   const std::vector<size_t> order = MortonOrder(centroid);
   std::vector<uint32_t> sorted(cells.size());
   for (size_t i = 0; i < order.size(); ++i) sorted[i] = cells[order[i]];
   cells.swap(sorted);
-  return box;
+}
+
+// The box (xmin, xmax, ymin, ymax, zmin, zmax; partition coordinates) of each run of kVisibleChunk
+// consecutive cells.
+std::vector<std::array<float, 6>> RunBounds(const MeshPartition& mesh, const std::vector<uint32_t>& cells) {
+  std::vector<std::array<float, 6>> runs((cells.size() + kVisibleChunk - 1) / kVisibleChunk);
+  ParallelFor(int64_t(runs.size()), [&](int64_t begin, int64_t end) {
+    for (int64_t k = begin; k < end; ++k) {
+      std::array<float, 6> box{INFINITY, -INFINITY, INFINITY, -INFINITY, INFINITY, -INFINITY};
+      for (size_t i = size_t(k) * kVisibleChunk; i < std::min(cells.size(), size_t(k + 1) * kVisibleChunk); ++i) {
+        const int n = NodesOf(mesh.kinds[cells[i]]);
+        const int64_t o = mesh.offsets[cells[i]];
+        for (int j = 0; j < n; ++j)
+          for (int d = 0; d < 3; ++d) {
+            const float x = mesh.points[3 * size_t(mesh.connectivity[o + j]) + d];
+            box[2 * d] = std::min(box[2 * d], x);
+            box[2 * d + 1] = std::max(box[2 * d + 1], x);
+          }
+      }
+      runs[size_t(k)] = box;
+    }
+  }, 4096 / int64_t(kVisibleChunk));
+  return runs;
 }
 
 }  // namespace
@@ -122,24 +138,14 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
     out.culledByTransferFunction += state[c] == kCulled;
     out.degenerate += state[c] == kDegenerate;
   }
-  out.visibleBounds = SortAlongMortonCurve(mesh, out.visible);
-  out.visibleChunkBounds.resize((out.visible.size() + kVisibleChunk - 1) / kVisibleChunk);
-  ParallelFor(int64_t(out.visibleChunkBounds.size()), [&](int64_t begin, int64_t end) {
-    for (int64_t k = begin; k < end; ++k) {
-      std::array<float, 6> box{INFINITY, -INFINITY, INFINITY, -INFINITY, INFINITY, -INFINITY};
-      const size_t last = std::min(out.visible.size(), size_t(k + 1) * kVisibleChunk);
-      for (size_t i = size_t(k) * kVisibleChunk; i < last; ++i) {
-        const uint32_t c = out.visible[i];
-        for (int64_t o = mesh.offsets[c]; o < mesh.offsets[size_t(c) + 1]; ++o)
-          for (int d = 0; d < 3; ++d) {
-            const float x = mesh.points[3 * size_t(mesh.connectivity[size_t(o)]) + d];
-            box[2 * d] = std::min(box[2 * d], x);
-            box[2 * d + 1] = std::max(box[2 * d + 1], x);
-          }
-      }
-      out.visibleChunkBounds[size_t(k)] = box;
+  SortAlongMortonCurve(mesh, out.visible);
+  out.visibleChunkBounds = RunBounds(mesh, out.visible);
+  out.visibleBounds = {INFINITY, -INFINITY, INFINITY, -INFINITY, INFINITY, -INFINITY};
+  for (const std::array<float, 6>& run : out.visibleChunkBounds)
+    for (int d = 0; d < 3; ++d) {
+      out.visibleBounds[2 * d] = std::min(out.visibleBounds[2 * d], run[2 * d]);
+      out.visibleBounds[2 * d + 1] = std::max(out.visibleBounds[2 * d + 1], run[2 * d + 1]);
     }
-  }, 4096 / int64_t(kVisibleChunk));
   return out;
 }
 
