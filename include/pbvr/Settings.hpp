@@ -72,8 +72,8 @@ struct RenderSpec {
   int subdivide = 0;            // each tet split into 8^subdivide children while streaming (Table 3)
   double workBudget = 0;        // most predicted candidates per frame, all ranks; 0: the default (WorkBudget.h)
   int convergedTiles = 0;       // > 0 with targetError: square tiles of this many (fine) pixels a side
-  bool predictParticles = false;  // each new view's plan also predicts the particles (timings' predicted_particles)
                                 // stop taking passes once their own estimate is below the target
+  bool predictParticles = false;  // each new view's plan also predicts the particles (timings' predicted_particles)
   // The default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at least 128 MB
   // (the paper's 49 passes at 512^2 in one visit of each cell), at most 256. With subdivision every
   // batch re-derives all children, so fewer and bigger batches win: 256. Where a cell visit yields

@@ -21,7 +21,7 @@ double ExpectedCandidates(const MeshPartition& mesh, int64_t c, const TransferFu
   const int kind = device::SamplingKind(mesh.kinds[c], v);
   const double jBound = device::SamplingWeightBound(kind, v);
   double majorant = tauMax * jBound * device::SamplingVolume(kind);
-  if (kind == PBVR_KIND_HEXAHEDRON && !mesh.cellScalars) {  // only then a line (its node values gathered)
+  if (MayTakeLinearMajorant(kind, mesh.cellScalars)) {  // its node values gathered for the line
     float s[8];
     for (int k = 0; k < 8; ++k) s[k] = mesh.Scalars()[size_t(mesh.connectivity[size_t(mesh.offsets[size_t(c)] + k)])];
     const LinearMajorant line = CellLinearMajorant(tf, kind, false, s, lo, hi, jBound, tauMax);

@@ -115,7 +115,7 @@ CellSetup PrepareCells(const MeshPartition& mesh, const CellRanges& ranges, cons
       }
       if (!(jBound > 0)) { state[c] = kDegenerate; continue; }
       out.majorant[c] = static_cast<float>(tauMax * jBound * device::SamplingVolume(sampled));
-      const bool mayTakeLine = sampled == PBVR_KIND_HEXAHEDRON && !mesh.cellScalars;
+      const bool mayTakeLine = MayTakeLinearMajorant(sampled, mesh.cellScalars);
       CellVertices cv{};
       if (mayTakeLine || withIntegral) cv = Gather(mesh, c);  // once for both
       const LinearMajorant line =

@@ -39,9 +39,13 @@ LinearMajorant HexLinearMajorant(const TransferFunction& tf, const float s[8], f
   return m;
 }
 
+bool MayTakeLinearMajorant(int sampledKind, bool cellScalars) {
+  return sampledKind == PBVR_KIND_HEXAHEDRON && !cellScalars;
+}
+
 LinearMajorant CellLinearMajorant(const TransferFunction& tf, int sampledKind, bool cellScalars, const float s[8],
                                   float lo, float hi, double jBound, double tauMax) {
-  if (sampledKind != PBVR_KIND_HEXAHEDRON || cellScalars) return {};
+  if (!MayTakeLinearMajorant(sampledKind, cellScalars)) return {};
   return HexLinearMajorant(tf, s, lo, hi, jBound, tauMax);
 }
 

@@ -24,8 +24,12 @@ LinearMajorant HexLinearMajorant(const TransferFunction& tf, const float s[8], f
 
 constexpr double kMinLineGain = 0.03;
 
-// The line a cell takes, if any: only a hexahedron sampled as one (`sampledKind`, not a pyramid)
-// whose field is at its nodes; else slope 0. CellSetup and the rank split both ask this.
+// Whether a cell may take a line: only a hexahedron sampled as one (`sampledKind`, not a pyramid)
+// whose field is at its nodes (whose node values the caller then gathers).
+bool MayTakeLinearMajorant(int sampledKind, bool cellScalars);
+
+// The line a cell takes, if any (MayTakeLinearMajorant, and a gain of kMinLineGain); else slope 0.
+// CellSetup and the rank split both ask this.
 LinearMajorant CellLinearMajorant(const TransferFunction& tf, int sampledKind, bool cellScalars, const float s[8],
                                   float lo, float hi, double jBound, double tauMax);
 
