@@ -28,6 +28,7 @@ using std::sqrt;
 #include "node/device/kernels/FragmentPack.h"
 #include "node/device/kernels/GenerateParams.h"
 #include "node/device/kernels/PassSampling.h"
+#include "node/device/kernels/PassSequence.h"
 #include "node/device/kernels/PoissonSample.h"
 #include "node/device/kernels/PyramidShape.h"
 #include "node/device/kernels/PoissonTail.h"

@@ -7,6 +7,7 @@
 #ifndef PBVR_CANDIDATE_LANES_H
 #define PBVR_CANDIDATE_LANES_H
 #include "Portable.h"
+#include "PassSequence.h"
 #include "Random.h"
 #include "TransferLookup.h"
 #include "ViewParams.h"
@@ -103,17 +104,39 @@ typedef struct {  // RngBlock's uniforms and dithers, lane by lane
 } UniformBlockLanes;
 
 // RngBlock on PBVR_LANES streams, keys key[0..1] and counters ctr[0..3] (stream k's word i in lane k of ctr[i]).
-PBVR_FN UniformBlockLanes RngBlockLanes(const uintL key[2], const uintL ctr[4]) {
+PBVR_FN UniformBlockLanes UniformsOfWordsLanes(const uintL w[4]) {
+  UniformBlockLanes r;
+  #pragma unroll
+  for (int i = 0; i < 4; ++i) r.u[i] = (convert_floatL(w[i] >> 8u) + 0.5f) * (1.0f / 16777216.0f);
+  #pragma unroll
+  for (int i = 0; i < 3; ++i) r.dither[i] = (convert_floatL(w[i] & 0xFFu) + 0.5f) * (1.0f / 256.0f);
+  return r;
+}
+
+// The four words of one Philox block per lane.
+PBVR_FN void RngWordsLanes(const uintL key[2], const uintL ctr[4], uintL w[4]) {
   ulongL c[4];
   #pragma unroll
   for (int i = 0; i < 4; ++i) c[i] = convert_ulongL(ctr[i]);
   Philox4x32Lanes(c, convert_ulongL(key[0]), convert_ulongL(key[1]));
-  UniformBlockLanes r;
   #pragma unroll
-  for (int i = 0; i < 4; ++i) r.u[i] = (convert_floatL(convert_uintL(c[i]) >> 8u) + 0.5f) * (1.0f / 16777216.0f);
-  #pragma unroll
-  for (int i = 0; i < 3; ++i) r.dither[i] = (convert_floatL(convert_uintL(c[i]) & 0xFFu) + 0.5f) * (1.0f / 256.0f);
-  return r;
+  for (int i = 0; i < 4; ++i) w[i] = convert_uintL(c[i]);
+}
+
+PBVR_FN UniformBlockLanes RngBlockLanes(const uintL key[2], const uintL ctr[4]) {
+  uintL w[4];
+  RngWordsLanes(key, ctr, w);
+  return UniformsOfWordsLanes(w);
+}
+
+// SobolWord (PassSequence.h) of dimensions 2-5 at index G per lane, XORed into w: one step per bit
+// of the lanes' largest G.
+PBVR_FN void XorSobolWordsLanes(uintL G, uintL w[4]) {
+  for (int j = 0; j < 32 && any(G != 0u); ++j, G >>= 1u) {
+    uintL bit = (uintL)(0u) - (G & 1u);
+    #pragma unroll
+    for (int d = 0; d < 4; ++d) w[d] ^= bit & kSobolDirections[d][j];
+  }
 }
 
 typedef struct {

@@ -266,6 +266,7 @@ typedef struct {
   int n, cells, tets;              // lanes filled, slots filled, all slots' cells are tetrahedra
   int kinds;                       // the slots' sampling kinds (bit k: kind k)
   uint key0, ctr3, stride;         // one seed, tag and pass count per visit
+  int sequence;                    // stratified: positions from PassSequence.h
   CellSlots f;
 } CandidateBatch;
 
@@ -386,13 +387,23 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   return c;
 }
 
-// The batch's Philox streams (lanes past n take lane 0's pass and index: valid uniforms, never
-// splatted) and their first blocks' uniforms: RngBlock of RngStart(seed, pass, cell, m,
-// PBVR_TAG_PARTICLE) per lane.
+// The batch's uniforms per lane (lanes past n take lane 0's pass and index: valid uniforms, never
+// splatted): stratified, Sobol' point G of PassSequence.h XORed with RngBlock of RngStart(seed, 0,
+// cell, m, PBVR_TAG_SCRAMBLE); independent, RngBlock of RngStart(seed, G, cell, m, PBVR_TAG_PARTICLE).
 PBVR_FN UniformBlockLanes UniformLanes(const LaneCells* c, const CandidateBatch* cb, int n) {
   intL live = PBVR_LANE_INDEX < n;
-  uintL key[2] = {(uintL)(c->key0), c->key1 + as_uintL(select((intL)(cb->g[0]), vloadL(0, cb->g), live))};
-  uintL ctr[4] = {c->ctr0, c->ctr1, select((uintL)(cb->m[0]), vloadL(0, cb->m), live), c->ctr3};
+  uintL G = c->key1 + as_uintL(select((intL)(cb->g[0]), vloadL(0, cb->g), live));
+  uintL m = select((uintL)(cb->m[0]), vloadL(0, cb->m), live);
+  if (cb->sequence) {  // PassSequence.h: Sobol' point G, shifted per (cell, m)
+    uintL key[2] = {(uintL)(c->key0), (uintL)(0u)};
+    uintL ctr[4] = {c->ctr0, c->ctr1, m, (uintL)(PBVR_TAG_SCRAMBLE << 24)};
+    uintL w[4];
+    RngWordsLanes(key, ctr, w);
+    XorSobolWordsLanes(G, w);
+    return UniformsOfWordsLanes(w);
+  }
+  uintL key[2] = {(uintL)(c->key0), G};
+  uintL ctr[4] = {c->ctr0, c->ctr1, m, c->ctr3};
   return RngBlockLanes(key, ctr);
 }
 
@@ -998,6 +1009,7 @@ __kernel void GenerateProject(
   kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0; kept.epoch = params.epoch;
   CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
   cb.n = cb.cells = 0;
+  cb.sequence = countMode == PBVR_COUNT_POISSON && stratified;
   CellData cell;  // the batch copies what its candidates need
   WorkEntries w;
   int blocks = (int)((firstPass + passCount - 1u) / PBVR_PASS_BLOCK - firstPass / PBVR_PASS_BLOCK) + 1;
