@@ -103,7 +103,7 @@ typedef struct {  // RngBlock's uniforms and dithers, lane by lane
   floatL u[4], dither[3];
 } UniformBlockLanes;
 
-// RngBlock on PBVR_LANES streams, keys key[0..1] and counters ctr[0..3] (stream k's word i in lane k of ctr[i]).
+// RngBlock's uniforms and dithers of four words per lane.
 PBVR_FN UniformBlockLanes UniformsOfWordsLanes(const uintL w[4]) {
   UniformBlockLanes r;
   #pragma unroll
@@ -123,6 +123,7 @@ PBVR_FN void RngWordsLanes(const uintL key[2], const uintL ctr[4], uintL w[4]) {
   for (int i = 0; i < 4; ++i) w[i] = convert_uintL(c[i]);
 }
 
+// RngBlock on PBVR_LANES streams, keys key[0..1] and counters ctr[0..3] (stream k's word i in lane k of ctr[i]).
 PBVR_FN UniformBlockLanes RngBlockLanes(const uintL key[2], const uintL ctr[4]) {
   uintL w[4];
   RngWordsLanes(key, ctr, w);
