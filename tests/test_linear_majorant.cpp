@@ -1,9 +1,10 @@
-// A hexahedron's majorant line (node/model/LinearMajorant.h and GenerateProject.cl's
-// LinearMajorantLanes): the line bounds tau~ |J| over the cell's range, its mass is the chord's where
-// tau~ is linear, and the candidates it draws give particles that are Poisson with the analytic mean
-// (a box of hexes: N = passes k^2 tau(centre); distorted hexes: an independent Gauss rule of
-// tau(s(xi)) |det J(xi)| written here) and that lie where tau~ puts them (column by column across the
-// image against the emission-absorption integral, with the power to reject the mirrored density).
+// A hexahedron's and a tetrahedron's majorant line (node/model/LinearMajorant.h and
+// GenerateProject.cl's LinearMajorantLanes, TetraLineLanes): the line bounds tau~ |J| over the cell's
+// range, its mass is the chord's where tau~ is linear, and the candidates it draws give particles that
+// are Poisson with the analytic mean (a box of hexes or of tets: N = passes k^2 tau(centre);
+// distorted hexes: an independent Gauss rule of tau(s(xi)) |det J(xi)| written here) and that lie
+// where tau~ puts them (column by column across the image against the emission-absorption integral,
+// with the power to reject the mirrored density).
 //
 // False alarms: the z tests of each TEST share a family-wise rate of 1e-3 (Bonferroni, StatTest.h);
 // the line's bound and mass are exact checks (no tolerance but float rounding of the stored line).
@@ -24,6 +25,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "node/device/DeviceMath.h"
 #include "node/model/LinearMajorant.h"
 #include "node/model/TransferFunction.h"
 #include "tests/GaussLegendre.h"
@@ -55,18 +57,22 @@ TransferFunction RandomTf(std::mt19937& rng, bool attenuation) {
 TEST(LinearMajorant, LineBoundsTauTimesTheJacobianBoundOverTheRange) {
   std::mt19937 rng(TestSeed(11));
   std::uniform_real_distribution<double> u(0, 1);
-  int used = 0;
-  for (int trial = 0; trial < 400; ++trial) {
+  int used[2] = {0, 0};  // hexahedra, tetrahedra
+  for (int trial = 0; trial < 800; ++trial) {
     const TransferFunction tf = RandomTf(rng, trial % 2 == 1);
+    const bool tet = trial >= 400;  // the first 400 cells hexahedra, the rest tetrahedra
+    const int nodes = tet ? 4 : 8;
+    const double volume = tet ? 1.0 / 6.0 : 1.0;
     float s[8];
     const double centre = -0.1 + 1.2 * u(rng), width = trial % 3 == 0 ? 1e-3 : 0.6 * u(rng);
     for (float& v : s) v = float(centre + width * (u(rng) - 0.5));
-    const float lo = *std::min_element(s, s + 8), hi = *std::max_element(s, s + 8);
+    const float lo = *std::min_element(s, s + nodes), hi = *std::max_element(s, s + nodes);
     const double jBound = std::ldexp(0.5 + u(rng), int(rng() % 41) - 20);  // scale-free: 2^-20 .. 2^20
     const double tauMax = tf.MaxTau(lo, hi);
-    const LinearMajorant m = HexLinearMajorant(tf, s, lo, hi, jBound, tauMax);
+    const LinearMajorant m = CellLinearMajorant(tf, tet ? PBVR_KIND_TETRA : PBVR_KIND_HEXAHEDRON, false, s, lo, hi,
+                                                jBound, tauMax);
     if (m.slope == 0) continue;
-    ++used;
+    ++used[tet];
     const auto line = [&](double x) { return double(m.t0) + double(m.slope) * (x - double(lo)); };
     // Every breakpoint inside and a fine grid: the line is above tau~ |J|max (tau~ is piecewise linear).
     std::vector<double> xs;
@@ -75,11 +81,15 @@ TEST(LinearMajorant, LineBoundsTauTimesTheJacobianBoundOverTheRange) {
       if (b > lo && b < hi) xs.push_back(b);
     for (double x : xs) ASSERT_GE(line(x), tf.Tau(x) * jBound) << "trial " << trial << " at s = " << x;
     double mean = 0;
-    for (float v : s) mean += std::max(0.0, line(v));
-    EXPECT_NEAR(m.mass, mean / 8, 1e-12 * mean) << "trial " << trial;
-    EXPECT_LT(m.mass, (1 - kMinLineGain) * tauMax * jBound) << "trial " << trial << ": a line that saves nothing";
+    for (int i = 0; i < nodes; ++i) mean += std::max(0.0, line(s[i]));
+    mean *= volume / nodes;  // the line's integral over the reference element: s is (tri)linear in it
+    EXPECT_NEAR(m.mass, mean, 1e-12 * mean) << "trial " << trial;
+    EXPECT_LT(m.mass, (1 - (tet ? kMinTetLineGain : kMinLineGain)) * tauMax * jBound * volume)
+        << "trial " << trial << ": a line that saves too little";
   }
-  EXPECT_GT(used, 100) << "the random cells should mostly take a line";
+  std::printf("lines taken: %d of 400 hexahedra, %d of 400 tetrahedra\n", used[0], used[1]);
+  EXPECT_GT(used[0], 100) << "the random hexahedra should mostly take a line";
+  EXPECT_GT(used[1], 10) << "some random tetrahedra (about 35 of 400) should take a line";
 }
 
 TEST(LinearMajorant, OnALinearTauTheMassIsTheChordsMean) {
@@ -97,6 +107,14 @@ TEST(LinearMajorant, OnALinearTauTheMassIsTheChordsMean) {
   for (float v : s) mean += 1.8 * v * jBound / 8;
   EXPECT_NEAR(m.mass, mean, 2e-5 * mean);  // the margin of float rounding only
   EXPECT_LT(m.mass, 0.7 * tf.MaxTau(0.1, 0.7) * jBound);  // against the constant bound's 1.8 * 0.7
+  // A tetrahedron of the first four values: the mean of the line at its vertices over the
+  // reference tet's volume 1/6.
+  const LinearMajorant t = CellLinearMajorant(tf, PBVR_KIND_TETRA, false, s, 0.1f, 0.35f, jBound, tf.MaxTau(0.1, 0.35));
+  ASSERT_NE(t.slope, 0.0f);
+  const double tetMean = 1.8 * (0.1 + 0.3 + 0.35 + 0.2) / 4 * jBound / 6;
+  EXPECT_NEAR(t.mass, tetMean, 2e-5 * tetMean);
+  EXPECT_EQ(CellLinearMajorant(tf, PBVR_KIND_TETRA, true, s, 0.1f, 0.35f, jBound, tf.MaxTau(0.1, 0.35)).slope, 0.0f)
+      << "cell data has no node values to follow";
 }
 
 json Timings(const std::string& dir, const json& scene) {
@@ -172,14 +190,25 @@ TEST(LinearMajorant, HexCountsAreTheAnalyticIntegralWithFewCandidates) {
   struct Case {
     std::string name;
     bool distort, attenuation;
+    CubeSplit split;
   };
-  const std::vector<Case> cases = {{"box hexes, tau linear", false, true}, {"distorted hexes, opacity", true, false}};
+  const std::vector<Case> cases = {{"box hexes, tau linear", false, true, CubeSplit::kHex},
+                                   {"distorted hexes, opacity", true, false, CubeSplit::kHex},
+                                   {"box tets, tau linear", false, true, CubeSplit::kSixTets},
+                                   {"box tets, opacity", false, false, CubeSplit::kSixTets}};
   const double z = BonferroniZ(kFamilyAlpha, int(cases.size()));
   const int W = 64, H = 64, passes = 16;
   for (size_t i = 0; i < cases.size(); ++i) {
     const Case& c = cases[i];
     const std::string dir = MakeTempDir("line-count");
-    auto grid = MakeBoxMesh(Box{{0, 0, 0}, {1, 1, 1}}, 2, 2, 2, CubeSplit::kHex);
+    // Tets: one cube in six, each tet spanning the field's whole range [0, 1] along the cube's
+    // diagonal, so that each saves more than kMinTetLineGain and takes its line.
+    const int cubes = c.split == CubeSplit::kHex ? 2 : 1;
+    auto grid = MakeBoxMesh(Box{{0, 0, 0}, {1, 1, 1}}, cubes, cubes, cubes, c.split);
+    // The field is linear, so the tets' linear interpolation and the hexes' trilinear one are the
+    // same field over the same box: the hexes' Gauss rule is the tets' integral too.
+    auto hexes = c.split == CubeSplit::kHex ? grid : MakeBoxMesh(Box{{0, 0, 0}, {1, 1, 1}}, 2, 2, 2, CubeSplit::kHex);
+    if (c.split != CubeSplit::kHex) AddLinearPointField(hexes, "f", 0.0, {0.45, 0.35, 0.2});
     if (c.distort) {  // a smooth map of the nodes: the hexes' faces are no longer planes
       vtkPoints* pts = grid->GetPoints();
       for (vtkIdType p = 0; p < pts->GetNumberOfPoints(); ++p) {
@@ -202,7 +231,7 @@ TEST(LinearMajorant, HexCountsAreTheAnalyticIntegralWithFewCandidates) {
     const json t = Timings(dir, scene);
     ASSERT_FALSE(t.is_null());
     const double k = (H / 2.0) / 1.0;
-    const double analytic = passes * k * k * HexIntegral(grid, tf);
+    const double analytic = passes * k * k * HexIntegral(hexes, tf);
     const double drawn = t["particles"].get<double>(), candidates = t["candidates"].get<double>();
     std::printf("[ %s ] drawn %.0f analytic %.1f (z %.2f) candidates %.0f (%.4f per particle)\n", c.name.c_str(),
                 drawn, analytic, (drawn - analytic) / std::sqrt(analytic), candidates, candidates / drawn);
@@ -211,20 +240,23 @@ TEST(LinearMajorant, HexCountsAreTheAnalyticIntegralWithFewCandidates) {
     EXPECT_LE(std::fabs(drawn - analytic), z * std::sqrt(analytic) + 1e-4 * analytic) << c.name;
     // The box: |J| is constant and tau linear, so the line keeps every candidate but the rounding
     // margin's (the constant bound tau_max |J|max kept about 60 %). The distorted hexes' |J| varies
-    // (their thinning by |J| / |J|max remains).
-    if (!c.distort) {
+    // (their thinning by |J| / |J|max remains); with opacity semantics tau~ is not linear.
+    if (!c.distort && c.attenuation) {
       EXPECT_LT(candidates, 1.01 * drawn) << c.name;
     }
   }
 }
 
-TEST(LinearMajorant, ParticlesFollowTauAcrossTheImage) {
-  // Two hexes side by side along x, s = x: each hex's line tilts its candidates towards larger x.
-  // Seen from above (parallel), column x's pixels have A = 1 - exp(-tau(x) L), RGB = c A; binned in
-  // 8 bands of columns, each band's mean residual of A is a z test; a sampler drawing the mirrored
-  // density in each hex (tau(x0 + x1 - x)) must fail some band by 2z.
+class LineColumns : public ::testing::TestWithParam<CubeSplit> {};
+
+TEST_P(LineColumns, ParticlesFollowTauAcrossTheImage) {
+  // Two cubes side by side along x (two hexes, or twelve tets), s = x: each cell's line tilts its
+  // candidates towards larger x. Seen from above (parallel), column x's pixels have A = 1 -
+  // exp(-tau(x) L), RGB = c A; binned in 8 bands of columns, each band's mean residual of A is a z
+  // test; a sampler drawing the mirrored density in each cube (tau(x0 + x1 - x)) must fail some
+  // band by 2z.
   const std::string dir = MakeTempDir("line-columns");
-  auto grid = MakeBoxMesh(Box{{0, 0, 0}, {1, 1, 1}}, 2, 1, 1, CubeSplit::kHex);
+  auto grid = MakeBoxMesh(Box{{0, 0, 0}, {1, 1, 1}}, 2, 1, 1, GetParam());
   AddLinearPointField(grid, "f", 0.0, {1, 0, 0});
   WriteMesh(grid, dir + "/m.vtu");
   TfModel tf;
@@ -235,7 +267,8 @@ TEST(LinearMajorant, ParticlesFollowTauAcrossTheImage) {
   tf.attenuation = true;  // tau = 0.9 x
   const int W = 96, H = 96, passes = 64;
   const CameraModel cam = TopCamera(0.6);
-  const json scene = FieldScene("m.vtu", W, H, {0, 0, 0}, cam, tf, passes, int(TestSeed(52)));
+  const json scene = FieldScene("m.vtu", W, H, {0, 0, 0}, cam, tf, passes,
+                                int(TestSeed(GetParam() == CubeSplit::kHex ? 52 : 53)));
   const RunResult r = RenderScene(dir, scene, "out.exr");
   ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
   const Image img = ReadImage(dir + "/out.exr");
@@ -266,6 +299,9 @@ TEST(LinearMajorant, ParticlesFollowTauAcrossTheImage) {
   RecordProperty("power_mirrored", std::to_string(power));
   EXPECT_GT(power, 2 * z) << "cannot tell the mirrored density from the right one";
 }
+
+INSTANTIATE_TEST_SUITE_P(Cells, LineColumns, ::testing::Values(CubeSplit::kHex, CubeSplit::kSixTets),
+                         [](const auto& info) { return info.param == CubeSplit::kHex ? "Hexes" : "Tets"; });
 
 }  // namespace
 }  // namespace pbvr::test

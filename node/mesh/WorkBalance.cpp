@@ -23,7 +23,7 @@ double ExpectedCandidates(const MeshPartition& mesh, int64_t c, const TransferFu
   double majorant = tauMax * jBound * device::SamplingVolume(kind);
   if (MayTakeLinearMajorant(kind, mesh.cellScalars)) {  // its node values gathered for the line
     float s[8];
-    for (int k = 0; k < 8; ++k) s[k] = mesh.Scalars()[size_t(mesh.connectivity[size_t(mesh.offsets[size_t(c)] + k)])];
+    for (int k = 0; k < n; ++k) s[k] = mesh.Scalars()[size_t(mesh.connectivity[size_t(mesh.offsets[size_t(c)] + k)])];
     const LinearMajorant line = CellLinearMajorant(tf, kind, false, s, lo, hi, jBound, tauMax);
     if (line.slope != 0) majorant = line.mass;
   }

@@ -46,7 +46,7 @@ typedef struct {
   TableSegment colSeg;  // the colour table's segment at the cell's mean value (most samples fall there)
   int tauWide;          // the cell's values reach past tauPair: its lanes take the full lookup
   float lo, hi;         // the field's least and largest node value
-  float lineT0, lineSlope;  // a hexahedron's majorant line t0 + slope (s - lo) (LinearMajorant.h); slope 0: none
+  float lineT0, lineSlope;  // a hexahedron's or tetrahedron's majorant line t0 + slope (s - lo) (LinearMajorant.h); slope 0: none
 #ifdef PBVR_COLOR_FIELD
   float cv[8];          // the colour field at the nodes (ColourField.h)
 #endif
@@ -79,7 +79,7 @@ PBVR_FN void LoadCell(__global const float* points, __global const float* scalar
   cd->tauPair = PairAt(t.tau, t.tauV, mean, lo, hi);
   cd->lo = lo; cd->hi = hi;
   cd->lineT0 = boundLine[2 * (size_t)c];
-  cd->lineSlope = cd->kind == PBVR_KIND_HEXAHEDRON ? boundLine[2 * (size_t)c + 1] : 0.0f;
+  cd->lineSlope = cd->kind == PBVR_KIND_HEXAHEDRON || cd->kind == PBVR_KIND_TETRA ? boundLine[2 * (size_t)c + 1] : 0.0f;
 #ifdef PBVR_COLOR_FIELD
   float cmean = 0.0f;
   for (int i = 0; i < cd->n; ++i) {
@@ -256,7 +256,7 @@ typedef struct {
   uint key1[PBVR_LANES], ctr0[PBVR_LANES], ctr1[PBVR_LANES];  // RngStart's words that vary by cell
   int kind[PBVR_LANES];
   float vHi[12][PBVR_LANES], svHi[4][PBVR_LANES];  // nodes 4-7 (kinds other than tetrahedra)
-  float slope[PBVR_LANES], lo[PBVR_LANES];  // a hexahedron's majorant line (CellData; bound holds t0)
+  float slope[PBVR_LANES], lo[PBVR_LANES];  // a hexahedron's or tetrahedron's majorant line (CellData; bound holds t0)
 } CellSlots;
 
 typedef struct {
@@ -285,6 +285,8 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
 #pragma unroll
     for (int i = 0; i < 4; ++i) f->sv[i][s] = cd->sv[i];
     f->detJ[s] = cd->tetDetJ;
+    f->slope[s] = cd->lineSlope;
+    f->lo[s] = cd->lo;
   } else {  // all 8 nodes, a wedge's last two as 0 (IsoparametricLanes.h weighs them 0)
 #pragma unroll
     for (int i = 0; i < 12; ++i) f->v[i][s] = cd->v[i];
@@ -329,7 +331,7 @@ typedef struct {
   PairLanes tauPair;
   SegmentLanes colSeg;
   floatL bound, wMax;   // tau|J| bound (a line's t0), perspective bound
-  floatL slope, lo;     // a hexahedron's majorant line t0 + slope (s - lo); slope 0: the constant bound
+  floatL slope, lo;     // a hexahedron's or tetrahedron's majorant line t0 + slope (s - lo); slope 0: the constant bound
   int lines;            // some lane has a line
   uintL key1, ctr0, ctr1, ctr3;  // the Philox words of RngStart(seed, firstPass, gid, m, tag) but g and m
   uint key0;
@@ -357,6 +359,9 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
     for (int i = 0; i < 4; ++i) c.cv[i] = SlotLanes(f->cv[i], one, idx);
 #endif
     c.detJ = SlotLanes(f->detJ, one, idx);
+    c.slope = SlotLanes(f->slope, one, idx);
+    c.lo = SlotLanes(f->lo, one, idx);
+    c.lines = any(c.slope != 0.0f);
   } else {
 #pragma unroll
     for (int i = 0; i < 12; ++i) { c.v[i] = SlotLanes(f->v[i], one, idx); c.v[12 + i] = SlotLanes(f->vHi[i], one, idx); }
@@ -364,7 +369,8 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
     for (int i = 0; i < 4; ++i) { c.sv[i] = SlotLanes(f->sv[i], one, idx); c.sv[4 + i] = SlotLanes(f->svHi[i], one, idx); }
     if (c.kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) c.detJ = SlotLanes(f->detJ, one, idx);
     c.kind = SlotIntLanes(f->kind, one, idx);
-    c.slope = (c.kinds & PBVR_KIND_BIT(PBVR_KIND_HEXAHEDRON)) ? SlotLanes(f->slope, one, idx) : (floatL)(0.0f);
+    c.slope = (c.kinds & (PBVR_KIND_BIT(PBVR_KIND_HEXAHEDRON) | PBVR_KIND_BIT(PBVR_KIND_TETRA)))
+                  ? SlotLanes(f->slope, one, idx) : (floatL)(0.0f);
     c.lo = SlotLanes(f->lo, one, idx);
     c.lines = any(c.slope != 0.0f);
 #ifdef PBVR_COLOR_FIELD
@@ -412,9 +418,69 @@ typedef struct {  // a batch's sampled points in lanes
   floatL cs;  // the colour value (ColourField.h)
 } SampleLanes;
 
-PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, floatL u2) {
+// Barycentrics lb of the lanes whose tetrahedron has a majorant line (returned mask), drawn with
+// density proportional to the line t0 + slope (s - lo) = sum_k b_k t_k, t_k the line at node k
+// (s is linear in b): node k with probability t_k / sum t (by u3, whose remainder within t_k stays a
+// uniform for the thinning), then b_k = 1 - tau with tau ~ Beta(3, 2), density 12 tau^2 (1 - tau)
+// (the density prop. to b_k along the cone from node k), by inverting F(tau) = 4 tau^3 - 3 tau^4 at
+// u2 with Newton's method (in e = 1 - tau above u2 = 1/2, where F is flat), and the other three
+// nodes tau times a uniform point of the opposite face (by u0, u1). The other lanes' uniforms are
+// left as they were.
+PBVR_FN intL TetraLineLanes(const LaneCells* c, floatL u[4], floatL lb[4]) {
+  intL line = c->slope != 0.0f;
+  if (!c->tets) line &= c->kind == PBVR_KIND_TETRA;
+  floatL t[4];
+  #pragma unroll
+  for (int k = 0; k < 4; ++k) t[k] = fmax(c->bound + c->slope * (c->sv[k] - c->lo), 0.0f);
+  floatL r = u[3] * (t[0] + t[1] + t[2] + t[3]);
+  intL node = (intL)(3), chosen = (intL)(0);
+  floatL below = (floatL)(0.0f), width = t[3], acc = (floatL)(0.0f);
+  #pragma unroll
+  for (int k = 0; k < 3; ++k) {
+    floatL next = acc + t[k];
+    intL pick = ~chosen & (r < next);
+    node = select(node, (intL)(k), pick);
+    below = select(below, acc, pick);
+    width = select(width, t[k], pick);
+    chosen |= pick;
+    acc = next;
+  }
+  below = select(acc, below, chosen);  // node 3: everything below it
+  u[3] = select(u[3], fmin(fmax((r - below) / width, 0.0f), 0x1.fffffep-1f), line);
+  // tau ~ Beta(3, 2) from u2: Newton on F(tau) = u2 from cbrt(u2 / 4) below 1/2, on
+  // 1 - F = 6 e^2 - 8 e^3 + 3 e^4 = 1 - u2 from sqrt((1 - u2) / 6) above.
+  intL upper = u[2] >= 0.5f;
+  floatL tau = cbrt(u[2] * 0.25f), e = sqrt((1.0f - u[2]) * (1.0f / 6.0f));
+  #pragma unroll
+  for (int i = 0; i < 4; ++i) {
+    floatL t2 = tau * tau, d = 12.0f * t2 * (1.0f - tau);
+    tau = select(tau, tau - (t2 * tau * (4.0f - 3.0f * tau) - u[2]) / d, d > 0.0f);
+    floatL e2 = e * e, de = 12.0f * e * (1.0f - e) * (1.0f - e);
+    e = select(e, e - (e2 * (6.0f - 8.0f * e + 3.0f * e2) - (1.0f - u[2])) / de, de > 0.0f);
+  }
+  tau = clamp(select(tau, 1.0f - e, upper), 0.0f, 1.0f);
+  floatL bk = clamp(select(1.0f - tau, e, upper), 0.0f, 1.0f);
+  // A uniform point of the face: (1 - a - b, a, b) by folding the unit square.
+  intL fold = u[0] + u[1] > 1.0f;
+  floatL a = select(u[0], 1.0f - u[0], fold), bb = select(u[1], 1.0f - u[1], fold);
+  floatL face[3] = {tau * (1.0f - a - bb), tau * a, tau * bb};
+  #pragma unroll
+  for (int i = 0; i < 4; ++i) {
+    intL j = (i - node + 3) & 3;  // node i's place on the face opposite `node` (3: node itself)
+    lb[i] = select(select(select(face[2], face[1], j == 1), face[0], j == 0), bk, j == 3);
+  }
+  return line;
+}
+
+// tline: the lanes whose barycentrics lb TetraLineLanes drew; the others uniform from u0..u2.
+PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, floatL u2, intL tline,
+                                     const floatL lb[4]) {
   floatL b[4];
   SampleUniformTetrahedronLanes(u0, u1, u2, b);
+  if (any(tline)) {
+    #pragma unroll
+    for (int i = 0; i < 4; ++i) b[i] = select(b[i], lb[i], tline);
+  }
   SampleLanes r;
   r.x0 = r.x1 = r.x2 = r.s = (floatL)(0.0f);
   #pragma unroll
@@ -459,8 +525,8 @@ PBVR_NOINLINE void SampleMixedLanes(const IsoparametricCells* c, floatL u0, floa
 }
 
 // Any kinds: tetrahedra in lanes as above, the other kinds by SampleMixedLanes.
-PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n) {
-  if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2]);
+PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n, intL tline, const floatL lb[4]) {
+  if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2], tline, lb);
   IsoparametricCells iso;
   for (int i = 0; i < 24; ++i) iso.v[i] = c->v[i];
   for (int i = 0; i < 8; ++i) iso.sv[i] = c->sv[i];
@@ -472,7 +538,7 @@ PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int 
   SampleLanes r;
   SampleMixedLanes(&iso, uL[0], uL[1], uL[2], &r);
   if (c->kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) {
-    SampleLanes t = SampleTetraLanes(c, uL[0], uL[1], uL[2]);
+    SampleLanes t = SampleTetraLanes(c, uL[0], uL[1], uL[2], tline, lb);
     intL tet = c->kind == PBVR_KIND_TETRA;
     r.x0 = select(r.x0, t.x0, tet); r.x1 = select(r.x1, t.x1, tet); r.x2 = select(r.x2, t.x2, tet);
     r.s = select(r.s, t.s, tet); r.detJ = select(r.detJ, t.detJ, tet); r.cs = select(r.cs, t.cs, tet);
@@ -559,9 +625,14 @@ PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, con
 PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCells* c, int hardCore,
                         __global ulong* zbuf, const CandidateBatch* cb, int n, Splats* splats) {
   UniformBlockLanes u = UniformLanes(c, cb, n);
-  intL line = (intL)(0);
-  if (c->lines) line = LinearMajorantLanes(c, u.u);
-  SampleLanes x = SampleCellLanes(c, u.u, n);
+  intL line = (intL)(0), tline = (intL)(0);
+  floatL lb[4] = {(floatL)(0.0f), (floatL)(0.0f), (floatL)(0.0f), (floatL)(0.0f)};
+  if (c->lines) {
+    if (c->kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) tline = TetraLineLanes(c, u.u, lb);
+    if (c->kinds & PBVR_KIND_BIT(PBVR_KIND_HEXAHEDRON)) line = LinearMajorantLanes(c, u.u);
+    line |= tline;
+  }
+  SampleLanes x = SampleCellLanes(c, u.u, n, tline, lb);
   ProjectionLanes p = ProjectPointLanes(vp, x.x0, x.x1, x.x2);
   intL pixelL = SplatPixelLanes(vp, p);
   // Kept with probability tau*w*|J| / (tau|J|max * wMax), a hexahedron's line t(s) in place of tau|J|max.
@@ -823,6 +894,7 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
   uint culled = 0;
   CellData kid = *parent;  // the batch copies what its candidates need
   kid.tetDetJ = parent->tetDetJ / (float)(1u << (3 * levels));
+  kid.lineSlope = 0.0f;  // children take the constant bound of their own range
   RefinementStack st;
   RefinementStart(&st, parent->v, parent->sv);
   // tau~ > 0 on the parent's whole range: no child can be culled, and the parent's tau_max bounds
