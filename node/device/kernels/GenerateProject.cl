@@ -418,6 +418,31 @@ typedef struct {  // a batch's sampled points in lanes
   floatL cs;  // the colour value (ColourField.h)
 } SampleLanes;
 
+// Node k of the n (at most 8) with probability t_k / sum t, by the uniform u, and u's remainder
+// within t_k (a uniform again, for the thinning): the majorant lines' choice of a node.
+PBVR_FN intL PickNodeLanes(const floatL* t, int n, floatL u, floatL* rest) {
+  floatL acc = t[0];
+  #pragma unroll
+  for (int k = 1; k < n; ++k) acc += t[k];
+  floatL r = u * acc;
+  intL node = (intL)(n - 1), chosen = (intL)(0);
+  floatL below = (floatL)(0.0f), width = t[n - 1];
+  acc = (floatL)(0.0f);
+  #pragma unroll
+  for (int k = 0; k < n - 1; ++k) {
+    floatL next = acc + t[k];
+    intL pick = ~chosen & (r < next);
+    node = select(node, (intL)(k), pick);
+    below = select(below, acc, pick);
+    width = select(width, t[k], pick);
+    chosen |= pick;
+    acc = next;
+  }
+  below = select(acc, below, chosen);  // the last node: everything below it
+  *rest = fmin(fmax((r - below) / width, 0.0f), 0x1.fffffep-1f);
+  return node;
+}
+
 // Barycentrics lb of the lanes whose tetrahedron has a majorant line (returned mask), drawn with
 // density proportional to the line t0 + slope (s - lo) = sum_k b_k t_k, t_k the line at node k
 // (s is linear in b): node k with probability t_k / sum t (by u3, whose remainder within t_k stays a
@@ -429,24 +454,11 @@ typedef struct {  // a batch's sampled points in lanes
 PBVR_FN intL TetraLineLanes(const LaneCells* c, floatL u[4], floatL lb[4]) {
   intL line = c->slope != 0.0f;
   if (!c->tets) line &= c->kind == PBVR_KIND_TETRA;
-  floatL t[4];
+  floatL t[4], rest;
   #pragma unroll
   for (int k = 0; k < 4; ++k) t[k] = fmax(c->bound + c->slope * (c->sv[k] - c->lo), 0.0f);
-  floatL r = u[3] * (t[0] + t[1] + t[2] + t[3]);
-  intL node = (intL)(3), chosen = (intL)(0);
-  floatL below = (floatL)(0.0f), width = t[3], acc = (floatL)(0.0f);
-  #pragma unroll
-  for (int k = 0; k < 3; ++k) {
-    floatL next = acc + t[k];
-    intL pick = ~chosen & (r < next);
-    node = select(node, (intL)(k), pick);
-    below = select(below, acc, pick);
-    width = select(width, t[k], pick);
-    chosen |= pick;
-    acc = next;
-  }
-  below = select(acc, below, chosen);  // node 3: everything below it
-  u[3] = select(u[3], fmin(fmax((r - below) / width, 0.0f), 0x1.fffffep-1f), line);
+  intL node = PickNodeLanes(t, 4, u[3], &rest);
+  u[3] = select(u[3], rest, line);
   // tau ~ Beta(3, 2) from u2: Newton on F(tau) = u2 from cbrt(u2 / 4) below 1/2, on
   // 1 - F = 6 e^2 - 8 e^3 + 3 e^4 = 1 - u2 from sqrt((1 - u2) / 6) above.
   intL upper = u[2] >= 0.5f;
@@ -567,25 +579,8 @@ PBVR_FN intL LinearMajorantLanes(const LaneCells* c, floatL u[4]) {
   floatL t[8];
   #pragma unroll
   for (int k = 0; k < 8; ++k) t[k] = fmax(c->bound + c->slope * (c->sv[k] - c->lo), 0.0f);
-  floatL acc = t[0];
-  #pragma unroll
-  for (int k = 1; k < 8; ++k) acc += t[k];
-  floatL r = u[3] * acc;
-  intL node = (intL)(7), chosen = (intL)(0);
-  floatL below = (floatL)(0.0f), width = t[7];
-  acc = (floatL)(0.0f);
-  #pragma unroll
-  for (int k = 0; k < 7; ++k) {
-    floatL next = acc + t[k];
-    intL pick = ~chosen & (r < next);
-    node = select(node, (intL)(k), pick);
-    below = select(below, acc, pick);
-    width = select(width, t[k], pick);
-    chosen |= pick;
-    acc = next;
-  }
-  below = select(acc, below, chosen);  // node 7: everything below it
-  floatL rest = fmin(fmax((r - below) / width, 0.0f), 0x1.fffffep-1f);
+  floatL rest;
+  intL node = PickNodeLanes(t, 8, u[3], &rest);
   // VTK's node order: node k sits at (((k + 1) >> 1) & 1, (k >> 1) & 1, k >> 2).
   intL bit[3] = {((node + 1) >> 1) & 1, (node >> 1) & 1, node >> 2};
   #pragma unroll
