@@ -4,8 +4,8 @@
 // s_k, so t(s(xi)) = sum_k N_k(xi) t(s_k): the candidates' density is a mixture of the 8 corner
 // products (the 4 vertex-weighted densities), drawn exactly (GenerateProject.cl's
 // LinearMajorantLanes, TetraLineLanes), and its mass is the mean of the t(s_k) times the reference
-// element's volume. On a cell across a ramp of tau~ the
-// constant bound tau_max |J|max thins away half the candidates; the line keeps most of them.
+// element's volume. On a cell across a ramp of tau~ the constant bound tau_max |J|max thins away
+// half the candidates; the line keeps most of them.
 #pragma once
 
 namespace pbvr {
@@ -38,7 +38,8 @@ constexpr double kMinTetLineGain = 0.25;
 // tetrahedron, whose field is at its nodes (whose node values the caller then gathers).
 bool MayTakeLinearMajorant(int sampledKind, bool cellScalars);
 
-// The line a cell takes, if any (MayTakeLinearMajorant, and a gain of kMinLineGain); else slope 0.
+// The line a cell takes, if any (MayTakeLinearMajorant, and a gain of kMinLineGain, a tetrahedron's
+// kMinTetLineGain); else slope 0.
 // CellSetup and the rank split both ask this.
 LinearMajorant CellLinearMajorant(const TransferFunction& tf, int sampledKind, bool cellScalars, const float s[8],
                                   float lo, float hi, double jBound, double tauMax);
