@@ -42,7 +42,7 @@ std::string OneLine(std::string s) {
 }
 
 struct RenderArgs {
-  std::string scene, output, timings, size, passSampling;
+  std::string scene, output, timings, size, passSampling, opacity;
   int64_t passes = 0, seed = 0, subpixelLevel = 0, firstPass = 0;
   double targetError = 0, workBudget = 0;
   bool progress = false;
@@ -50,7 +50,7 @@ struct RenderArgs {
   // The flags that override scene keys; only those given (count() > 0) apply.
   SeriesOptions series;  // --time, --fps, --range-over-time (render only)
   CLI::Option *passesFlag = nullptr, *seedFlag = nullptr, *subpixelFlag = nullptr, *targetErrorFlag = nullptr,
-              *sizeFlag = nullptr, *passSamplingFlag = nullptr, *workBudgetFlag = nullptr;
+              *sizeFlag = nullptr, *passSamplingFlag = nullptr, *opacityFlag = nullptr, *workBudgetFlag = nullptr;
 };
 
 bool Given(const CLI::Option* flag) { return flag && flag->count() > 0; }
@@ -70,6 +70,7 @@ void ApplyOverrides(const RenderArgs& a, FrameSettings& s) {
   override(a.passesFlag, "render", "passes", JsonInt(a.passes));
   override(a.seedFlag, "render", "seed", JsonInt(a.seed));
   override(a.passSamplingFlag, "render", "pass_sampling", a.passSampling);
+  override(a.opacityFlag, "render", "opacity", a.opacity);
   override(a.subpixelFlag, "render", "subpixel_level", JsonInt(a.subpixelLevel));
   override(a.targetErrorFlag, "render", "target_error", a.targetError);
   override(a.workBudgetFlag, "render", "work_budget", a.workBudget);
@@ -115,6 +116,8 @@ void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
       ->check(CLI::IsMember({"reduce-scatter", "reduce"}));
   a.passSamplingFlag = cmd->add_option("--pass-sampling", a.passSampling,
                                        "stratified (default) or independent (overrides render.pass_sampling)");
+  a.opacityFlag = cmd->add_option("--opacity", a.opacity,
+                                  "passes (default) or rays: each pixel's opacity ray-integrated (overrides render.opacity)");
   a.workBudgetFlag = cmd->add_option("--work-budget", a.workBudget,
                                      "most predicted particle candidates per frame (overrides render.work_budget)");
 }

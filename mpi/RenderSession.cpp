@@ -4,12 +4,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <future>
+#include <thread>
 
 #include <vtkCellTypes.h>
 
 #include <nlohmann/json.hpp>
 
+#include "compositor/OpacityCorrection.h"
 #include "compositor/TileConvergence.h"
 #include "mpi/CollectiveErrors.h"
 #include "mpi/GlobalIdCheck.h"
@@ -394,6 +397,7 @@ void RenderSession::AfterMesh(const std::string& name) {
   colourRange_.reset();
   if (mesh_.HasColorField()) colourRange_ = AgreeOnColourRange(mesh_, comm_);
   globalCells_ = global.cells;
+  opacity_.reset();
   meshName_ = name;
   setupClock_.Lap("read");
   RunAgreed(comm_, [&] {
@@ -447,6 +451,7 @@ void RenderSession::SetTransferFunction(const FrameSettings& frame) {
     renderer_.emplace(*cl_, mesh_, *tf_, cells_, std::move(emptyZbuffers_));
     tfSpec_ = frame.transferFunction;
     withIntegral_ = withIntegral;
+    ++tfVersion_;
   });
 }
 
@@ -495,6 +500,39 @@ void RenderSession::Prepare(const FrameSettings& frame) {
   SetCompositor(frame);
 }
 
+// render.opacity "rays": the summed optical depth of the frame's view on rank 0, ray-integrated
+// again only where the view, the transfer function (or field) or the rays per pixel changed.
+void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene) {
+  const RenderSpec& r = scene.render;
+  RunAgreed(comm_, [&] {
+    const char* why = r.targetError > 0                 ? "does not combine with render.target_error"
+                      : r.subpixelLevel > 1             ? "needs render.subpixel_level 1"
+                      : r.count != CountMode::kPoisson  ? "needs render.count \"poisson\""
+                      : r.hardCore                      ? "does not combine with render.hard_core"
+                                                        : nullptr;
+    if (why) throw UsageError(std::string("render.opacity \"rays\": ") + why + " (use \"passes\")");
+  });
+  if (opacity_ && std::memcmp(&opacity_->view, &view, sizeof view) == 0 && opacity_->tfVersion == tfVersion_ &&
+      opacity_->rays == r.opacityRays)
+    return;
+  OpticalDepthImage local;
+  RunAgreed(comm_, [&] {
+    opacity_.reset();
+    // As many host threads as the device's where it is this CPU (PoCL: its thread count), else all cores.
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    const bool cpu = (cl_->device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0;
+    const int threads = int(cpu ? std::min<unsigned>(cores, cl_->device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>()) : cores);
+    AddOpticalDepth(mesh_, *tf_, view, r.opacityRays, cells_.visible, threads, local);
+  });
+  OpacityCache cache{view, tfVersion_, r.opacityRays, {}};
+  cache.depth.width = local.width;
+  cache.depth.height = local.height;
+  if (rank_ == 0) cache.depth.sum.assign(local.sum.size(), 0);
+  MPI_Reduce(local.sum.data(), rank_ == 0 ? cache.depth.sum.data() : nullptr, int(local.sum.size()), MPI_UINT64_T,
+             MPI_SUM, 0, comm_);
+  opacity_ = std::move(cache);
+}
+
 FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const BatchHook* hook) {
   const FrameSettings scene = WithSessionDefaults(settings);
   FrameReport report;
@@ -532,6 +570,11 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   }
   compositor_->Reset();
   report.clock.Lap("setup");
+  const bool rays = scene.render.opacity == Opacity::kRays;
+  if (rays) {
+    UpdateOpacity(view, scene);
+    report.clock.Lap("opacity");
+  }
 
   const int maxPasses = scene.render.passes;
   const double target = scene.render.targetError;
@@ -583,6 +626,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
       const auto average = [&] {
         std::optional<AveragedImage> img = compositor_->Finish();
         if (img && level > 1) *img = AverageSubpixels(*img, level);
+        if (img && rays) CorrectOpacity(*img, opacity_->depth, scene.background);
         return img;
       };
       const double now = StageClock::Now();
@@ -607,6 +651,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   }
   report.image = compositor_->Finish();
   if (report.image && level > 1) *report.image = AverageSubpixels(*report.image, level);
+  if (report.image && rays) CorrectOpacity(*report.image, opacity_->depth, scene.background);
   report.clock.Lap("gather");
   report.composite = compositor_->Stats();
   return report;

@@ -26,6 +26,7 @@
 #include "node/mesh/TimeSeries.h"
 #include "node/model/CellRanges.h"
 #include "node/model/CellSetup.h"
+#include "node/opacity/ProjectedOpacity.h"
 #include "node/model/TransferFunction.h"
 #include "pbvr/Settings.hpp"
 
@@ -115,6 +116,7 @@ class RenderSession {
   void AfterMesh(const std::string& name);
   void SetTransferFunction(const FrameSettings& frame);
   void SetCompositor(const FrameSettings& frame);
+  void UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene);
   // This rank's bytes of the frame's buffers that the session allocates (WorkBudget.h's FrameBuffer).
   FrameMemory SessionFrameMemory(const FrameSettings& frame, const std::vector<uint32_t>& batches) const;
   FrameSettings WithSessionDefaults(const FrameSettings& frame) const;
@@ -133,6 +135,15 @@ class RenderSession {
   std::optional<TransferFunctionSpec> tfSpec_;
   bool withIntegral_ = false;
   std::optional<TransferFunction> tf_;
+  uint64_t tfVersion_ = 0;     // counts the transfer functions (and fields) tf_ was made for
+  // render.opacity "rays": the last view's summed optical depth (rank 0; other ranks keep the key).
+  struct OpacityCache {
+    device::ViewParams view;
+    uint64_t tfVersion;
+    int rays;
+    OpticalDepthImage depth;
+  };
+  std::optional<OpacityCache> opacity_;
   CellSetup cells_;
   // The caller's own context and device, retained here before the device start (a thread) does.
   cl::Context callerContext_;

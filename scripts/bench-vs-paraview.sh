@@ -26,7 +26,10 @@
 #   none), REF_FROM (NAME=OTHER ...: use OTHER's ray-cast reference for NAME, for a generated mesh
 #   too big to ray cast, a coarser twin; say so), RAYCAST_MAX_CELLS (2e7: above it no ray cast),
 #   PV_TIMEOUT, SERVE_TIMEOUT (1800 s each: a pvbatch run or a serve session past it is stopped and
-#   reported; the serve frames answered by then count).
+#   reported; the serve frames answered by then count), OPACITY (empty: each scene's own
+#   render.opacity; "rays" or "passes": every pbvr frame but the error-target ones, which take
+#   "passes"; the serve session's view stays, so its steady frames reuse the first frame's opacity
+#   and the one-shot render pays it).
 # The machine may be shared: every row records the load average when it was measured; scenes are
 # run one after the other, pvbatch and pbvr alternating per scene.
 set -euo pipefail
@@ -38,7 +41,7 @@ PV_FRAMES_BIG=${PV_FRAMES_BIG:-1}; BIG_CELLS=${BIG_CELLS:-2e6}
 RAYS=${RAYS:-4}; ONESHOT_L=${ONESHOT_L:-256}; GENERATED=${GENERATED-"1e6 1e7 1e8"}
 PV_FALLBACK_NP=${PV_FALLBACK_NP-1}; TARGET_E=${TARGET_E-2}; PV_DATA_PARTITIONS=${PV_DATA_PARTITIONS:-1}
 PRIO=${PRIO:-}; MEM_LIMIT_GB=${MEM_LIMIT_GB:-10}; REF_FROM=${REF_FROM:-}; RAYCAST_MAX_CELLS=${RAYCAST_MAX_CELLS:-2e7}
-PV_TIMEOUT=${PV_TIMEOUT:-1800}; SERVE_TIMEOUT=${SERVE_TIMEOUT:-1800}
+PV_TIMEOUT=${PV_TIMEOUT:-1800}; SERVE_TIMEOUT=${SERVE_TIMEOUT:-1800}; OPACITY=${OPACITY:-}
 export PV_DATA_PARTITIONS
 PBVR=$ROOT/build/pbvr; REUSE=""
 scenes=()
@@ -198,18 +201,20 @@ for arg in "$@"; do
 
   # pbvr: one serve session, REPEAT frames per L (same camera), the median of each L's frames after its first counted.
   req="$OUT/${name}_serve.jsonl"; answers="$OUT/${name}_serve_answers.jsonl"
-  /usr/bin/python3 - "$LS" "$REPEAT" "$OUT/${name}_pbvr" "$TARGET_E" > "$req" <<'PY'
+  /usr/bin/python3 - "$LS" "$REPEAT" "$OUT/${name}_pbvr" "$TARGET_E" "$OPACITY" > "$req" <<'PY'
 import json, sys
-ls, repeat, prefix, target = sys.argv[1].split(), int(sys.argv[2]), sys.argv[3], sys.argv[4]
-print(json.dumps({"output": f"{prefix}_warm.exr", "render": {"passes": 16}}))
+ls, repeat, prefix, target, opacity = sys.argv[1].split(), int(sys.argv[2]), sys.argv[3], sys.argv[4], sys.argv[5]
+given = {"opacity": opacity} if opacity else {}
+print(json.dumps({"output": f"{prefix}_warm.exr", "render": {"passes": 16, **given}}))
 for L in ls:
     for r in range(repeat):
-        print(json.dumps({"output": f"{prefix}_L{L}.exr", "render": {"passes": int(L)}}))
+        print(json.dumps({"output": f"{prefix}_L{L}.exr", "render": {"passes": int(L), **given}}))
 if target:
     for tiles in (0, 32):
         for r in range(repeat):
             print(json.dumps({"output": f"{prefix}_target{'_tiles' if tiles else ''}.exr",
-                              "render": {"passes": 16384, "target_error": float(target), "converged_tiles": tiles}}))
+                              "render": {"passes": 16384, "target_error": float(target), "converged_tiles": tiles,
+                                         "opacity": "passes"}}))
 PY
   if ! capped /usr/bin/time -f "serve wall %e s, max RSS %M KB" timeout -k 10 "$SERVE_TIMEOUT" mpirun --bind-to none -np "$NP" "$PBVR" serve "$scene" < "$req" > "$answers" 2> "$OUT/${name}_serve.log"; then
     log "$name: pbvr serve failed: $(grep -v '^serve wall' "$OUT/${name}_serve.log" | tail -2 | tr '\n' ' ') ($(tail -1 "$OUT/${name}_serve.log"))"
@@ -236,7 +241,7 @@ PY
 
   # pbvr one-shot render: read + frame (wall time of the command) and frame_seconds.
   t0=$(date +%s.%N)
-  if capped mpirun --bind-to none -np "$NP" "$PBVR" render "$scene" -o "$OUT/${name}_oneshot.exr" --passes "$ONESHOT_L" \
+  if capped mpirun --bind-to none -np "$NP" "$PBVR" render "$scene" -o "$OUT/${name}_oneshot.exr" --passes "$ONESHOT_L" ${OPACITY:+--opacity "$OPACITY"} \
       --timings "$OUT/${name}_oneshot.json" > "$OUT/${name}_oneshot.log" 2>&1; then
     wall=$(echo "$(date +%s.%N) - $t0" | bc)
     fs=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["frame_seconds"])' "$OUT/${name}_oneshot.json")

@@ -110,6 +110,26 @@ TEST(Mpi, ImageIndependentOfRankCountAndSplit) {
   }
 }
 
+// render.opacity "rays": each rank sums its own cells' optical depth in fixed point, rank 0 adds
+// the ranks' sums, so the image is the same bytes for any rank count and split.
+TEST(Mpi, ProjectedOpacityIndependentOfRankCountAndSplit) {
+  const std::string dir = MakeTempDir("mpi-opacity");
+  const std::string mesh = WriteStandardMesh(dir);
+  PartitionInto(mesh, 4, dir + "/four.pvtu");
+  const std::string vtuScene = WriteScene(dir, mesh, "vtu.json");
+  const std::string pvtuScene = WriteScene(dir, dir + "/four.pvtu", "pvtu.json");
+  const std::vector<std::string> rays{"--opacity", "rays"};
+  const std::string reference = Render(dir, 1, vtuScene, "vtu_1.exr", rays);
+  ASSERT_FALSE(reference.empty());
+  EXPECT_FALSE(reference == Render(dir, 1, vtuScene, "passes_1.exr")) << "the opacity made no difference";
+  for (int p : {2, 3}) {
+    EXPECT_TRUE(Render(dir, p, vtuScene, "vtu_" + std::to_string(p) + ".exr", rays) == reference)
+        << ".vtu on " << p << " ranks differs from 1 rank (" << dir << ")";
+    EXPECT_TRUE(Render(dir, p, pvtuScene, "pvtu_" + std::to_string(p) + ".exr", rays) == reference)
+        << "4-piece .pvtu on " << p << " ranks differs from the .vtu on 1 rank (" << dir << ")";
+  }
+}
+
 TEST(Mpi, FourAndEightPieceSplitsGiveTheSameImage) {
   const std::string dir = MakeTempDir("mpi-split");
   const std::string mesh = WriteStandardMesh(dir);

@@ -6,7 +6,8 @@
 namespace pbvr {
 
 // The averaged image: RGB composited over the background, A = fraction of passes with a particle
-// in the pixel (coverage). Row 0 is the top. Empty on ranks other than 0.
+// in the pixel (coverage; with RenderSpec::opacity kRays the ray-integrated opacity instead). Row 0
+// is the top. Empty on ranks other than 0.
 struct Image {
   int width = 0, height = 0;
   std::vector<float> rgba;  // 4 floats per pixel

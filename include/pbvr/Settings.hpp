@@ -59,6 +59,10 @@ constexpr int kMaxSubdivide = 5;  // = PBVR_MAX_SUBDIVIDE (node/device/kernels/T
 
 enum class CountMode { kPoisson = 0, kRounding = 1 };
 enum class PassSampling { kIndependent = 0, kStratified = 1 };
+// Where a pixel's opacity comes from: the passes' coverage (each pass an unbiased image, averaged),
+// or the pixel's optical depth, ray-integrated once per view, the passes then giving only the colour
+// of the covered pixels (node/opacity/ProjectedOpacity.h).
+enum class Opacity { kPasses = 0, kRays = 1 };
 
 struct RenderSpec {
   int passes = 100;
@@ -74,6 +78,8 @@ struct RenderSpec {
   int convergedTiles = 0;       // > 0 with targetError: square tiles of this many (fine) pixels a side
                                 // stop taking passes once their own estimate is below the target
   bool predictParticles = false;  // each new view's plan also predicts the particles (timings' predicted_particles)
+  Opacity opacity = Opacity::kPasses;  // kRays: Poisson counts, no target error or hard core, sub-pixel level 1
+  int opacityRays = 1;                 // kRays: opacityRays^2 rays per pixel
   // The default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at least 128 MB
   // (the paper's 49 passes at 512^2 in one visit of each cell), at most 256. With subdivision every
   // batch re-derives all children, so fewer and bigger batches win: 256. Where a cell visit yields

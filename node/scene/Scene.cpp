@@ -93,7 +93,8 @@ CameraSpec ParseCamera(const json& j, const std::string& origin) {
 
 void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
   CheckKeys(j, {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb", "subpixel_level",
-                "target_error", "subdivide", "work_budget", "converged_tiles", "predict_particles"},
+                "target_error", "subdivide", "work_budget", "converged_tiles", "predict_particles", "opacity",
+                "opacity_rays"},
             origin, "render");
   if (j.contains("target_error")) {
     r.targetError = Number(j["target_error"], origin, "render.target_error");
@@ -130,6 +131,16 @@ void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
     if (m == "stratified") r.passSampling = PassSampling::kStratified;
     else if (m == "independent") r.passSampling = PassSampling::kIndependent;
     else Fail(origin, "render.pass_sampling", "must be \"stratified\" or \"independent\"");
+  }
+  if (j.contains("opacity")) {
+    std::string m = j["opacity"].is_string() ? j["opacity"].get<std::string>() : "";
+    if (m == "passes") r.opacity = Opacity::kPasses;
+    else if (m == "rays") r.opacity = Opacity::kRays;
+    else Fail(origin, "render.opacity", "must be \"passes\" or \"rays\"");
+  }
+  if (j.contains("opacity_rays")) {
+    r.opacityRays = PositiveInt(j["opacity_rays"], origin, "render.opacity_rays");
+    if (r.opacityRays > 16) Fail(origin, "render.opacity_rays", "must lie in [1, 16] (rays per pixel side)");
   }
   if (j.contains("predict_particles")) {
     if (!j["predict_particles"].is_boolean()) Fail(origin, "render.predict_particles", "must be true or false");
@@ -296,7 +307,8 @@ SceneRequest ParseSceneRequest(const std::string& sceneText, const std::string& 
     if (req.contains(key)) doc[key] = req[key];
   if (req.contains("render")) {
     CheckKeys(req["render"], {"passes", "seed", "count", "pass_sampling", "hard_core", "batch_memory_mb",
-                              "target_error", "subdivide", "work_budget", "converged_tiles", "predict_particles"}, origin, "render");
+                              "target_error", "subdivide", "work_budget", "converged_tiles", "predict_particles", "opacity",
+                              "opacity_rays"}, origin, "render");
     if (!doc.contains("render")) doc["render"] = json::object();
     for (auto it = req["render"].begin(); it != req["render"].end(); ++it) doc["render"][it.key()] = it.value();
   }

@@ -1,0 +1,373 @@
+#include "node/opacity/ProjectedOpacity.h"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <thread>
+
+#include "pbvr/Error.hpp"
+
+#if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
+#define PBVR_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
+#else
+#define PBVR_AVX2_CLONE
+#endif
+
+namespace pbvr {
+namespace {
+
+using V3 = std::array<double, 3>;
+V3 Sub(const V3& a, const V3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+double Dot(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+V3 Cross(const V3& a, const V3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+
+// F(s) = integral of tau~ from the first breakpoint to s, constant-sloped beyond the ends as tau~ is
+// clamped there. Exact at the breakpoints (tau~ is piecewise linear); between them read from a grid
+// of kGrid cells by linear interpolation (its error, at most h^2 max|tau~'| / 8 with h the grid
+// step, is far below the image's quantisation), so that a ray's integral costs no search.
+class TauPrimitive {
+ public:
+  static constexpr int kGrid = 1 << 16;
+  explicit TauPrimitive(const TransferTables& t) : s_(t.tauS.begin(), t.tauS.end()), v_(t.tauV.begin(), t.tauV.end()) {
+    std::vector<double> knotF(s_.size(), 0.0);
+    for (size_t i = 1; i < s_.size(); ++i) knotF[i] = knotF[i - 1] + 0.5 * (v_[i - 1] + v_[i]) * (s_[i] - s_[i - 1]);
+    lo_ = s_.front(), hi_ = s_.back(), v0_ = v_.front(), vEnd_ = v_.back();
+    const double span = s_.back() - s_.front();
+    h_ = span > 0 ? span / kGrid : 0.0;  // one breakpoint: tau~ constant, F from the ends' terms alone
+    invH_ = span > 0 ? 1.0 / h_ : 0.0;
+    grid_.resize(kGrid + 1);
+    size_t i = 0;
+    for (int k = 0; k <= kGrid; ++k) {
+      const double x = k == kGrid ? s_.back() : lo_ + k * h_;
+      while (i + 1 < s_.size() - 1 && s_[i + 1] <= x) ++i;
+      grid_[size_t(k)] = Exact(x, i, knotF);
+    }
+  }
+  // Branch-free (selects, no jumps, in the rays' loop): the grid cell's chord, plus tau~'s constant ends.
+  double operator()(double s) const {
+    const double u = std::clamp((s - lo_) * invH_, 0.0, kGrid - 1e-6);
+    const int k = int(u);
+    const double w = u - k, f0 = grid_[size_t(k)], f1 = grid_[size_t(k) + 1];
+    return f0 + w * (f1 - f0) + v0_ * std::min(s - lo_, 0.0) + vEnd_ * std::max(s - hi_, 0.0);
+  }
+  // tau~ near s: the mean over its grid cell (within h max|tau~'| / 2 of tau~(s)).
+  double Tau(double s) const {
+    const int k = int(std::clamp((s - lo_) * invH_, 0.0, kGrid - 1e-6));
+    return h_ > 0 ? (grid_[size_t(k) + 1] - grid_[size_t(k)]) * invH_ : v0_;
+  }
+
+ private:
+  double Exact(double x, size_t i, const std::vector<double>& knotF) const {
+    if (s_.size() < 2) return v_.front() * (x - lo_);
+    const double h = s_[i + 1] - s_[i], d = x - s_[i];
+    const double slope = h > 0 ? (v_[i + 1] - v_[i]) / h : 0.0;
+    return knotF[i] + d * (v_[i] + 0.5 * slope * d);
+  }
+  std::vector<double> s_, v_, grid_;
+  double lo_ = 0, hi_ = 0, h_ = 1, invH_ = 1, v0_ = 0, vEnd_ = 0;
+};
+
+// One tetrahedron as its rays meet it: the four faces' outward planes n.x <= d and the field's
+// gradient (s = s0 + g.(x - x0)).
+struct Tet {
+  V3 n[4];
+  double d[4];
+  V3 x0, g;
+  double s0;
+};
+
+bool MakeTet(const V3 x[4], const double s[4], Tet& t) {
+  static constexpr int kFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+  for (int f = 0; f < 4; ++f) {
+    const V3& a = x[kFace[f][0]];
+    V3 n = Cross(Sub(x[kFace[f][1]], a), Sub(x[kFace[f][2]], a));
+    double d = Dot(n, a);
+    if (Dot(n, x[f]) > d) n = {-n[0], -n[1], -n[2]}, d = -d;  // outward: away from the opposite vertex
+    t.n[f] = n;
+    t.d[f] = d;
+  }
+  const V3 e1 = Sub(x[1], x[0]), e2 = Sub(x[2], x[0]), e3 = Sub(x[3], x[0]);
+  const double det = Dot(e1, Cross(e2, e3));
+  if (!(std::fabs(det) > 0)) return false;  // degenerate: no volume, no particles
+  // g solves e_k . g = s_k - s_0: g = ((s1-s0) e2xe3 + (s2-s0) e3xe1 + (s3-s0) e1xe2) / det.
+  const V3 c1 = Cross(e2, e3), c2 = Cross(e3, e1), c3 = Cross(e1, e2);
+  for (int k = 0; k < 3; ++k) t.g[k] = ((s[1] - s[0]) * c1[k] + (s[2] - s[0]) * c2[k] + (s[3] - s[0]) * c3[k]) / det;
+  t.x0 = x[0];
+  t.s0 = s[0];
+  return true;
+}
+
+}  // namespace
+
+namespace {
+
+// One row's run of rays [i0, i1] through one tet, with selects rather than branches: the face
+// planes' n.D and the field's g.D are affine in the ray's a = a0 + i da (b fixed for the row).
+struct RowRays {
+  double nd0[4], nd1[4], num[4];  // den_f = nd0 + a nd1 (perspective) / num_f - a nd1 (parallel)
+  double s0, s1;                  // s at depth t: (s0 + a s1) + t sd (parallel: s0 + a s1 + t sd)
+  double sd0, sd1;                // perspective: g.D = sd0 + a sd1; parallel: sd0
+  double tMin, b2;                // near-plane depth (perspective) or -inf; b^2
+};
+
+template <bool kPerspective>
+PBVR_AVX2_CLONE void RowDepths(const RowRays& row, const TauPrimitive& F, double a0, double da, int n,
+                               double* __restrict lambda) {
+  const RowRays r = row;  // in registers: the stores to lambda cannot alias it
+  for (int k = 0; k < n; ++k) {
+    const double a = a0 + k * da;
+    double ta = r.tMin, tb = INFINITY;
+    for (int f = 0; f < 4; ++f) {
+      const double den = kPerspective ? r.nd0[f] + a * r.nd1[f] : r.nd0[f];
+      const double num = kPerspective ? r.num[f] : r.num[f] - a * r.nd1[f];
+      const double q = num / den;
+      ta = den < 0 ? std::max(ta, q) : ta;
+      tb = den > 0 ? std::min(tb, q) : tb;
+      tb = den == 0 ? (num < 0 ? -INFINITY : tb) : tb;  // parallel to the face, outside it
+    }
+    // Inside over [ta, tb] (finite where hit, so that the lookups below stay in the table).
+    const double span = tb - ta;
+    const double inside = span > 0 ? (span < INFINITY ? span : 0.0) : 0.0;
+    ta = inside > 0 ? ta : 0.0, tb = inside > 0 ? tb : 0.0;
+    const double len = kPerspective ? std::sqrt(1.0 + a * a + r.b2) : 1.0;  // |D|, D = dir + a right + b up
+    const double sd = kPerspective ? r.sd0 + a * r.sd1 : r.sd0;
+    const double sBase = r.s0 + a * r.s1;
+    const double sA = sBase + sd * ta, sB = sBase + sd * tb;
+    const double ds = sB - sA;
+    const double ads = std::fabs(ds);
+    const double chord = (F(sB) - F(sA)) / (ads > 1e-9 ? ds : 1.0), tauMid = F.Tau(0.5 * (sA + sB));
+    const double mean = ads > 1e-9 ? chord : tauMid;
+    lambda[k] = mean * inside * len;
+  }
+}
+
+// What every tet of a frame shares.
+struct View {
+  const device::ViewParams& vp;
+  V3 eye, dir, right, up;
+  int W, H, R;
+  double scale, weight;
+  bool perspective;
+};
+
+// One tetrahedron (nodes x eye-relative, field values s) into `out`.
+void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[4], std::vector<double>& lambda,
+            std::vector<uint64_t>& out, OpticalDepthStats& st) {
+  const int W = v.W, H = v.H, R = v.R;
+  // The nodes on the image, in sub-pixel units (centre k at k + 0.5); the whole image where a
+  // node lies before the near plane.
+  double px[4], py[4];
+  bool behind = false, inFront = false;
+  for (int p = 0; p < 4; ++p) {
+    const double z = Dot(x[p], v.dir), a = Dot(x[p], v.right), b = Dot(x[p], v.up);
+    if (v.perspective && z < v.vp.nearZ) {
+      behind = true;
+      continue;
+    }
+    inFront = true;
+    const double inv = v.perspective ? 1.0 / z : 1.0;
+    px[p] = (v.vp.halfW + a * v.scale * inv) * R, py[p] = (v.vp.halfH - b * v.scale * inv) * R;
+  }
+  if (!inFront) return;
+  double y0 = 0, y1 = H * R;
+  if (!behind) y0 = std::min({py[0], py[1], py[2], py[3]}), y1 = std::max({py[0], py[1], py[2], py[3]});
+  const int j0 = std::max(0, int(std::ceil(y0 - 0.5))), j1 = std::min(H * R - 1, int(std::floor(y1 - 0.5)));
+  if (j0 > j1) return;
+  Tet t;
+  if (!MakeTet(x, s, t)) return;
+  ++st.cells;
+  const double sEye = t.s0 - Dot(t.g, t.x0);  // s at the eye (the origin of the eye-relative frame)
+  const double gDir = Dot(t.g, v.dir), gRight = Dot(t.g, v.right), gUp = Dot(t.g, v.up);
+  double nDir[4], nRight[4], nUp[4];
+  for (int f = 0; f < 4; ++f) nDir[f] = Dot(t.n[f], v.dir), nRight[f] = Dot(t.n[f], v.right), nUp[f] = Dot(t.n[f], v.up);
+  for (int j = j0; j <= j1; ++j) {
+    const double yc = j + 0.5;
+    // The row's span of the nodes' hull: the extremes of the 6 node pairs' crossings of the row.
+    double xl = 0, xr = W * R;
+    if (!behind) {
+      xl = INFINITY, xr = -INFINITY;
+      for (int p = 0; p < 4; ++p)
+        for (int q = p + 1; q < 4; ++q) {
+          const double ya = py[p], yb = py[q];
+          if ((yc < std::min(ya, yb)) || (yc > std::max(ya, yb))) continue;
+          const double xc = ya == yb ? px[p] : px[p] + (px[q] - px[p]) * (yc - ya) / (yb - ya);
+          const double xq = ya == yb ? px[q] : xc;
+          xl = std::min({xl, xc, xq}), xr = std::max({xr, xc, xq});
+        }
+    }
+    const int i0 = std::max(0, int(std::ceil(xl - 0.5))), i1 = std::min(W * R - 1, int(std::floor(xr - 0.5)));
+    if (i0 > i1) continue;
+    const double b = (v.vp.halfH - yc / R) / v.scale;
+    RowRays r;
+    r.b2 = b * b;
+    for (int f = 0; f < 4; ++f) {
+      if (v.perspective) {  // eye-relative x = t D: t n.D <= d
+        r.nd0[f] = nDir[f] + b * nUp[f], r.nd1[f] = nRight[f], r.num[f] = t.d[f];
+      } else {  // x = a right + b up + t dir
+        r.nd0[f] = nDir[f], r.nd1[f] = nRight[f], r.num[f] = t.d[f] - b * nUp[f];
+      }
+    }
+    if (v.perspective) {
+      r.tMin = v.vp.nearZ;  // t along D is the view depth
+      r.s0 = sEye, r.s1 = 0, r.sd0 = gDir + b * gUp, r.sd1 = gRight;
+    } else {
+      r.tMin = -INFINITY;
+      r.s0 = sEye + b * gUp, r.s1 = gRight, r.sd0 = gDir, r.sd1 = 0;
+    }
+    const int n = i1 - i0 + 1;
+    const double a0 = ((i0 + 0.5) / R - v.vp.halfW) / v.scale, da = 1.0 / (R * v.scale);
+    if (v.perspective) RowDepths<true>(r, F, a0, da, n, lambda.data());
+    else RowDepths<false>(r, F, a0, da, n, lambda.data());
+    st.rays += n;
+    uint64_t* row = out.data() + size_t(j / R) * W;
+    if (R == 1) {
+      for (int k = 0; k < n; ++k)
+        if (lambda[size_t(k)] > 0) row[i0 + k] += uint64_t(lambda[size_t(k)] * v.weight + 0.5);
+    } else {
+      for (int k = 0; k < n; ++k)
+        if (lambda[size_t(k)] > 0) row[(i0 + k) / R] += uint64_t(lambda[size_t(k)] * v.weight + 0.5);
+    }
+  }
+}
+
+// Hexahedra (VTK order, pyramids stored collapsed) in 6 tets about the diagonal 0-6, wedges in 3:
+// each with the linear interpolant of the cell's nodes (the cell's own field is trilinear, and a
+// hexahedron's faces may be curved: docs/scene.md, Opacity from rays, says what that costs).
+constexpr int kHexTets[6][4] = {{0, 1, 2, 6}, {0, 2, 3, 6}, {0, 3, 7, 6}, {0, 7, 4, 6}, {0, 4, 5, 6}, {0, 5, 1, 6}};
+constexpr int kWedgeTets[3][4] = {{0, 1, 2, 3}, {1, 2, 3, 4}, {2, 3, 4, 5}};
+
+void AddSplit(const View& v, const TauPrimitive& F, const V3* x, const double* s, const int (*split)[4], int parts,
+              std::vector<double>& lambda, std::vector<uint64_t>& out, OpticalDepthStats& st) {
+  for (int k = 0; k < parts; ++k) {
+    const V3 tx[4] = {x[split[k][0]], x[split[k][1]], x[split[k][2]], x[split[k][3]]};
+    const double ts[4] = {s[split[k][0]], s[split[k][1]], s[split[k][2]], s[split[k][3]]};
+    AddTet(v, F, tx, ts, lambda, out, st);
+  }
+}
+
+// The reference cube's corners in VTK hexahedron order, and the trilinear map and field there.
+constexpr double kCube[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+void Trilinear(const V3* x, const double* s, double u, double v, double w, V3& X, double& S) {
+  X = {0, 0, 0}, S = 0;
+  for (int p = 0; p < 8; ++p) {
+    const double n = (kCube[p][0] ? u : 1 - u) * (kCube[p][1] ? v : 1 - v) * (kCube[p][2] ? w : 1 - w);
+    for (int k = 0; k < 3; ++k) X[k] += n * x[p][k];
+    S += n * s[p];
+  }
+}
+
+// The trilinear terms (uv, vw, uw, uvw) of f at the 8 nodes, summed in magnitude: 0 for an affine f.
+double TrilinearPart(const double f[8]) {
+  return std::fabs(f[0] - f[1] + f[2] - f[3]) + std::fabs(f[0] - f[3] + f[7] - f[4]) +
+         std::fabs(f[0] - f[1] + f[5] - f[4]) + std::fabs(f[6] - f[2] - f[5] - f[7] + f[1] + f[3] + f[4] - f[0]);
+}
+
+// A hexahedron whose map and field the 6 tets' linear interpolant follows closely: its trilinear
+// terms below kAffineTolerance of the field's frame (the transfer function's range is [0, 1]) and of
+// its size. Others are split into octants (Trilinear), which quarters the interpolant's error
+// (docs/performance.md, Opacity from rays: the tolerance against the image's error).
+constexpr double kAffineTolerance = 1e-2;
+bool NearlyAffine(const V3* x, const double* s) {
+  if (TrilinearPart(s) > kAffineTolerance) return false;
+  double size = 0, twist = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double f[8] = {x[0][k], x[1][k], x[2][k], x[3][k], x[4][k], x[5][k], x[6][k], x[7][k]};
+    twist += TrilinearPart(f);
+    size += std::fabs(x[1][k] - x[0][k]) + std::fabs(x[3][k] - x[0][k]) + std::fabs(x[4][k] - x[0][k]);
+  }
+  return twist <= kAffineTolerance * size;
+}
+
+// The cells [first, last) of `cells` into `out` (OpticalDepthImage sized already).
+void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::ViewParams& vp, int R,
+              const uint32_t* cells, size_t count, std::vector<uint64_t>& out, OpticalDepthStats& st) {
+  const View v{vp,
+               {vp.eye[0], vp.eye[1], vp.eye[2]},
+               {vp.dir[0], vp.dir[1], vp.dir[2]},
+               {vp.right[0], vp.right[1], vp.right[2]},
+               {vp.up[0], vp.up[1], vp.up[2]},
+               vp.width,
+               vp.height,
+               R,
+               vp.pixelScale,
+               std::ldexp(1.0 / (R * R), OpticalDepthImage::kFixedBits),
+               vp.perspective != 0};
+  const float* scalars = mesh.Scalars();
+  std::vector<double> lambda(size_t(vp.width) * R);
+  for (size_t e = 0; e < count; ++e) {
+    const size_t c = cells[e];
+    const uint8_t kind = mesh.kinds[c];
+    const int nodes = NodesOf(kind);
+    const int64_t o = mesh.offsets[c];
+    V3 x[8];
+    double s[8];
+    bool nan = false;
+    for (int p = 0; p < nodes; ++p) {
+      const size_t node = size_t(mesh.connectivity[size_t(o + p)]);
+      for (int k = 0; k < 3; ++k) x[p][k] = double(mesh.points[3 * node + k]) - v.eye[k];  // eye-relative
+      s[p] = mesh.cellScalars ? scalars[c] : scalars[node];
+      nan = nan || std::isnan(s[p]);
+    }
+    if (nan) continue;  // its particles are dropped
+    if (kind == kTetra) {
+      AddTet(v, F, x, s, lambda, out, st);
+      continue;
+    }
+    if (kind == kHexahedron && !NearlyAffine(x, s)) {  // its 8 octants, each nearly affine
+      for (int oct = 0; oct < 8; ++oct) {
+        V3 hx[8];
+        double hs[8];
+        for (int p = 0; p < 8; ++p)
+          Trilinear(x, s, 0.5 * ((oct & 1) + kCube[p][0]), 0.5 * ((oct >> 1 & 1) + kCube[p][1]),
+                    0.5 * ((oct >> 2) + kCube[p][2]), hx[p], hs[p]);
+        AddSplit(v, F, hx, hs, kHexTets, 6, lambda, out, st);
+      }
+      ++st.hexesRefined;
+      continue;
+    }
+    if (kind == kHexahedron) AddSplit(v, F, x, s, kHexTets, 6, lambda, out, st);
+    else AddSplit(v, F, x, s, kWedgeTets, 3, lambda, out, st);
+  }
+}
+
+}  // namespace
+
+void AddOpticalDepth(const MeshPartition& mesh, const TransferFunction& tf, const device::ViewParams& view,
+                     int raysPerSide, const std::vector<uint32_t>& cells, int threads, OpticalDepthImage& out,
+                     OpticalDepthStats* stats) {
+  const int W = view.width, H = view.height, R = raysPerSide;
+  if (R < 1) throw UsageError("projected opacity: rays per pixel side must be >= 1");
+  if (out.sum.empty()) out = {W, H, std::vector<uint64_t>(size_t(W) * H, 0)};
+  const TauPrimitive F(tf.Tables());
+  // Runs of consecutive (Morton-ordered) cells per thread, each into its own sums, added at the end:
+  // integers, so any split gives the same bytes.
+  threads = int(std::clamp<size_t>(size_t(std::max(threads, 1)), 1, std::max<size_t>(1, cells.size() / 4096)));
+  std::vector<std::vector<uint64_t>> sums(size_t(threads - 1), std::vector<uint64_t>(out.sum.size(), 0));
+  std::vector<OpticalDepthStats> st(static_cast<size_t>(threads));
+  std::vector<std::exception_ptr> failure(static_cast<size_t>(threads));
+  const size_t per = (cells.size() + size_t(threads) - 1) / size_t(threads);
+  auto work = [&](int k) {
+    try {
+      const size_t first = std::min(cells.size(), size_t(k) * per), last = std::min(cells.size(), first + per);
+      AddCells(mesh, F, view, R, cells.data() + first, last - first, k == 0 ? out.sum : sums[size_t(k - 1)], st[size_t(k)]);
+    } catch (...) {
+      failure[size_t(k)] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 1; k < threads; ++k) pool.emplace_back(work, k);
+  work(0);
+  for (std::thread& t : pool) t.join();
+  for (const std::exception_ptr& f : failure)
+    if (f) std::rethrow_exception(f);
+  for (const std::vector<uint64_t>& part : sums)
+    for (size_t i = 0; i < part.size(); ++i) out.sum[i] += part[i];
+  if (stats) {
+    *stats = {};
+    for (const OpticalDepthStats& s : st) stats->cells += s.cells, stats->rays += s.rays, stats->hexesRefined += s.hexesRefined;
+  }
+}
+
+}  // namespace pbvr
