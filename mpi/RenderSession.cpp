@@ -489,6 +489,8 @@ FrameMemory RenderSession::SessionFrameMemory(const FrameSettings& frame, const 
                                       (level > 1 ? double(frame.width) * frame.height : 0.0));
     if (reduce && size_ > 1) m[kMergedBatchBuffer] = batchBytes;
   }
+  if (frame.render.opacity == Opacity::kRays)  // a thread's sums each, rank 0's total (8 bytes a pixel)
+    m[kOpacityBuffer] = 8.0 * frame.width * frame.height * (OpacityThreads() + (rank_ == 0 ? 1 : 0));
   return m;
 }
 
@@ -498,6 +500,14 @@ void RenderSession::Prepare(const FrameSettings& frame) {
   });
   SetTransferFunction(frame);
   SetCompositor(frame);
+}
+
+// The optical depth's host threads: as many as the device's where it is this CPU (PoCL: its
+// thread count), else every core.
+int RenderSession::OpacityThreads() const {
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const bool cpu = (cl_->device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0;
+  return int(cpu ? std::min<unsigned>(cores, cl_->device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>()) : cores);
 }
 
 // render.opacity "rays": the summed optical depth of the frame's view on rank 0, ray-integrated
@@ -518,11 +528,7 @@ void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSet
   OpticalDepthImage local;
   RunAgreed(comm_, [&] {
     opacity_.reset();
-    // As many host threads as the device's where it is this CPU (PoCL: its thread count), else all cores.
-    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-    const bool cpu = (cl_->device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0;
-    const int threads = int(cpu ? std::min<unsigned>(cores, cl_->device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>()) : cores);
-    AddOpticalDepth(mesh_, *tf_, view, r.opacityRays, cells_.visible, threads, local);
+    AddOpticalDepth(mesh_, *tf_, view, r.opacityRays, cells_.visible, OpacityThreads(), local);
   });
   OpacityCache cache{view, tfVersion_, r.opacityRays, {}};
   cache.depth.width = local.width;

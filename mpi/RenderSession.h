@@ -117,6 +117,7 @@ class RenderSession {
   void SetTransferFunction(const FrameSettings& frame);
   void SetCompositor(const FrameSettings& frame);
   void UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene);
+  int OpacityThreads() const;
   // This rank's bytes of the frame's buffers that the session allocates (WorkBudget.h's FrameBuffer).
   FrameMemory SessionFrameMemory(const FrameSettings& frame, const std::vector<uint32_t>& batches) const;
   FrameSettings WithSessionDefaults(const FrameSettings& frame) const;

@@ -27,7 +27,7 @@ const char* FrameBufferName(int buffer) {
   static const char* const kNames[kFrameBufferCount] = {
       "the view's work plan", "the refined near-eye cells", "the converged-tile filter",
       "the z-buffers of a batch", "the averaged image tile", "the gathered image (rank 0)",
-      "the merged batch of the reduce compositor (rank 0)"};
+      "the merged batch of the reduce compositor (rank 0)", "the optical-depth images (render.opacity \"rays\")"};
   return buffer >= 0 && buffer < kFrameBufferCount ? kNames[buffer] : "?";
 }
 
@@ -130,7 +130,8 @@ void CheckWorkBudget(const FrameWork& w, const FrameSettings& frame) {
             ? "fewer passes per batch (render.batch_memory_mb) or a smaller image"
             : largest == kPlanBuffer || largest == kNearBuffer || largest == kTileFilterBuffer
                   ? "the camera farther from the cells, or more ranks"
-                  : "a smaller image or a lower render.subpixel_level";
+                  : largest == kOpacityBuffer ? "a smaller image or render.opacity \"passes\""
+                                              : "a smaller image or a lower render.subpixel_level";
     throw UsageError("work budget: the frame needs about " + Mb(w.hostBytes) + " on rank " +
                      std::to_string(w.memoryRank) + " beyond its mesh, where " + Mb(w.availableBytes) +
                      " are available; the largest is " + FrameBufferName(largest) + " (" + parts + "): choose " + fix);

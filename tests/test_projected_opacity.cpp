@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <string>
+#include <thread>
 
 #include <vtkDoubleArray.h>
 #include <vtkPointData.h>
@@ -210,7 +211,7 @@ TEST(OpacityRays, TrilinearFieldInHexahedraWithinItsInterpolationBound) {
   }
 }
 
-TEST(OpacityRays, RefusesWhatItCannotRender) {
+TEST(OpacityRays, RefusesWhatItCannotRenderAndCountsItsMemory) {
   const std::string dir = MakeTempDir("opacity-refuse");
   auto tets = MakeBoxMesh(Box{kLo, kHi}, 2, 2, 1, CubeSplit::kSixTets);
   AddLinearPointField(tets, "f", 1.0, {0, 0, 0});
@@ -225,6 +226,19 @@ TEST(OpacityRays, RefusesWhatItCannotRender) {
   scene["render"].erase("count");
   ExpectError(RenderScene(dir, scene, "b.png", {"--target-error", "2"}), 2, {"render.opacity", "target_error"});
   ExpectError(RenderScene(dir, scene, "c.png", {"--subpixel-level", "2"}), 2, {"render.opacity", "subpixel_level"});
+  // The optical-depth images count in the work budget's memory (8 bytes a pixel per host thread,
+  // at least one, and rank 0's total).
+  double predicted[2] = {0, 0};
+  for (int rays = 0; rays < 2; ++rays) {
+    nlohmann::json m = scene;
+    m["render"]["opacity"] = rays ? "rays" : "passes";
+    const RunResult t = RenderScene(dir, m, "m.png", {"--size", "256x256", "--timings", dir + "/m.json"});
+    ASSERT_EQ(t.exitCode, 0) << t.command << "\n" << t.err;
+    predicted[rays] = nlohmann::json::parse(ReadBytes(dir + "/m.json")).at("predicted_memory_bytes").get<double>();
+  }
+  const double perThread = 8.0 * 256 * 256;
+  EXPECT_GE(predicted[1] - predicted[0], 2 * perThread);
+  EXPECT_LE(predicted[1] - predicted[0], (std::thread::hardware_concurrency() + 1) * perThread);
   scene["render"]["opacity"] = "exact";
   ExpectError(RenderScene(dir, scene, "d.png"), 2, {"render.opacity"});
   scene["render"]["opacity"] = "rays";
