@@ -315,4 +315,16 @@ std::string MakeTempDir(const std::string& tag) {
   return pattern;
 }
 
+std::string SplitName(CubeSplit s) {
+  switch (s) {
+    case CubeSplit::kHex: return "Hex";
+    case CubeSplit::kFiveTets: return "FiveTets";
+    case CubeSplit::kSixTets: return "SixTets";
+    case CubeSplit::kTwoWedges: return "TwoWedges";
+    case CubeSplit::kSixPyramids: return "SixPyramids";
+    case CubeSplit::kMixed: return "Mixed";
+  }
+  return "?";
+}
+
 }  // namespace pbvr::test

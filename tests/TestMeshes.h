@@ -11,6 +11,8 @@ namespace pbvr::test {
 // How each cube of a box mesh is split into cells; kMixed: cube (i, j, k) as hex, six tets, two
 // wedges or six pyramids by (i + j + k) % 4 (an FEM mesh of mixed kinds).
 enum class CubeSplit { kHex, kFiveTets, kSixTets, kTwoWedges, kSixPyramids, kMixed };
+// The split's name for test names ("Hex", "FiveTets", ...).
+std::string SplitName(CubeSplit s);
 
 struct Box {
   std::array<double, 3> lo{0, 0, 0}, hi{1, 1, 1};

@@ -97,18 +97,6 @@ TEST_P(OpacityRaysSlab, HomogeneousSlabIsExactInEveryPixel) {
   EXPECT_GT(worstPasses, 10 * kColourTolerance) << dir;
 }
 
-std::string SplitName(CubeSplit s) {
-  switch (s) {
-    case CubeSplit::kHex: return "Hex";
-    case CubeSplit::kFiveTets: return "FiveTets";
-    case CubeSplit::kSixTets: return "SixTets";
-    case CubeSplit::kTwoWedges: return "TwoWedges";
-    case CubeSplit::kSixPyramids: return "SixPyramids";
-    case CubeSplit::kMixed: return "Mixed";
-  }
-  return "?";
-}
-
 INSTANTIATE_TEST_SUITE_P(E2E, OpacityRaysSlab,
                          ::testing::Combine(::testing::Bool(), ::testing::Values(0.5, 0.9),
                                             ::testing::Values(CubeSplit::kSixTets, CubeSplit::kHex, CubeSplit::kTwoWedges,

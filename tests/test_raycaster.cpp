@@ -231,18 +231,6 @@ double MaxError(const MeshPartition& mesh, const TransferFunction& tf, const Cam
   return worst;
 }
 
-std::string SplitName(CubeSplit s) {
-  switch (s) {
-    case CubeSplit::kHex: return "Hex";
-    case CubeSplit::kFiveTets: return "FiveTets";
-    case CubeSplit::kSixTets: return "SixTets";
-    case CubeSplit::kTwoWedges: return "TwoWedges";
-    case CubeSplit::kSixPyramids: return "SixPyramids";
-    case CubeSplit::kMixed: return "Mixed";
-  }
-  return "?";
-}
-
 const auto kAllSplits = ::testing::Values(CubeSplit::kHex, CubeSplit::kFiveTets, CubeSplit::kSixTets,
                                           CubeSplit::kTwoWedges, CubeSplit::kSixPyramids);
 

@@ -40,18 +40,6 @@ nlohmann::json Scene(const TfModel& tf, const CameraModel& cam, std::array<doubl
   return FieldScene("slab.vtu", kW, kH, bg, cam, tf, passes, seed);
 }
 
-std::string SplitName(CubeSplit s) {
-  switch (s) {
-    case CubeSplit::kHex: return "Hex";
-    case CubeSplit::kFiveTets: return "FiveTets";
-    case CubeSplit::kSixTets: return "SixTets";
-    case CubeSplit::kTwoWedges: return "TwoWedges";
-    case CubeSplit::kSixPyramids: return "SixPyramids";
-    case CubeSplit::kMixed: return "Mixed";
-  }
-  return "?";
-}
-
 // ---------------------------------------------------------------------------------------------
 // Homogeneous slab: constant field, colour c, opacity alpha over unit distance d.
 using HomogeneousParam =

@@ -7,12 +7,6 @@
 
 #include "pbvr/Error.hpp"
 
-#if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
-#define PBVR_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
-#else
-#define PBVR_AVX2_CLONE
-#endif
-
 namespace pbvr {
 namespace {
 
@@ -113,7 +107,7 @@ struct RowRays {
 };
 
 template <bool kPerspective>
-PBVR_AVX2_CLONE void RowDepths(const RowRays& row, const TauPrimitive& F, double a0, double da, int n,
+void RowDepths(const RowRays& row, const TauPrimitive& F, double a0, double da, int n,
                                double* __restrict lambda) {
   const RowRays r = row;  // in registers: the stores to lambda cannot alias it
   for (int k = 0; k < n; ++k) {
