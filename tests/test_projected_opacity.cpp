@@ -199,6 +199,32 @@ TEST(OpacityRays, TrilinearFieldInHexahedraWithinItsInterpolationBound) {
   }
 }
 
+// The camera inside the mesh: the cells that cross the near plane count only in front of it, as
+// their particles do. Mean A over the image against the passes' coverage at 256 passes (z <= 4.6:
+// a false-alarm rate of 4e-6), both views of the slab.
+TEST(OpacityRays, CameraInsideTheMeshCountsFromTheNearPlane) {
+  const std::string dir = MakeTempDir("opacity-inside");
+  auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, CubeSplit::kSixTets);
+  AddLinearPointField(grid, "f", 0.0, {0.2, 0.1, 1});
+  WriteMesh(grid, dir + "/slab.vtu");
+  TfModel tf = TfModel::Constant({1, 1, 1}, 0.6, 0.5, {-1.0, 1.0});
+  CameraModel cam;
+  cam.position = {0.1, 0.2, 0.1};
+  cam.focalPoint = {0.3, 0.1, -1};
+  cam.viewAngle = 60;
+  nlohmann::json scene = FieldScene("slab.vtu", kW, kH, {0, 0, 0}, cam, tf, 256, TestSeed(17));
+  const Rendered img = RenderBoth(dir, scene);
+  ASSERT_EQ(img.rays.channels, 4);
+  std::vector<double> rays, passes;
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) rays.push_back(img.rays.At(x, y, 3)), passes.push_back(img.passes.At(x, y, 3));
+  const MeanSe r = Summarize(rays), p = Summarize(passes);
+  ASSERT_GT(r.mean, 0.05) << "the view should see the slab";
+  // The passes' per-pixel noise is binomial: sqrt(A(1-A)/256) <= 1/32; over the image's pixels.
+  const double se = std::sqrt(p.mean * (1 - p.mean) / 256 / rays.size()) + 1e-6;
+  EXPECT_LE(std::abs(r.mean - p.mean), 4.6 * se) << "rays " << Describe(r) << ", passes " << Describe(p);
+}
+
 TEST(OpacityRays, RefusesWhatItCannotRenderAndCountsItsMemory) {
   const std::string dir = MakeTempDir("opacity-refuse");
   auto tets = MakeBoxMesh(Box{kLo, kHi}, 2, 2, 1, CubeSplit::kSixTets);

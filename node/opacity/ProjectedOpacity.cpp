@@ -107,8 +107,7 @@ struct RowRays {
 };
 
 template <bool kPerspective>
-void RowDepths(const RowRays& row, const TauPrimitive& F, double a0, double da, int n,
-                               double* __restrict lambda) {
+void RowDepths(const RowRays& row, const TauPrimitive& F, double a0, double da, int n, double* __restrict lambda) {
   const RowRays r = row;  // in registers: the stores to lambda cannot alias it
   for (int k = 0; k < n; ++k) {
     const double a = a0 + k * da;
@@ -150,23 +149,30 @@ struct View {
 void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[4], std::vector<double>& lambda,
             std::vector<uint64_t>& out, OpticalDepthStats& st) {
   const int W = v.W, H = v.H, R = v.R;
-  // The nodes on the image, in sub-pixel units (centre k at k + 0.5); the whole image where a
-  // node lies before the near plane.
-  double px[4], py[4];
-  bool behind = false, inFront = false;
-  for (int p = 0; p < 4; ++p) {
-    const double z = Dot(x[p], v.dir), a = Dot(x[p], v.right), b = Dot(x[p], v.up);
-    if (v.perspective && z < v.vp.nearZ) {
-      behind = true;
-      continue;
-    }
-    inFront = true;
-    const double inv = v.perspective ? 1.0 / z : 1.0;
-    px[p] = (v.vp.halfW + a * v.scale * inv) * R, py[p] = (v.vp.halfH - b * v.scale * inv) * R;
-  }
-  if (!inFront) return;
-  double y0 = 0, y1 = H * R;
-  if (!behind) y0 = std::min({py[0], py[1], py[2], py[3]}), y1 = std::max({py[0], py[1], py[2], py[3]});
+  // The part in front of the near plane (perspective) projects into the hull of its nodes there and
+  // of the plane's crossings of its edges: those points on the image, in sub-pixel units (centre k
+  // at k + 0.5).
+  double px[10], py[10], z[4];
+  int m = 0;
+  for (int p = 0; p < 4; ++p) z[p] = Dot(x[p], v.dir);
+  auto add = [&](const V3& X, double depth) {
+    const double inv = v.perspective ? 1.0 / depth : 1.0;
+    px[m] = (v.vp.halfW + Dot(X, v.right) * v.scale * inv) * R;
+    py[m] = (v.vp.halfH - Dot(X, v.up) * v.scale * inv) * R;
+    ++m;
+  };
+  for (int p = 0; p < 4; ++p)
+    if (!v.perspective || z[p] >= v.vp.nearZ) add(x[p], z[p]);
+  if (m == 0) return;
+  if (v.perspective && m < 4)
+    for (int p = 0; p < 4; ++p)
+      for (int q = p + 1; q < 4; ++q)
+        if ((z[p] >= v.vp.nearZ) != (z[q] >= v.vp.nearZ)) {
+          const double f = (v.vp.nearZ - z[p]) / (z[q] - z[p]);
+          add({x[p][0] + f * (x[q][0] - x[p][0]), x[p][1] + f * (x[q][1] - x[p][1]), x[p][2] + f * (x[q][2] - x[p][2])},
+              v.vp.nearZ);
+        }
+  const double y0 = *std::min_element(py, py + m), y1 = *std::max_element(py, py + m);
   const int j0 = std::max(0, int(std::ceil(y0 - 0.5))), j1 = std::min(H * R - 1, int(std::floor(y1 - 0.5)));
   if (j0 > j1) return;
   Tet t;
@@ -178,19 +184,16 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
   for (int f = 0; f < 4; ++f) nDir[f] = Dot(t.n[f], v.dir), nRight[f] = Dot(t.n[f], v.right), nUp[f] = Dot(t.n[f], v.up);
   for (int j = j0; j <= j1; ++j) {
     const double yc = j + 0.5;
-    // The row's span of the nodes' hull: the extremes of the 6 node pairs' crossings of the row.
-    double xl = 0, xr = W * R;
-    if (!behind) {
-      xl = INFINITY, xr = -INFINITY;
-      for (int p = 0; p < 4; ++p)
-        for (int q = p + 1; q < 4; ++q) {
-          const double ya = py[p], yb = py[q];
-          if ((yc < std::min(ya, yb)) || (yc > std::max(ya, yb))) continue;
-          const double xc = ya == yb ? px[p] : px[p] + (px[q] - px[p]) * (yc - ya) / (yb - ya);
-          const double xq = ya == yb ? px[q] : xc;
-          xl = std::min({xl, xc, xq}), xr = std::max({xr, xc, xq});
-        }
-    }
+    // The row's span of the points' hull: the extremes of the point pairs' crossings of the row.
+    double xl = INFINITY, xr = -INFINITY;
+    for (int p = 0; p < m; ++p)
+      for (int q = p + 1; q < m; ++q) {
+        const double ya = py[p], yb = py[q];
+        if ((yc < std::min(ya, yb)) || (yc > std::max(ya, yb))) continue;
+        const double xc = ya == yb ? px[p] : px[p] + (px[q] - px[p]) * (yc - ya) / (yb - ya);
+        const double xq = ya == yb ? px[q] : xc;
+        xl = std::min({xl, xc, xq}), xr = std::max({xr, xc, xq});
+      }
     const int i0 = std::max(0, int(std::ceil(xl - 0.5))), i1 = std::min(W * R - 1, int(std::floor(xr - 0.5)));
     if (i0 > i1) continue;
     const double b = (v.vp.halfH - yc / R) / v.scale;
@@ -309,7 +312,7 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
       AddTet(v, F, x, s, lambda, out, st);
       continue;
     }
-    if (kind == kHexahedron && !NearlyAffine(x, s)) {  // its 8 octants, each nearly affine
+    if (kind == kHexahedron && !NearlyAffine(x, s)) {  // its 8 octants, each in 6 tets
       for (int oct = 0; oct < 8; ++oct) {
         V3 hx[8];
         double hs[8];
