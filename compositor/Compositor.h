@@ -41,6 +41,10 @@ class Compositor {
   virtual void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const = 0;
   // The pixels of grid's converged tiles take no further passes (PassAverager::Stop). Local.
   virtual void StopTiles(const TileGrid& grid) = 0;
+  // render.opacity "rays": the whole image's optical depth (OpticalDepthImage::sum, one per pixel,
+  // the same on every rank, alive until Reset), so that the error estimates above are those of the
+  // opacity-corrected image (PassAverager::UseOpticalDepth); nullptr: the passes' own. Local.
+  virtual void UseOpticalDepth(const uint64_t* depth) = 0;
 };
 
 inline double ErrorOfVarianceSum(double total, size_t pixels) { return 255.0 * std::sqrt(total / double(pixels)); }

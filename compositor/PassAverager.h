@@ -48,6 +48,26 @@ class PassAverager {
   // Adds each pixel's sum over RGB of Var(pixel mean) to perTile[tileOf[i]] (tileOf: one entry per pixel).
   void AddMeanVarianceByTile(const std::vector<uint32_t>& tileOf, std::vector<double>& perTile) const;
 
+  // render.opacity "rays": `depth` holds this run's pixels' optical depth (OpticalDepthImage's fixed
+  // point, one per pixel, kept alive by the caller until Reset), nullptr for the passes' own
+  // opacity. A pixel with Lambda > 0 is then shown as alpha C^ + (1 - alpha) b
+  // (compositor/OpacityCorrection.h), C^ the mean of its h covered passes, so the variances above
+  // become alpha^2 s^2 / h per channel, s^2 the covered passes' sample variance; with h < 2, the
+  // pooled s^2 of the covered passes over max(h, 1) (a pixel no pass covered takes its
+  // neighbours' colour: counted as one covered pass). The pool is SetPooledVariance's (the whole
+  // image's, so that the sums do not depend on how the image is split into tiles), else this
+  // run's own. Finish is unchanged.
+  void UseOpticalDepth(const uint64_t* depth) { depth_ = depth; }
+  bool UsesOpticalDepth() const { return depth_ != nullptr; }
+  // The pool's parts over this run: per channel the covered passes' sums of squared deviations
+  // (0-1 scale) of the pixels with Lambda > 0 and h >= 2, and their degrees of freedom, sum of h - 1.
+  struct CoveredSpread {
+    double squares[3] = {0, 0, 0}, freedom = 0;
+  };
+  CoveredSpread LocalCoveredSpread() const;
+  // The pooled s^2 per channel for the pixels with h < 2 (until Reset).
+  void SetPooledVariance(const CoveredSpread& total);
+
  private:
   int passes_ = 0;
   std::array<double, 3> background_;
@@ -59,8 +79,12 @@ class PassAverager {
   std::vector<uint32_t> stoppedAt_;
   // Covered(): the sums are zero outside [coveredFirst_, coveredEnd_) (empty while first >= end).
   size_t coveredFirst_ = SIZE_MAX, coveredEnd_ = 0;  // per pixel (empty: none stopped): its passes if stopped, else 0
+  const uint64_t* depth_ = nullptr;  // UseOpticalDepth
+  bool pooledSet_ = false;
+  std::array<double, 3> pooled_{};  // SetPooledVariance's, while pooledSet_
+  std::array<double, 3> Pooled() const;
   uint32_t PassesOf(size_t i) const { return stoppedAt_.empty() || stoppedAt_[i] == 0 ? uint32_t(passes_) : stoppedAt_[i]; }
-  double MeanVarianceOf(size_t i) const;
+  double MeanVarianceOf(size_t i, const std::array<double, 3>& pooled) const;
 };
 
 }  // namespace pbvr

@@ -15,6 +15,7 @@
 #include "common/HugePageBuffer.h"
 #include "compositor/MinZMerge.h"
 #include "compositor/PassAverager.h"
+#include "compositor/PooledVariance.h"
 
 namespace pbvr {
 namespace {
@@ -101,9 +102,11 @@ class ReduceScatterCompositor final : public Compositor {
     stats_ = CompositeStats{};
     hulls_.assign(size_t(size_), {0, 0});
     stopped_ = false;
+    depth_ = false;
   }
 
   double EstimatedError() override {
+    PoolCoveredVariance(averager_.get(), depth_, comm_);
     double local = LocalVarianceSum(), total = 0;
     MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
     return ErrorOfVarianceSum(total, pixels_);
@@ -118,6 +121,11 @@ class ReduceScatterCompositor final : public Compositor {
   void StopTiles(const TileGrid& grid) override {
     stopped_ = stopped_ || grid.convergedCount > 0;  // the same grid on every rank
     if (mine_ > 0) averager_->Stop(grid.StoppedPixels(TileFirst(rank_), mine_));
+  }
+
+  void UseOpticalDepth(const uint64_t* depth) override {
+    depth_ = depth != nullptr;
+    averager_->UseOpticalDepth(depth ? depth + TileFirst(rank_) : nullptr);
   }
 
  private:
@@ -196,6 +204,7 @@ class ReduceScatterCompositor final : public Compositor {
   std::vector<std::pair<size_t, size_t>> hulls_;
   std::pair<size_t, size_t> batchHull_{0, 0};
   bool stopped_ = false;
+  bool depth_ = false;  // UseOpticalDepth: the estimates pool the covered variance over the ranks
   uint64_t* Staging() const { return static_cast<uint64_t*>(staging_.data()); }
   HugePageBuffer staging_;  // two chunks of received fragments
   CompositeStats stats_;

@@ -6,6 +6,7 @@
 
 #include "compositor/Compositor.h"
 #include "compositor/PassAverager.h"
+#include "compositor/PooledVariance.h"
 
 namespace pbvr {
 namespace {
@@ -57,9 +58,11 @@ class ReduceToRootCompositor final : public Compositor {
   void Reset() override {
     averager_.Reset();
     stats_ = CompositeStats{};
+    depth_ = false;
   }
 
   double EstimatedError() override {
+    PoolCoveredVariance(rank_ == 0 ? &averager_ : nullptr, depth_, comm_);
     double local = LocalVarianceSum(), total = 0;
     MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
     return ErrorOfVarianceSum(total, pixels_);
@@ -75,9 +78,15 @@ class ReduceToRootCompositor final : public Compositor {
     if (rank_ == 0) averager_.Stop(grid.StoppedPixels(0, pixels_));
   }
 
+  void UseOpticalDepth(const uint64_t* depth) override {
+    depth_ = depth != nullptr;
+    averager_.UseOpticalDepth(depth);
+  }
+
  private:
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1, width_, height_;
+  bool depth_ = false;  // UseOpticalDepth: the estimates pool the covered variance over the ranks
   size_t pixels_;
   PassAverager averager_;
   std::vector<uint64_t> buffer_;

@@ -489,8 +489,8 @@ FrameMemory RenderSession::SessionFrameMemory(const FrameSettings& frame, const 
                                       (level > 1 ? double(frame.width) * frame.height : 0.0));
     if (reduce && size_ > 1) m[kMergedBatchBuffer] = batchBytes;
   }
-  if (frame.render.opacity == Opacity::kRays)  // a thread's sums each, rank 0's total (8 bytes a pixel)
-    m[kOpacityBuffer] = 8.0 * frame.width * frame.height * (OpacityThreads() + (rank_ == 0 ? 1 : 0));
+  if (frame.render.opacity == Opacity::kRays)  // a thread's sums each, and the ranks' total (8 bytes a pixel)
+    m[kOpacityBuffer] = 8.0 * frame.width * frame.height * (OpacityThreads() + 1);
   return m;
 }
 
@@ -515,8 +515,7 @@ int RenderSession::OpacityThreads() const {
 void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene) {
   const RenderSpec& r = scene.render;
   RunAgreed(comm_, [&] {
-    const char* why = r.targetError > 0                 ? "does not combine with render.target_error"
-                      : r.subpixelLevel > 1             ? "needs render.subpixel_level 1"
+    const char* why = r.subpixelLevel > 1             ? "needs render.subpixel_level 1"
                       : r.count != CountMode::kPoisson  ? "needs render.count \"poisson\""
                       : r.hardCore                      ? "does not combine with render.hard_core"
                                                         : nullptr;
@@ -533,9 +532,8 @@ void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSet
   OpacityCache cache{view, tfVersion_, r.opacityRays, {}};
   cache.depth.width = local.width;
   cache.depth.height = local.height;
-  if (rank_ == 0) cache.depth.sum.assign(local.sum.size(), 0);
-  MPI_Reduce(local.sum.data(), rank_ == 0 ? cache.depth.sum.data() : nullptr, int(local.sum.size()), MPI_UINT64_T,
-             MPI_SUM, 0, comm_);
+  cache.depth.sum.assign(local.sum.size(), 0);  // every rank's: the tile owners estimate its error
+  MPI_Allreduce(local.sum.data(), cache.depth.sum.data(), int(local.sum.size()), MPI_UINT64_T, MPI_SUM, comm_);
   opacity_ = std::move(cache);
 }
 
@@ -579,6 +577,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   const bool rays = scene.render.opacity == Opacity::kRays;
   if (rays) {
     UpdateOpacity(view, scene);
+    compositor_->UseOpticalDepth(opacity_->depth.sum.data());
     report.clock.Lap("opacity");
   }
 

@@ -137,7 +137,7 @@ class RenderSession {
   bool withIntegral_ = false;
   std::optional<TransferFunction> tf_;
   uint64_t tfVersion_ = 0;     // counts the transfer functions (and fields) tf_ was made for
-  // render.opacity "rays": the last view's summed optical depth (rank 0; other ranks keep the key).
+  // render.opacity "rays": the last view's summed optical depth (every rank: its tile's error estimate needs it).
   struct OpacityCache {
     device::ViewParams view;
     uint64_t tfVersion;

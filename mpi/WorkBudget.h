@@ -27,7 +27,7 @@ enum FrameBuffer : int {
   kImageTileBuffer,      // this rank's averaged image tile (RGBA floats)
   kGatheredImageBuffer,  // rank 0: the gathered fine image and the image at its final size
   kMergedBatchBuffer,    // rank 0 of the reduce compositor: the merged z-buffers of a batch
-  kOpacityBuffer,        // render.opacity "rays": the optical-depth sums (per host thread, rank 0's total)
+  kOpacityBuffer,        // render.opacity "rays": the optical-depth sums (per host thread, and the ranks' total)
   kFrameBufferCount
 };
 using FrameMemory = std::array<double, kFrameBufferCount>;  // bytes per buffer

@@ -27,9 +27,9 @@
 #   too big to ray cast, a coarser twin; say so), RAYCAST_MAX_CELLS (2e7: above it no ray cast),
 #   PV_TIMEOUT, SERVE_TIMEOUT (1800 s each: a pvbatch run or a serve session past it is stopped and
 #   reported; the serve frames answered by then count), OPACITY (empty: each scene's own
-#   render.opacity; "rays" or "passes": every pbvr frame but the error-target ones, which take
-#   "passes"; the serve session's view stays, so its steady frames reuse the first frame's opacity
-#   and the one-shot render pays it).
+#   render.opacity; "rays" or "passes": every pbvr frame, the error-target ones included; the serve
+#   session's view stays, so its steady frames reuse the first frame's opacity and the one-shot
+#   render pays it).
 # The machine may be shared: every row records the load average when it was measured; scenes are
 # run one after the other, pvbatch and pbvr alternating per scene.
 set -euo pipefail
@@ -214,7 +214,7 @@ if target:
         for r in range(repeat):
             print(json.dumps({"output": f"{prefix}_target{'_tiles' if tiles else ''}.exr",
                               "render": {"passes": 16384, "target_error": float(target), "converged_tiles": tiles,
-                                         "opacity": "passes"}}))
+                                         **given}}))
 PY
   if ! capped /usr/bin/time -f "serve wall %e s, max RSS %M KB" timeout -k 10 "$SERVE_TIMEOUT" mpirun --bind-to none -np "$NP" "$PBVR" serve "$scene" < "$req" > "$answers" 2> "$OUT/${name}_serve.log"; then
     log "$name: pbvr serve failed: $(grep -v '^serve wall' "$OUT/${name}_serve.log" | tail -2 | tr '\n' ' ') ($(tail -1 "$OUT/${name}_serve.log"))"

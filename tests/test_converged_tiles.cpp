@@ -6,8 +6,10 @@
 //
 // Statistics (tests/TwoRenderBias.h): each mode is rendered twice with independent seeds, which
 // gives the squared bias B^2 against the 4 x 4-ray reference and the noise E^2 of a render, each
-// with its standard error over the 4096 pixels. Per mode 2 sampling comparisons (bias; estimate not
-// optimistic), 4 in all, at a family-wise false-alarm rate of 1e-3 (Bonferroni, z = 3.5):
+// with its standard error over the 4096 pixels. Four modes: the passes' opacity and
+// render.opacity "rays" (whose estimate is that of the opacity-corrected pixel, PassAverager::
+// UseOpticalDepth), each with and without tiles. Per mode 2 sampling comparisons (bias; estimate
+// not optimistic), 8 in all, at a family-wise false-alarm rate of 1e-3 (Bonferroni, z = 3.7):
 //  - B^2 <= beta^2 + z SE, beta = E(2 x 2 rays, 4 x 4 rays) bounding the reference's own error
 //    (test_accuracy.cpp derives it: a bias allowance for the reference, not a sampling bound);
 //  - mean of the two estimates^2 >= noise E^2 - z SE.
@@ -31,6 +33,11 @@ namespace {
 
 constexpr int kSize = 64;
 constexpr double kTarget = 3.0;
+// render.opacity "rays" reaches kTarget within its first batch of 8 passes: a lower target, so that
+// tiles stop early there too. Its opacity takes 2 x 2 rays per pixel, the quadrature beta allows
+// for (with one ray at the pixel centre its bias against the 4 x 4 box, B^2 about 0.05, is 2 to 3
+// standard errors above beta^2 here).
+constexpr double kRaysTarget = 0.6;
 
 // A box with a linear field through a kinked transfer function, seen obliquely in perspective, so
 // that background, thin and thick parts give tiles that converge at very different pass counts.
@@ -63,7 +70,7 @@ nlohmann::json ReadTimings(const std::string& path) {
 TEST(ConvergedTiles, EstimateAgreesWithErrorAgainstRayCastAndTilesStopEarly) {
   const std::string dir = MakeTempDir("converged-tiles");
   const uint32_t seeds[2] = {TestSeed(31), TestSeed(32)};  // $PBVR_TEST_SEED
-  const double z = BonferroniZ(1e-3, 4);
+  const double z = BonferroniZ(1e-3, 8);
   const std::string scene = WriteScene(dir, seeds[0]);
   RunResult ref = RunPbvr({"raycast", scene, "-o", dir + "/ref.exr", "--rays-per-pixel", "4"});
   ASSERT_EQ(ref.exitCode, 0) << ref.err;
@@ -75,13 +82,19 @@ TEST(ConvergedTiles, EstimateAgreesWithErrorAgainstRayCastAndTilesStopEarly) {
   // The same scene with tiles of 8 x 8 pixels (64 tiles) and without: both must meet the target as
   // measured, and their estimates must say so.
   double particlesPerPass[2] = {0, 0};
-  for (const std::string mode : {"scene", "tiled"}) {
+  for (const std::string mode : {"scene", "tiled", "rays", "rays-tiled"}) {
+    const bool tiled = mode.find("tiled") != std::string::npos, rays = mode.rfind("rays", 0) == 0;
     Image img[2];
     double estimate2 = 0;
     std::string passes;
     for (int k = 0; k < 2; ++k) {
       nlohmann::json doc = nlohmann::json::parse(ReadBytes(WriteScene(dir, seeds[k], mode + std::to_string(k))));
-      if (mode == "tiled") doc["render"]["converged_tiles"] = 8;
+      if (tiled) doc["render"]["converged_tiles"] = 8;
+      if (rays) {
+        doc["render"]["opacity"] = "rays";
+        doc["render"]["opacity_rays"] = 2;
+        doc["render"]["target_error"] = kRaysTarget;
+      }
       const std::string sceneK = dir + "/" + mode + std::to_string(k) + ".json";
       WriteJson(doc, sceneK);
       const std::string out = dir + "/" + mode + std::to_string(k) + ".exr", timings = out + ".json";
@@ -92,11 +105,11 @@ TEST(ConvergedTiles, EstimateAgreesWithErrorAgainstRayCastAndTilesStopEarly) {
       const double estimate = t["estimated_error"].get<double>();
       estimate2 += 0.5 * estimate * estimate;
       passes += std::to_string(t["passes"].get<int>()) + " ";
-      EXPECT_LE(estimate, kTarget) << mode << " seed " << seeds[k];
+      EXPECT_LE(estimate, rays ? kRaysTarget : kTarget) << mode << " seed " << seeds[k];
       EXPECT_LT(t["passes"].get<int>(), 8192) << "the target was not reached";
       if (k > 0) continue;
-      particlesPerPass[mode == "tiled"] = t["particles"].get<double>() / t["passes"].get<double>();
-      if (mode == "tiled") {
+      if (!rays) particlesPerPass[tiled] = t["particles"].get<double>() / t["passes"].get<double>();
+      if (tiled) {
         ASSERT_TRUE(t.contains("tiles_converged_early"));
         EXPECT_EQ(t["tiles"].get<int>(), 64);
         EXPECT_GT(t["tiles_converged_early"].get<int>(), 0) << "no tile stopped before the frame did";

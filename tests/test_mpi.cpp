@@ -128,6 +128,21 @@ TEST(Mpi, ProjectedOpacityIndependentOfRankCountAndSplit) {
     EXPECT_TRUE(Render(dir, p, pvtuScene, "pvtu_" + std::to_string(p) + ".exr", rays) == reference)
         << "4-piece .pvtu on " << p << " ranks differs from the .vtu on 1 rank (" << dir << ")";
   }
+  // Error-target mode: each rank estimates its own tile's error with the summed optical depth, so
+  // the ranks stop after the same passes, with tiles too.
+  const std::vector<std::string> target{"--opacity", "rays", "--target-error", "1", "--passes", "4096"};
+  for (int tiles : {0, 8}) {
+    nlohmann::json doc = nlohmann::json::parse(ReadBytes(pvtuScene));
+    doc["render"]["converged_tiles"] = tiles;
+    WriteJson(doc, dir + "/tiles.json");
+    const std::string one = Render(dir, 1, dir + "/tiles.json", "target_1.exr", target);
+    ASSERT_FALSE(one.empty());
+    EXPECT_FALSE(one == reference) << "the target made no difference";
+    for (int p : {2, 3})
+      EXPECT_TRUE(Render(dir, p, dir + "/tiles.json", "target_" + std::to_string(p) + ".exr", target) == one)
+          << "tiles " << tiles << ": "
+          << "error-target mode on " << p << " ranks differs from 1 rank (" << dir << ")";
+  }
 }
 
 TEST(Mpi, FourAndEightPieceSplitsGiveTheSameImage) {

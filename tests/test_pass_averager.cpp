@@ -180,6 +180,49 @@ TEST(PassAverager, ResetAfterACoveredRunForgetsIt) {
   EXPECT_EQ(reused.SumOfMeanVariance(), fresh.SumOfMeanVariance());
 }
 
+// With the optical depth (render.opacity "rays"), closed form on 4 pixels of 4 passes, background
+// (0.5, 0.5, 0.5): pixel 0 has Lambda = 0 and one particle (the passes' own variance); pixel 1
+// Lambda = ln 2 (alpha 1/2) and 3 covered passes of red codes 0, 1023, 1023 (green, blue 0): its
+// variance is alpha^2 s^2 / 3 with s^2 = 1/3 in red; pixel 2 Lambda = ln 4 (alpha 3/4) and one
+// covered pass, pixel 3 alpha 3/4 and none: each alpha^2 times the pooled s^2 (pixel 1's alone,
+// or what SetPooledVariance gives).
+TEST(PassAverager, OpticalDepthGivesTheCorrectedPixelsVariance) {
+  const std::array<double, 3> bg{0.5, 0.5, 0.5};
+  const int n = 4;
+  std::vector<uint64_t> f(4 * n, kEmptyFragment);
+  f[0 * n + 2] = Fragment(0, 7, 1023, 1023, 1023);
+  f[1 * n + 0] = Fragment(0, 7, 0, 0, 0);
+  f[1 * n + 1] = Fragment(0, 7, 1023, 0, 0);
+  f[1 * n + 3] = Fragment(0, 7, 1023, 0, 0);
+  f[2 * n + 1] = Fragment(0, 7, 1023, 1023, 0);
+  const auto fixed = [](double lambda) { return uint64_t(std::llround(lambda * 4294967296.0)); };
+  const std::vector<uint64_t> depth{0, fixed(std::log(2.0)), fixed(std::log(4.0)), fixed(std::log(4.0))};
+  PassAverager avg(4, bg);
+  avg.Add(f.data(), n, 0);
+  const double plain = avg.SumOfMeanVariance();
+  avg.UseOpticalDepth(depth.data());
+  const double pixel0 = 3 * 0.0625 / 4;  // per channel, values 1, b, b, b: s^2 = 0.0625, over 4 passes
+  const double s2 = 1.0 / 3.0;                        // red of pixel 1: 0, 1, 1
+  const double pixel1 = 0.25 * s2 / 3, pixel23 = 2 * 0.5625 * s2;
+  EXPECT_NEAR(avg.SumOfMeanVariance(), pixel0 + pixel1 + pixel23, 1e-6);
+  EXPECT_NE(avg.SumOfMeanVariance(), plain);
+  std::vector<double> perTile(2, 0.0);
+  avg.AddMeanVarianceByTile({0, 0, 1, 1}, perTile);
+  EXPECT_NEAR(perTile[0], pixel0 + pixel1, 1e-6);
+  EXPECT_NEAR(perTile[1], pixel23, 1e-6);
+  const PassAverager::CoveredSpread spread = avg.LocalCoveredSpread();
+  EXPECT_NEAR(spread.squares[0], 2.0 / 3.0, 1e-9);
+  EXPECT_EQ(spread.squares[1], 0.0);
+  EXPECT_EQ(spread.freedom, 2.0);
+  avg.SetPooledVariance({{0.1, 0.2, 0.3}, 4});  // other ranks' tiles: s^2 = (0.025, 0.05, 0.075)
+  EXPECT_NEAR(avg.SumOfMeanVariance(), pixel0 + pixel1 + 2 * 0.5625 * 0.15, 1e-6);
+  avg.SetPooledVariance({});  // no pixel anywhere with two covered passes: 1/4 per channel
+  EXPECT_NEAR(avg.SumOfMeanVariance(), pixel0 + pixel1 + 2 * 0.5625 * 0.75, 1e-6);
+  avg.Reset();  // forgets the optical depth with the passes
+  avg.Add(f.data(), n, 0);
+  EXPECT_EQ(avg.SumOfMeanVariance(), plain);
+}
+
 // NoParticle is what Finish gives a pixel no pass reached, bit for bit, for any pass count.
 TEST(PassAverager, NoParticleIsFinishOfAnEmptyPixel) {
   const std::array<double, 3> bg{0.1, 1.0 / 3.0, 0.7};

@@ -238,7 +238,6 @@ TEST(OpacityRays, RefusesWhatItCannotRenderAndCountsItsMemory) {
   scene["render"]["count"] = "rounding";
   ExpectError(RenderScene(dir, scene, "a.png"), 2, {"render.opacity", "render.count"});
   scene["render"].erase("count");
-  ExpectError(RenderScene(dir, scene, "b.png", {"--target-error", "2"}), 2, {"render.opacity", "target_error"});
   ExpectError(RenderScene(dir, scene, "c.png", {"--subpixel-level", "2"}), 2, {"render.opacity", "subpixel_level"});
   // The optical-depth images count in the work budget's memory (8 bytes a pixel per host thread,
   // at least one, and rank 0's total).

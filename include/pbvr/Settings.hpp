@@ -78,7 +78,7 @@ struct RenderSpec {
   int convergedTiles = 0;       // > 0 with targetError: square tiles of this many (fine) pixels a side
                                 // stop taking passes once their own estimate is below the target
   bool predictParticles = false;  // each new view's plan also predicts the particles (timings' predicted_particles)
-  Opacity opacity = Opacity::kPasses;  // kRays: Poisson counts, no target error or hard core, sub-pixel level 1
+  Opacity opacity = Opacity::kPasses;  // kRays: Poisson counts, no hard core, sub-pixel level 1
   int opacityRays = 1;                 // kRays: opacityRays^2 rays per pixel
   // The default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at least 128 MB
   // (the paper's 49 passes at 512^2 in one visit of each cell), at most 256. With subdivision every
