@@ -107,6 +107,40 @@ INSTANTIATE_TEST_SUITE_P(E2E, OpacityRaysSlab,
                                   SplitName(std::get<2>(info.param));
                          });
 
+// The camera on the slab's axis, where the 6-tet split's diagonal faces contain the eye (or, in
+// parallel, the view direction): the rays of the pixels on the image's diagonals (or on the
+// cells' diagonals) lie in faces that two tets share and must count once. A per pixel as in the
+// homogeneous slab above, for the split cubes and the hexahedra.
+TEST(OpacityRays, RaysInSharedFacesCountOnce) {
+  const std::string dir = MakeTempDir("opacity-faces");
+  for (CubeSplit split : {CubeSplit::kSixTets, CubeSplit::kHex, CubeSplit::kSixPyramids}) {
+    auto grid = MakeBoxMesh(Box{kLo, kHi}, 4, 4, 2, split);
+    AddLinearPointField(grid, "f", 1.0, {0, 0, 0});
+    WriteMesh(grid, dir + "/slab.vtu");
+    const double alpha = 0.6, tau = -std::log1p(-alpha);
+    const TfModel tf = TfModel::Constant({1, 1, 1}, alpha, 1.0, {0.0, 2.0});
+    for (bool parallel : {false, true}) {
+      CameraModel cam = SlabCamera(parallel);
+      cam.position = {0, 0, 5};
+      nlohmann::json scene = FieldScene("slab.vtu", kW, kH, {0, 0, 0}, cam, tf, 4, 1);
+      scene["render"]["opacity"] = "rays";
+      const RunResult r = RenderScene(dir, scene, "out.exr");
+      ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
+      const Image img = ReadImage(dir + "/out.exr");
+      int wrong = 0;
+      for (int p : InteriorPixels(cam, kW, kH, kLo, kHi, kMargin)) {
+        const Ray ray = PixelRay(cam, kW, kH, p % kW, p / kW);
+        double t0, t1;
+        ASSERT_TRUE(IntersectBox(ray, kLo, kHi, t0, t1));
+        const double expected = HomogeneousPixel(tau, t1 - t0, {1, 1, 1}, {0, 0, 0})[3];
+        wrong += std::abs(img.At(p % kW, p / kW, 3) - expected) > kAlphaTolerance;
+      }
+      EXPECT_EQ(wrong, 0) << SplitName(split) << (parallel ? ", parallel" : ", perspective") << ": pixels whose A is off ("
+                          << dir << ")";
+    }
+  }
+}
+
 // A field varying with depth through a kinked opacity ramp and a colour ramp: A matches the
 // closed-form 1 - exp(-integral of tau) per pixel; RGB's mean residual is zero within kSigmas
 // standard errors (3 channels x 2 cameras, family-wise false-alarm rate 1e-3, Bonferroni), with a

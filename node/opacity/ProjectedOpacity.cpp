@@ -136,6 +136,13 @@ void RowDepths(const RowRays& row, const TauPrimitive& F, double a0, double da, 
   }
 }
 
+// Each ray passes this far (in sub-pixels) right of and below its sub-pixel's centre. A ray that
+// lies in a face shared by two tets, as the centres on an image's diagonal or middle row do for a
+// mesh split along planes through the eye, would be inside both or neither of them, as their face
+// planes round; just off the face it is inside exactly one. Any point of the sub-pixel samples its
+// box filter alike.
+constexpr double kJitterX = 0x1p-20, kJitterY = 0x1.6a09e6p-21;
+
 // What every tet of a frame shares.
 struct View {
   const device::ViewParams& vp;
@@ -173,7 +180,7 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
               v.vp.nearZ);
         }
   const double y0 = *std::min_element(py, py + m), y1 = *std::max_element(py, py + m);
-  const int j0 = std::max(0, int(std::ceil(y0 - 0.5))), j1 = std::min(H * R - 1, int(std::floor(y1 - 0.5)));
+  const int j0 = std::max(0, int(std::ceil(y0 - 0.5 - kJitterY))), j1 = std::min(H * R - 1, int(std::floor(y1 - 0.5 - kJitterY)));
   if (j0 > j1) return;
   Tet t;
   if (!MakeTet(x, s, t)) return;
@@ -183,7 +190,7 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
   double nDir[4], nRight[4], nUp[4];
   for (int f = 0; f < 4; ++f) nDir[f] = Dot(t.n[f], v.dir), nRight[f] = Dot(t.n[f], v.right), nUp[f] = Dot(t.n[f], v.up);
   for (int j = j0; j <= j1; ++j) {
-    const double yc = j + 0.5;
+    const double yc = j + 0.5 + kJitterY;
     // The row's span of the points' hull: the extremes of the point pairs' crossings of the row.
     double xl = INFINITY, xr = -INFINITY;
     for (int p = 0; p < m; ++p)
@@ -194,7 +201,7 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
         const double xq = ya == yb ? px[q] : xc;
         xl = std::min({xl, xc, xq}), xr = std::max({xr, xc, xq});
       }
-    const int i0 = std::max(0, int(std::ceil(xl - 0.5))), i1 = std::min(W * R - 1, int(std::floor(xr - 0.5)));
+    const int i0 = std::max(0, int(std::ceil(xl - 0.5 - kJitterX))), i1 = std::min(W * R - 1, int(std::floor(xr - 0.5 - kJitterX)));
     if (i0 > i1) continue;
     const double b = (v.vp.halfH - yc / R) / v.scale;
     RowRays r;
@@ -214,7 +221,7 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
       r.s0 = sEye + b * gUp, r.s1 = gRight, r.sd0 = gDir, r.sd1 = 0;
     }
     const int n = i1 - i0 + 1;
-    const double a0 = ((i0 + 0.5) / R - v.vp.halfW) / v.scale, da = 1.0 / (R * v.scale);
+    const double a0 = ((i0 + 0.5 + kJitterX) / R - v.vp.halfW) / v.scale, da = 1.0 / (R * v.scale);
     if (v.perspective) RowDepths<true>(r, F, a0, da, n, lambda.data());
     else RowDepths<false>(r, F, a0, da, n, lambda.data());
     st.rays += n;
