@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
 # C: VTK's IOExodus runs FindMPI(C)/FindHDF5 try_compile on .c; the C API and its example.
-project(pbvr VERSION 0.9.0 LANGUAGES C CXX
+project(pbvr VERSION 0.10.0 LANGUAGES C CXX
         DESCRIPTION "Sort-free particle-based volume rendering of distributed unstructured meshes")
 
 set(CMAKE_CXX_STANDARD 20)

@@ -117,7 +117,7 @@ void AddRenderFlags(CLI::App* cmd, RenderArgs& a, bool withScene) {
   a.passSamplingFlag = cmd->add_option("--pass-sampling", a.passSampling,
                                        "stratified (default) or independent (overrides render.pass_sampling)");
   a.opacityFlag = cmd->add_option("--opacity", a.opacity,
-                                  "passes (default) or rays: each pixel's opacity ray-integrated (overrides render.opacity)");
+                                  "auto (default: rays where the frame allows it), passes or rays: each pixel's opacity ray-integrated (overrides render.opacity)");
   a.workBudgetFlag = cmd->add_option("--work-budget", a.workBudget,
                                      "most predicted particle candidates per frame (overrides render.work_budget)");
 }

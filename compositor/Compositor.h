@@ -10,6 +10,7 @@
 
 #include "common/Image.h"
 #include "common/TileGrid.h"
+#include "compositor/VarianceTerms.h"
 
 namespace pbvr {
 
@@ -30,14 +31,18 @@ class Compositor {
   // Starts a new image (the next frame): no passes, zero stats; buffers are kept. Local.
   virtual void Reset() = 0;
   // Expected eq. 17 error (0-255) of the current average against its converged image, from the
-  // per-pixel variance over the passes so far. Collective; the same value on every rank.
+  // per-pixel variance over the passes so far. Collective (one MPI_Allreduce of the ranks'
+  // VarianceTerms); the same value on every rank, for any rank count.
   virtual double EstimatedError() = 0;
-  // This rank's term of EstimatedError's sum over the ranks (local), so that a caller can carry it
-  // in a collective of its own: EstimatedError() = ErrorOfVarianceSum(sum of the terms, Pixels()).
-  virtual double LocalVarianceSum() const = 0;
+  // This rank's terms of EstimatedError's sum over the ranks (local), so that a caller can carry
+  // them in a collective of its own: EstimatedError() = ErrorOfVarianceSum((sum of the terms).Total(),
+  // Pixels()).
+  virtual VarianceTerms LocalVarianceTerms() const = 0;
   virtual size_t Pixels() const = 0;
   // Error-target tiles: adds, per tile of `grid`, the sum over this rank's pixels of Var(pixel
-  // mean) (RGB, 0-1 scale) into perTile (grid.Tiles() entries). Local: sum over ranks to get a tile's.
+  // mean) (RGB, 0-1 scale) into perTile (grid.Tiles() entries), the pool that the last
+  // EstimatedError summed over the ranks given to the pixels without a variance of their own
+  // (VarianceTerms.h). Local: sum over ranks to get a tile's.
   virtual void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const = 0;
   // The pixels of grid's converged tiles take no further passes (PassAverager::Stop). Local.
   virtual void StopTiles(const TileGrid& grid) = 0;
@@ -46,8 +51,6 @@ class Compositor {
   // opacity-corrected image (PassAverager::UseOpticalDepth); nullptr: the passes' own. Local.
   virtual void UseOpticalDepth(const uint64_t* depth) = 0;
 };
-
-inline double ErrorOfVarianceSum(double total, size_t pixels) { return 255.0 * std::sqrt(total / double(pixels)); }
 
 // The default: a reduce-scatter (direct send, local min) into per-rank tiles, tile averaging, MPI_Gatherv.
 std::unique_ptr<Compositor> MakeReduceScatterCompositor(MPI_Comm comm, int width, int height,

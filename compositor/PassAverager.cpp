@@ -29,7 +29,7 @@ void PassAverager::Reset() {
   coveredEnd_ = 0;
   stoppedAt_.clear();
   depth_ = nullptr;
-  pooledSet_ = false;
+  pool_ = NAN;
 }
 
 std::array<float, 4> PassAverager::NoParticle(uint32_t n, const std::array<double, 3>& background) {
@@ -83,22 +83,28 @@ PBVR_AVX2_CLONE void PassAverager::Add(const uint64_t* fragments, int passes, ui
 
 // Var(pixel mean) = unbiased sample variance over the pixel's own n passes / n (0-1 scale, summed
 // over RGB); with the optical depth, that of alpha C^ (UseOpticalDepth).
-double PassAverager::MeanVarianceOf(size_t i, const std::array<double, 3>& pooled) const {
+void PassAverager::AddPixelTerms(size_t i, VarianceTerms& terms) const {
   const double n = PassesOf(i);
-  if (n < 2) return INFINITY;
+  if (n < 2) {
+    terms.known = INFINITY;
+    return;
+  }
   const double lambda = depth_ ? double(depth_[i]) * (1.0 / 4294967296.0) : 0.0;
   if (lambda > 0) {  // OpticalDepthImage::Lambda; alpha as CorrectOpacity takes it
     const double alpha = -std::expm1(-lambda), h = hits_[i];
-    double total = 0;
-    for (int c = 0; c < 3; ++c) {
-      if (h < 2) {  // no variance of its own: the pool's
-        total += pooled[c] / std::max(h, 1.0);
-        continue;
-      }
-      const double s = double(sum_[3 * i + c]) * kCode, q = double(sumSq_[3 * i + c]) * (kCode * kCode);
-      total += std::max(0.0, q - s * s / h) / (h - 1.0) / h;
+    if (h < 2) {  // no variance of its own: the pool's
+      terms.unpooled += alpha * alpha / std::max(h, 1.0);
+      return;
     }
-    return alpha * alpha * total;
+    double squares = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double s = double(sum_[3 * i + c]) * kCode, q = double(sumSq_[3 * i + c]) * (kCode * kCode);
+      squares += std::max(0.0, q - s * s / h);
+    }
+    terms.known += alpha * alpha * squares / ((h - 1.0) * h);
+    terms.squares += squares;
+    terms.freedom += h - 1.0;
+    return;
   }
   const double perPass = 1.0 / n, miss = n - hits_[i];
   double total = 0;
@@ -108,49 +114,20 @@ double PassAverager::MeanVarianceOf(size_t i, const std::array<double, 3>& poole
     const double sq = (double(sumSq_[3 * i + c]) * (kCode * kCode) + miss * b * b) * perPass;
     total += std::max(0.0, sq - mean * mean);
   }
-  return total / (n - 1.0);
+  terms.known += total / (n - 1.0);
 }
 
-PassAverager::CoveredSpread PassAverager::LocalCoveredSpread() const {
-  CoveredSpread spread;
-  if (!depth_) return spread;
-  const auto [a, e] = Covered();
-  for (size_t i = a; i < e; ++i) {
-    const double h = hits_[i];
-    if (h < 2 || depth_[i] == 0) continue;
-    for (int c = 0; c < 3; ++c) {
-      const double s = double(sum_[3 * i + c]) * kCode, q = double(sumSq_[3 * i + c]) * (kCode * kCode);
-      spread.squares[c] += std::max(0.0, q - s * s / h);
-    }
-    spread.freedom += h - 1.0;
+VarianceTerms PassAverager::LocalVarianceTerms() const {
+  VarianceTerms terms;
+  if (passes_ < 2) {
+    terms.known = INFINITY;
+    return terms;
   }
-  return spread;
-}
-
-namespace {
-// 1/4, the most a colour in [0, 1] can have, where no pixel has two covered passes yet.
-std::array<double, 3> PoolOf(const PassAverager::CoveredSpread& total) {
-  std::array<double, 3> pooled{};
-  for (int c = 0; c < 3; ++c) pooled[c] = total.freedom > 0 ? total.squares[c] / total.freedom : 0.25;
-  return pooled;
-}
-}  // namespace
-
-void PassAverager::SetPooledVariance(const CoveredSpread& total) {
-  pooled_ = PoolOf(total);
-  pooledSet_ = true;
-}
-
-std::array<double, 3> PassAverager::Pooled() const { return pooledSet_ ? pooled_ : PoolOf(LocalCoveredSpread()); }
-
-double PassAverager::SumOfMeanVariance() const {
-  if (passes_ < 2) return INFINITY;
-  double total = 0;
   if (!stoppedAt_.empty() || depth_) {  // each pixel over its own passes, or with its optical depth
-    const std::array<double, 3> pooled = Pooled();
-    for (size_t i = 0; i < hits_.size(); ++i) total += MeanVarianceOf(i, pooled);
-    return total;
+    for (size_t i = 0; i < hits_.size(); ++i) AddPixelTerms(i, terms);
+    return terms;
   }
+  double total = 0;
   const double n = passes_, perPass = 1.0 / n;
   const auto pixel = [&](size_t i) {
     const double miss = n - hits_[i];
@@ -172,12 +149,17 @@ double PassAverager::SumOfMeanVariance() const {
   }
   const auto [a, e] = Covered();
   for (size_t i = residue ? 0 : a, end = residue ? hits_.size() : e; i < end; ++i) pixel(i);
-  return total / (n - 1.0);  // unbiased sample variances / n
+  terms.known = total / (n - 1.0);  // unbiased sample variances / n
+  return terms;
 }
 
 void PassAverager::AddMeanVarianceByTile(const std::vector<uint32_t>& tileOf, std::vector<double>& perTile) const {
-  const std::array<double, 3> pooled = Pooled();
-  for (size_t i = 0; i < hits_.size(); ++i) perTile[tileOf[i]] += MeanVarianceOf(i, pooled);
+  const double pool = std::isnan(pool_) ? LocalVarianceTerms().Pool() : pool_;
+  for (size_t i = 0; i < hits_.size(); ++i) {
+    VarianceTerms terms;
+    AddPixelTerms(i, terms);
+    perTile[tileOf[i]] += terms.known + (terms.unpooled > 0 ? terms.unpooled * pool : 0.0);
+  }
 }
 
 void PassAverager::FinishInto(size_t first, size_t end, float* rgba) const {

@@ -5,10 +5,13 @@
 #pragma once
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <utility>
 #include <vector>
+
+#include "compositor/VarianceTerms.h"
 
 namespace pbvr {
 
@@ -37,7 +40,7 @@ class PassAverager {
   int passes() const { return passes_; }
   // Sum over pixels and RGB channels of the variance of the pixel mean, estimated from the passes
   // so far (0-1 scale): E[eq. 17 error]^2 * pixels / 255^2 for an unbiased renderer.
-  double SumOfMeanVariance() const;
+  double SumOfMeanVariance() const { return LocalVarianceTerms().Total(); }
   // Forgets all passes (a new image), keeping the memory; clears only the run covered since the last Reset.
   void Reset();
 
@@ -53,20 +56,14 @@ class PassAverager {
   // opacity. A pixel with Lambda > 0 is then shown as alpha C^ + (1 - alpha) b
   // (compositor/OpacityCorrection.h), C^ the mean of its h covered passes, so the variances above
   // become alpha^2 s^2 / h per channel, s^2 the covered passes' sample variance; with h < 2, the
-  // pooled s^2 of the covered passes over max(h, 1) (a pixel no pass covered takes its
-  // neighbours' colour: counted as one covered pass). The pool is SetPooledVariance's (the whole
-  // image's, so that the sums do not depend on how the image is split into tiles), else this
-  // run's own. Finish is unchanged.
+  // pool of VarianceTerms over max(h, 1) (a pixel no pass covered takes its neighbours' colour:
+  // counted as one covered pass). Finish is unchanged.
   void UseOpticalDepth(const uint64_t* depth) { depth_ = depth; }
-  bool UsesOpticalDepth() const { return depth_ != nullptr; }
-  // The pool's parts over this run: per channel the covered passes' sums of squared deviations
-  // (0-1 scale) of the pixels with Lambda > 0 and h >= 2, and their degrees of freedom, sum of h - 1.
-  struct CoveredSpread {
-    double squares[3] = {0, 0, 0}, freedom = 0;
-  };
-  CoveredSpread LocalCoveredSpread() const;
-  // The pooled s^2 per channel for the pixels with h < 2 (until Reset).
-  void SetPooledVariance(const CoveredSpread& total);
+  // SumOfMeanVariance's parts over this run (VarianceTerms.h).
+  VarianceTerms LocalVarianceTerms() const;
+  // The pool (VarianceTerms::Pool of all ranks' terms) that AddMeanVarianceByTile gives pixels with
+  // h < 2, until Reset; without it, this run's own.
+  void SetPool(double pool) { pool_ = pool; }
 
  private:
   int passes_ = 0;
@@ -80,11 +77,10 @@ class PassAverager {
   // Covered(): the sums are zero outside [coveredFirst_, coveredEnd_) (empty while first >= end).
   size_t coveredFirst_ = SIZE_MAX, coveredEnd_ = 0;  // per pixel (empty: none stopped): its passes if stopped, else 0
   const uint64_t* depth_ = nullptr;  // UseOpticalDepth
-  bool pooledSet_ = false;
-  std::array<double, 3> pooled_{};  // SetPooledVariance's, while pooledSet_
-  std::array<double, 3> Pooled() const;
+  double pool_ = NAN;                // SetPool's; NaN: none
   uint32_t PassesOf(size_t i) const { return stoppedAt_.empty() || stoppedAt_[i] == 0 ? uint32_t(passes_) : stoppedAt_[i]; }
-  double MeanVarianceOf(size_t i, const std::array<double, 3>& pooled) const;
+  // Pixel i's terms added into `terms`.
+  void AddPixelTerms(size_t i, VarianceTerms& terms) const;
 };
 
 }  // namespace pbvr

@@ -15,7 +15,7 @@
 #include "common/HugePageBuffer.h"
 #include "compositor/MinZMerge.h"
 #include "compositor/PassAverager.h"
-#include "compositor/PooledVariance.h"
+#include "compositor/VarianceOverRanks.h"
 
 namespace pbvr {
 namespace {
@@ -102,16 +102,10 @@ class ReduceScatterCompositor final : public Compositor {
     stats_ = CompositeStats{};
     hulls_.assign(size_t(size_), {0, 0});
     stopped_ = false;
-    depth_ = false;
   }
 
-  double EstimatedError() override {
-    PoolCoveredVariance(averager_.get(), depth_, comm_);
-    double local = LocalVarianceSum(), total = 0;
-    MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
-    return ErrorOfVarianceSum(total, pixels_);
-  }
-  double LocalVarianceSum() const override { return mine_ > 0 ? averager_->SumOfMeanVariance() : 0.0; }
+  double EstimatedError() override { return EstimatedErrorOverRanks(LocalVarianceTerms(), averager_.get(), pixels_, comm_); }
+  VarianceTerms LocalVarianceTerms() const override { return mine_ > 0 ? averager_->LocalVarianceTerms() : VarianceTerms{}; }
   size_t Pixels() const override { return pixels_; }
 
   void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const override {
@@ -124,7 +118,6 @@ class ReduceScatterCompositor final : public Compositor {
   }
 
   void UseOpticalDepth(const uint64_t* depth) override {
-    depth_ = depth != nullptr;
     averager_->UseOpticalDepth(depth ? depth + TileFirst(rank_) : nullptr);
   }
 
@@ -204,7 +197,6 @@ class ReduceScatterCompositor final : public Compositor {
   std::vector<std::pair<size_t, size_t>> hulls_;
   std::pair<size_t, size_t> batchHull_{0, 0};
   bool stopped_ = false;
-  bool depth_ = false;  // UseOpticalDepth: the estimates pool the covered variance over the ranks
   uint64_t* Staging() const { return static_cast<uint64_t*>(staging_.data()); }
   HugePageBuffer staging_;  // two chunks of received fragments
   CompositeStats stats_;

@@ -6,7 +6,7 @@
 
 #include "compositor/Compositor.h"
 #include "compositor/PassAverager.h"
-#include "compositor/PooledVariance.h"
+#include "compositor/VarianceOverRanks.h"
 
 namespace pbvr {
 namespace {
@@ -58,16 +58,12 @@ class ReduceToRootCompositor final : public Compositor {
   void Reset() override {
     averager_.Reset();
     stats_ = CompositeStats{};
-    depth_ = false;
   }
 
   double EstimatedError() override {
-    PoolCoveredVariance(rank_ == 0 ? &averager_ : nullptr, depth_, comm_);
-    double local = LocalVarianceSum(), total = 0;
-    MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
-    return ErrorOfVarianceSum(total, pixels_);
+    return EstimatedErrorOverRanks(LocalVarianceTerms(), rank_ == 0 ? &averager_ : nullptr, pixels_, comm_);
   }
-  double LocalVarianceSum() const override { return rank_ == 0 ? averager_.SumOfMeanVariance() : 0.0; }
+  VarianceTerms LocalVarianceTerms() const override { return rank_ == 0 ? averager_.LocalVarianceTerms() : VarianceTerms{}; }
   size_t Pixels() const override { return pixels_; }
 
   void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const override {
@@ -79,14 +75,12 @@ class ReduceToRootCompositor final : public Compositor {
   }
 
   void UseOpticalDepth(const uint64_t* depth) override {
-    depth_ = depth != nullptr;
     averager_.UseOpticalDepth(depth);
   }
 
  private:
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1, width_, height_;
-  bool depth_ = false;  // UseOpticalDepth: the estimates pool the covered variance over the ranks
   size_t pixels_;
   PassAverager averager_;
   std::vector<uint64_t> buffer_;

@@ -4,7 +4,7 @@
 cmake_minimum_required(VERSION 3.20)
 if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   project(pbvr_examples LANGUAGES C CXX)
-  find_package(pbvr 0.9 REQUIRED)
+  find_package(pbvr 0.10 REQUIRED)
 endif()
 
 add_executable(insitu_heat insitu_heat.cpp)

@@ -489,7 +489,7 @@ FrameMemory RenderSession::SessionFrameMemory(const FrameSettings& frame, const 
                                       (level > 1 ? double(frame.width) * frame.height : 0.0));
     if (reduce && size_ > 1) m[kMergedBatchBuffer] = batchBytes;
   }
-  if (frame.render.opacity == Opacity::kRays)  // a thread's sums each, and the ranks' total (8 bytes a pixel)
+  if (frame.render.RaysOpacity())  // a thread's sums each, and the ranks' total (8 bytes a pixel)
     m[kOpacityBuffer] = 8.0 * frame.width * frame.height * (OpacityThreads() + 1);
   return m;
 }
@@ -510,7 +510,7 @@ int RenderSession::OpacityThreads() const {
   return int(cpu ? std::min<unsigned>(cores, cl_->device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>()) : cores);
 }
 
-// render.opacity "rays": the summed optical depth of the frame's view on rank 0, ray-integrated
+// render.opacity "rays" (or "auto" where it allows): the summed optical depth of the frame's view on every rank, ray-integrated
 // again only where the view, the transfer function (or field) or the rays per pixel changed.
 void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene) {
   const RenderSpec& r = scene.render;
@@ -574,7 +574,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   }
   compositor_->Reset();
   report.clock.Lap("setup");
-  const bool rays = scene.render.opacity == Opacity::kRays;
+  const bool rays = scene.render.RaysOpacity();
   if (rays) {
     UpdateOpacity(view, scene);
     compositor_->UseOpticalDepth(opacity_->depth.sum.data());
@@ -651,7 +651,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   if (target > 0) {
     report.estimatedError = estimate;
   } else {  // summed over the ranks in FrameSummaryJson's collective, not one of its own
-    report.varianceTerm = compositor_->LocalVarianceSum();
+    report.varianceTerms = compositor_->LocalVarianceTerms();
     report.pixels = compositor_->Pixels();
   }
   report.image = compositor_->Finish();
@@ -682,9 +682,13 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
   uint64_t total[kCount] = {CountTetrahedra(session.Mesh()), uint64_t(session.Cells().culledByTransferFunction),
                             uint64_t(session.Cells().degenerate), gen.cellsOutsideView, gen.candidates,
                             gen.childrenCulled, gen.visits, gen.visitsSkipped, gen.particles, cs.bytesSent};
-  std::vector<double> extremes(2 * n), sums(n + 2 * kCount + 1);  // max of v, max of -v; sum of v, counts, variance
-  const bool pending = !std::isnan(frame.varianceTerm);
-  sums.back() = pending ? frame.varianceTerm : 0.0;
+  // max of v, max of -v; sum of v, counts, the variance terms
+  std::vector<double> extremes(2 * n), sums(n + 2 * kCount + 4);
+  const bool pending = frame.varianceTerms.has_value();
+  if (pending) {
+    const VarianceTerms& v = *frame.varianceTerms;
+    std::copy_n(std::array<double, 4>{v.known, v.unpooled, v.squares, v.freedom}.begin(), 4, sums.end() - 4);
+  }
   for (size_t i = 0; i < n; ++i) {
     extremes[i] = clock.stages[i].second;
     extremes[n + i] = -clock.stages[i].second;
@@ -697,7 +701,8 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
   MPI_Allreduce(MPI_IN_PLACE, extremes.data(), int(2 * n), MPI_DOUBLE, MPI_MAX, comm);
   MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_DOUBLE, MPI_SUM, comm);
   for (size_t k = 0; k < kCount; ++k) total[k] = (uint64_t(sums[n + 2 * k]) << 32) + uint64_t(sums[n + 2 * k + 1]);
-  const double estimatedError = pending ? ErrorOfVarianceSum(sums.back(), frame.pixels) : frame.estimatedError;
+  const VarianceTerms summed{sums[sums.size() - 4], sums[sums.size() - 3], sums[sums.size() - 2], sums.back()};
+  const double estimatedError = pending ? ErrorOfVarianceSum(summed.Total(), frame.pixels) : frame.estimatedError;
   if (totals) *totals = {total[kParticles], total[kCandidates], total[kVisits], estimatedError};
   nlohmann::json stages = nlohmann::json::object();
   for (size_t i = 0; i < n; ++i)
@@ -719,7 +724,8 @@ std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, c
       {"predicted_candidates", frame.work.candidates}, {"work_budget", frame.work.budget},
       {"predicted_memory_bytes", frame.work.hostBytes},
       {"near_cells_refined", frame.work.nearParents}, {"near_children", frame.work.nearChildren},
-      {"target_error", settings.render.targetError}, {"estimated_error", estimatedError}};
+      {"target_error", settings.render.targetError}, {"estimated_error", estimatedError},
+      {"opacity", settings.render.RaysOpacity() ? "rays" : "passes"}};
   if (frame.work.particlesPredicted) {  // render.predict_particles (`pbvr render --timings` sets it)
     j["predicted_particles"] = frame.work.particles;
     j["predicted_particles_bounds"] = {frame.work.particlesLo, frame.work.particlesHi};

@@ -56,10 +56,10 @@ struct SessionOptions {
 
 struct FrameReport {
   int passes = 0;             // rendered (fewer than asked when a target error was reached)
-  double estimatedError = 0;  // eq. 17, 0-255 (where varianceTerm is set: made by FrameSummaryJson)
-  // A frame without a target error: this rank's term of the estimate's sum, which FrameSummaryJson
-  // adds up in its own collective (Compositor::LocalVarianceSum); NaN where estimatedError is final.
-  double varianceTerm = NAN;
+  double estimatedError = 0;  // eq. 17, 0-255 (where varianceTerms is set: made by FrameSummaryJson)
+  // A frame without a target error: this rank's terms of the estimate's sum, which FrameSummaryJson
+  // adds up in its own collective (Compositor::LocalVarianceTerms); empty where estimatedError is final.
+  std::optional<VarianceTerms> varianceTerms;
   size_t pixels = 0;
   uint64_t tiles = 0, tilesConverged = 0;  // render.converged_tiles: tiles, and those that stopped early
   GenerateStats generate;
@@ -167,7 +167,7 @@ class RenderSession {
 // `totals` (may be null): the frame's particles, candidates and cell visits over all ranks.
 struct FrameTotals {
   uint64_t particles = 0, candidates = 0, visits = 0;
-  double estimatedError = 0;  // the frame's (FrameReport::varianceTerm)
+  double estimatedError = 0;  // the frame's (FrameReport::varianceTerms)
 };
 std::string FrameSummaryJson(RenderSession& session, const FrameReport& frame, const FrameSettings& settings,
                              const StageClock* setup, FrameTotals* totals = nullptr);

@@ -291,7 +291,8 @@ nlohmann::json FieldScene(const std::string& mesh, int width, int height, const 
           {"image", {{"width", width}, {"height", height}, {"background", background}}},
           {"camera", cam.ToJson()},
           {"transfer_function", tf.ToJson()},
-          {"render", {{"passes", passes}, {"seed", int(TestSeed(uint32_t(seed)) & 0x7FFFFFFFu)}}}};  // $PBVR_TEST_SEED
+          {"render", {{"passes", passes}, {"seed", int(TestSeed(uint32_t(seed)) & 0x7FFFFFFFu)},  // $PBVR_TEST_SEED
+                      {"opacity", "passes"}}}};
 }
 
 nlohmann::json CameraModel::ToJson() const {

@@ -115,6 +115,9 @@ struct TfModel {
 };
 
 // `mesh` with field "f" seen by `cam` on a width x height image over `background`, with `tf`.
+// Its opacity is the passes' coverage (render.opacity "passes"): the suites built on it hold the
+// PBVR estimator itself, pass by pass, to closed forms; opacity from rays (the default "auto"
+// where it can) has its own (test_projected_opacity.cpp), which sets it.
 nlohmann::json FieldScene(const std::string& mesh, int width, int height, const std::array<double, 3>& background,
                           const CameraModel& cam, const TfModel& tf, int passes, int seed);
 

@@ -90,6 +90,7 @@ TEST(ConvergedTiles, EstimateAgreesWithErrorAgainstRayCastAndTilesStopEarly) {
     for (int k = 0; k < 2; ++k) {
       nlohmann::json doc = nlohmann::json::parse(ReadBytes(WriteScene(dir, seeds[k], mode + std::to_string(k))));
       if (tiled) doc["render"]["converged_tiles"] = 8;
+      doc["render"]["opacity"] = "passes";
       if (rays) {
         doc["render"]["opacity"] = "rays";
         doc["render"]["opacity_rays"] = 2;

@@ -121,7 +121,9 @@ TEST(Mpi, ProjectedOpacityIndependentOfRankCountAndSplit) {
   const std::vector<std::string> rays{"--opacity", "rays"};
   const std::string reference = Render(dir, 1, vtuScene, "vtu_1.exr", rays);
   ASSERT_FALSE(reference.empty());
-  EXPECT_FALSE(reference == Render(dir, 1, vtuScene, "passes_1.exr")) << "the opacity made no difference";
+  EXPECT_FALSE(reference == Render(dir, 1, vtuScene, "passes_1.exr", {"--opacity", "passes"}))
+      << "the opacity made no difference";
+  EXPECT_TRUE(reference == Render(dir, 1, vtuScene, "auto_1.exr")) << "the default \"auto\" is not \"rays\" here";
   for (int p : {2, 3}) {
     EXPECT_TRUE(Render(dir, p, vtuScene, "vtu_" + std::to_string(p) + ".exr", rays) == reference)
         << ".vtu on " << p << " ranks differs from 1 rank (" << dir << ")";

@@ -185,7 +185,7 @@ TEST(PassAverager, ResetAfterACoveredRunForgetsIt) {
 // Lambda = ln 2 (alpha 1/2) and 3 covered passes of red codes 0, 1023, 1023 (green, blue 0): its
 // variance is alpha^2 s^2 / 3 with s^2 = 1/3 in red; pixel 2 Lambda = ln 4 (alpha 3/4) and one
 // covered pass, pixel 3 alpha 3/4 and none: each alpha^2 times the pooled s^2 (pixel 1's alone,
-// or what SetPooledVariance gives).
+// or what SetPool gives the tiles).
 TEST(PassAverager, OpticalDepthGivesTheCorrectedPixelsVariance) {
   const std::array<double, 3> bg{0.5, 0.5, 0.5};
   const int n = 4;
@@ -210,14 +210,18 @@ TEST(PassAverager, OpticalDepthGivesTheCorrectedPixelsVariance) {
   avg.AddMeanVarianceByTile({0, 0, 1, 1}, perTile);
   EXPECT_NEAR(perTile[0], pixel0 + pixel1, 1e-6);
   EXPECT_NEAR(perTile[1], pixel23, 1e-6);
-  const PassAverager::CoveredSpread spread = avg.LocalCoveredSpread();
-  EXPECT_NEAR(spread.squares[0], 2.0 / 3.0, 1e-9);
-  EXPECT_EQ(spread.squares[1], 0.0);
-  EXPECT_EQ(spread.freedom, 2.0);
-  avg.SetPooledVariance({{0.1, 0.2, 0.3}, 4});  // other ranks' tiles: s^2 = (0.025, 0.05, 0.075)
-  EXPECT_NEAR(avg.SumOfMeanVariance(), pixel0 + pixel1 + 2 * 0.5625 * 0.15, 1e-6);
-  avg.SetPooledVariance({});  // no pixel anywhere with two covered passes: 1/4 per channel
-  EXPECT_NEAR(avg.SumOfMeanVariance(), pixel0 + pixel1 + 2 * 0.5625 * 0.75, 1e-6);
+  // The parts: pixel 0's and 1's own terms, pixels 2 and 3 with alpha^2 / 1 each for the pool, made
+  // of pixel 1's squared deviations (2/3 in red) over its 2 degrees of freedom.
+  const VarianceTerms terms = avg.LocalVarianceTerms();
+  EXPECT_NEAR(terms.known, pixel0 + pixel1, 1e-6);
+  EXPECT_NEAR(terms.unpooled, 2 * 0.5625, 1e-6);
+  EXPECT_NEAR(terms.squares, 2.0 / 3.0, 1e-9);
+  EXPECT_EQ(terms.freedom, 2.0);
+  EXPECT_EQ(VarianceTerms{}.Pool(), 0.75);  // no pixel anywhere with two covered passes: 1/4 per channel
+  avg.SetPool(0.15);                         // the other ranks' tiles' pool, for the tiles
+  perTile.assign(2, 0.0);
+  avg.AddMeanVarianceByTile({0, 0, 1, 1}, perTile);
+  EXPECT_NEAR(perTile[1], 2 * 0.5625 * 0.15, 1e-6);
   avg.Reset();  // forgets the optical depth with the passes
   avg.Add(f.data(), n, 0);
   EXPECT_EQ(avg.SumOfMeanVariance(), plain);

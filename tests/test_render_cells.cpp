@@ -65,7 +65,10 @@ void RenderCube(CubeSplit split, const std::string& tag, double a, std::array<do
                                 {"image", {{"width", kW}, {"height", kH}, {"background", bg}}},
                                 {"camera", cam.ToJson()},
                                 {"transfer_function", tf.ToJson()},
-                                {"render", {{"passes", passes}, {"seed", seed}}}};
+                                {"render", {{"passes", passes}, {"seed", seed}, {"opacity", "passes"}}}};
+  // The passes' own opacity: the residuals here are PBVR's sampling noise against standard errors
+  // of 1e-6; opacity from rays, exact to its table's 1e-4, has its own slab suite per cell kind
+  // (test_projected_opacity.cpp).
   const RunResult r = RenderScene(dir, scene, "out.exr");
   ASSERT_EQ(r.exitCode, 0) << r.command << "\n" << r.err;
   out.img = ReadImage(dir + "/out.exr");

@@ -193,6 +193,7 @@ TEST(CliDeterminism, EmptyVisitsSkippedBeforeLoadingChangeNoPixel) {
 TEST(CliPasses, TwoPassImageIsAverageOfTheSinglePasses) {
   nlohmann::json scene;
   const std::string dir = MakeStandardDir("passes", scene);
+  scene["render"]["opacity"] = "passes";  // each pass as it is (with rays the frame is a ratio, not a mean)
   WriteJson(scene, dir + "/scene.json");
   const std::string sc = dir + "/scene.json";
   RunResult r0 = RunPbvr({"render", sc, "-o", dir + "/p0.exr", "--passes", "1", "--first-pass", "0"});

@@ -23,6 +23,9 @@ namespace {
 
 constexpr int kSize = 48;
 constexpr double kTarget = 3.0;
+// The serve-against-fresh frames' target: with the default opacity from rays, low enough that the
+// target frames take more passes than the fixed ones (and batches past their z-buffers' fill).
+constexpr double kServeTarget = 0.8;
 constexpr int kMaxPasses = 4096;  // the cap of the error-target frames (never reached here)
 constexpr int kTimeoutS = 240;
 
@@ -97,7 +100,7 @@ nlohmann::json FreshRender(const Session& s, const nlohmann::json& render, const
 // frame stopped at another pass count.)
 TEST(RepeatedFrames, ServeFramesEqualFreshRendersOnHexAndTetMeshes) {
   const nlohmann::json fixed = {{"passes", 24}}, larger = {{"passes", 160}},
-                       target = {{"passes", kMaxPasses}, {"target_error", kTarget}};
+                       target = {{"passes", kMaxPasses}, {"target_error", kServeTarget}};
   nlohmann::json other = larger;
   const std::vector<std::string> frames = {"larger", "other", "fixed", "fixed", "fixed", "larger",
                                            "target", "target", "target", "larger", "target", "fixed"};

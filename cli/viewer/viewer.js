@@ -9,7 +9,7 @@
   const headers = (extra) => Object.assign(token ? { Authorization: 'Bearer ' + token } : {}, extra || {});
   const client = 'viewer-' + Math.random().toString(36).slice(2);
   const state = window.pbvr = {
-    info: null, histogram: null, camera: null, tf: null, passes: 100, seed: 1,
+    info: null, histogram: null, camera: null, tf: null, passes: 100, seed: 1, moved: false,
     requests: 0, lastRequest: null, final: null, converged: false, frames: 0, error: null,
   };
   let scenePoints = null, controller = null;
@@ -199,9 +199,15 @@
       const dx = e.clientX - last[0], dy = e.clientY - last[1];
       last = [e.clientX, e.clientY];
       if (mode === 'pan') pan(-dx, dy); else orbit(dx, dy);
+      state.moved = true;
       requestFrame();
     });
-    window.addEventListener('mouseup', () => { last = null; });
+    // The frames of a drag take their opacity from the passes (no optical-depth pass per camera:
+    // docs/service.md); the frame at its end, the scene's own.
+    window.addEventListener('mouseup', () => {
+      if (last && state.moved) { state.moved = false; requestFrame(); }
+      last = null;
+    });
     img.addEventListener('wheel', (e) => { e.preventDefault(); zoom(Math.sign(e.deltaY)); requestFrame(); }, { passive: false });
     $('reset').addEventListener('click', () => { state.camera = initialCamera(); requestFrame(); });
   }
@@ -212,7 +218,7 @@
     return {
       camera: state.camera,
       transfer_function: state.tf,
-      render: { passes: state.passes, seed: state.seed },
+      render: { passes: state.passes, seed: state.seed, ...(state.moved ? { opacity: 'passes' } : {}) },
     };
   }
 

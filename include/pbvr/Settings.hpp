@@ -61,8 +61,9 @@ enum class CountMode { kPoisson = 0, kRounding = 1 };
 enum class PassSampling { kIndependent = 0, kStratified = 1 };
 // Where a pixel's opacity comes from: the passes' coverage (each pass an unbiased image, averaged),
 // or the pixel's optical depth, ray-integrated once per view, the passes then giving only the colour
-// of the covered pixels (node/opacity/ProjectedOpacity.h).
-enum class Opacity { kPasses = 0, kRays = 1 };
+// of the covered pixels (node/opacity/ProjectedOpacity.h). kAuto: kRays where the frame allows it
+// (Poisson counts, no hard core, sub-pixel level 1), else kPasses.
+enum class Opacity { kPasses = 0, kRays = 1, kAuto = 2 };
 
 struct RenderSpec {
   int passes = 100;
@@ -78,8 +79,13 @@ struct RenderSpec {
   int convergedTiles = 0;       // > 0 with targetError: square tiles of this many (fine) pixels a side
                                 // stop taking passes once their own estimate is below the target
   bool predictParticles = false;  // each new view's plan also predicts the particles (timings' predicted_particles)
-  Opacity opacity = Opacity::kPasses;  // kRays: Poisson counts, no hard core, sub-pixel level 1
-  int opacityRays = 1;                 // kRays: opacityRays^2 rays per pixel
+  Opacity opacity = Opacity::kAuto;  // kRays: Poisson counts, no hard core, sub-pixel level 1
+  int opacityRays = 1;               // kRays: opacityRays^2 rays per pixel
+  // Whether the frame's opacity is ray-integrated (kRays, or kAuto where the frame allows it).
+  bool RaysOpacity() const {
+    return opacity == Opacity::kRays ||
+           (opacity == Opacity::kAuto && count == CountMode::kPoisson && !hardCore && subpixelLevel == 1);
+  }
   // The default grows with the frame: 1/8 of all passes' z-buffers (`allPassesMB`), at least 128 MB
   // (the paper's 49 passes at 512^2 in one visit of each cell), at most 256. With subdivision every
   // batch re-derives all children, so fewer and bigger batches win: 256. Where a cell visit yields

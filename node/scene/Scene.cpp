@@ -136,7 +136,8 @@ void ParseRender(const json& j, const std::string& origin, RenderSpec& r) {
     std::string m = j["opacity"].is_string() ? j["opacity"].get<std::string>() : "";
     if (m == "passes") r.opacity = Opacity::kPasses;
     else if (m == "rays") r.opacity = Opacity::kRays;
-    else Fail(origin, "render.opacity", "must be \"passes\" or \"rays\"");
+    else if (m == "auto") r.opacity = Opacity::kAuto;
+    else Fail(origin, "render.opacity", "must be \"auto\", \"passes\" or \"rays\"");
   }
   if (j.contains("opacity_rays")) {
     r.opacityRays = PositiveInt(j["opacity_rays"], origin, "render.opacity_rays");
