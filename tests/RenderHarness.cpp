@@ -91,6 +91,23 @@ double Interp(const std::vector<double>& tab, size_t stride, size_t col, double 
 
 }  // namespace
 
+// Open MPI's session directory for this test process's children: singletons of concurrent test
+// processes (ctest -j) sharing /tmp/ompi.HOST.UID race on creating and removing it ("A call to
+// mkdir was unable to create the desired directory", orte_init failed). One per process, removed
+// at exit; an orte_tmpdir_base set by the caller wins.
+static const char* SessionDirBase() {
+  static char path[] = "/tmp/pbvr-ompi-XXXXXX";  // no destructor: still there for the atexit handler
+  static const bool made = [] {
+    if (!mkdtemp(path)) return false;
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(path, ec);
+    });
+    return true;
+  }();
+  return made ? path : "/tmp";
+}
+
 // ---------------------------------------------------------------------------------------------
 RunResult RunPbvr(const std::vector<std::string>& args,
                   const std::vector<std::pair<std::string, std::string>>& env, const std::string& cwd,
@@ -110,6 +127,7 @@ RunResult RunPbvr(const std::vector<std::string>& args,
   envMap.try_emplace("OMPI_ALLOW_RUN_AS_ROOT", "1");
   envMap.try_emplace("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
   envMap.try_emplace("OMPI_MCA_ess_singleton_isolated", "1");  // singleton without orted: starts faster
+  envMap.try_emplace("OMPI_MCA_orte_tmpdir_base", SessionDirBase());
   for (const auto& [k, v] : env) {
     envMap[k] = v;
     r.command = k + "=" + v + " " + r.command;
@@ -189,7 +207,10 @@ RunResult RunMpiBinary(const std::string& binary, const std::string& dir, int ra
   r.command = cmd.str();
   const std::string env =
       "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
-      "POCL_MAX_PTHREAD_COUNT=1 " + extraEnv + " ";
+      "POCL_MAX_PTHREAD_COUNT=1 OMPI_MCA_orte_tmpdir_base=" +
+      Quote(std::getenv("OMPI_MCA_orte_tmpdir_base") ? std::getenv("OMPI_MCA_orte_tmpdir_base") : SessionDirBase()) +
+      " " +
+      extraEnv + " ";
   const int status = std::system((env + r.command + " <" + Quote(stdinPath) + " >" + tag + ".out 2>" + tag + ".err").c_str());
   r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   r.out = ReadBytes(tag + ".out");
