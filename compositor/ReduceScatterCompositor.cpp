@@ -104,8 +104,12 @@ class ReduceScatterCompositor final : public Compositor {
     stopped_ = false;
   }
 
-  double EstimatedError() override { return EstimatedErrorOverRanks(LocalVarianceTerms(), averager_.get(), pixels_, comm_); }
-  VarianceTerms LocalVarianceTerms() const override { return mine_ > 0 ? averager_->LocalVarianceTerms() : VarianceTerms{}; }
+  double EstimatedError() override {
+    return EstimatedErrorOverRanks(LocalVarianceTerms(), averager_.get(), pixels_, comm_);
+  }
+  VarianceTerms LocalVarianceTerms() const override {
+    return mine_ > 0 ? averager_->LocalVarianceTerms() : VarianceTerms{};
+  }
   size_t Pixels() const override { return pixels_; }
 
   void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const override {

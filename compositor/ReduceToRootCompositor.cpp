@@ -63,7 +63,9 @@ class ReduceToRootCompositor final : public Compositor {
   double EstimatedError() override {
     return EstimatedErrorOverRanks(LocalVarianceTerms(), rank_ == 0 ? &averager_ : nullptr, pixels_, comm_);
   }
-  VarianceTerms LocalVarianceTerms() const override { return rank_ == 0 ? averager_.LocalVarianceTerms() : VarianceTerms{}; }
+  VarianceTerms LocalVarianceTerms() const override {
+    return rank_ == 0 ? averager_.LocalVarianceTerms() : VarianceTerms{};
+  }
   size_t Pixels() const override { return pixels_; }
 
   void AddTileVariance(const TileGrid& grid, std::vector<double>& perTile) const override {

@@ -510,8 +510,9 @@ int RenderSession::OpacityThreads() const {
   return int(cpu ? std::min<unsigned>(cores, cl_->device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>()) : cores);
 }
 
-// render.opacity "rays" (or "auto" where it allows): the summed optical depth of the frame's view on every rank, ray-integrated
-// again only where the view, the transfer function (or field) or the rays per pixel changed.
+// Opacity from rays (render.opacity "rays", or "auto" where the frame allows it): the summed optical
+// depth of the frame's view on every rank, ray-integrated again only where the view, the transfer
+// function (or field) or the rays per pixel changed.
 void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene) {
   const RenderSpec& r = scene.render;
   RunAgreed(comm_, [&] {

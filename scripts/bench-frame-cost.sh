@@ -3,7 +3,9 @@
 # besides generate+project, median over the frames after the first, for a fixed camera (the repeat
 # an interactive client or a progressive refinement sends) and for an orbit (10 degrees per frame).
 # Usage: scripts/bench-frame-cost.sh [--out DIR] [SCENE]
-# env: PBVR (binary, build/pbvr), NP (2), PASSES (16), FRAMES (8), SIZE (512), ROUNDS (1)
+# env: PBVR (binary, build/pbvr), NP (2), PASSES (16), FRAMES (8), SIZE (512), ROUNDS (1), OPACITY
+# (empty: the scene's render.opacity, "auto" by default, whose orbit frames each pay the view's
+# opacity stage; "passes" measures as docs/performance.md's tables were, before "auto")
 # Results (frame-cost.csv, serve logs) go to DIR, else $PBVR_RESULTS/bench-frame-cost, else
 # build/results/bench-frame-cost (scripts/results-dir.sh).
 set -euo pipefail
@@ -19,12 +21,12 @@ csv="$OUT/frame-cost.csv"
 for round in $(seq "$ROUNDS"); do
   for motion in fixed orbit; do
     req="$OUT/${name}_${motion}.jsonl"
-    /usr/bin/python3 - "$SCENE" "$PASSES" "$FRAMES" "$OUT" "$motion" "$SIZE" > "$req" <<'PY'
+    /usr/bin/python3 - "$SCENE" "$PASSES" "$FRAMES" "$OUT" "$motion" "$SIZE" "${OPACITY:-}" > "$req" <<'PY'
 import json, math, sys
 s = json.load(open(sys.argv[1])); passes, frames, out, motion, size = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5], int(sys.argv[6])
-cam = s.get("camera")
+cam, given = s.get("camera"), ({"opacity": sys.argv[7]} if sys.argv[7] else {})
 for f in range(frames):
-    r = {"output": f"{out}/frame_{motion}_{f % 2}.png", "render": {"passes": passes}}
+    r = {"output": f"{out}/frame_{motion}_{f % 2}.png", "render": {"passes": passes, **given}}
     if cam:
         p, c, a = cam["position"], cam["focal_point"], math.radians(10 * f if motion == "orbit" else 0)
         dx, dy = p[0] - c[0], p[1] - c[1]

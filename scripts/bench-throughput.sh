@@ -4,7 +4,8 @@
 # micro-benchmarks. Usage: scripts/bench-throughput.sh [--out DIR] [SCENE]
 # Results (JSON, images, request files) go to DIR, else $PBVR_RESULTS/bench-throughput, else
 # build/results/bench-throughput (scripts/results-dir.sh). env: PASSES_LIST ("49 100 1024"),
-# FRAMES (6, frames of the serve orbit)
+# FRAMES (6, frames of the serve orbit), OPACITY (empty: the scene's render.opacity, "auto" by
+# default; "passes" measures as docs/performance.md's tables were, before "auto": no per-view opacity stage)
 set -euo pipefail
 source "$(dirname "$0")/results-dir.sh" bench-throughput "$@"; set -- ${pbvr_args[@]+"${pbvr_args[@]}"}
 cd "$(dirname "$0")/.."
@@ -23,7 +24,7 @@ for np in 1 2; do
     threads=$(( cores / np > 0 ? cores / np : 1 ))
     POCL_MAX_PTHREAD_COUNT=$threads \
       mpirun --bind-to none -np "$np" build/pbvr render "$SCENE" -o "$OUT/np${np}_p${passes}.png" \
-      --passes "$passes" --timings "$t" 2>/dev/null
+      --passes "$passes" ${OPACITY:+--opacity "$OPACITY"} --timings "$t" 2>/dev/null
     /usr/bin/python3 - "$t" "$np" "$passes" $(( np * threads )) <<'PY'
 import json, sys
 t = json.load(open(sys.argv[1])); s = t["stages_seconds"]
@@ -51,12 +52,12 @@ printf '%-6s %-6s %14s %12s %12s %12s\n' ranks passes steady_frame_s gen_s comp_
 for np in 1 2; do
   for passes in $PASSES_LIST; do
     req="$OUT/orbit_p${passes}.jsonl"
-    /usr/bin/python3 - "$SCENE" "$passes" "$FRAMES" "$OUT" > "$req" <<'PY'
+    /usr/bin/python3 - "$SCENE" "$passes" "$FRAMES" "$OUT" "${OPACITY:-}" > "$req" <<'PY'
 import json, math, sys
 s = json.load(open(sys.argv[1])); passes, frames, out = int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
-cam = s.get("camera")
+cam, given = s.get("camera"), ({"opacity": sys.argv[5]} if sys.argv[5] else {})
 for f in range(frames):
-    r = {"output": f"{out}/orbit_{f}.png", "render": {"passes": passes}}
+    r = {"output": f"{out}/orbit_{f}.png", "render": {"passes": passes, **given}}
     if cam:
         p, c, a = cam["position"], cam["focal_point"], math.radians(10 * f)
         dx, dy = p[0] - c[0], p[1] - c[1]

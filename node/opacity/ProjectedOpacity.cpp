@@ -180,7 +180,8 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
               v.vp.nearZ);
         }
   const double y0 = *std::min_element(py, py + m), y1 = *std::max_element(py, py + m);
-  const int j0 = std::max(0, int(std::ceil(y0 - 0.5 - kJitterY))), j1 = std::min(H * R - 1, int(std::floor(y1 - 0.5 - kJitterY)));
+  const int j0 = std::max(0, int(std::ceil(y0 - 0.5 - kJitterY)));
+  const int j1 = std::min(H * R - 1, int(std::floor(y1 - 0.5 - kJitterY)));
   if (j0 > j1) return;
   Tet t;
   if (!MakeTet(x, s, t)) return;
@@ -201,7 +202,8 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
         const double xq = ya == yb ? px[q] : xc;
         xl = std::min({xl, xc, xq}), xr = std::max({xr, xc, xq});
       }
-    const int i0 = std::max(0, int(std::ceil(xl - 0.5 - kJitterX))), i1 = std::min(W * R - 1, int(std::floor(xr - 0.5 - kJitterX)));
+    const int i0 = std::max(0, int(std::ceil(xl - 0.5 - kJitterX)));
+    const int i1 = std::min(W * R - 1, int(std::floor(xr - 0.5 - kJitterX)));
     if (i0 > i1) continue;
     const double b = (v.vp.halfH - yc / R) / v.scale;
     RowRays r;
