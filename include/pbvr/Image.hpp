@@ -5,9 +5,10 @@
 
 namespace pbvr {
 
-// The averaged image: RGB composited over the background, A = fraction of passes with a particle
-// in the pixel (coverage; with RenderSpec::opacity kRays the ray-integrated opacity instead). Row 0
-// is the top. Empty on ranks other than 0.
+// The averaged image: RGB composited over the background, A = the ray-integrated opacity where the
+// frame's opacity is from rays (RenderSpec::RaysOpacity(), the default where it can), else the
+// fraction of passes with a particle in the pixel (coverage). Row 0 is the top. Empty on ranks
+// other than 0.
 struct Image {
   int width = 0, height = 0;
   std::vector<float> rgba;  // 4 floats per pixel
