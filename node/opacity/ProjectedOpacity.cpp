@@ -286,9 +286,11 @@ bool NearlyAffine(const V3* x, const double* s) {
   return twist <= kAffineTolerance * size;
 }
 
-// The cells [first, last) of `cells` into `out` (OpticalDepthImage sized already).
+// The cells [first, last) of `cells` into `out` (OpticalDepthImage sized already); `total` set to
+// their counts at the end (counted on this thread's stack: the threads' totals share cache lines).
 void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::ViewParams& vp, int R,
-              const uint32_t* cells, size_t count, std::vector<uint64_t>& out, OpticalDepthStats& st) {
+              const uint32_t* cells, size_t count, std::vector<uint64_t>& out, OpticalDepthStats& total) {
+  OpticalDepthStats st;
   const View v{vp,
                {vp.eye[0], vp.eye[1], vp.eye[2]},
                {vp.dir[0], vp.dir[1], vp.dir[2]},
@@ -336,6 +338,7 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
     if (kind == kHexahedron) AddSplit(v, F, x, s, kHexTets, 6, lambda, out, st);
     else AddSplit(v, F, x, s, kWedgeTets, 3, lambda, out, st);
   }
+  total = st;
 }
 
 }  // namespace
