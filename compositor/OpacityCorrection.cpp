@@ -24,7 +24,7 @@ void CorrectOpacity(AveragedImage& image, const OpticalDepthImage& depth, const 
   for (size_t i = 0; i < n; ++i) {
     const double lambda = depth.Lambda(i);
     if (!(lambda > 0)) continue;
-    const double alpha = -std::expm1(-lambda);
+    const double alpha = OpticalDepthImage::OpacityOf(lambda);
     double colour[3] = {0, 0, 0}, weight = covered[4 * i + 3];
     for (int k = 0; k < 3; ++k) colour[k] = covered[4 * i + k];
     // Not covered by any pass: the pooled colour of the covered pixels nearest to it.

@@ -15,7 +15,7 @@
 #include <array>
 
 #include "common/Image.h"
-#include "node/opacity/ProjectedOpacity.h"
+#include "common/OpticalDepthImage.h"
 
 namespace pbvr {
 

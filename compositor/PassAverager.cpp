@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "common/Image.h"
+#include "common/OpticalDepthImage.h"
 
 #if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
 #define PBVR_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
@@ -89,9 +90,9 @@ void PassAverager::AddPixelTerms(size_t i, VarianceTerms& terms) const {
     terms.known = INFINITY;
     return;
   }
-  const double lambda = depth_ ? double(depth_[i]) * (1.0 / 4294967296.0) : 0.0;
-  if (lambda > 0) {  // OpticalDepthImage::Lambda; alpha as CorrectOpacity takes it
-    const double alpha = -std::expm1(-lambda), h = hits_[i];
+  const double lambda = depth_ ? OpticalDepthImage::LambdaOf(depth_[i]) : 0.0;
+  if (lambda > 0) {  // as CorrectOpacity shows the pixel
+    const double alpha = OpticalDepthImage::OpacityOf(lambda), h = hits_[i];
     if (h < 2) {  // no variance of its own: the pool's
       terms.unpooled += alpha * alpha / std::max(h, 1.0);
       return;

@@ -8,21 +8,12 @@
 #include <cstdint>
 #include <vector>
 
+#include "common/OpticalDepthImage.h"
 #include "node/device/DeviceMath.h"
 #include "node/mesh/MeshPartition.h"
 #include "node/model/TransferFunction.h"
 
 namespace pbvr {
-
-// Per-pixel sums of Lambda in fixed point (kOpticalDepthFixedBits fractional bits): every cell's
-// share is rounded on its own, so the sums are exact and the same for any split of the cells
-// over ranks or threads. Row 0 is the top, as in the image.
-struct OpticalDepthImage {
-  static constexpr int kFixedBits = 32;
-  int width = 0, height = 0;
-  std::vector<uint64_t> sum;
-  double Lambda(size_t pixel) const { return double(sum[pixel]) * (1.0 / 4294967296.0); }
-};
 
 struct OpticalDepthStats {
   int64_t cells = 0, rays = 0;  // tets on the image (cells' parts included), and the rays that met them
