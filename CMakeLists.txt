@@ -77,6 +77,9 @@ target_link_libraries(pbvr_library PRIVATE pbvr_internal PUBLIC MPI::MPI_C)
 target_compile_definitions(pbvr_library INTERFACE OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
 target_compile_features(pbvr_library PUBLIC cxx_std_17)
 vtk_module_autoinit(TARGETS pbvr_library MODULES ${VTK_LIBRARIES})
+# The opacity's ray lanes (node/opacity/ProjectedOpacity.cpp): square roots of positive numbers,
+# vectorised only without errno (no result changes).
+set_source_files_properties(node/opacity/ProjectedOpacity.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno")
 
 if(PBVR_BUILD_CLI)
   find_package(CLI11 REQUIRED)

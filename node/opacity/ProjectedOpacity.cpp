@@ -39,18 +39,13 @@ class TauPrimitive {
       grid_[size_t(k)] = Exact(x, i, knotF);
     }
   }
-  // Branch-free (selects, no jumps, in the rays' loop): the grid cell's chord, plus tau~'s constant ends.
-  double operator()(double s) const {
-    const double u = std::clamp((s - lo_) * invH_, 0.0, kGrid - 1e-6);
-    const int k = int(u);
-    const double w = u - k, f0 = grid_[size_t(k)], f1 = grid_[size_t(k) + 1];
-    return f0 + w * (f1 - f0) + v0_ * std::min(s - lo_, 0.0) + vEnd_ * std::max(s - hi_, 0.0);
-  }
-  // tau~ near s: the mean over its grid cell (within h max|tau~'| / 2 of tau~(s)).
-  double Tau(double s) const {
-    const int k = int(std::clamp((s - lo_) * invH_, 0.0, kGrid - 1e-6));
-    return h_ > 0 ? (grid_[size_t(k) + 1] - grid_[size_t(k)]) * invH_ : v0_;
-  }
+  // The grid as RayLanes reads it (PrimitiveLanes, TauLanes).
+  struct Table {
+    const double* grid;
+    double lo, hi, invH, v0, vEnd;
+    bool sloped;  // h > 0
+  };
+  Table Lanes() const { return {grid_.data(), lo_, hi_, invH_, v0_, vEnd_, h_ > 0}; }
 
  private:
   double Exact(double x, size_t i, const std::vector<double>& knotF) const {
@@ -106,34 +101,99 @@ struct RowRays {
   double tMin, b2;                // near-plane depth (perspective) or -inf; b^2
 };
 
+// A row's rays four at a time, in vectors of selects: the segment (ta, tb) in the tet, s at both ends
+// and the integral of tau~ over it. Every lane does the IEEE operations one ray at a time would, in
+// the same order (std::clamp, std::min and std::max written out as they compare), so the bits do
+// not depend on the vector width; only the table's loads are one lane at a time.
+// (-Wpsabi: 32-byte vectors pass differently with AVX; these never cross a call.)
+#pragma GCC diagnostic ignored "-Wpsabi"
+using V4 = double __attribute__((vector_size(32)));
+using M4 = long long __attribute__((vector_size(32)));  // a comparison's lanes: all ones or zero
+using I4 = int __attribute__((vector_size(16)));
+
+#define PBVR_LANES_INLINE inline __attribute__((always_inline))
+PBVR_LANES_INLINE V4 Splat(double x) { return V4{x, x, x, x}; }
+PBVR_LANES_INLINE V4 Select(M4 m, V4 yes, V4 no) { return m ? yes : no; }  // per lane
+// std::clamp(x, lo, hi) for lo < hi: x < lo ? lo : (hi < x ? hi : x).
+PBVR_LANES_INLINE V4 Clamp(V4 x, V4 lo, V4 hi) { return Select(x < lo, lo, Select(hi < x, hi, x)); }
+
+// F(s): the grid cell's chord, plus tau~'s constant ends beyond the table.
+PBVR_LANES_INLINE V4 PrimitiveLanes(const TauPrimitive::Table& t, V4 s) {
+  const V4 zero = Splat(0.0);
+  const V4 u = Clamp((s - Splat(t.lo)) * Splat(t.invH), zero, Splat(TauPrimitive::kGrid - 1e-6));
+  const I4 k = __builtin_convertvector(u, I4);
+  const V4 w = u - __builtin_convertvector(k, V4);
+  V4 f0, f1;
+  for (int l = 0; l < 4; ++l) f0[l] = t.grid[size_t(k[l])], f1[l] = t.grid[size_t(k[l]) + 1];
+  const V4 below = s - Splat(t.lo), above = s - Splat(t.hi);
+  return f0 + w * (f1 - f0) + Splat(t.v0) * Select(zero < below, zero, below) +  // std::min(s - lo, 0)
+         Splat(t.vEnd) * Select(above < zero, zero, above);                     // std::max(s - hi, 0)
+}
+
+// tau~ near s: the mean over its grid cell (within h max|tau~'| / 2 of tau~(s)).
+PBVR_LANES_INLINE V4 TauLanes(const TauPrimitive::Table& t, V4 s) {
+  if (!t.sloped) return Splat(t.v0);
+  const I4 k = __builtin_convertvector(
+      Clamp((s - Splat(t.lo)) * Splat(t.invH), Splat(0.0), Splat(TauPrimitive::kGrid - 1e-6)), I4);
+  V4 f0, f1;
+  for (int l = 0; l < 4; ++l) f0[l] = t.grid[size_t(k[l])], f1[l] = t.grid[size_t(k[l]) + 1];
+  return (f1 - f0) * Splat(t.invH);
+}
+
 template <bool kPerspective>
-void RowDepths(const RowRays& row, const TauPrimitive& F, double a0, double da, int n, double* __restrict lambda) {
-  const RowRays r = row;  // in registers: the stores to lambda cannot alias it
-  for (int k = 0; k < n; ++k) {
-    const double a = a0 + k * da;
-    double ta = r.tMin, tb = INFINITY;
+PBVR_LANES_INLINE void RayLanes(const RowRays& row, const TauPrimitive::Table& table, double a0, double da, int n,
+                                double* __restrict lambda) {
+  const RowRays r = row;  // in registers: the stores cannot alias it
+  const TauPrimitive::Table t = table;
+  const V4 lane = {0, 1, 2, 3}, zero = Splat(0.0), inf = Splat(INFINITY), minusInf = Splat(-INFINITY);
+  for (int k = 0; k < n; k += 4) {
+    const V4 a = Splat(a0) + (Splat(double(k)) + lane) * Splat(da);  // a0 + k da, k exact
+    V4 ta = Splat(r.tMin), tb = inf;
     for (int f = 0; f < 4; ++f) {
-      const double den = kPerspective ? r.nd0[f] + a * r.nd1[f] : r.nd0[f];
-      const double num = kPerspective ? r.num[f] : r.num[f] - a * r.nd1[f];
-      const double q = num / den;
-      ta = den < 0 ? std::max(ta, q) : ta;
-      tb = den > 0 ? std::min(tb, q) : tb;
-      tb = den == 0 ? (num < 0 ? -INFINITY : tb) : tb;  // parallel to the face, outside it
+      const V4 den = kPerspective ? Splat(r.nd0[f]) + a * Splat(r.nd1[f]) : Splat(r.nd0[f]);
+      const V4 num = kPerspective ? Splat(r.num[f]) : Splat(r.num[f]) - a * Splat(r.nd1[f]);
+      const V4 q = num / den;
+      ta = Select(den < zero, Select(ta < q, q, ta), ta);              // std::max(ta, q)
+      tb = Select(den > zero, Select(q < tb, q, tb), tb);              // std::min(tb, q)
+      tb = Select(den == zero, Select(num < zero, minusInf, tb), tb);  // parallel to the face, outside it
     }
-    // Inside over [ta, tb] (finite where hit, so that the lookups below stay in the table).
-    const double span = tb - ta;
-    const double inside = span > 0 ? (span < INFINITY ? span : 0.0) : 0.0;
-    ta = inside > 0 ? ta : 0.0, tb = inside > 0 ? tb : 0.0;
-    const double len = kPerspective ? std::sqrt(1.0 + a * a + r.b2) : 1.0;  // |D|, D = dir + a right + b up
-    const double sd = kPerspective ? r.sd0 + a * r.sd1 : r.sd0;
-    const double sBase = r.s0 + a * r.s1;
-    const double sA = sBase + sd * ta, sB = sBase + sd * tb;
-    const double ds = sB - sA;
-    const double ads = std::fabs(ds);
-    const double chord = (F(sB) - F(sA)) / (ads > 1e-9 ? ds : 1.0), tauMid = F.Tau(0.5 * (sA + sB));
-    const double mean = ads > 1e-9 ? chord : tauMid;
-    lambda[k] = mean * inside * len;
+    // Inside over [ta, tb] (finite where hit, so that the lookups stay in the table).
+    const V4 span = tb - ta;
+    const V4 inside = Select(span > zero, Select(span < inf, span, zero), zero);
+    ta = Select(inside > zero, ta, zero), tb = Select(inside > zero, tb, zero);
+    V4 len = Splat(1.0);  // |D|, D = dir + a right + b up
+    if (kPerspective) {
+      len = Splat(1.0) + a * a + Splat(r.b2);
+      for (int l = 0; l < 4; ++l) len[l] = std::sqrt(len[l]);
+    }
+    const V4 sd = kPerspective ? Splat(r.sd0) + a * Splat(r.sd1) : Splat(r.sd0);
+    const V4 sBase = Splat(r.s0) + a * Splat(r.s1);
+    const V4 sA = sBase + sd * ta, sB = sBase + sd * tb;
+    // The segment's mean tau~: the chord of F, or tau~ at the middle where s barely changes along it.
+    const V4 ds = sB - sA;
+    const M4 sloped = (ds < zero ? -ds : ds) > Splat(1e-9);  // std::fabs(ds) > 1e-9
+    const V4 chord = (PrimitiveLanes(t, sB) - PrimitiveLanes(t, sA)) / Select(sloped, ds, Splat(1.0));
+    const V4 tauMid = TauLanes(t, Splat(0.5) * (sA + sB));
+    const V4 depth = Select(sloped, chord, tauMid) * (inside * len);
+    __builtin_memcpy(lambda + k, &depth, sizeof depth);
   }
+}
+
+// Built twice on x86-64, for AVX2 and for the baseline, and chosen at load time. Not with FMA:
+// contracted products would change the bits.
+#if defined(__x86_64__) && defined(__GNUC__)
+#define PBVR_LANE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define PBVR_LANE_CLONES
+#endif
+
+PBVR_LANE_CLONES void RayDepthsPerspective(const RowRays& r, const TauPrimitive::Table& t, double a0, double da, int n,
+                                           double* lambda) {
+  RayLanes<true>(r, t, a0, da, n, lambda);
+}
+PBVR_LANE_CLONES void RayDepthsParallel(const RowRays& r, const TauPrimitive::Table& t, double a0, double da, int n,
+                                        double* lambda) {
+  RayLanes<false>(r, t, a0, da, n, lambda);
 }
 
 // Each ray passes this far (in sub-pixels) right of and below its sub-pixel's centre. A ray that
@@ -150,10 +210,11 @@ struct View {
   int W, H, R;
   double scale, weight;
   bool perspective;
+  double da;  // a's step from one ray to the next, 1 / (R scale)
 };
 
 // One tetrahedron (nodes x eye-relative, field values s) into `out`.
-void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[4], std::vector<double>& lambda,
+void AddTet(const View& v, const TauPrimitive::Table& table, const V3 x[4], const double s[4], std::vector<double>& lambda,
             std::vector<uint64_t>& out, OpticalDepthStats& st) {
   const int W = v.W, H = v.H, R = v.R;
   // The part in front of the near plane (perspective) projects into the hull of its nodes there and
@@ -205,7 +266,7 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
     const int i0 = std::max(0, int(std::ceil(xl - 0.5 - kJitterX)));
     const int i1 = std::min(W * R - 1, int(std::floor(xr - 0.5 - kJitterX)));
     if (i0 > i1) continue;
-    const double b = (v.vp.halfH - yc / R) / v.scale;
+    const double b = (v.vp.halfH - (R == 1 ? yc : yc / R)) / v.scale;  // yc / 1 is yc: no division
     RowRays r;
     r.b2 = b * b;
     for (int f = 0; f < 4; ++f) {
@@ -223,9 +284,9 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
       r.s0 = sEye + b * gUp, r.s1 = gRight, r.sd0 = gDir, r.sd1 = 0;
     }
     const int n = i1 - i0 + 1;
-    const double a0 = ((i0 + 0.5 + kJitterX) / R - v.vp.halfW) / v.scale, da = 1.0 / (R * v.scale);
-    if (v.perspective) RowDepths<true>(r, F, a0, da, n, lambda.data());
-    else RowDepths<false>(r, F, a0, da, n, lambda.data());
+    const double ac = i0 + 0.5 + kJitterX, a0 = ((R == 1 ? ac : ac / R) - v.vp.halfW) / v.scale;
+    if (v.perspective) RayDepthsPerspective(r, table, a0, v.da, n, lambda.data());
+    else RayDepthsParallel(r, table, a0, v.da, n, lambda.data());
     st.rays += n;
     uint64_t* row = out.data() + size_t(j / R) * W;
     if (R == 1) {
@@ -244,12 +305,12 @@ void AddTet(const View& v, const TauPrimitive& F, const V3 x[4], const double s[
 constexpr int kHexTets[6][4] = {{0, 1, 2, 6}, {0, 2, 3, 6}, {0, 3, 7, 6}, {0, 7, 4, 6}, {0, 4, 5, 6}, {0, 5, 1, 6}};
 constexpr int kWedgeTets[3][4] = {{0, 1, 2, 3}, {1, 2, 3, 4}, {2, 3, 4, 5}};
 
-void AddSplit(const View& v, const TauPrimitive& F, const V3* x, const double* s, const int (*split)[4], int parts,
+void AddSplit(const View& v, const TauPrimitive::Table& table, const V3* x, const double* s, const int (*split)[4], int parts,
               std::vector<double>& lambda, std::vector<uint64_t>& out, OpticalDepthStats& st) {
   for (int k = 0; k < parts; ++k) {
     const V3 tx[4] = {x[split[k][0]], x[split[k][1]], x[split[k][2]], x[split[k][3]]};
     const double ts[4] = {s[split[k][0]], s[split[k][1]], s[split[k][2]], s[split[k][3]]};
-    AddTet(v, F, tx, ts, lambda, out, st);
+    AddTet(v, table, tx, ts, lambda, out, st);
   }
 }
 
@@ -301,9 +362,11 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
                R,
                vp.pixelScale,
                std::ldexp(1.0 / (R * R), OpticalDepthImage::kFixedBits),
-               vp.perspective != 0};
+               vp.perspective != 0,
+               1.0 / (R * vp.pixelScale)};
   const float* scalars = mesh.Scalars();
-  std::vector<double> lambda(size_t(vp.width) * R);
+  const TauPrimitive::Table table = F.Lanes();
+  std::vector<double> lambda(size_t(vp.width) * R + 4);  // RayLanes: rounded up to 4
   for (size_t e = 0; e < count; ++e) {
     const size_t c = cells[e];
     const uint8_t kind = mesh.kinds[c];
@@ -320,7 +383,7 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
     }
     if (nan) continue;  // its particles are dropped
     if (kind == kTetra) {
-      AddTet(v, F, x, s, lambda, out, st);
+      AddTet(v, table, x, s, lambda, out, st);
       continue;
     }
     if (kind == kHexahedron && !NearlyAffine(x, s)) {  // its 8 octants, each in 6 tets
@@ -330,13 +393,13 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
         for (int p = 0; p < 8; ++p)
           Trilinear(x, s, 0.5 * ((oct & 1) + kCube[p][0]), 0.5 * ((oct >> 1 & 1) + kCube[p][1]),
                     0.5 * ((oct >> 2) + kCube[p][2]), hx[p], hs[p]);
-        AddSplit(v, F, hx, hs, kHexTets, 6, lambda, out, st);
+        AddSplit(v, table, hx, hs, kHexTets, 6, lambda, out, st);
       }
       ++st.hexesRefined;
       continue;
     }
-    if (kind == kHexahedron) AddSplit(v, F, x, s, kHexTets, 6, lambda, out, st);
-    else AddSplit(v, F, x, s, kWedgeTets, 3, lambda, out, st);
+    if (kind == kHexahedron) AddSplit(v, table, x, s, kHexTets, 6, lambda, out, st);
+    else AddSplit(v, table, x, s, kWedgeTets, 3, lambda, out, st);
   }
   total = st;
 }

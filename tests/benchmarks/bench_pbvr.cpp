@@ -18,6 +18,7 @@
 #include "node/scene/DemoScene.h"
 #include "node/device/ParticleRenderer.h"
 #include "node/device/WorkPlan.h"
+#include "node/opacity/ProjectedOpacity.h"
 #include "tests/benchmarks/CellKindBox.h"
 #include "tests/benchmarks/KernelLimits.h"
 
@@ -219,6 +220,37 @@ BENCHMARK(BM_GenerateProjectCellKind)
     ->ArgsProduct({{VTK_TETRA, VTK_HEXAHEDRON, VTK_WEDGE, VTK_PYRAMID, VTK_QUADRATIC_TETRA, VTK_QUADRATIC_HEXAHEDRON,
                     VTK_TRIQUADRATIC_HEXAHEDRON},
                    {16, 64}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The opacity from rays (node/opacity/ProjectedOpacity.h) of the shell frame: one ray per pixel
+// through every visible cell, on one host thread, for the box's cubes as tets (6 per cube, the tet
+// box) or as hexahedra (affine here, so 6 tets each, no octants), at 512^2 (about 85 rays per tet) and
+// at 128^2 (about 5, small tets as in combustor_hex). `ns/ray_tet` is per ray and tet the ray meets,
+// the per-tet setup included. Args: VTK type, image side.
+void BM_OpticalDepth(benchmark::State& state) {
+  const int type = int(state.range(0)), side = int(state.range(1));
+  ShellFrame f(ShellTransferFunction(0.3), type == VTK_TETRA ? MakeTetBox(40) : bench::MakeCellKindBox(40, type));
+  CameraSpec cam;
+  cam.position = {1.2, -1.6, 1.0};
+  cam.viewUp = {0, 0, 1};
+  f.view = MakeViewParams(cam, side, side, f.mesh.origin);
+  OpticalDepthStats stats;
+  int64_t rays = 0;
+  const double cpu0 = ProcessCpuSeconds();
+  for (auto _ : state) {
+    OpticalDepthImage image;
+    AddOpticalDepth(f.mesh, f.tf, f.view, 1, f.cells.visible, 1, image, &stats);
+    benchmark::DoNotOptimize(image.sum.data());
+    rays += stats.rays;
+  }
+  const double cpu = ProcessCpuSeconds() - cpu0;
+  state.counters["tets"] = double(stats.cells);
+  state.counters["rays/tet"] = stats.cells ? double(stats.rays) / double(stats.cells) : 0.0;
+  state.counters["ns/ray_tet"] = rays ? 1e9 * cpu / double(rays) : 0.0;  // per CPU second
+}
+BENCHMARK(BM_OpticalDepth)
+    ->ArgsProduct({{VTK_TETRA, VTK_HEXAHEDRON}, {128, 512}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
