@@ -8,4 +8,9 @@ command -v node >/dev/null || { echo "skipped: node is not installed (scripts/se
 [ -x /usr/bin/chromium ] || { echo "skipped: /usr/bin/chromium is not installed (scripts/setup.sh installs it)"; exit 77; }
 [ -d "$NPM_DIR/node_modules/puppeteer-core" ] ||
   { echo "skipped: puppeteer-core is not in $NPM_DIR/node_modules (scripts/setup.sh installs it)"; exit 77; }
-exec node "$SOURCE/tests/browser/viewer_test.mjs" "$PBVR" "$SOURCE" "$NPM_DIR/node_modules"
+# Open MPI's session directory, of this test's own: processes of concurrent tests sharing
+# /tmp/ompi.HOST.UID race on creating and removing it.
+OMPI_MCA_orte_tmpdir_base=$(mktemp -d /tmp/pbvr-ompi-XXXXXX) || exit 1
+export OMPI_MCA_orte_tmpdir_base
+trap 'rm -rf "$OMPI_MCA_orte_tmpdir_base"' EXIT
+node "$SOURCE/tests/browser/viewer_test.mjs" "$PBVR" "$SOURCE" "$NPM_DIR/node_modules"

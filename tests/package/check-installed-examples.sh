@@ -6,6 +6,9 @@
 set -euo pipefail
 build=$1 src=$2
 work=$(mktemp -d /tmp/pbvr-package.XXXXXX)
+# Open MPI's session directory, of this test's own: processes of concurrent tests sharing
+# /tmp/ompi.HOST.UID race on creating and removing it.
+export OMPI_MCA_orte_tmpdir_base="$work"
 trap 'rm -rf "$work"' EXIT
 cmake --install "$build" --prefix "$work/prefix" >/dev/null
 for f in include/pbvr/pbvr.hpp include/pbvr/pbvr.h lib/cmake/pbvr/pbvrConfig.cmake bin/pbvr; do

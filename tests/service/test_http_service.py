@@ -15,8 +15,12 @@ early; SIGTERM to rank 0 ends every rank with exit 0.
 import http.client, json, os, random, shutil, signal, subprocess, sys, tempfile, threading, time
 
 PBVR, MPIEXEC, RANKS, SOURCE = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+# An Open MPI session directory of this test's own (main removes it): processes of concurrent tests
+# sharing /tmp/ompi.HOST.UID race on creating and removing it.
+SESSION_DIR = tempfile.mkdtemp(prefix="pbvr-ompi-", dir=os.environ.get("OMPI_MCA_orte_tmpdir_base"))
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-           OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_mpi_yield_when_idle="1")
+           OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_mpi_yield_when_idle="1",
+           OMPI_MCA_orte_tmpdir_base=SESSION_DIR)
 failures = []
 
 
@@ -80,6 +84,7 @@ def main():
         run(tmp)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+        shutil.rmtree(SESSION_DIR, ignore_errors=True)
     if failures:
         print(f"{len(failures)} failure(s)")
         sys.exit(1)

@@ -17,6 +17,7 @@ long mode writes float .exr and asks `pbvr compare`.
 Exit status: 0 when every case not listed in EXPECTED_TO_FAIL_UNTIL_MERGED keeps its contract."""
 import argparse
 import concurrent.futures
+import contextlib
 import hashlib
 import json
 import math
@@ -26,6 +27,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -85,13 +87,24 @@ class Runner:
         self.env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                         OMPI_MCA_mpi_yield_when_idle="1", POCL_MAX_PTHREAD_COUNT=os.environ.get("POCL_MAX_PTHREAD_COUNT", "1"))
 
+    @contextlib.contextmanager
+    def session_env(self):
+        """self.env with an Open MPI session directory of this call's own, removed after it: concurrent
+        singletons sharing /tmp/ompi.HOST.UID race on creating and removing it (orte_init fails)."""
+        d = tempfile.mkdtemp(prefix="pbvr-ompi-", dir=os.environ.get("OMPI_MCA_orte_tmpdir_base"))
+        try:
+            yield dict(self.env, OMPI_MCA_orte_tmpdir_base=d)
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
+
     def run(self, name, argv, limit):
         """(exit code, seconds, peak RSS MiB, stderr) of argv under /usr/bin/time, killed at `limit` s."""
         rss_file = os.path.join(self.out, name + ".rss")
         t0 = time.monotonic()
         try:
-            p = subprocess.run(["/usr/bin/time", "-f", "%M", "-o", rss_file] + argv, cwd=self.inputs, env=self.env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=limit)
+            with self.session_env() as env:
+                p = subprocess.run(["/usr/bin/time", "-f", "%M", "-o", rss_file] + argv, cwd=self.inputs, env=env,
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=limit)
             rc, err = p.returncode, p.stderr.decode(errors="replace")
         except subprocess.TimeoutExpired as e:
             rc, err = "timeout", (e.stderr or b"").decode(errors="replace")
@@ -110,8 +123,9 @@ class Runner:
         return name + ".json"
 
     def E_pbvr(self, a, b):
-        p = subprocess.run([self.pbvr, "compare", a, b], cwd=self.out, env=self.env, stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE)
+        with self.session_env() as env:
+            p = subprocess.run([self.pbvr, "compare", a, b], cwd=self.out, env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE)
         m = re.search(r"\bE\s*[=:]?\s*([0-9.eE+-]+|nan|inf)", p.stdout.decode() + p.stderr.decode())
         return float(m.group(1)) if m else float("nan")
 
@@ -192,8 +206,9 @@ class Runner:
         second, ref = stem + "-seed2" + self.ext, stem + "-ray" + self.ext
         problems = []
         for argv in ([self.pbvr, "render", other, "-o", second], [self.pbvr, "raycast", reference, "-o", ref, "--threads", "1"]):
-            p = subprocess.run(argv, cwd=self.inputs, env=self.env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                               timeout=300)
+            with self.session_env() as env:
+                p = subprocess.run(argv, cwd=self.inputs, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                   timeout=300)
             if p.returncode != 0:
                 problems.append(f"{argv[1]} {argv[2]}: exit {p.returncode}: " + p.stderr.decode(errors="replace").strip()[:200])
         return self.E(first, ref), self.E(first, second), problems
