@@ -92,16 +92,26 @@ bool MakeTet(const V3 x[4], const double s[4], Tet& t) {
 
 namespace {
 
-// One row's run of rays [i0, i1] through one tet, with selects rather than branches: the face
-// planes' n.D and the field's g.D are affine in the ray's a = a0 + i da (b fixed for the row).
-struct RowRays {
-  double nd0[4], nd1[4], num[4];  // den_f = nd0 + a nd1 (perspective) / num_f - a nd1 (parallel)
-  double s0, s1;                  // s at depth t: (s0 + a s1) + t sd (parallel: s0 + a s1 + t sd)
-  double sd0, sd1;                // perspective: g.D = sd0 + a sd1; parallel: sd0
-  double tMin, b2;                // near-plane depth (perspective) or -inf; b^2
+// One tetrahedron as its rays see it. A ray is D = dir + a right + b up from the eye (perspective:
+// the point at depth t is t D) or the line a right + b up + t dir (parallel); the face planes'
+// n.D and the field's g.D are affine in a and b.
+struct TetRays {
+  double nDir[4], nUp[4], nRight[4], d[4];  // the faces' n.dir, n.up, n.right and planes n.x <= d
+  double sEye, gDir, gUp, gRight;           // s at the eye, g.dir, g.up, g.right
+  double tMin;                              // near-plane depth (perspective) or -inf
 };
 
-// A row's rays four at a time, in vectors of selects: the segment (ta, tb) in the tet, s at both ends
+// Rays of one tet from any of its rows, evaluated together once kSize are queued (or the tet ends), so
+// that the lanes stay full where the rows are short (small tets): each ray's (a, b) and the pixel
+// it adds to.
+struct RayBatch {
+  static constexpr int kSize = 64;
+  double a[kSize + 4] = {}, b[kSize + 4] = {}, lambda[kSize + 4] = {};  // rounded up to the lanes
+  uint32_t pixel[kSize] = {};
+  int n = 0;
+};
+
+// A batch's rays four at a time, in vectors of selects: the segment (ta, tb) in the tet, s at both ends
 // and the integral of tau~ over it. Every lane does the IEEE operations one ray at a time would, in
 // the same order (std::clamp, std::min and std::max written out as they compare), so the bits do
 // not depend on the vector width; only the table's loads are one lane at a time.
@@ -141,17 +151,19 @@ PBVR_LANES_INLINE V4 TauLanes(const TauPrimitive::Table& t, V4 s) {
 }
 
 template <bool kPerspective>
-PBVR_LANES_INLINE void RayLanes(const RowRays& row, const TauPrimitive::Table& table, double a0, double da, int n,
-                                double* __restrict lambda) {
-  const RowRays r = row;  // in registers: the stores cannot alias it
+PBVR_LANES_INLINE void RayLanes(const TetRays& tet, const TauPrimitive::Table& table, const double* aIn,
+                                const double* bIn, int n, double* __restrict lambda) {
+  const TetRays r = tet;  // in registers: the stores cannot alias it
   const TauPrimitive::Table t = table;
-  const V4 lane = {0, 1, 2, 3}, zero = Splat(0.0), inf = Splat(INFINITY), minusInf = Splat(-INFINITY);
+  const V4 zero = Splat(0.0), inf = Splat(INFINITY), minusInf = Splat(-INFINITY);
   for (int k = 0; k < n; k += 4) {
-    const V4 a = Splat(a0) + (Splat(double(k)) + lane) * Splat(da);  // a0 + k da, k exact
+    V4 a, b;
+    __builtin_memcpy(&a, aIn + k, sizeof a);
+    __builtin_memcpy(&b, bIn + k, sizeof b);
     V4 ta = Splat(r.tMin), tb = inf;
-    for (int f = 0; f < 4; ++f) {
-      const V4 den = kPerspective ? Splat(r.nd0[f]) + a * Splat(r.nd1[f]) : Splat(r.nd0[f]);
-      const V4 num = kPerspective ? Splat(r.num[f]) : Splat(r.num[f]) - a * Splat(r.nd1[f]);
+    for (int f = 0; f < 4; ++f) {  // eye-relative x = t D: t n.D <= d / x = a right + b up + t dir
+      const V4 den = kPerspective ? (Splat(r.nDir[f]) + b * Splat(r.nUp[f])) + a * Splat(r.nRight[f]) : Splat(r.nDir[f]);
+      const V4 num = kPerspective ? Splat(r.d[f]) : (Splat(r.d[f]) - b * Splat(r.nUp[f])) - a * Splat(r.nRight[f]);
       const V4 q = num / den;
       ta = Select(den < zero, Select(ta < q, q, ta), ta);              // std::max(ta, q)
       tb = Select(den > zero, Select(q < tb, q, tb), tb);              // std::min(tb, q)
@@ -161,13 +173,14 @@ PBVR_LANES_INLINE void RayLanes(const RowRays& row, const TauPrimitive::Table& t
     const V4 span = tb - ta;
     const V4 inside = Select(span > zero, Select(span < inf, span, zero), zero);
     ta = Select(inside > zero, ta, zero), tb = Select(inside > zero, tb, zero);
-    V4 len = Splat(1.0);  // |D|, D = dir + a right + b up
+    V4 len = Splat(1.0);  // |D|
     if (kPerspective) {
-      len = Splat(1.0) + a * a + Splat(r.b2);
+      len = Splat(1.0) + a * a + b * b;
       for (int l = 0; l < 4; ++l) len[l] = std::sqrt(len[l]);
     }
-    const V4 sd = kPerspective ? Splat(r.sd0) + a * Splat(r.sd1) : Splat(r.sd0);
-    const V4 sBase = Splat(r.s0) + a * Splat(r.s1);
+    // s at depth t: sBase + t sd.
+    const V4 sd = kPerspective ? (Splat(r.gDir) + b * Splat(r.gUp)) + a * Splat(r.gRight) : Splat(r.gDir);
+    const V4 sBase = kPerspective ? Splat(r.sEye) + a * zero : (Splat(r.sEye) + b * Splat(r.gUp)) + a * Splat(r.gRight);
     const V4 sA = sBase + sd * ta, sB = sBase + sd * tb;
     // The segment's mean tau~: the chord of F, or tau~ at the middle where s barely changes along it.
     const V4 ds = sB - sA;
@@ -187,13 +200,11 @@ PBVR_LANES_INLINE void RayLanes(const RowRays& row, const TauPrimitive::Table& t
 #define PBVR_LANE_CLONES
 #endif
 
-PBVR_LANE_CLONES void RayDepthsPerspective(const RowRays& r, const TauPrimitive::Table& t, double a0, double da, int n,
-                                           double* lambda) {
-  RayLanes<true>(r, t, a0, da, n, lambda);
+PBVR_LANE_CLONES void RayDepthsPerspective(const TetRays& r, const TauPrimitive::Table& t, RayBatch& batch) {
+  RayLanes<true>(r, t, batch.a, batch.b, batch.n, batch.lambda);
 }
-PBVR_LANE_CLONES void RayDepthsParallel(const RowRays& r, const TauPrimitive::Table& t, double a0, double da, int n,
-                                        double* lambda) {
-  RayLanes<false>(r, t, a0, da, n, lambda);
+PBVR_LANE_CLONES void RayDepthsParallel(const TetRays& r, const TauPrimitive::Table& t, RayBatch& batch) {
+  RayLanes<false>(r, t, batch.a, batch.b, batch.n, batch.lambda);
 }
 
 // Each ray passes this far (in sub-pixels) right of and below its sub-pixel's centre. A ray that
@@ -214,7 +225,7 @@ struct View {
 };
 
 // One tetrahedron (nodes x eye-relative, field values s) into `out`.
-void AddTet(const View& v, const TauPrimitive::Table& table, const V3 x[4], const double s[4], std::vector<double>& lambda,
+void AddTet(const View& v, const TauPrimitive::Table& table, const V3 x[4], const double s[4], RayBatch& batch,
             std::vector<uint64_t>& out, OpticalDepthStats& st) {
   const int W = v.W, H = v.H, R = v.R;
   // The part in front of the near plane (perspective) projects into the hull of its nodes there and
@@ -247,10 +258,19 @@ void AddTet(const View& v, const TauPrimitive::Table& table, const V3 x[4], cons
   Tet t;
   if (!MakeTet(x, s, t)) return;
   ++st.cells;
-  const double sEye = t.s0 - Dot(t.g, t.x0);  // s at the eye (the origin of the eye-relative frame)
-  const double gDir = Dot(t.g, v.dir), gRight = Dot(t.g, v.right), gUp = Dot(t.g, v.up);
-  double nDir[4], nRight[4], nUp[4];
-  for (int f = 0; f < 4; ++f) nDir[f] = Dot(t.n[f], v.dir), nRight[f] = Dot(t.n[f], v.right), nUp[f] = Dot(t.n[f], v.up);
+  TetRays tr;
+  tr.sEye = t.s0 - Dot(t.g, t.x0);  // s at the eye (the origin of the eye-relative frame)
+  tr.gDir = Dot(t.g, v.dir), tr.gRight = Dot(t.g, v.right), tr.gUp = Dot(t.g, v.up);
+  for (int f = 0; f < 4; ++f)
+    tr.nDir[f] = Dot(t.n[f], v.dir), tr.nRight[f] = Dot(t.n[f], v.right), tr.nUp[f] = Dot(t.n[f], v.up), tr.d[f] = t.d[f];
+  tr.tMin = v.perspective ? v.vp.nearZ : -INFINITY;  // perspective: t along D is the view depth
+  const auto flush = [&] {
+    if (v.perspective) RayDepthsPerspective(tr, table, batch);
+    else RayDepthsParallel(tr, table, batch);
+    for (int k = 0; k < batch.n; ++k)
+      if (batch.lambda[k] > 0) out[batch.pixel[k]] += uint64_t(batch.lambda[k] * v.weight + 0.5);
+    batch.n = 0;
+  };
   for (int j = j0; j <= j1; ++j) {
     const double yc = j + 0.5 + kJitterY;
     // The row's span of the points' hull: the extremes of the point pairs' crossings of the row.
@@ -267,36 +287,17 @@ void AddTet(const View& v, const TauPrimitive::Table& table, const V3 x[4], cons
     const int i1 = std::min(W * R - 1, int(std::floor(xr - 0.5 - kJitterX)));
     if (i0 > i1) continue;
     const double b = (v.vp.halfH - (R == 1 ? yc : yc / R)) / v.scale;  // yc / 1 is yc: no division
-    RowRays r;
-    r.b2 = b * b;
-    for (int f = 0; f < 4; ++f) {
-      if (v.perspective) {  // eye-relative x = t D: t n.D <= d
-        r.nd0[f] = nDir[f] + b * nUp[f], r.nd1[f] = nRight[f], r.num[f] = t.d[f];
-      } else {  // x = a right + b up + t dir
-        r.nd0[f] = nDir[f], r.nd1[f] = nRight[f], r.num[f] = t.d[f] - b * nUp[f];
-      }
-    }
-    if (v.perspective) {
-      r.tMin = v.vp.nearZ;  // t along D is the view depth
-      r.s0 = sEye, r.s1 = 0, r.sd0 = gDir + b * gUp, r.sd1 = gRight;
-    } else {
-      r.tMin = -INFINITY;
-      r.s0 = sEye + b * gUp, r.s1 = gRight, r.sd0 = gDir, r.sd1 = 0;
-    }
-    const int n = i1 - i0 + 1;
     const double ac = i0 + 0.5 + kJitterX, a0 = ((R == 1 ? ac : ac / R) - v.vp.halfW) / v.scale;
-    if (v.perspective) RayDepthsPerspective(r, table, a0, v.da, n, lambda.data());
-    else RayDepthsParallel(r, table, a0, v.da, n, lambda.data());
-    st.rays += n;
-    uint64_t* row = out.data() + size_t(j / R) * W;
-    if (R == 1) {
-      for (int k = 0; k < n; ++k)
-        if (lambda[size_t(k)] > 0) row[i0 + k] += uint64_t(lambda[size_t(k)] * v.weight + 0.5);
-    } else {
-      for (int k = 0; k < n; ++k)
-        if (lambda[size_t(k)] > 0) row[(i0 + k) / R] += uint64_t(lambda[size_t(k)] * v.weight + 0.5);
+    const uint32_t rowPixel = uint32_t(j / R) * uint32_t(W);
+    const int n = i1 - i0 + 1;
+    for (int k = 0; k < n; ++k) {
+      if (batch.n == RayBatch::kSize) flush();
+      batch.a[batch.n] = a0 + k * v.da, batch.b[batch.n] = b;
+      batch.pixel[batch.n++] = rowPixel + uint32_t(R == 1 ? i0 + k : (i0 + k) / R);
     }
+    st.rays += n;
   }
+  if (batch.n > 0) flush();
 }
 
 // Hexahedra (VTK order, pyramids stored collapsed) in 6 tets about the diagonal 0-6, wedges in 3:
@@ -306,11 +307,11 @@ constexpr int kHexTets[6][4] = {{0, 1, 2, 6}, {0, 2, 3, 6}, {0, 3, 7, 6}, {0, 7,
 constexpr int kWedgeTets[3][4] = {{0, 1, 2, 3}, {1, 2, 3, 4}, {2, 3, 4, 5}};
 
 void AddSplit(const View& v, const TauPrimitive::Table& table, const V3* x, const double* s, const int (*split)[4], int parts,
-              std::vector<double>& lambda, std::vector<uint64_t>& out, OpticalDepthStats& st) {
+              RayBatch& batch, std::vector<uint64_t>& out, OpticalDepthStats& st) {
   for (int k = 0; k < parts; ++k) {
     const V3 tx[4] = {x[split[k][0]], x[split[k][1]], x[split[k][2]], x[split[k][3]]};
     const double ts[4] = {s[split[k][0]], s[split[k][1]], s[split[k][2]], s[split[k][3]]};
-    AddTet(v, table, tx, ts, lambda, out, st);
+    AddTet(v, table, tx, ts, batch, out, st);
   }
 }
 
@@ -366,7 +367,7 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
                1.0 / (R * vp.pixelScale)};
   const float* scalars = mesh.Scalars();
   const TauPrimitive::Table table = F.Lanes();
-  std::vector<double> lambda(size_t(vp.width) * R + 4);  // RayLanes: rounded up to 4
+  RayBatch batch;
   for (size_t e = 0; e < count; ++e) {
     const size_t c = cells[e];
     const uint8_t kind = mesh.kinds[c];
@@ -383,7 +384,7 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
     }
     if (nan) continue;  // its particles are dropped
     if (kind == kTetra) {
-      AddTet(v, table, x, s, lambda, out, st);
+      AddTet(v, table, x, s, batch, out, st);
       continue;
     }
     if (kind == kHexahedron && !NearlyAffine(x, s)) {  // its 8 octants, each in 6 tets
@@ -393,13 +394,13 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
         for (int p = 0; p < 8; ++p)
           Trilinear(x, s, 0.5 * ((oct & 1) + kCube[p][0]), 0.5 * ((oct >> 1 & 1) + kCube[p][1]),
                     0.5 * ((oct >> 2) + kCube[p][2]), hx[p], hs[p]);
-        AddSplit(v, table, hx, hs, kHexTets, 6, lambda, out, st);
+        AddSplit(v, table, hx, hs, kHexTets, 6, batch, out, st);
       }
       ++st.hexesRefined;
       continue;
     }
-    if (kind == kHexahedron) AddSplit(v, table, x, s, kHexTets, 6, lambda, out, st);
-    else AddSplit(v, table, x, s, kWedgeTets, 3, lambda, out, st);
+    if (kind == kHexahedron) AddSplit(v, table, x, s, kHexTets, 6, batch, out, st);
+    else AddSplit(v, table, x, s, kWedgeTets, 3, batch, out, st);
   }
   total = st;
 }
