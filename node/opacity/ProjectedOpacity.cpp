@@ -1,6 +1,7 @@
 #include "node/opacity/ProjectedOpacity.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <exception>
 #include <thread>
@@ -348,8 +349,8 @@ bool NearlyAffine(const V3* x, const double* s) {
   return twist <= kAffineTolerance * size;
 }
 
-// The cells [first, last) of `cells` into `out` (OpticalDepthImage sized already); `total` set to
-// their counts at the end (counted on this thread's stack: the threads' totals share cache lines).
+// The cells [first, last) of `cells` into `out` (OpticalDepthImage sized already); their counts added
+// to `total` at the end (counted on this thread's stack: the threads' totals share cache lines).
 void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::ViewParams& vp, int R,
               const uint32_t* cells, size_t count, std::vector<uint64_t>& out, OpticalDepthStats& total) {
   OpticalDepthStats st;
@@ -402,7 +403,7 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
     if (kind == kHexahedron) AddSplit(v, table, x, s, kHexTets, 6, batch, out, st);
     else AddSplit(v, table, x, s, kWedgeTets, 3, batch, out, st);
   }
-  total = st;
+  total.cells += st.cells, total.rays += st.rays, total.hexesRefined += st.hexesRefined;
 }
 
 }  // namespace
@@ -414,19 +415,23 @@ void AddOpticalDepth(const MeshPartition& mesh, const TransferFunction& tf, cons
   if (R < 1) throw UsageError("projected opacity: rays per pixel side must be >= 1");
   if (out.sum.empty()) out = {W, H, std::vector<uint64_t>(size_t(W) * H, 0)};
   const TauPrimitive F(tf.Tables());
-  // Runs of consecutive (Morton-ordered) cells per thread, each into its own sums, added at the end:
-  // integers, so any split gives the same bytes.
-  threads = int(std::clamp<size_t>(size_t(std::max(threads, 1)), 1, std::max<size_t>(1, cells.size() / 4096)));
+  // Runs of kRun consecutive (Morton-ordered) cells, taken by the threads as they finish the last
+  // (a run's cost varies with its cells' size on the image), each thread into its own sums, added at
+  // the end: integers, so any split gives the same bytes.
+  constexpr size_t kRun = 2048;
+  threads = int(std::clamp<size_t>(size_t(std::max(threads, 1)), 1, std::max<size_t>(1, cells.size() / (2 * kRun))));
   std::vector<std::vector<uint64_t>> sums(size_t(threads - 1), std::vector<uint64_t>(out.sum.size(), 0));
   std::vector<OpticalDepthStats> st(static_cast<size_t>(threads));
   std::vector<std::exception_ptr> failure(static_cast<size_t>(threads));
-  const size_t per = (cells.size() + size_t(threads) - 1) / size_t(threads);
+  std::atomic<size_t> next{0};
   auto work = [&](int k) {
     try {
-      const size_t first = std::min(cells.size(), size_t(k) * per), last = std::min(cells.size(), first + per);
-      AddCells(mesh, F, view, R, cells.data() + first, last - first, k == 0 ? out.sum : sums[size_t(k - 1)], st[size_t(k)]);
+      for (size_t first; (first = next.fetch_add(kRun)) < cells.size();)
+        AddCells(mesh, F, view, R, cells.data() + first, std::min(kRun, cells.size() - first),
+                 k == 0 ? out.sum : sums[size_t(k - 1)], st[size_t(k)]);
     } catch (...) {
       failure[size_t(k)] = std::current_exception();
+      next = cells.size();  // the others stop at their run's end
     }
   };
   std::vector<std::thread> pool;
