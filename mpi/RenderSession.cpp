@@ -8,6 +8,8 @@
 #include <future>
 #include <thread>
 
+#include <sched.h>
+
 #include <vtkCellTypes.h>
 
 #include <nlohmann/json.hpp>
@@ -258,6 +260,10 @@ uint64_t SumOverRanks(uint64_t v, MPI_Comm comm) {
 RenderSession::RenderSession(MPI_Comm comm, SessionOptions options) : comm_(comm), options_(std::move(options)) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
+  MPI_Comm node;
+  MPI_Comm_split_type(comm_, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &node);
+  MPI_Comm_size(node, &nodeRanks_);
+  MPI_Comm_free(&node);
   RunAgreed(comm_, [&] {
     if (options_.compositor != "reduce-scatter" && options_.compositor != "reduce")
       throw UsageError("compositor: '" + options_.compositor + "' is not one of reduce-scatter, reduce");
@@ -504,8 +510,15 @@ void RenderSession::Prepare(const FrameSettings& frame) {
 
 // The optical depth's host threads: as many as the device's where it is this CPU (PoCL: its
 // thread count), else every core.
+// The host threads of the opacity pass: the cores this rank may use, as many as PoCL's on a CPU
+// device. A rank that its launcher bound to fewer cores than the node's uses those; unbound ranks
+// share the node's cores (with 64 ranks on a 64-core node, 64 threads each would be 4096).
 int RenderSession::OpacityThreads() const {
-  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const unsigned nodeCores = std::max(1u, std::thread::hardware_concurrency());
+  unsigned bound = nodeCores;
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof set, &set) == 0) bound = unsigned(std::max(1, CPU_COUNT(&set)));
+  const unsigned cores = bound < nodeCores ? bound : std::max(1u, nodeCores / unsigned(std::max(1, nodeRanks_)));
   const bool cpu = (cl_->device.getInfo<CL_DEVICE_TYPE>() & CL_DEVICE_TYPE_CPU) != 0;
   return int(cpu ? std::min<unsigned>(cores, cl_->device.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>()) : cores);
 }

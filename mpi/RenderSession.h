@@ -124,6 +124,7 @@ class RenderSession {
 
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;
+  int nodeRanks_ = 1;  // ranks of comm_ on this rank's node (shared memory), which share its cores
   SessionOptions options_;
   bool hasMesh_ = false;
   std::string meshName_;

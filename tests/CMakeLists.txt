@@ -48,7 +48,8 @@ set_tests_properties(Service.ViewerInChromium PROPERTIES TIMEOUT 300 SKIP_RETURN
 add_executable(pbvr_progressive_driver api/progressive_driver.cpp)
 target_link_libraries(pbvr_progressive_driver PRIVATE pbvr::pbvr)
 add_test(NAME Library.ProgressiveFrames
-  COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none -np 2 $<TARGET_FILE:pbvr_progressive_driver> 40)
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/with-session-dir.sh
+          ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none -np 2 $<TARGET_FILE:pbvr_progressive_driver> 40)
 set_tests_properties(Library.ProgressiveFrames PROPERTIES TIMEOUT 300 ENVIRONMENT
   "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;POCL_MAX_PTHREAD_COUNT=1")
 # The stress suite (tests/stress/): hostile and extreme inputs held to the contract (image, or
