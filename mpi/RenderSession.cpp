@@ -508,8 +508,6 @@ void RenderSession::Prepare(const FrameSettings& frame) {
   SetCompositor(frame);
 }
 
-// The optical depth's host threads: as many as the device's where it is this CPU (PoCL: its
-// thread count), else every core.
 // The host threads of the opacity pass: the cores this rank may use, as many as PoCL's on a CPU
 // device. A rank that its launcher bound to fewer cores than the node's uses those; unbound ranks
 // share the node's cores (with 64 ranks on a 64-core node, 64 threads each would be 4096).
