@@ -132,11 +132,11 @@ struct ShellFrame {
   CellSetup cells = PrepareCells(mesh, tf, false);
   device::ViewParams view = CornerView(mesh);
 
-  static device::ViewParams CornerView(const MeshPartition& m) {
+  static device::ViewParams CornerView(const MeshPartition& m, int side = 512) {
     CameraSpec cam;
     cam.position = {1.2, -1.6, 1.0};
     cam.viewUp = {0, 0, 1};
-    return MakeViewParams(cam, 512, 512, m.origin);
+    return MakeViewParams(cam, side, side, m.origin);
   }
 };
 
@@ -231,10 +231,7 @@ BENCHMARK(BM_GenerateProjectCellKind)
 void BM_OpticalDepth(benchmark::State& state) {
   const int type = int(state.range(0)), side = int(state.range(1));
   ShellFrame f(ShellTransferFunction(0.3), type == VTK_TETRA ? MakeTetBox(40) : bench::MakeCellKindBox(40, type));
-  CameraSpec cam;
-  cam.position = {1.2, -1.6, 1.0};
-  cam.viewUp = {0, 0, 1};
-  f.view = MakeViewParams(cam, side, side, f.mesh.origin);
+  f.view = ShellFrame::CornerView(f.mesh, side);
   OpticalDepthStats stats;
   int64_t rays = 0;
   const double cpu0 = ProcessCpuSeconds();
