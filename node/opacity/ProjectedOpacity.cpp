@@ -193,18 +193,18 @@ PBVR_LANES_INLINE void RayLanes(const TetRays& tet, const TauPrimitive::Table& t
   }
 }
 
-// Built twice on x86-64, for AVX2 and for the baseline, and chosen at load time. Not with FMA:
-// contracted products would change the bits.
+// The cell loop (AddCells, everything it calls inlined) is built twice on x86-64, for AVX2 and for
+// the baseline, and chosen at load time. Not with FMA: contracted products would change the bits.
 #if defined(__x86_64__) && defined(__GNUC__)
-#define PBVR_LANE_CLONES __attribute__((target_clones("avx2", "default")))
+#define PBVR_LANE_CLONES __attribute__((target_clones("avx2", "default"), flatten))
 #else
 #define PBVR_LANE_CLONES
 #endif
 
-PBVR_LANE_CLONES void RayDepthsPerspective(const TetRays& r, const TauPrimitive::Table& t, RayBatch& batch) {
+PBVR_LANES_INLINE void RayDepthsPerspective(const TetRays& r, const TauPrimitive::Table& t, RayBatch& batch) {
   RayLanes<true>(r, t, batch.a, batch.b, batch.n, batch.lambda);
 }
-PBVR_LANE_CLONES void RayDepthsParallel(const TetRays& r, const TauPrimitive::Table& t, RayBatch& batch) {
+PBVR_LANES_INLINE void RayDepthsParallel(const TetRays& r, const TauPrimitive::Table& t, RayBatch& batch) {
   RayLanes<false>(r, t, batch.a, batch.b, batch.n, batch.lambda);
 }
 
@@ -215,6 +215,27 @@ PBVR_LANE_CLONES void RayDepthsParallel(const TetRays& r, const TauPrimitive::Ta
 // box filter alike.
 constexpr double kJitterX = 0x1p-20, kJitterY = 0x1.6a09e6p-21;
 
+// The rays' image-plane coordinates and pixels by sub-pixel row j and column i, once per frame
+// instead of per tet and row: b and the row's first pixel, a and the column's pixel offset.
+struct RayGrid {
+  std::vector<double> b, a;
+  std::vector<uint32_t> rowPixel, colPixel;
+  RayGrid(const device::ViewParams& vp, int R) {
+    const int W = vp.width, H = vp.height;
+    const double scale = vp.pixelScale;
+    for (int j = 0; j < H * R; ++j) {
+      const double yc = j + 0.5 + kJitterY;
+      b.push_back((vp.halfH - (R == 1 ? yc : yc / R)) / scale);  // yc / 1 is yc: no division
+      rowPixel.push_back(uint32_t(j / R) * uint32_t(W));
+    }
+    for (int i = 0; i < W * R; ++i) {
+      const double ac = i + 0.5 + kJitterX;
+      a.push_back(((R == 1 ? ac : ac / R) - vp.halfW) / scale);
+      colPixel.push_back(uint32_t(i / R));
+    }
+  }
+};
+
 // What every tet of a frame shares.
 struct View {
   const device::ViewParams& vp;
@@ -223,6 +244,45 @@ struct View {
   double scale, weight;
   bool perspective;
   double da;  // a's step from one ray to the next, 1 / (R scale)
+  const RayGrid& grid;
+};
+
+// The hull of 4 points (sub-pixel units) as its rows cross it: the 6 point pairs in two vectors of
+// lanes (the last two lanes repeat the first pair, which changes no extreme).
+struct HullPairs {
+  V4 xp[2], xq[2], dx[2], ya[2], dy[2], lo[2], hi[2];
+  M4 flat[2];
+  void Set(const double* px, const double* py) {
+    static constexpr int kP[8] = {0, 0, 0, 1, 1, 2, 0, 0}, kQ[8] = {1, 2, 3, 2, 3, 3, 1, 1};
+    const auto lanes = [&](int h, auto f) {
+      const int* p = kP + 4 * h;
+      const int* q = kQ + 4 * h;
+      return V4{f(p[0], q[0]), f(p[1], q[1]), f(p[2], q[2]), f(p[3], q[3])};
+    };
+    for (int h = 0; h < 2; ++h) {
+      xp[h] = lanes(h, [&](int p, int) { return px[p]; });
+      xq[h] = lanes(h, [&](int, int q) { return px[q]; });
+      dx[h] = lanes(h, [&](int p, int q) { return px[q] - px[p]; });
+      ya[h] = lanes(h, [&](int p, int) { return py[p]; });
+      dy[h] = lanes(h, [&](int p, int q) { return py[q] - py[p]; });
+      lo[h] = lanes(h, [&](int p, int q) { return std::min(py[p], py[q]); });
+      hi[h] = lanes(h, [&](int p, int q) { return std::max(py[p], py[q]); });
+      flat[h] = ya[h] == lanes(h, [&](int, int q) { return py[q]; });
+    }
+  }
+  // The row yc's span [xl, xr]: as the pairs' loop in AddTet, lane by lane, then over the lanes.
+  PBVR_LANES_INLINE void Span(double yc, double& xl, double& xr) const {
+    const V4 y = Splat(yc), inf = Splat(INFINITY), minusInf = Splat(-INFINITY);
+    V4 l = inf, r = minusInf;
+    for (int h = 0; h < 2; ++h) {
+      const M4 in = ~((y < lo[h]) | (y > hi[h]));
+      const V4 xc = Select(flat[h], xp[h], xp[h] + dx[h] * (y - ya[h]) / dy[h]);
+      const V4 x2 = Select(flat[h], xq[h], xc);
+      const V4 mn = Select(x2 < xc, x2, xc), mx = Select(xc < x2, x2, xc);
+      l = Select(in & (mn < l), mn, l), r = Select(in & (r < mx), mx, r);
+    }
+    xl = std::min({l[0], l[1], l[2], l[3]}), xr = std::max({r[0], r[1], r[2], r[3]});
+  }
 };
 
 // One tetrahedron (nodes x eye-relative, field values s) into `out`.
@@ -272,29 +332,34 @@ void AddTet(const View& v, const TauPrimitive::Table& table, const V3 x[4], cons
       if (batch.lambda[k] > 0) out[batch.pixel[k]] += uint64_t(batch.lambda[k] * v.weight + 0.5);
     batch.n = 0;
   };
+  const bool four = m == 4;  // the hull's pairs in lanes; else (a near-plane cut) one at a time
+  HullPairs pairs{};
+  if (four) pairs.Set(px, py);
   for (int j = j0; j <= j1; ++j) {
     const double yc = j + 0.5 + kJitterY;
     // The row's span of the points' hull: the extremes of the point pairs' crossings of the row.
     double xl = INFINITY, xr = -INFINITY;
-    for (int p = 0; p < m; ++p)
-      for (int q = p + 1; q < m; ++q) {
-        const double ya = py[p], yb = py[q];
-        if ((yc < std::min(ya, yb)) || (yc > std::max(ya, yb))) continue;
-        const double xc = ya == yb ? px[p] : px[p] + (px[q] - px[p]) * (yc - ya) / (yb - ya);
-        const double xq = ya == yb ? px[q] : xc;
-        xl = std::min({xl, xc, xq}), xr = std::max({xr, xc, xq});
-      }
+    if (four) pairs.Span(yc, xl, xr);
+    else
+      for (int p = 0; p < m; ++p)
+        for (int q = p + 1; q < m; ++q) {
+          const double ya = py[p], yb = py[q];
+          if ((yc < std::min(ya, yb)) || (yc > std::max(ya, yb))) continue;
+          const double xc = ya == yb ? px[p] : px[p] + (px[q] - px[p]) * (yc - ya) / (yb - ya);
+          const double xq = ya == yb ? px[q] : xc;
+          xl = std::min({xl, xc, xq}), xr = std::max({xr, xc, xq});
+        }
     const int i0 = std::max(0, int(std::ceil(xl - 0.5 - kJitterX)));
     const int i1 = std::min(W * R - 1, int(std::floor(xr - 0.5 - kJitterX)));
     if (i0 > i1) continue;
-    const double b = (v.vp.halfH - (R == 1 ? yc : yc / R)) / v.scale;  // yc / 1 is yc: no division
-    const double ac = i0 + 0.5 + kJitterX, a0 = ((R == 1 ? ac : ac / R) - v.vp.halfW) / v.scale;
-    const uint32_t rowPixel = uint32_t(j / R) * uint32_t(W);
+    const double b = v.grid.b[size_t(j)], a0 = v.grid.a[size_t(i0)];
+    const uint32_t rowPixel = v.grid.rowPixel[size_t(j)];
+    const uint32_t* colPixel = v.grid.colPixel.data() + i0;
     const int n = i1 - i0 + 1;
     for (int k = 0; k < n; ++k) {
       if (batch.n == RayBatch::kSize) flush();
       batch.a[batch.n] = a0 + k * v.da, batch.b[batch.n] = b;
-      batch.pixel[batch.n++] = rowPixel + uint32_t(R == 1 ? i0 + k : (i0 + k) / R);
+      batch.pixel[batch.n++] = rowPixel + colPixel[k];
     }
     st.rays += n;
   }
@@ -351,8 +416,9 @@ bool NearlyAffine(const V3* x, const double* s) {
 
 // The cells [first, last) of `cells` into `out` (OpticalDepthImage sized already); their counts added
 // to `total` at the end (counted on this thread's stack: the threads' totals share cache lines).
-void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::ViewParams& vp, int R,
-              const uint32_t* cells, size_t count, std::vector<uint64_t>& out, OpticalDepthStats& total) {
+PBVR_LANE_CLONES void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::ViewParams& vp, int R,
+                               const RayGrid& grid, const uint32_t* cells, size_t count, std::vector<uint64_t>& out,
+                               OpticalDepthStats& total) {
   OpticalDepthStats st;
   const View v{vp,
                {vp.eye[0], vp.eye[1], vp.eye[2]},
@@ -365,7 +431,8 @@ void AddCells(const MeshPartition& mesh, const TauPrimitive& F, const device::Vi
                vp.pixelScale,
                std::ldexp(1.0 / (R * R), OpticalDepthImage::kFixedBits),
                vp.perspective != 0,
-               1.0 / (R * vp.pixelScale)};
+               1.0 / (R * vp.pixelScale),
+               grid};
   const float* scalars = mesh.Scalars();
   const TauPrimitive::Table table = F.Lanes();
   RayBatch batch;
@@ -415,6 +482,7 @@ void AddOpticalDepth(const MeshPartition& mesh, const TransferFunction& tf, cons
   if (R < 1) throw UsageError("projected opacity: rays per pixel side must be >= 1");
   if (out.sum.empty()) out = {W, H, std::vector<uint64_t>(size_t(W) * H, 0)};
   const TauPrimitive F(tf.Tables());
+  const RayGrid grid(view, R);
   // Runs of kRun consecutive (Morton-ordered) cells, taken by the threads as they finish the last
   // (a run's cost varies with its cells' size on the image), each thread into its own sums, added at
   // the end: integers, so any split gives the same bytes.
@@ -427,7 +495,7 @@ void AddOpticalDepth(const MeshPartition& mesh, const TransferFunction& tf, cons
   auto work = [&](int k) {
     try {
       for (size_t first; (first = next.fetch_add(kRun)) < cells.size();)
-        AddCells(mesh, F, view, R, cells.data() + first, std::min(kRun, cells.size() - first),
+        AddCells(mesh, F, view, R, grid, cells.data() + first, std::min(kRun, cells.size() - first),
                  k == 0 ? out.sum : sums[size_t(k - 1)], st[size_t(k)]);
     } catch (...) {
       failure[size_t(k)] = std::current_exception();
