@@ -285,24 +285,44 @@ struct HullPairs {
   }
 };
 
-// One tetrahedron (nodes x eye-relative, field values s) into `out`.
-void AddTet(const View& v, const TauPrimitive::Table& table, const V3 x[4], const double s[4], RayBatch& batch,
+// A cell's node as its tets see it: position (eye-relative), field value, depth along the view
+// direction and, where in front of the near plane (or with a parallel projection), its place on the
+// image in sub-pixel units (centre k at k + 0.5). Found once per node, not once per tet.
+struct Node {
+  V3 x;
+  double s, z, px, py;
+};
+
+// The image point of X at view depth `depth`.
+void ImagePoint(const View& v, const V3& X, double depth, double& px, double& py) {
+  const double inv = v.perspective ? 1.0 / depth : 1.0;
+  px = (v.vp.halfW + Dot(X, v.right) * v.scale * inv) * v.R;
+  py = (v.vp.halfH - Dot(X, v.up) * v.scale * inv) * v.R;
+}
+
+Node MakeNode(const View& v, const V3& x, double s) {
+  Node n{x, s, Dot(x, v.dir), 0, 0};
+  if (!v.perspective || n.z >= v.vp.nearZ) ImagePoint(v, x, n.z, n.px, n.py);
+  return n;
+}
+
+// One tetrahedron (its nodes) into `out`.
+void AddTet(const View& v, const TauPrimitive::Table& table, const Node* const node[4], RayBatch& batch,
             std::vector<uint64_t>& out, OpticalDepthStats& st) {
   const int W = v.W, H = v.H, R = v.R;
+  const V3 x[4] = {node[0]->x, node[1]->x, node[2]->x, node[3]->x};
+  const double s[4] = {node[0]->s, node[1]->s, node[2]->s, node[3]->s};
+  const double z[4] = {node[0]->z, node[1]->z, node[2]->z, node[3]->z};
   // The part in front of the near plane (perspective) projects into the hull of its nodes there and
-  // of the plane's crossings of its edges: those points on the image, in sub-pixel units (centre k
-  // at k + 0.5).
-  double px[10], py[10], z[4];
+  // of the plane's crossings of its edges: those points on the image.
+  double px[10], py[10];
   int m = 0;
-  for (int p = 0; p < 4; ++p) z[p] = Dot(x[p], v.dir);
   auto add = [&](const V3& X, double depth) {
-    const double inv = v.perspective ? 1.0 / depth : 1.0;
-    px[m] = (v.vp.halfW + Dot(X, v.right) * v.scale * inv) * R;
-    py[m] = (v.vp.halfH - Dot(X, v.up) * v.scale * inv) * R;
+    ImagePoint(v, X, depth, px[m], py[m]);
     ++m;
   };
   for (int p = 0; p < 4; ++p)
-    if (!v.perspective || z[p] >= v.vp.nearZ) add(x[p], z[p]);
+    if (!v.perspective || z[p] >= v.vp.nearZ) px[m] = node[p]->px, py[m] = node[p]->py, ++m;
   if (m == 0) return;
   if (v.perspective && m < 4)
     for (int p = 0; p < 4; ++p)
@@ -372,12 +392,11 @@ void AddTet(const View& v, const TauPrimitive::Table& table, const V3 x[4], cons
 constexpr int kHexTets[6][4] = {{0, 1, 2, 6}, {0, 2, 3, 6}, {0, 3, 7, 6}, {0, 7, 4, 6}, {0, 4, 5, 6}, {0, 5, 1, 6}};
 constexpr int kWedgeTets[3][4] = {{0, 1, 2, 3}, {1, 2, 3, 4}, {2, 3, 4, 5}};
 
-void AddSplit(const View& v, const TauPrimitive::Table& table, const V3* x, const double* s, const int (*split)[4], int parts,
+void AddSplit(const View& v, const TauPrimitive::Table& table, const Node* const* nodes, const int (*split)[4], int parts,
               RayBatch& batch, std::vector<uint64_t>& out, OpticalDepthStats& st) {
   for (int k = 0; k < parts; ++k) {
-    const V3 tx[4] = {x[split[k][0]], x[split[k][1]], x[split[k][2]], x[split[k][3]]};
-    const double ts[4] = {s[split[k][0]], s[split[k][1]], s[split[k][2]], s[split[k][3]]};
-    AddTet(v, table, tx, ts, batch, out, st);
+    const Node* const tet[4] = {nodes[split[k][0]], nodes[split[k][1]], nodes[split[k][2]], nodes[split[k][3]]};
+    AddTet(v, table, tet, batch, out, st);
   }
 }
 
@@ -451,24 +470,31 @@ PBVR_LANE_CLONES void AddCells(const MeshPartition& mesh, const TauPrimitive& F,
       nan = nan || std::isnan(s[p]);
     }
     if (nan) continue;  // its particles are dropped
-    if (kind == kTetra) {
-      AddTet(v, table, x, s, batch, out, st);
-      continue;
-    }
+    Node node[8];
+    const Node* const corner[8] = {node, node + 1, node + 2, node + 3, node + 4, node + 5, node + 6, node + 7};
     if (kind == kHexahedron && !NearlyAffine(x, s)) {  // its 8 octants, each in 6 tets
+      // The octants' 27 corners: the trilinear map and field at u, v, w in {0, 1/2, 1}.
+      Node lattice[27];
+      for (int c = 0; c < 27; ++c) {
+        V3 X;
+        double S;
+        Trilinear(x, s, 0.5 * (c % 3), 0.5 * (c / 3 % 3), 0.5 * (c / 9), X, S);
+        lattice[c] = MakeNode(v, X, S);
+      }
       for (int oct = 0; oct < 8; ++oct) {
-        V3 hx[8];
-        double hs[8];
+        const Node* octant[8];
         for (int p = 0; p < 8; ++p)
-          Trilinear(x, s, 0.5 * ((oct & 1) + kCube[p][0]), 0.5 * ((oct >> 1 & 1) + kCube[p][1]),
-                    0.5 * ((oct >> 2) + kCube[p][2]), hx[p], hs[p]);
-        AddSplit(v, table, hx, hs, kHexTets, 6, batch, out, st);
+          octant[p] = &lattice[((oct & 1) + int(kCube[p][0])) + 3 * ((oct >> 1 & 1) + int(kCube[p][1])) +
+                               9 * ((oct >> 2) + int(kCube[p][2]))];
+        AddSplit(v, table, octant, kHexTets, 6, batch, out, st);
       }
       ++st.hexesRefined;
       continue;
     }
-    if (kind == kHexahedron) AddSplit(v, table, x, s, kHexTets, 6, batch, out, st);
-    else AddSplit(v, table, x, s, kWedgeTets, 3, batch, out, st);
+    for (int p = 0; p < nodes; ++p) node[p] = MakeNode(v, x[p], s[p]);
+    if (kind == kTetra) AddTet(v, table, corner, batch, out, st);
+    else if (kind == kHexahedron) AddSplit(v, table, corner, kHexTets, 6, batch, out, st);
+    else AddSplit(v, table, corner, kWedgeTets, 3, batch, out, st);
   }
   total.cells += st.cells, total.rays += st.rays, total.hexesRefined += st.hexesRefined;
 }
