@@ -134,4 +134,19 @@ inline MeshPartition MakeCellKindBox(int n, int vtkType) {
   return ConvertGrid(builder.Build(vtkType), "box", FieldRequest{"r", ""}, 0, false);
 }
 
+// The box's n^3 cubes as hexahedra bent by x -> x + c (y z, z x, x y): with c = 1 and n = 20, every
+// hexahedron's trilinear terms exceed the opacity's affine tolerance (node/opacity/ProjectedOpacity.cpp),
+// as the curved cells of real hexahedral meshes do, so that it is integrated in octants.
+inline MeshPartition MakeCurvedHexBox(int n, double c = 1.0) {
+  CellKindBoxBuilder builder(n);
+  vtkUnstructuredGrid* grid = builder.Build(VTK_HEXAHEDRON);
+  vtkPoints* points = grid->GetPoints();
+  for (vtkIdType p = 0; p < points->GetNumberOfPoints(); ++p) {
+    double x[3];
+    points->GetPoint(p, x);
+    points->SetPoint(p, x[0] + c * x[1] * x[2], x[1] + c * x[2] * x[0], x[2] + c * x[0] * x[1]);
+  }
+  return ConvertGrid(grid, "box", FieldRequest{"r", ""}, 0, false);
+}
+
 }  // namespace pbvr::bench

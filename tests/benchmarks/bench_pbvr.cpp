@@ -225,12 +225,16 @@ BENCHMARK(BM_GenerateProjectCellKind)
 
 // The opacity from rays (node/opacity/ProjectedOpacity.h) of the shell frame: one ray per pixel
 // through every visible cell, on one host thread, for the box's cubes as tets (6 per cube, the tet
-// box) or as hexahedra (affine here, so 6 tets each, no octants), at 512^2 (about 85 rays per tet) and
-// at 128^2 (about 5, small tets as in combustor_hex). `ns/ray_tet` is per ray and tet the ray meets,
-// the per-tet setup included. Args: VTK type, image side.
+// box), as hexahedra (affine here, so 6 tets each, no octants) or, type 0, as curved hexahedra
+// (MakeCurvedHexBox, 20^3 cubes, each in octants of 6 tets: tets of the tet box's size), at 512^2
+// (about 85 rays per tet) and at 128^2 (about 5, small tets as in combustor_hex). `ns/ray_tet` is
+// per ray and tet the ray meets, the per-tet setup included. Args: VTK type (0: curved hexahedra),
+// image side.
 void BM_OpticalDepth(benchmark::State& state) {
   const int type = int(state.range(0)), side = int(state.range(1));
-  ShellFrame f(ShellTransferFunction(0.3), type == VTK_TETRA ? MakeTetBox(40) : bench::MakeCellKindBox(40, type));
+  ShellFrame f(ShellTransferFunction(0.3), type == VTK_TETRA ? MakeTetBox(40)
+                                           : type == 0       ? bench::MakeCurvedHexBox(20)
+                                                             : bench::MakeCellKindBox(40, type));
   f.view = ShellFrame::CornerView(f.mesh, side);
   OpticalDepthStats stats;
   int64_t rays = 0;
@@ -243,11 +247,12 @@ void BM_OpticalDepth(benchmark::State& state) {
   }
   const double cpu = ProcessCpuSeconds() - cpu0;
   state.counters["tets"] = double(stats.cells);
+  state.counters["octant_hexes"] = double(stats.hexesRefined);
   state.counters["rays/tet"] = stats.cells ? double(stats.rays) / double(stats.cells) : 0.0;
   state.counters["ns/ray_tet"] = rays ? 1e9 * cpu / double(rays) : 0.0;  // per CPU second
 }
 BENCHMARK(BM_OpticalDepth)
-    ->ArgsProduct({{VTK_TETRA, VTK_HEXAHEDRON}, {128, 512}})
+    ->ArgsProduct({{VTK_TETRA, VTK_HEXAHEDRON, 0}, {128, 512}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
