@@ -102,6 +102,7 @@ std::pair<int64_t, int64_t> WorkRange(MeshPartition& whole, const FrameSettings&
   estimate.view = MakeViewParams(frame.camera ? *frame.camera : FitCamera(whole.bounds), frame.width * level,
                                  frame.height * level, whole.origin, whole.bounds, whole.scale);
   estimate.passes = frame.render.passes;
+  estimate.opacityRays = frame.render.RaysOpacity() ? frame.render.opacityRays : 0;
   return CellRangeByWork(whole, tf, frame.render.subdivide, rank, size, &estimate);
 }
 
@@ -524,7 +525,7 @@ int RenderSession::OpacityThreads() const {
 // Opacity from rays (render.opacity "rays", or "auto" where the frame allows it): the summed optical
 // depth of the frame's view on every rank, ray-integrated again only where the view, the transfer
 // function (or field) or the rays per pixel changed.
-void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene) {
+void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene, StageClock& clock) {
   const RenderSpec& r = scene.render;
   RunAgreed(comm_, [&] {
     const char* why = r.subpixelLevel > 1             ? "needs render.subpixel_level 1"
@@ -540,12 +541,14 @@ void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSet
   RunAgreed(comm_, [&] {
     opacity_.reset();
     AddOpticalDepth(mesh_, *tf_, view, r.opacityRays, cells_.visible, OpacityThreads(), local);
+    clock.Lap("opacity");  // this rank's rays; then the wait for the slower rank's, and their sum
   });
   OpacityCache cache{view, tfVersion_, r.opacityRays, {}};
   cache.depth.width = local.width;
   cache.depth.height = local.height;
   cache.depth.sum.assign(local.sum.size(), 0);  // every rank's: the tile owners estimate its error
   MPI_Allreduce(local.sum.data(), cache.depth.sum.data(), int(local.sum.size()), MPI_UINT64_T, MPI_SUM, comm_);
+  clock.Lap("wait");
   opacity_ = std::move(cache);
 }
 
@@ -588,7 +591,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   report.clock.Lap("setup");
   const bool rays = scene.render.RaysOpacity();
   if (rays) {
-    UpdateOpacity(view, scene);
+    UpdateOpacity(view, scene, report.clock);
     compositor_->UseOpticalDepth(opacity_->depth.sum.data());
     report.clock.Lap("opacity");
   }

@@ -116,7 +116,8 @@ class RenderSession {
   void AfterMesh(const std::string& name);
   void SetTransferFunction(const FrameSettings& frame);
   void SetCompositor(const FrameSettings& frame);
-  void UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene);
+  // Laps "opacity" (this rank's rays) and "wait" (the slower rank's) where it integrates again.
+  void UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene, StageClock& clock);
   int OpacityThreads() const;
   // This rank's bytes of the frame's buffers that the session allocates (WorkBudget.h's FrameBuffer).
   FrameMemory SessionFrameMemory(const FrameSettings& frame, const std::vector<uint32_t>& batches) const;

@@ -13,6 +13,7 @@
 #include "node/model/TransferFunction.h"
 #include "node/mesh/WorkBalance.h"
 #include "node/device/WorkPlan.h"
+#include "node/opacity/ProjectedOpacity.h"
 #include "tests/StatTest.h"
 
 namespace pbvr {
@@ -89,6 +90,67 @@ TEST(WorkBalance, ExpectedCandidatesMoveTheCutTowardsTheCamera) {
   EXPECT_LT(nearLow, 18) << "cells near the camera at the low end should weigh more";
   EXPECT_GT(nearHigh, 22);
   EXPECT_GT(cutSeenFrom({-40, -40, -40}), nearLow);
+}
+
+// n hexahedra in a row along x (cube i: [i, i+1] x [0, 1] x [0, 1], VTK order), the value 0.9 at
+// every node; in the first `curved` of them node 6 is raised by 0.4, which puts them far from affine:
+// the opacity from rays integrates them through their octants (48 tets each, 6 for the others).
+MeshPartition Hexes(int n, int curved) {
+  static constexpr int kCorner[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+  MeshPartition m;
+  m.offsets = {0};
+  for (int c = 0; c < n; ++c) {
+    for (int k = 0; k < 8; ++k) {
+      m.connectivity.push_back(int32_t(m.scalars.size()));
+      m.scalars.push_back(0.9f);
+      m.points.push_back(float(c + kCorner[k][0]));
+      m.points.push_back(float(kCorner[k][1]));
+      m.points.push_back(float(kCorner[k][2]) + (c < curved && k == 6 ? 0.4f : 0.0f));
+    }
+    m.offsets.push_back(int64_t(m.connectivity.size()));
+    m.kinds.push_back(kHexahedron);
+    m.globalCellIds.push_back(uint64_t(c));
+  }
+  m.scalarRange = {0, 1};
+  return m;
+}
+
+// With opacity from rays, a cell weighs the opacity pass's tets and rays too. The first half's
+// curved hexahedra take 8 times the others' tets, so the cut moves into that half, and each side's
+// pass, its tets and rays as AddOpticalDepth counts them (weighted as the balance weighs them),
+// costs about the same; without the rays, the cut stays near the middle and the curved half's pass
+// costs several times the other's.
+TEST(WorkBalance, OpacityRaysBalanceTheOpacityPass) {
+  const int n = 40;
+  const MeshPartition m = Hexes(n, n / 2);
+  const TransferFunction tf = StepAtHalf();
+  const CellSetup cells = PrepareCells(m, tf, false);
+  ASSERT_EQ(cells.visible.size(), size_t(n));
+  CameraSpec cam;
+  cam.position = {20, -30, 0.5};
+  cam.focalPoint = {20, 0.5, 0.5};
+  cam.viewUp = {0, 0, 1};
+  cam.viewAngle = 70;
+  WorkEstimate e{MakeViewParams(cam, 128, 128, {0, 0, 0}), 1, 0};
+  const auto passWork = [&](int64_t first, int64_t last) {  // the opacity pass over cells [first, last)
+    std::vector<uint32_t> part;
+    for (uint32_t c : cells.visible)
+      if (c >= first && c < last) part.push_back(c);
+    OpticalDepthImage image;
+    OpticalDepthStats st;
+    AddOpticalDepth(m, tf, e.view, 1, part, 1, image, &st);
+    return kOpacityTetWork * double(st.cells) + kOpacityRayWork * double(st.rays);
+  };
+  const int64_t cutWithout = CellRangeByWork(m, tf, 0, 0, 2, &e).second;
+  e.opacityRays = 1;
+  const int64_t cut = CellRangeByWork(m, tf, 0, 0, 2, &e).second;
+  EXPECT_NEAR(double(cutWithout), n / 2, 2.0);
+  EXPECT_LT(cut, n / 2 - 4) << "the curved hexahedra's octants should weigh more";
+  const double without = passWork(0, cutWithout) / passWork(cutWithout, n), with = passWork(0, cut) / passWork(cut, n);
+  EXPECT_GT(without, 2.0);
+  EXPECT_NEAR(with, 1.0, 0.15) << "cut " << cut << " of " << n;
+  RecordProperty("cut", std::to_string(cut));
+  RecordProperty("opacity_ratio", std::to_string(with));
 }
 
 // The visible cells' box decides first: a partition behind the camera or beside the frustum plans

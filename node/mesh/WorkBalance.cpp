@@ -1,23 +1,65 @@
 #include "node/mesh/WorkBalance.h"
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "node/model/CellRanges.h"
 #include "node/model/LinearMajorant.h"
+#include "node/opacity/ProjectedOpacity.h"
 #include "common/ParallelFor.h"
 
 namespace pbvr {
 namespace {
 
+// Twice the image area that cell c's vertices w[0..n) (all in front of the eye) cover: the sum of its
+// faces' projected areas, each point of a convex cell's image covered by two faces (VTK orders; a
+// pyramid's collapsed face adds nothing).
+double TwiceProjectedArea(uint8_t kind, const device::VertexView* w) {
+  static constexpr int kTetFaces[4][4] = {{1, 2, 3, 3}, {0, 3, 2, 2}, {0, 1, 3, 3}, {0, 2, 1, 1}};
+  static constexpr int kHexFaces[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+  static constexpr int kWedgeFaces[5][4] = {{0, 1, 2, 2}, {3, 4, 5, 5}, {0, 1, 4, 3}, {1, 2, 5, 4}, {2, 0, 3, 5}};
+  const int(*faces)[4] = kind == kTetra ? kTetFaces : kind == kWedge ? kWedgeFaces : kHexFaces;
+  const int count = kind == kTetra ? 4 : kind == kWedge ? 5 : 6;
+  double sum = 0;
+  for (int f = 0; f < count; ++f) {  // a face's area: half the cross product of its diagonals
+    const device::VertexView &a = w[faces[f][0]], &b = w[faces[f][1]], &c = w[faces[f][2]], &d = w[faces[f][3]];
+    sum += 0.5 * std::fabs(double(c.sx - a.sx) * (d.sy - b.sy) - double(c.sy - a.sy) * (d.sx - b.sx));
+  }
+  return sum;
+}
+
+// The opacity pass's work for visible cell c (vertices seen as w[0..n)): its tets, and the rays that
+// meet them: the cell's image area (its part on the image: the share of its vertices' box there;
+// a cell reaching behind the eye: that box) times the tets a ray through it meets on average.
+double OpacityWork(const MeshPartition& mesh, int64_t c, const WorkEstimate& e, const device::VertexView* w, int n) {
+  float x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  bool behind = false;
+  for (int i = 0; i < n; ++i) {
+    behind = behind || !w[i].valid;
+    if (w[i].valid) x0 = std::min(x0, w[i].sx), x1 = std::max(x1, w[i].sx), y0 = std::min(y0, w[i].sy), y1 = std::max(y1, w[i].sy);
+  }
+  const double width = std::max(0.0f, std::min(x1, float(e.view.width)) - std::max(x0, 0.0f));
+  const double height = std::max(0.0f, std::min(y1, float(e.view.height)) - std::max(y0, 0.0f));
+  const double box = double(x1 - x0) * double(y1 - y0);
+  double area = width * height;  // on the image
+  if (!behind && box > 0) area *= 0.5 * TwiceProjectedArea(mesh.kinds[size_t(c)], w) / box;
+  const int tets = OpacityTetsOf(mesh, size_t(c));
+  const double tetsPerRay = tets == 1 ? 1.0 : tets == 3 ? 1.3 : tets == 6 ? 1.5 : 5.3;  // 48: the octants'
+  const double rays = area * e.opacityRays * e.opacityRays * tetsPerRay;
+  return kOpacityTetWork * tets + kOpacityRayWork * rays;
+}
+
 // Expected candidates of visible cell c over the estimate's passes (0 outside the view), with the
-// majorant CellSetup gives it (a hexahedron's line where it takes one).
+// majorant CellSetup gives it (a hexahedron's line where it takes one), and its opacity pass's work.
 double ExpectedCandidates(const MeshPartition& mesh, int64_t c, const TransferFunction& tf, float lo, float hi,
                           double tauMax, const WorkEstimate& e) {
   float v[24];
   const int n = mesh.CellPoints(c, v);
+  device::VertexView w[8];
+  for (int i = 0; i < n; ++i) w[i] = device::ViewOfVertex(&e.view, &v[3 * i]);
   float wMax;
-  if (!device::CellViewBound(&e.view, v, n, &wMax)) return 0.0;
+  if (!device::CellViewBoundOf(&e.view, w, n, &wMax)) return 0.0;
   const int kind = device::SamplingKind(mesh.kinds[c], v);
   const double jBound = device::SamplingWeightBound(kind, v);
   double majorant = tauMax * jBound * device::SamplingVolume(kind);
@@ -27,7 +69,9 @@ double ExpectedCandidates(const MeshPartition& mesh, int64_t c, const TransferFu
     const LinearMajorant line = CellLinearMajorant(tf, kind, false, s, lo, hi, jBound, tauMax);
     if (line.slope != 0) majorant = line.mass;
   }
-  return double(e.view.pixelScale) * e.view.pixelScale * wMax * majorant * e.passes;
+  double work = double(e.view.pixelScale) * e.view.pixelScale * wMax * majorant * e.passes;
+  if (e.opacityRays > 0) work += OpacityWork(mesh, c, e, w, n);
+  return work;
 }
 
 }  // namespace

@@ -501,6 +501,19 @@ PBVR_LANE_CLONES void AddCells(const MeshPartition& mesh, const TauPrimitive& F,
 
 }  // namespace
 
+int OpacityTetsOf(const MeshPartition& mesh, size_t c) {
+  const uint8_t kind = mesh.kinds[c];
+  if (kind != kHexahedron) return kind == kTetra ? 1 : 3;
+  V3 x[8];  // NearlyAffine's terms do not depend on the frame's origin
+  double s[8];
+  for (int p = 0; p < 8; ++p) {
+    const size_t node = size_t(mesh.connectivity[size_t(mesh.offsets[c] + p)]);
+    for (int k = 0; k < 3; ++k) x[p][k] = double(mesh.points[3 * node + k]);
+    s[p] = mesh.cellScalars ? mesh.Scalars()[c] : mesh.Scalars()[node];
+  }
+  return NearlyAffine(x, s) ? 6 : 48;
+}
+
 void AddOpticalDepth(const MeshPartition& mesh, const TransferFunction& tf, const device::ViewParams& view,
                      int raysPerSide, const std::vector<uint32_t>& cells, int threads, OpticalDepthImage& out,
                      OpticalDepthStats* stats) {

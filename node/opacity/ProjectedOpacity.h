@@ -32,4 +32,9 @@ void AddOpticalDepth(const MeshPartition& mesh, const TransferFunction& tf, cons
                      int raysPerSide, const std::vector<uint32_t>& cells, int threads, OpticalDepthImage& out,
                      OpticalDepthStats* stats = nullptr);
 
+// The tets AddOpticalDepth integrates cell c of `mesh` through: 1 for a tet, 3 for a wedge, 6 for a
+// hexahedron (a pyramid among them), 48 for one far from affine (its 8 octants'). With the rays,
+// what the pass costs per cell (node/mesh/WorkBalance.h).
+int OpacityTetsOf(const MeshPartition& mesh, size_t c);
+
 }  // namespace pbvr
