@@ -524,8 +524,12 @@ int RenderSession::OpacityThreads() const {
 
 // Opacity from rays (render.opacity "rays", or "auto" where the frame allows it): the summed optical
 // depth of the frame's view on every rank, ray-integrated again only where the view, the transfer
-// function (or field) or the rays per pixel changed.
-void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene, StageClock& clock) {
+// function (or field) or the rays per pixel changed. This rank's rays run here, without a
+// collective: a failure waits in `failure` for the next agreement (the first batch's), and the sum
+// over the ranks (SumOpacity) follows that batch, so that a rank with fewer rays generates its
+// particles meanwhile instead of waiting (node/mesh/WorkBalance.h splits by the sum of both).
+void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene,
+                                  std::exception_ptr& failure) {
   const RenderSpec& r = scene.render;
   RunAgreed(comm_, [&] {
     const char* why = r.subpixelLevel > 1             ? "needs render.subpixel_level 1"
@@ -537,18 +541,24 @@ void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSet
   if (opacity_ && std::memcmp(&opacity_->view, &view, sizeof view) == 0 && opacity_->tfVersion == tfVersion_ &&
       opacity_->rays == r.opacityRays)
     return;
-  OpticalDepthImage local;
-  RunAgreed(comm_, [&] {
-    opacity_.reset();
-    AddOpticalDepth(mesh_, *tf_, view, r.opacityRays, cells_.visible, OpacityThreads(), local);
-    clock.Lap("opacity");  // this rank's rays; then the wait for the slower rank's, and their sum
-  });
-  OpacityCache cache{view, tfVersion_, r.opacityRays, {}};
-  cache.depth.width = local.width;
-  cache.depth.height = local.height;
-  cache.depth.sum.assign(local.sum.size(), 0);  // every rank's: the tile owners estimate its error
-  MPI_Allreduce(local.sum.data(), cache.depth.sum.data(), int(local.sum.size()), MPI_UINT64_T, MPI_SUM, comm_);
-  clock.Lap("wait");
+  opacity_.reset();
+  localOpacity_ = OpacityCache{view, tfVersion_, r.opacityRays, {}};
+  try {
+    AddOpticalDepth(mesh_, *tf_, view, r.opacityRays, cells_.visible, OpacityThreads(), localOpacity_->depth);
+  } catch (...) {
+    failure = std::current_exception();
+  }
+}
+
+// The ranks' sum of the optical depth UpdateOpacity left in localOpacity_, now the frame's (every
+// rank's: the tile owners estimate its error). Collective where one is pending.
+void RenderSession::SumOpacity() {
+  if (!localOpacity_) return;
+  OpacityCache cache = std::move(*localOpacity_);
+  localOpacity_.reset();
+  std::vector<uint64_t> sum(cache.depth.sum.size(), 0);
+  MPI_Allreduce(cache.depth.sum.data(), sum.data(), int(sum.size()), MPI_UINT64_T, MPI_SUM, comm_);
+  cache.depth.sum = std::move(sum);
   opacity_ = std::move(cache);
 }
 
@@ -590,9 +600,9 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
   compositor_->Reset();
   report.clock.Lap("setup");
   const bool rays = scene.render.RaysOpacity();
+  std::exception_ptr opacityFailure;  // this rank's, agreed with the first batch
   if (rays) {
-    UpdateOpacity(view, scene, report.clock);
-    compositor_->UseOpticalDepth(opacity_->depth.sum.data());
+    UpdateOpacity(view, scene, opacityFailure);
     report.clock.Lap("opacity");
   }
 
@@ -616,6 +626,7 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
     FragmentBatch local;
     const double planBefore = report.generate.planSeconds;
     RunAgreed(comm_, [&] {
+      if (opacityFailure) std::rethrow_exception(std::exchange(opacityFailure, nullptr));
       local = renderer_->RenderPasses(view, scene.render, scene.firstPass + uint32_t(done), n, report.generate,
                                       tiles ? &*tiles : nullptr);
       const double plan = report.generate.planSeconds - planBefore;  // stages are disjoint
@@ -623,7 +634,12 @@ FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const Batc
       report.clock.Add("generate+project", -plan);
       report.clock.Add("plan", plan);
     });
-    report.clock.Lap("wait");  // for the slower rank's particles
+    report.clock.Lap("wait");  // for the slower rank's particles (first batch: and its opacity rays)
+    if (rays && done == 0) {  // after the first batch: the ranks' optical depths summed (UpdateOpacity)
+      SumOpacity();
+      compositor_->UseOpticalDepth(opacity_->depth.sum.data());
+      report.clock.Lap("opacity");
+    }
     compositor_->AddPasses(local);
     done += int(n);
     if (target > 0) {

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <exception>
 #include <utility>
 #include <vector>
 
@@ -116,8 +117,8 @@ class RenderSession {
   void AfterMesh(const std::string& name);
   void SetTransferFunction(const FrameSettings& frame);
   void SetCompositor(const FrameSettings& frame);
-  // Laps "opacity" (this rank's rays) and "wait" (the slower rank's) where it integrates again.
-  void UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene, StageClock& clock);
+  void UpdateOpacity(const device::ViewParams& view, const FrameSettings& scene, std::exception_ptr& failure);
+  void SumOpacity();
   int OpacityThreads() const;
   // This rank's bytes of the frame's buffers that the session allocates (WorkBudget.h's FrameBuffer).
   FrameMemory SessionFrameMemory(const FrameSettings& frame, const std::vector<uint32_t>& batches) const;
@@ -146,7 +147,8 @@ class RenderSession {
     int rays;
     OpticalDepthImage depth;
   };
-  std::optional<OpacityCache> opacity_;
+  std::optional<OpacityCache> opacity_;       // the frame's: every rank's optical depths summed
+  std::optional<OpacityCache> localOpacity_;  // this rank's, until SumOpacity
   CellSetup cells_;
   // The caller's own context and device, retained here before the device start (a thread) does.
   cl::Context callerContext_;
