@@ -3,8 +3,9 @@
 // a visible cell costs a visit plus its expected candidates for the frame's passes seen from the
 // scene's camera (the particles, not the cells, dominate) and, with opacity from rays, its share of
 // that pass (a hexahedron far from affine costs it 8 times another's), a subdivided tet its
-// children, a cell the transfer function culls only its range check. Ranges depend only on the mesh, the transfer
-// function, the view and the rank count, so every rank computes the same split without talking.
+// children, a cell the transfer function culls only its range check. Ranges depend only on the
+// mesh, the transfer function, the view and the rank count, so every rank computes the same split
+// without talking.
 #pragma once
 #include <cstdint>
 #include <utility>
