@@ -554,12 +554,10 @@ void RenderSession::UpdateOpacity(const device::ViewParams& view, const FrameSet
 // rank's: the tile owners estimate its error). Collective where one is pending.
 void RenderSession::SumOpacity() {
   if (!localOpacity_) return;
-  OpacityCache cache = std::move(*localOpacity_);
+  opacity_ = std::move(*localOpacity_);
   localOpacity_.reset();
-  std::vector<uint64_t> sum(cache.depth.sum.size(), 0);
-  MPI_Allreduce(cache.depth.sum.data(), sum.data(), int(sum.size()), MPI_UINT64_T, MPI_SUM, comm_);
-  cache.depth.sum = std::move(sum);
-  opacity_ = std::move(cache);
+  std::vector<uint64_t>& sum = opacity_->depth.sum;
+  MPI_Allreduce(MPI_IN_PLACE, sum.data(), int(sum.size()), MPI_UINT64_T, MPI_SUM, comm_);
 }
 
 FrameReport RenderSession::RenderFrame(const FrameSettings& settings, const BatchHook* hook) {

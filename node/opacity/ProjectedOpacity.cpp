@@ -201,12 +201,6 @@ PBVR_LANES_INLINE void RayLanes(const TetRays& tet, const TauPrimitive::Table& t
 #define PBVR_LANE_CLONES
 #endif
 
-PBVR_LANES_INLINE void RayDepthsPerspective(const TetRays& r, const TauPrimitive::Table& t, RayBatch& batch) {
-  RayLanes<true>(r, t, batch.a, batch.b, batch.n, batch.lambda);
-}
-PBVR_LANES_INLINE void RayDepthsParallel(const TetRays& r, const TauPrimitive::Table& t, RayBatch& batch) {
-  RayLanes<false>(r, t, batch.a, batch.b, batch.n, batch.lambda);
-}
 
 // Each ray passes this far (in sub-pixels) right of and below its sub-pixel's centre. A ray that
 // lies in a face shared by two tets, as the centres on an image's diagonal or middle row do for a
@@ -346,8 +340,8 @@ void AddTet(const View& v, const TauPrimitive::Table& table, const Node* const n
     tr.nDir[f] = Dot(t.n[f], v.dir), tr.nRight[f] = Dot(t.n[f], v.right), tr.nUp[f] = Dot(t.n[f], v.up), tr.d[f] = t.d[f];
   tr.tMin = v.perspective ? v.vp.nearZ : -INFINITY;  // perspective: t along D is the view depth
   const auto flush = [&] {
-    if (v.perspective) RayDepthsPerspective(tr, table, batch);
-    else RayDepthsParallel(tr, table, batch);
+    if (v.perspective) RayLanes<true>(tr, table, batch.a, batch.b, batch.n, batch.lambda);
+    else RayLanes<false>(tr, table, batch.a, batch.b, batch.n, batch.lambda);
     for (int k = 0; k < batch.n; ++k)
       if (batch.lambda[k] > 0) out[batch.pixel[k]] += uint64_t(batch.lambda[k] * v.weight + 0.5);
     batch.n = 0;
