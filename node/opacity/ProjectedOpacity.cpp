@@ -186,9 +186,10 @@ PBVR_LANES_INLINE void RayLanes(const TetRays& tet, const TauPrimitive::Table& t
     // The segment's mean tau~: the chord of F, or tau~ at the middle where s barely changes along it.
     const V4 ds = sB - sA;
     const M4 sloped = (ds < zero ? -ds : ds) > Splat(1e-9);  // std::fabs(ds) > 1e-9
-    const V4 chord = (PrimitiveLanes(t, sB) - PrimitiveLanes(t, sA)) / Select(sloped, ds, Splat(1.0));
-    const V4 tauMid = TauLanes(t, Splat(0.5) * (sA + sB));
-    const V4 depth = Select(sloped, chord, tauMid) * (inside * len);
+    V4 mean = (PrimitiveLanes(t, sB) - PrimitiveLanes(t, sA)) / Select(sloped, ds, Splat(1.0));
+    const long long allSloped = sloped[0] & sloped[1] & sloped[2] & sloped[3];
+    if (!allSloped) mean = Select(sloped, mean, TauLanes(t, Splat(0.5) * (sA + sB)));  // only where a lane is flat
+    const V4 depth = mean * (inside * len);
     __builtin_memcpy(lambda + k, &depth, sizeof depth);
   }
 }
@@ -346,15 +347,32 @@ void AddTet(const View& v, const TauPrimitive::Table& table, const Node* const n
       if (batch.lambda[k] > 0) out[batch.pixel[k]] += uint64_t(batch.lambda[k] * v.weight + 0.5);
     batch.n = 0;
   };
-  const bool four = m == 4;  // the hull's pairs in lanes; else (a near-plane cut) one at a time
-  HullPairs pairs{};
-  if (four) pairs.Set(px, py);
-  for (int j = j0; j <= j1; ++j) {
-    const double yc = j + 0.5 + kJitterY;
-    // The row's span of the points' hull: the extremes of the point pairs' crossings of the row.
-    double xl = INFINITY, xr = -INFINITY;
-    if (four) pairs.Span(yc, xl, xr);
-    else
+  // The rows' rays, each row's span [xl, xr] of the points' hull by span(yc, xl, xr).
+  const auto rows = [&](const auto& span) {
+    for (int j = j0; j <= j1; ++j) {
+      double xl = INFINITY, xr = -INFINITY;
+      span(j + 0.5 + kJitterY, xl, xr);
+      const int i0 = std::max(0, int(std::ceil(xl - 0.5 - kJitterX)));
+      const int i1 = std::min(W * R - 1, int(std::floor(xr - 0.5 - kJitterX)));
+      if (i0 > i1) continue;
+      const double b = v.grid.b[size_t(j)], a0 = v.grid.a[size_t(i0)];
+      const uint32_t rowPixel = v.grid.rowPixel[size_t(j)];
+      const uint32_t* colPixel = v.grid.colPixel.data() + i0;
+      const int n = i1 - i0 + 1;
+      for (int k = 0; k < n; ++k) {
+        if (batch.n == RayBatch::kSize) flush();
+        batch.a[batch.n] = a0 + k * v.da, batch.b[batch.n] = b;
+        batch.pixel[batch.n++] = rowPixel + colPixel[k];
+      }
+      st.rays += n;
+    }
+  };
+  if (m == 4) {  // the hull's point pairs in lanes (not zero-initialised: that cost more than a small tet's rays)
+    HullPairs pairs;
+    pairs.Set(px, py);
+    rows([&](double yc, double& xl, double& xr) { pairs.Span(yc, xl, xr); });
+  } else {  // a near-plane cut: the extremes of the point pairs' crossings of the row, one at a time
+    rows([&](double yc, double& xl, double& xr) {
       for (int p = 0; p < m; ++p)
         for (int q = p + 1; q < m; ++q) {
           const double ya = py[p], yb = py[q];
@@ -363,19 +381,7 @@ void AddTet(const View& v, const TauPrimitive::Table& table, const Node* const n
           const double xq = ya == yb ? px[q] : xc;
           xl = std::min({xl, xc, xq}), xr = std::max({xr, xc, xq});
         }
-    const int i0 = std::max(0, int(std::ceil(xl - 0.5 - kJitterX)));
-    const int i1 = std::min(W * R - 1, int(std::floor(xr - 0.5 - kJitterX)));
-    if (i0 > i1) continue;
-    const double b = v.grid.b[size_t(j)], a0 = v.grid.a[size_t(i0)];
-    const uint32_t rowPixel = v.grid.rowPixel[size_t(j)];
-    const uint32_t* colPixel = v.grid.colPixel.data() + i0;
-    const int n = i1 - i0 + 1;
-    for (int k = 0; k < n; ++k) {
-      if (batch.n == RayBatch::kSize) flush();
-      batch.a[batch.n] = a0 + k * v.da, batch.b[batch.n] = b;
-      batch.pixel[batch.n++] = rowPixel + colPixel[k];
-    }
-    st.rays += n;
+    });
   }
   if (batch.n > 0) flush();
 }
