@@ -664,26 +664,26 @@ PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCel
 }
 
 // A batch of one cell (its data broadcast) and a batch of several: two copies of the lane code.
-PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
+PBVR_NOINLINE void FlushCandidates(__constant const ViewParams* vp, const Tables* t, int hardCore, __global ulong* zbuf,
                                    const CandidateBatch* cb, int n, Splats* splats) {
   LaneCells c = LaneCellsOf(cb, n, 1);
-  FlushLanes(vp, t, &c, hardCore, zbuf, cb, n, splats);
+  FlushLanes(vp, *t, &c, hardCore, zbuf, cb, n, splats);
 }
 
-PBVR_NOINLINE void FlushCells(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
+PBVR_NOINLINE void FlushCells(__constant const ViewParams* vp, const Tables* t, int hardCore, __global ulong* zbuf,
                               const CandidateBatch* cb, int n, Splats* splats) {
   LaneCells c = LaneCellsOf(cb, n, 0);
-  FlushLanes(vp, t, &c, hardCore, zbuf, cb, n, splats);
+  FlushLanes(vp, *t, &c, hardCore, zbuf, cb, n, splats);
 }
 
-PBVR_FN void FlushBatch(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
+PBVR_FN void FlushBatch(__constant const ViewParams* vp, const Tables* t, int hardCore, __global ulong* zbuf,
                         const CandidateBatch* cb, int n, Splats* splats) {
   if (cb->cells == 1) FlushCandidates(vp, t, hardCore, zbuf, cb, n, splats);
   else FlushCells(vp, t, hardCore, zbuf, cb, n, splats);
 }
 
 // The candidates left in the batch (the end of a work item).
-PBVR_FN void FlushPending(__constant const ViewParams* vp, Tables t, int hardCore, __global ulong* zbuf,
+PBVR_FN void FlushPending(__constant const ViewParams* vp, const Tables* t, int hardCore, __global ulong* zbuf,
                           CandidateBatch* cb, Splats* splats) {
   if (cb->n > 0) FlushBatch(vp, t, hardCore, zbuf, cb, cb->n, splats);
   cb->n = cb->cells = 0;
@@ -693,7 +693,7 @@ PBVR_FN void FlushPending(__constant const ViewParams* vp, Tables t, int hardCor
 // taking a slot at its first candidate (*slot < 0 until then; it keeps it for its next blocks); a
 // full batch is processed at once, and the cell keeps slot 0 if it had it (else it takes a slot
 // again at its next candidate). n and slot are the enumerators' registers.
-PBVR_FN void PushCandidate(__constant const ViewParams* vp, Tables t, const CellData* cd, const CellBlock* b,
+PBVR_FN void PushCandidate(__constant const ViewParams* vp, const Tables* t, const CellData* cd, const CellBlock* b,
                           int hardCore, __global ulong* zbuf, CandidateBatch* cb, int* n, int* slot, int g, uint m,
                           Splats* kept) {
   if (*slot < 0) *slot = InsertCell(cb, *n, cd, b);
@@ -731,7 +731,7 @@ PBVR_NOINLINE uint LargeMeanBlock(__constant const ViewParams* vp, Tables t, con
         count = SamplePoissonPtrsWith(&q, &rc);
       }
       for (uint m = b->j0; m < min(count, b->j1); ++m) {
-        PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, g, m, kept);
+        PushCandidate(vp, &t, cd, b, hardCore, zbuf, cb, &batched, slot, g, m, kept);
         ++n;
       }
     }
@@ -757,7 +757,7 @@ PBVR_NOINLINE uint StratifiedBlock(__constant const ViewParams* vp, Tables t, co
     ulong bits = (SlotBits(r.lo0, r.hi0) | SlotBits(r.lo1, r.hi1)) & b->slots;
     if (!bits) break;  // the slots with count > m only shrink as m grows: none of the batch's passes is left
     for (; bits; bits &= bits - 1ul) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, PassSlot(LowestBit(bits)), c.m, kept);
+      PushCandidate(vp, &t, cd, b, hardCore, zbuf, cb, &batched, slot, PassSlot(LowestBit(bits)), c.m, kept);
       ++n;
     }
   }
@@ -774,7 +774,7 @@ PBVR_NOINLINE uint IndependentBlock(__constant const ViewParams* vp, Tables t, c
        PassGapsNext(&it, it.g + 1)) {
     if (it.g < (int)b->w0) continue;
     for (uint m = b->j0; m < min(it.count, b->j1); ++m) {
-      PushCandidate(vp, t, cd, b, hardCore, zbuf, cb, &batched, slot, it.g, m, kept);
+      PushCandidate(vp, &t, cd, b, hardCore, zbuf, cb, &batched, slot, it.g, m, kept);
       ++n;
     }
   }
@@ -1097,7 +1097,7 @@ __kernel void GenerateProject(
       CellPasses(vp, t, cd, gid, wMax, majorant[c], tauIntegral[c], 0ul, w.sGiven[k], w.given ? PBVR_S_GIVEN : 0, seed,
                  firstPass, passCount, edgeSlots, j0, j1, countMode, stratified, hardCore, zbuf, &cb, &candidates, &kept);
   }
-  FlushPending(vp, t, hardCore, zbuf, &cb, &kept);
+  FlushPending(vp, &t, hardCore, zbuf, &cb, &kept);
   FlushDepthTests(&kept);
   AddStats(stats + get_group_id(0) * PBVR_STATS_PER_GROUP, candidates, &kept, culled, end - first - (uint)w.n);
 }
