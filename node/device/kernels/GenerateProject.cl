@@ -461,17 +461,26 @@ PBVR_FN intL TetraLineLanes(const LaneCells* c, floatL u[4], floatL lb[4]) {
   u[3] = select(u[3], rest, line);
   // tau ~ Beta(3, 2) from u2: Newton on F(tau) = u2 from cbrt(u2 / 4) below 1/2, on
   // 1 - F = 6 e^2 - 8 e^3 + 3 e^4 = 1 - u2 from sqrt((1 - u2) / 6) above.
+  // Each lane iterates only its own side, y = tau or e, by one expression whose operations are, lane
+  // by lane, those of its side's step, in the same a b + c forms (fused or not as the compiler
+  // contracts them), so the bits are those of iterating both sides and keeping one:
+  //   tau: y - (y^2 y (4 - 3 y) - u2) / (12 y^2 (1 - y)),
+  //   e:   y - (y^2 ((6 - 8 y) + 3 y^2) - (1 - u2)) / (12 y (1 - y) (1 - y)).
   intL upper = u[2] >= 0.5f;
-  floatL tau = cbrt(u[2] * 0.25f), e = sqrt((1.0f - u[2]) * (1.0f / 6.0f));
+  floatL y = select(cbrt(u[2] * 0.25f), sqrt((1.0f - u[2]) * (1.0f / 6.0f)), upper);
+  floatL c1 = select((floatL)(0.0f), (floatL)(3.0f), upper), c2 = select((floatL)(-3.0f), (floatL)(-8.0f), upper);
+  floatL c3 = select((floatL)(4.0f), (floatL)(6.0f), upper), target = select(u[2], 1.0f - u[2], upper);
   #pragma unroll
   for (int i = 0; i < 4; ++i) {
-    floatL t2 = tau * tau, d = 12.0f * t2 * (1.0f - tau);
-    tau = select(tau, tau - (t2 * tau * (4.0f - 3.0f * tau) - u[2]) / d, d > 0.0f);
-    floatL e2 = e * e, de = 12.0f * e * (1.0f - e) * (1.0f - e);
-    e = select(e, e - (e2 * (6.0f - 8.0f * e + 3.0f * e2) - (1.0f - u[2])) / de, de > 0.0f);
+    floatL y2 = y * y, m = 1.0f - y;
+    floatL p = c1 * y2 + (c2 * y + c3);  // tau: 0 y^2 + (4 - 3 y), exactly 4 - 3 y
+    floatL num = select(y2 * y, y2, upper) * p - target;
+    floatL d = 12.0f * select(y2, y, upper) * m;
+    d = select(d, d * m, upper);
+    y = select(y, y - num / d, d > 0.0f);
   }
-  tau = clamp(select(tau, 1.0f - e, upper), 0.0f, 1.0f);
-  floatL bk = clamp(select(1.0f - tau, e, upper), 0.0f, 1.0f);
+  floatL tau = clamp(select(y, 1.0f - y, upper), 0.0f, 1.0f);
+  floatL bk = clamp(select(1.0f - tau, y, upper), 0.0f, 1.0f);
   // A uniform point of the face: (1 - a - b, a, b) by folding the unit square.
   intL fold = u[0] + u[1] > 1.0f;
   floatL a = select(u[0], 1.0f - u[0], fold), bb = select(u[1], 1.0f - u[1], fold);
