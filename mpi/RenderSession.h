@@ -5,11 +5,11 @@
 // and raises the typed errors of pbvr/Error.hpp on every rank alike (RunAgreed).
 #pragma once
 #include <cmath>
+#include <exception>
 #include <future>
 #include <memory>
 #include <optional>
 #include <string>
-#include <exception>
 #include <utility>
 #include <vector>
 

@@ -29,6 +29,11 @@ double TwiceProjectedArea(uint8_t kind, const device::VertexView* w) {
   return sum;
 }
 
+// The tets a ray through a cell's image meets inside it, on average, by the tets the pass splits the
+// cell into (OpacityTetsOf; fitted to the rays AddOpticalDepth counts: docs/performance.md, Opacity
+// from rays, The split weighs the opacity pass).
+double TetsPerRay(int tets) { return tets == 1 ? 1.0 : tets == 3 ? 1.3 : tets == 6 ? 1.5 : 5.3; }  // 48: octants
+
 // The opacity pass's work for visible cell c (vertices seen as w[0..n)): its tets, and the rays that
 // meet them: the cell's image area (its part on the image: the share of its vertices' box there;
 // a cell reaching behind the eye: that box) times the tets a ray through it meets on average.
@@ -45,8 +50,7 @@ double OpacityWork(const MeshPartition& mesh, int64_t c, const WorkEstimate& e, 
   double area = width * height;  // on the image
   if (!behind && box > 0) area *= 0.5 * TwiceProjectedArea(mesh.kinds[size_t(c)], w) / box;
   const int tets = OpacityTetsOf(mesh, size_t(c));
-  const double tetsPerRay = tets == 1 ? 1.0 : tets == 3 ? 1.3 : tets == 6 ? 1.5 : 5.3;  // 48: the octants'
-  const double rays = area * e.opacityRays * e.opacityRays * tetsPerRay;
+  const double rays = area * e.opacityRays * e.opacityRays * TetsPerRay(tets);
   return kOpacityTetWork * tets + kOpacityRayWork * rays;
 }
 
