@@ -316,79 +316,50 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
   return s;
 }
 
-// A batch's cell data per lane.
+// A batch's cell data per lane, taken from the slots where the lane code uses them (CellV, CellSv,
+// ...): a batch of one slot broadcasts its fields, several permute them (SlotLanes). Held as
+// vectors for the whole batch they were about 45, more than the registers, and went to the stack.
 typedef struct {
   const CandidateBatch* cb;
+  const CellSlots* f;
+  intL idx;             // the lane's slot (lanes past n: slot 0)
+  int one;              // the batch holds one slot (broadcast, no permutes)
   int tets;             // every lane's cell is a tetrahedron (v, sv, detJ hold them)
   int kinds;            // the batch's sampling kinds (bit k: kind k)
-  intL kind;            // the lane's sampling kind (not tetrahedra only)
-  floatL v[24], sv[8], detJ;  // a tetrahedron's: v[0..11], sv[0..3]
-#ifdef PBVR_COLOR_FIELD
-  floatL cv[8];         // the colour field at the nodes (a tetrahedron's: cv[0..3])
-#endif
-  floatL tauConst;      // >= 0: the lane's tau~ (cell data); else looked up
-  intL tauWide;         // the lane's cell reaches past its tau pair: the full lookup
-  PairLanes tauPair;
-  SegmentLanes colSeg;
-  floatL bound, wMax;   // tau|J| bound (a line's t0), perspective bound
-  floatL slope, lo;     // a hexahedron's or tetrahedron's majorant line t0 + slope (s - lo); slope 0: the constant bound
-  int lines;            // some lane has a line
-  uintL key1, ctr0, ctr1, ctr3;  // the Philox words of RngStart(seed, firstPass, gid, m, tag) but g and m
+  int lines;            // some lane has a majorant line t0 + slope (s - lo) (a hexahedron's or tetrahedron's)
   uint key0;
   uint stride;
 } LaneCells;
 
-// The lanes' cell data from the slots; `one`: the batch holds one slot (broadcast, no permutes).
+#define PBVR_SLOT(c, field) SlotLanes((c)->f->field, (c)->one, (c)->idx)
+#define PBVR_SLOT_UINT(c, field) SlotUintLanes((c)->f->field, (c)->one, (c)->idx)
+// Node i's coordinate k = i % 3 (i < 24), scalar value and colour value (i < 8): nodes 4-7 only in
+// batches not only of tetrahedra.
+PBVR_FN floatL CellV(const LaneCells* c, int i) { return i < 12 ? PBVR_SLOT(c, v[i]) : PBVR_SLOT(c, vHi[i - 12]); }
+PBVR_FN floatL CellSv(const LaneCells* c, int i) { return i < 4 ? PBVR_SLOT(c, sv[i]) : PBVR_SLOT(c, svHi[i - 4]); }
+#ifdef PBVR_COLOR_FIELD
+PBVR_FN floatL CellCv(const LaneCells* c, int i) { return PBVR_SLOT(c, cv[i]); }
+#endif
+PBVR_FN intL CellKind(const LaneCells* c) { return SlotIntLanes(c->f->kind, c->one, c->idx); }
+PBVR_FN floatL CellDetJ(const LaneCells* c) { return PBVR_SLOT(c, detJ); }  // tetrahedra
+PBVR_FN floatL CellSlope(const LaneCells* c) { return PBVR_SLOT(c, slope); }  // used only where `lines`
+PBVR_FN floatL CellLo(const LaneCells* c) { return PBVR_SLOT(c, lo); }
+PBVR_FN floatL CellBound(const LaneCells* c) { return PBVR_SLOT(c, bound); }  // tau|J| bound (a line's t0)
+PBVR_FN floatL CellWMax(const LaneCells* c) { return PBVR_SLOT(c, wMax); }    // perspective bound
+PBVR_FN floatL CellTauConst(const LaneCells* c) { return PBVR_SLOT(c, tauConst); }  // >= 0: tau~ (cell data)
+
 PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   LaneCells c;
-  const CellSlots* f = &cb->f;
-  intL idx = select((intL)(0), vloadL(0, cb->slot), PBVR_LANE_INDEX < n);  // lanes past n: slot 0
   c.cb = cb;
+  c.f = &cb->f;
+  c.idx = select((intL)(0), vloadL(0, cb->slot), PBVR_LANE_INDEX < n);
+  c.one = one;
   c.tets = cb->tets;
   c.kinds = cb->kinds;
-  c.slope = (floatL)(0.0f);
-  c.lo = (floatL)(0.0f);
   c.lines = 0;
-  if (c.tets) {
-#pragma unroll
-    for (int i = 0; i < 12; ++i) c.v[i] = SlotLanes(f->v[i], one, idx);
-#pragma unroll
-    for (int i = 0; i < 4; ++i) c.sv[i] = SlotLanes(f->sv[i], one, idx);
-#ifdef PBVR_COLOR_FIELD
-#pragma unroll
-    for (int i = 0; i < 4; ++i) c.cv[i] = SlotLanes(f->cv[i], one, idx);
-#endif
-    c.detJ = SlotLanes(f->detJ, one, idx);
-    c.slope = SlotLanes(f->slope, one, idx);
-    c.lo = SlotLanes(f->lo, one, idx);
-    c.lines = any(c.slope != 0.0f);
-  } else {
-#pragma unroll
-    for (int i = 0; i < 12; ++i) { c.v[i] = SlotLanes(f->v[i], one, idx); c.v[12 + i] = SlotLanes(f->vHi[i], one, idx); }
-#pragma unroll
-    for (int i = 0; i < 4; ++i) { c.sv[i] = SlotLanes(f->sv[i], one, idx); c.sv[4 + i] = SlotLanes(f->svHi[i], one, idx); }
-    if (c.kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) c.detJ = SlotLanes(f->detJ, one, idx);
-    c.kind = SlotIntLanes(f->kind, one, idx);
-    c.slope = (c.kinds & (PBVR_KIND_BIT(PBVR_KIND_HEXAHEDRON) | PBVR_KIND_BIT(PBVR_KIND_TETRA)))
-                  ? SlotLanes(f->slope, one, idx) : (floatL)(0.0f);
-    c.lo = SlotLanes(f->lo, one, idx);
-    c.lines = any(c.slope != 0.0f);
-#ifdef PBVR_COLOR_FIELD
-#pragma unroll
-    for (int i = 0; i < 8; ++i) c.cv[i] = SlotLanes(f->cv[i], one, idx);
-#endif
-  }
-  c.tauConst = SlotLanes(f->tauConst, one, idx);
-  c.tauWide = SlotIntLanes(f->tauWide, one, idx);
-  c.tauPair = PairSlotLanes(f->tauPair, one, idx);
-  c.colSeg = SegmentSlotLanes(f->colSeg, one, idx);
-  c.bound = SlotLanes(f->bound, one, idx);
-  c.wMax = SlotLanes(f->wMax, one, idx);
+  if (c.tets || (c.kinds & (PBVR_KIND_BIT(PBVR_KIND_HEXAHEDRON) | PBVR_KIND_BIT(PBVR_KIND_TETRA))))
+    c.lines = one ? cb->f.slope[0] != 0.0f : any(CellSlope(&c) != 0.0f);
   c.key0 = cb->key0;
-  c.key1 = SlotUintLanes(f->key1, one, idx);
-  c.ctr0 = SlotUintLanes(f->ctr0, one, idx);
-  c.ctr1 = SlotUintLanes(f->ctr1, one, idx);
-  c.ctr3 = (uintL)(cb->ctr3);
   c.stride = cb->stride;
   return c;
 }
@@ -398,18 +369,18 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
 // cell, m, PBVR_TAG_SCRAMBLE); independent, RngBlock of RngStart(seed, G, cell, m, PBVR_TAG_PARTICLE).
 PBVR_FN UniformBlockLanes UniformLanes(const LaneCells* c, const CandidateBatch* cb, int n) {
   intL live = PBVR_LANE_INDEX < n;
-  uintL G = c->key1 + as_uintL(select((intL)(cb->g[0]), vloadL(0, cb->g), live));
+  uintL G = PBVR_SLOT_UINT(c, key1) + as_uintL(select((intL)(cb->g[0]), vloadL(0, cb->g), live));
   uintL m = select((uintL)(cb->m[0]), vloadL(0, cb->m), live);
   if (cb->sequence) {  // PassSequence.h: Sobol' point G, shifted per (cell, m)
     uintL key[2] = {(uintL)(c->key0), (uintL)(0u)};
-    uintL ctr[4] = {c->ctr0, c->ctr1, m, (uintL)(PBVR_TAG_SCRAMBLE << 24)};
+    uintL ctr[4] = {PBVR_SLOT_UINT(c, ctr0), PBVR_SLOT_UINT(c, ctr1), m, (uintL)(PBVR_TAG_SCRAMBLE << 24)};
     uintL w[4];
     RngWordsLanes(key, ctr, w);
     XorSobolWordsLanes(G, w);
     return UniformsOfWordsLanes(w);
   }
   uintL key[2] = {(uintL)(c->key0), G};
-  uintL ctr[4] = {c->ctr0, c->ctr1, m, c->ctr3};
+  uintL ctr[4] = {PBVR_SLOT_UINT(c, ctr0), PBVR_SLOT_UINT(c, ctr1), m, (uintL)(cb->ctr3)};
   return RngBlockLanes(key, ctr);
 }
 
@@ -452,11 +423,12 @@ PBVR_FN intL PickNodeLanes(const floatL* t, int n, floatL u, floatL* rest) {
 // nodes tau times a uniform point of the opposite face (by u0, u1). The other lanes' uniforms are
 // left as they were.
 PBVR_FN intL TetraLineLanes(const LaneCells* c, floatL u[4], floatL lb[4]) {
-  intL line = c->slope != 0.0f;
-  if (!c->tets) line &= c->kind == PBVR_KIND_TETRA;
+  floatL slope = CellSlope(c), bound = CellBound(c), lo = CellLo(c);
+  intL line = slope != 0.0f;
+  if (!c->tets) line &= CellKind(c) == PBVR_KIND_TETRA;
   floatL t[4], rest;
   #pragma unroll
-  for (int k = 0; k < 4; ++k) t[k] = fmax(c->bound + c->slope * (c->sv[k] - c->lo), 0.0f);
+  for (int k = 0; k < 4; ++k) t[k] = fmax(bound + slope * (CellSv(c, k) - lo), 0.0f);
   intL node = PickNodeLanes(t, 4, u[3], &rest);
   u[3] = select(u[3], rest, line);
   // tau ~ Beta(3, 2) from u2: Newton on F(tau) = u2 from cbrt(u2 / 4) below 1/2, on
@@ -506,14 +478,14 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
   r.x0 = r.x1 = r.x2 = r.s = (floatL)(0.0f);
   #pragma unroll
   for (int i = 0; i < 4; ++i) {
-    r.x0 += b[i] * c->v[3 * i]; r.x1 += b[i] * c->v[3 * i + 1]; r.x2 += b[i] * c->v[3 * i + 2];
-    r.s += b[i] * c->sv[i];
+    r.x0 += b[i] * CellV(c, 3 * i); r.x1 += b[i] * CellV(c, 3 * i + 1); r.x2 += b[i] * CellV(c, 3 * i + 2);
+    r.s += b[i] * CellSv(c, i);
   }
-  r.detJ = c->detJ;
+  r.detJ = CellDetJ(c);
 #ifdef PBVR_COLOR_FIELD
   r.cs = (floatL)(0.0f);
   #pragma unroll
-  for (int i = 0; i < 4; ++i) r.cs += b[i] * c->cv[i];
+  for (int i = 0; i < 4; ++i) r.cs += b[i] * CellCv(c, i);
 #else
   r.cs = r.s;
 #endif
@@ -549,18 +521,18 @@ PBVR_NOINLINE void SampleMixedLanes(const IsoparametricCells* c, floatL u0, floa
 PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int n, intL tline, const floatL lb[4]) {
   if (c->tets) return SampleTetraLanes(c, uL[0], uL[1], uL[2], tline, lb);
   IsoparametricCells iso;
-  for (int i = 0; i < 24; ++i) iso.v[i] = c->v[i];
-  for (int i = 0; i < 8; ++i) iso.sv[i] = c->sv[i];
+  for (int i = 0; i < 24; ++i) iso.v[i] = CellV(c, i);
+  for (int i = 0; i < 8; ++i) iso.sv[i] = CellSv(c, i);
 #ifdef PBVR_COLOR_FIELD
-  for (int i = 0; i < 8; ++i) iso.cv[i] = c->cv[i];
+  for (int i = 0; i < 8; ++i) iso.cv[i] = CellCv(c, i);
 #endif
-  iso.kind = c->kind;
+  iso.kind = CellKind(c);
   iso.kinds = c->kinds;
   SampleLanes r;
   SampleMixedLanes(&iso, uL[0], uL[1], uL[2], &r);
   if (c->kinds & PBVR_KIND_BIT(PBVR_KIND_TETRA)) {
     SampleLanes t = SampleTetraLanes(c, uL[0], uL[1], uL[2], tline, lb);
-    intL tet = c->kind == PBVR_KIND_TETRA;
+    intL tet = CellKind(c) == PBVR_KIND_TETRA;
     r.x0 = select(r.x0, t.x0, tet); r.x1 = select(r.x1, t.x1, tet); r.x2 = select(r.x2, t.x2, tet);
     r.s = select(r.s, t.s, tet); r.detJ = select(r.detJ, t.detJ, tet); r.cs = select(r.cs, t.cs, tet);
   }
@@ -570,12 +542,14 @@ PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int 
 // tau~ of the lanes: the lane's cell value (cell data), else its cell's tau pair, and the full
 // lookup in lanes outside it (or whose cell reaches past it).
 PBVR_FN floatL TauLanes(const LaneCells* c, Tables t, floatL s) {
-  intL given = c->tauConst >= 0.0f;
-  if (all(given)) return c->tauConst;
-  intL in = InPairLanes(&c->tauPair, s) & ~c->tauWide;
-  floatL tau = PairLerpLanes(&c->tauPair, s);
+  floatL tauConst = CellTauConst(c);
+  intL given = tauConst >= 0.0f;
+  if (c->one ? c->f->tauConst[0] >= 0.0f : all(given)) return tauConst;
+  PairLanes pair = PairSlotLanes(c->f->tauPair, c->one, c->idx);
+  intL in = InPairLanes(&pair, s) & ~SlotIntLanes(c->f->tauWide, c->one, c->idx);
+  floatL tau = PairLerpLanes(&pair, s);
   if (!all(in | given)) tau = select(PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s), tau, in);
-  return select(tau, c->tauConst, given);
+  return select(tau, tauConst, given);
 }
 
 // Hexahedra with a majorant line (LinearMajorant.h): the candidate's reference point drawn with density
@@ -584,10 +558,11 @@ PBVR_FN floatL TauLanes(const LaneCells* c, Tables t, floatL s) {
 // each axis with density 2 xi where node k's coordinate is 1, else 2 (1 - xi): xi = sqrt(u) or
 // 1 - sqrt(u). Returns the lanes it applies to; the others' uniforms are left as they were.
 PBVR_FN intL LinearMajorantLanes(const LaneCells* c, floatL u[4]) {
-  intL line = (c->kind == PBVR_KIND_HEXAHEDRON) & (c->slope != 0.0f);
+  floatL slope = CellSlope(c), bound = CellBound(c), lo = CellLo(c);
+  intL line = (CellKind(c) == PBVR_KIND_HEXAHEDRON) & (slope != 0.0f);
   floatL t[8];
   #pragma unroll
-  for (int k = 0; k < 8; ++k) t[k] = fmax(c->bound + c->slope * (c->sv[k] - c->lo), 0.0f);
+  for (int k = 0; k < 8; ++k) t[k] = fmax(bound + slope * (CellSv(c, k) - lo), 0.0f);
   floatL rest;
   intL node = PickNodeLanes(t, 8, u[3], &rest);
   // VTK's node order: node k sits at (((k + 1) >> 1) & 1, (k >> 1) & 1, k >> 2).
@@ -604,10 +579,11 @@ PBVR_FN intL LinearMajorantLanes(const LaneCells* c, floatL u[4]) {
 // The fragments' colour codes: the lane's colour segment, the full lookup in lanes where a lane with
 // a pixel is outside it (the others are never used), quantization in lanes.
 PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, const floatL dither[3], uintL rgb[3]) {
-  intL in = InSegmentLanes(&c->colSeg, s) | (pixel < 0);
-  floatL col[3], w = SegmentWeightLanes(&c->colSeg, s);
+  SegmentLanes seg = SegmentSlotLanes(c->f->colSeg, c->one, c->idx);
+  intL in = InSegmentLanes(&seg, s) | (pixel < 0);
+  floatL col[3], w = SegmentWeightLanes(&seg, s);
   #pragma unroll
-  for (int k = 0; k < 3; ++k) col[k] = SegmentLerpRGBLanes(&c->colSeg, w, k);
+  for (int k = 0; k < 3; ++k) col[k] = SegmentLerpRGBLanes(&seg, w, k);
   if (!all(in)) {
     floatL full[3];
     PiecewiseLinearRGBAtLanes(t.col, t.colRGB, s, full);
@@ -642,10 +618,10 @@ PBVR_FN void FlushLanes(__constant const ViewParams* vp, Tables t, const LaneCel
   // Kept with probability tau*w*|J| / (tau|J|max * wMax), a hexahedron's line t(s) in place of tau|J|max.
   floatL tw = TauLanes(c, t, x.s) * p.weight;
   if (hardCore) tw = fmin(tw, HardCoreWeightLanes(vp, p.depth));
-  floatL bound = c->bound;
-  if (c->lines) bound = select(bound, c->bound + c->slope * (x.s - c->lo), line);
+  floatL bound = CellBound(c);
+  if (c->lines) bound = select(bound, bound + CellSlope(c) * (x.s - CellLo(c)), line);
   intL keep = (PBVR_LANE_INDEX < n) & (pixelL >= 0) &
-              (u.u[3] * bound * c->wMax < tw * x.detJ);  // thinning, on the image
+              (u.u[3] * bound * CellWMax(c) < tw * x.detJ);  // thinning, on the image
   pixelL = select((intL)(-1), pixelL, keep);
   // Every lane gets a slot, prefetched now, its depth test one batch later (FlushDepthTests): a
   // dropped lane's is the batch's first slot (pixel 0, pass 0), tested with the empty fragment.
