@@ -54,6 +54,21 @@ PBVR_FN uint MaxOfLanes(uintL v) {
   return max(c.x, c.y);
 }
 PBVR_FN uint MinOfLanes(uintL v) { return ~MaxOfLanes(~v); }  // ~ reverses the unsigned order
+// any() and all() of a lane mask by halves, without branches (PoCL tests OpenCL's lane by lane).
+PBVR_FN int8 OrInt8(int8 a, int8 b) { return a | b; }
+PBVR_FN int8 AndInt8(int8 a, int8 b) { return a & b; }
+PBVR_FN int AnyLanes(intL m) {
+  int8 a = PBVR_TO_EIGHT(OrInt8, m);
+  int4 b = a.lo | a.hi;
+  int2 c = b.lo | b.hi;
+  return (c.x | c.y) < 0;
+}
+PBVR_FN int AllLanes(intL m) {
+  int8 a = PBVR_TO_EIGHT(AndInt8, m);
+  int4 b = a.lo & a.hi;
+  int2 c = b.lo & b.hi;
+  return (c.x & c.y) < 0;
+}
 PBVR_FN int SumOfLanes(intL v) {
   int8 a = PBVR_TO_EIGHT(AddInt8, v);
   int4 b = a.lo + a.hi;
@@ -133,7 +148,8 @@ PBVR_FN UniformBlockLanes RngBlockLanes(const uintL key[2], const uintL ctr[4]) 
 // SobolWord (PassSequence.h) of dimensions 2-5 at index G per lane, XORed into w: one step per bit
 // of the lanes' largest G.
 PBVR_FN void XorSobolWordsLanes(uintL G, uintL w[4]) {
-  for (int j = 0; j < 32 && any(G != 0u); ++j, G >>= 1u) {
+  int j = 0;
+  for (uint top = MaxOfLanes(G); top; top >>= 1u, G >>= 1u, ++j) {
     uintL bit = (uintL)(0u) - (G & 1u);
     #pragma unroll
     for (int d = 0; d < 4; ++d) w[d] ^= bit & kSobolDirections[d][j];
@@ -232,7 +248,7 @@ PBVR_FN intL FindSegmentLanes(Breakpoints b, floatL s) {
     return select(i, (intL)(0), isnan(s));
   }
   intL lo = (intL)(0), hi = (intL)(b.n - 1);
-  for (intL open; any(open = hi - lo > 1);) {
+  for (intL open; AnyLanes(open = hi - lo > 1);) {
     intL mid = (lo + hi) >> 1;
     intL right = GatherLanes(b.xs, mid) <= s;
     lo = select(lo, mid, open & right);

@@ -358,7 +358,7 @@ PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   c.kinds = cb->kinds;
   c.lines = 0;
   if (c.tets || (c.kinds & (PBVR_KIND_BIT(PBVR_KIND_HEXAHEDRON) | PBVR_KIND_BIT(PBVR_KIND_TETRA))))
-    c.lines = one ? cb->f.slope[0] != 0.0f : any(CellSlope(&c) != 0.0f);
+    c.lines = one ? cb->f.slope[0] != 0.0f : AnyLanes(CellSlope(&c) != 0.0f);
   c.key0 = cb->key0;
   c.stride = cb->stride;
   return c;
@@ -470,7 +470,7 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
                                      const floatL lb[4]) {
   floatL b[4];
   SampleUniformTetrahedronLanes(u0, u1, u2, b);
-  if (any(tline)) {
+  if (AnyLanes(tline)) {
     #pragma unroll
     for (int i = 0; i < 4; ++i) b[i] = select(b[i], lb[i], tline);
   }
@@ -544,11 +544,11 @@ PBVR_FN SampleLanes SampleCellLanes(const LaneCells* c, const floatL uL[3], int 
 PBVR_FN floatL TauLanes(const LaneCells* c, Tables t, floatL s) {
   floatL tauConst = CellTauConst(c);
   intL given = tauConst >= 0.0f;
-  if (c->one ? c->f->tauConst[0] >= 0.0f : all(given)) return tauConst;
+  if (c->one ? c->f->tauConst[0] >= 0.0f : AllLanes(given)) return tauConst;
   PairLanes pair = PairSlotLanes(c->f->tauPair, c->one, c->idx);
   intL in = InPairLanes(&pair, s) & ~SlotIntLanes(c->f->tauWide, c->one, c->idx);
   floatL tau = PairLerpLanes(&pair, s);
-  if (!all(in | given)) tau = select(PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s), tau, in);
+  if (!AllLanes(in | given)) tau = select(PiecewiseLinearAtLanes(t.tau, t.tauV, 1, 0, s), tau, in);
   return select(tau, tauConst, given);
 }
 
@@ -584,7 +584,7 @@ PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, con
   floatL col[3], w = SegmentWeightLanes(&seg, s);
   #pragma unroll
   for (int k = 0; k < 3; ++k) col[k] = SegmentLerpRGBLanes(&seg, w, k);
-  if (!all(in)) {
+  if (!AllLanes(in)) {
     floatL full[3];
     PiecewiseLinearRGBAtLanes(t.col, t.colRGB, s, full);
     #pragma unroll
@@ -592,7 +592,7 @@ PBVR_FN void ColourCodes(Tables t, const LaneCells* c, floatL s, intL pixel, con
   }
 #ifdef PBVR_COLOR_FIELD
   intL nan = isnan(s);
-  if (any(nan)) {
+  if (AnyLanes(nan)) {
     #pragma unroll
     for (int k = 0; k < 3; ++k) col[k] = select(col[k], (floatL)(t.colRGB[3 * t.col.n + k]), nan);
   }
