@@ -1013,14 +1013,14 @@ PBVR_FN uint EntryAhead(const WorkEntries* w, int k, uint end, uint nWork) {
 PBVR_FN void PrefetchNextCells(__global const float* points, __global const float* scalars, int cellScalars,
                                __global const long* offsets, __global const int* conn,
                                __global const uchar* kinds, __global const ulong* globalIds,
-                               __global const float* majorant, __global const uint* workCell, const WorkEntries* w,
-                               int k, uint end, uint nWork) {
+                               __global const float* majorant, __global const float* boundLine,
+                               __global const uint* workCell, const WorkEntries* w, int k, uint end, uint nWork) {
   uint e3 = EntryAhead(w, k + 3, end, nWork), e2 = EntryAhead(w, k + 2, end, nWork),
        e1 = EntryAhead(w, k + 1, end, nWork);
   if (e3 < nWork) {
     uint c = workCell[e3];
     PBVR_PREFETCH_READ(&offsets[c]); PBVR_PREFETCH_READ(&kinds[c]);
-    PBVR_PREFETCH_READ(&globalIds[c]); PBVR_PREFETCH_READ(&majorant[c]);
+    PBVR_PREFETCH_READ(&globalIds[c]); PBVR_PREFETCH_READ(&majorant[c]); PBVR_PREFETCH_READ(&boundLine[2 * (size_t)c]);
   }
   if (e2 < nWork) PBVR_PREFETCH_READ(&conn[offsets[workCell[e2]]]);
   if (e1 < nWork) {
@@ -1068,8 +1068,8 @@ __kernel void GenerateProject(
   LiveEntries(vp, globalIds, workCell, workWMax, majorant, seed, firstPass, edgeSlots,
               countMode == PBVR_COUNT_POISSON && stratified && subdivide == 0 ? blocks : 0, first, end, &w);
   for (int k = 0; k < w.n; ++k) {
-    PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, workCell, &w, k, end,
-                      nWork);
+    PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, boundLine, workCell, &w,
+                      k, end, nWork);
     uint i = w.entry[k], c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
     CellData* cd = &cell;
     LoadCell(points, scalars, cellScalars, colorScalars, offsets, conn, kinds, boundLine, c, t, cd);
@@ -1079,7 +1079,7 @@ __kernel void GenerateProject(
       culled += SubdividedTetra(vp, t, cd, gid, wMax, opaqueRange[c], subdivide, j0, j1, seed, firstPass, passCount,
                                 edgeSlots, stratified, hardCore, zbuf, &cb, &candidates, &kept);
     else
-      CellPasses(vp, t, cd, gid, wMax, majorant[c], tauIntegral[c], 0ul, w.sGiven[k], w.given ? PBVR_S_GIVEN : 0, seed,
+      CellPasses(vp, t, cd, gid, wMax, majorant[c], countMode == PBVR_COUNT_POISSON ? 0.0f : tauIntegral[c], 0ul, w.sGiven[k], w.given ? PBVR_S_GIVEN : 0, seed,
                  firstPass, passCount, edgeSlots, j0, j1, countMode, stratified, hardCore, zbuf, &cb, &candidates, &kept);
   }
   FlushPending(vp, &t, hardCore, zbuf, &cb, &kept);
