@@ -1034,6 +1034,16 @@ PBVR_FN void PrefetchNextCells(__global const float* points, __global const floa
   }
 }
 
+// What the next work item's LiveEntries reads by cell (a CPU device runs a group's items in order),
+// halfway through this one's visits.
+PBVR_FN void PrefetchNextEntries(__global const ulong* globalIds, __global const float* majorant,
+                                 __global const uint* workCell, uint end, uint nWork) {
+  for (uint e = end; e < min(end + (uint)PBVR_ITEMS_PER_WORK, nWork); ++e) {
+    uint c = workCell[e];
+    PBVR_PREFETCH_READ(&globalIds[c]); PBVR_PREFETCH_READ(&majorant[c]);
+  }
+}
+
 // The buffers, then the scalar parameters by value (GenerateParams.h). The host sets the buffers from
 // one list of these names in this order (ParticleRenderer::kGenerateBufferArgs).
 __kernel void GenerateProject(
@@ -1068,6 +1078,7 @@ __kernel void GenerateProject(
   LiveEntries(vp, globalIds, workCell, workWMax, majorant, seed, firstPass, edgeSlots,
               countMode == PBVR_COUNT_POISSON && stratified && subdivide == 0 ? blocks : 0, first, end, &w);
   for (int k = 0; k < w.n; ++k) {
+    if (k == w.n >> 1) PrefetchNextEntries(globalIds, majorant, workCell, end, nWork);
     PrefetchNextCells(points, scalars, cellScalars, offsets, conn, kinds, globalIds, majorant, boundLine, workCell, &w,
                       k, end, nWork);
     uint i = w.entry[k], c = workCell[i], j0 = workFirst[i], j1 = workLast[i];
