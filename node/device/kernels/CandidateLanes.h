@@ -145,9 +145,43 @@ PBVR_FN UniformBlockLanes RngBlockLanes(const uintL key[2], const uintL ctr[4]) 
   return UniformsOfWordsLanes(w);
 }
 
-// SobolWord (PassSequence.h) of dimensions 2-5 at index G per lane, XORed into w: one step per bit
-// of the lanes' largest G.
-PBVR_FN void XorSobolWordsLanes(uintL G, uintL w[4]) {
+// SobolWord (PassSequence.h) of dimensions 2-5 at index G per lane, XORed into w. The words are
+// linear in G's bits (XOR), so where a permute looks up PBVR_LANES entries in one instruction
+// (PBVR_PERMUTE_I) they are looked up by groups of log2(PBVR_LANES) bits of G in SobolGroups's
+// tables (one permute per group and dimension); elsewhere one step per bit of the lanes' largest G.
+#ifdef PBVR_PERMUTE_I
+#define PBVR_SOBOL_GROUP_BITS (PBVR_LANES == 16 ? 4 : 3)
+#define PBVR_SOBOL_GROUPS ((32 + PBVR_SOBOL_GROUP_BITS - 1) / PBVR_SOBOL_GROUP_BITS)
+typedef struct {
+  uint t[4][PBVR_SOBOL_GROUPS][PBVR_LANES];  // entry v of group k: the XOR of the directions of v's bits
+} SobolGroups;
+
+PBVR_FN void SobolGroupsFill(SobolGroups* s) {
+  for (int d = 0; d < 4; ++d)
+    for (int k = 0; k < PBVR_SOBOL_GROUPS; ++k) {
+      uintL t = (uintL)(0u);
+      for (int b = 0; b < PBVR_SOBOL_GROUP_BITS && k * PBVR_SOBOL_GROUP_BITS + b < 32; ++b)
+        t ^= select((uintL)(0u), (uintL)(kSobolDirections[d][k * PBVR_SOBOL_GROUP_BITS + b]),
+                    ((PBVR_LANE_INDEX >> b) & 1) != 0);
+      vstoreL(t, 0, s->t[d][k]);
+    }
+}
+
+PBVR_FN void XorSobolWordsLanes(uintL G, uintL w[4], const SobolGroups* s) {
+  for (uint top = MaxOfLanes(G), k = 0; top; top >>= PBVR_SOBOL_GROUP_BITS, G >>= PBVR_SOBOL_GROUP_BITS, ++k) {
+    intL v = as_intL(G & (uint)(PBVR_LANES - 1));
+    #pragma unroll
+    for (int d = 0; d < 4; ++d) w[d] ^= as_uintL(PermuteIntLanes(as_intL(vloadL(0, s->t[d][k])), v));
+  }
+}
+#else
+typedef struct {
+  int unused;
+} SobolGroups;
+
+PBVR_FN void SobolGroupsFill(SobolGroups* s) { s->unused = 0; }
+
+PBVR_FN void XorSobolWordsLanes(uintL G, uintL w[4], const SobolGroups* s) {
   int j = 0;
   for (uint top = MaxOfLanes(G); top; top >>= 1u, G >>= 1u, ++j) {
     uintL bit = (uintL)(0u) - (G & 1u);
@@ -155,6 +189,7 @@ PBVR_FN void XorSobolWordsLanes(uintL G, uintL w[4]) {
     for (int d = 0; d < 4; ++d) w[d] ^= bit & kSobolDirections[d][j];
   }
 }
+#endif
 
 typedef struct {
   floatL sx, sy, depth, weight;

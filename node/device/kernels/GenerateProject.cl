@@ -267,6 +267,7 @@ typedef struct {
   int kinds;                       // the slots' sampling kinds (bit k: kind k)
   uint key0, ctr3, stride;         // one seed, tag and pass count per visit
   int sequence;                    // stratified: positions from PassSequence.h
+  SobolGroups sobol;               // filled where sequence
   CellSlots f;
 } CandidateBatch;
 
@@ -376,7 +377,7 @@ PBVR_FN UniformBlockLanes UniformLanes(const LaneCells* c, const CandidateBatch*
     uintL ctr[4] = {PBVR_SLOT_UINT(c, ctr0), PBVR_SLOT_UINT(c, ctr1), m, (uintL)(PBVR_TAG_SCRAMBLE << 24)};
     uintL w[4];
     RngWordsLanes(key, ctr, w);
-    XorSobolWordsLanes(G, w);
+    XorSobolWordsLanes(G, w, &cb->sobol);
     return UniformsOfWordsLanes(w);
   }
   uintL key[2] = {(uintL)(c->key0), G};
@@ -1072,6 +1073,7 @@ __kernel void GenerateProject(
   CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
   cb.n = cb.cells = 0;
   cb.sequence = countMode == PBVR_COUNT_POISSON && stratified;
+  if (cb.sequence) SobolGroupsFill(&cb.sobol);
   CellData cell;  // the batch copies what its candidates need
   WorkEntries w;
   int blocks = (int)((firstPass + passCount - 1u) / PBVR_PASS_BLOCK - firstPass / PBVR_PASS_BLOCK) + 1;
