@@ -156,13 +156,16 @@ typedef struct {
   uint t[4][PBVR_SOBOL_GROUPS][PBVR_LANES];  // entry v of group k: the XOR of the directions of v's bits
 } SobolGroups;
 
-PBVR_FN void SobolGroupsFill(SobolGroups* s) {
-  for (int d = 0; d < 4; ++d)
-    for (int k = 0; k < PBVR_SOBOL_GROUPS; ++k) {
+// The groups that indices up to maxG have (the lanes' G never exceed it).
+PBVR_FN void SobolGroupsFill(SobolGroups* s, uint maxG) {
+  for (uint top = maxG, k = 0; top; top >>= PBVR_SOBOL_GROUP_BITS, ++k)
+    for (int d = 0; d < 4; ++d) {
       uintL t = (uintL)(0u);
-      for (int b = 0; b < PBVR_SOBOL_GROUP_BITS && k * PBVR_SOBOL_GROUP_BITS + b < 32; ++b)
-        t ^= select((uintL)(0u), (uintL)(kSobolDirections[d][k * PBVR_SOBOL_GROUP_BITS + b]),
-                    ((PBVR_LANE_INDEX >> b) & 1) != 0);
+      #pragma unroll
+      for (int b = 0; b < PBVR_SOBOL_GROUP_BITS; ++b) {
+        uint j = k * PBVR_SOBOL_GROUP_BITS + (uint)b;
+        if (j < 32u) t ^= select((uintL)(0u), (uintL)(kSobolDirections[d][j]), ((PBVR_LANE_INDEX >> b) & 1) != 0);
+      }
       vstoreL(t, 0, s->t[d][k]);
     }
 }
@@ -179,7 +182,7 @@ typedef struct {
   int unused;
 } SobolGroups;
 
-PBVR_FN void SobolGroupsFill(SobolGroups* s) { s->unused = 0; }
+PBVR_FN void SobolGroupsFill(SobolGroups* s, uint maxG) { s->unused = (int)maxG; }
 
 PBVR_FN void XorSobolWordsLanes(uintL G, uintL w[4], const SobolGroups* s) {
   int j = 0;

@@ -1073,7 +1073,10 @@ __kernel void GenerateProject(
   CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
   cb.n = cb.cells = 0;
   cb.sequence = countMode == PBVR_COUNT_POISSON && stratified;
-  if (cb.sequence) SobolGroupsFill(&cb.sobol);
+  if (cb.sequence) {  // the lanes' Sobol' indices are the passes [firstPass, firstPass + passCount)
+    uint last = firstPass + (passCount - 1u);
+    SobolGroupsFill(&cb.sobol, last < firstPass ? 0xFFFFFFFFu : last);
+  }
   CellData cell;  // the batch copies what its candidates need
   WorkEntries w;
   int blocks = (int)((firstPass + passCount - 1u) / PBVR_PASS_BLOCK - firstPass / PBVR_PASS_BLOCK) + 1;
