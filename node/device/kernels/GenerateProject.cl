@@ -149,6 +149,8 @@ typedef struct {
 // and the last batch's depth tests, held back one batch so that their prefetched slots arrive meanwhile.
 typedef struct {
   uint kept, lo, hi;
+  intL keptL;        // CountSplats' share, per lane, reduced once by SplatTotals
+  uintL loL, hiL;
   uint epoch;  // the batch's epoch since the z-buffers' last fill (FragmentPack.h)
   int n;
   __global ulong* slot[PBVR_CANDIDATE_BATCH];
@@ -163,9 +165,16 @@ PBVR_FN void CountSplat(Splats* s, int pixel) {
 
 // CountSplat for the kept lanes of a batch (pixel >= 0 where kept).
 PBVR_FN void CountSplats(Splats* s, intL keep, intL pixel) {
-  s->kept += (uint)SumOfLanes(keep & 1);
-  s->lo = min(s->lo, MinOfLanes(select((uintL)(0xFFFFFFFFu), as_uintL(pixel), keep)));
-  s->hi = max(s->hi, MaxOfLanes(select((uintL)(0u), as_uintL(pixel), keep)));
+  s->keptL -= keep;  // -1 where kept
+  s->loL = min(s->loL, select((uintL)(0xFFFFFFFFu), as_uintL(pixel), keep));
+  s->hiL = max(s->hiL, select((uintL)(0u), as_uintL(pixel), keep));
+}
+
+// The particles written and their pixel range, scalar and lane counts together.
+PBVR_FN void SplatTotals(const Splats* s, uint* kept, uint* lo, uint* hi) {
+  *kept = s->kept + (uint)SumOfLanes(s->keptL);
+  *lo = min(s->lo, MinOfLanes(s->loL));
+  *hi = max(s->hi, MaxOfLanes(s->hiL));
 }
 
 PBVR_FN __global ulong* PixelSlot(PassTarget z, int pixel) { return &z.zbuf[(long)pixel * z.stride + z.q]; }
@@ -924,20 +933,22 @@ PBVR_NOINLINE uint SubdividedTetra(__constant const ViewParams* vp, Tables t, co
 
 // A work item's counts into its group's line of counters (zero-initialised; lo as the maximum of
 // its complement; skipped: visits LiveEntries dropped). Atomic unless the device runs one thread.
-PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* kept, uint culled, uint skipped) {
+PBVR_FN void AddStats(__global ulong* line, uint candidates, const Splats* splats, uint culled, uint skipped) {
+  uint kept, lo, hi;
+  SplatTotals(splats, &kept, &lo, &hi);
 #ifdef PBVR_SINGLE_WRITER
   line[0] += candidates;
-  line[1] += kept->kept;
+  line[1] += kept;
   line[2] += culled;
-  line[3] = max(line[3], (ulong)(0xFFFFFFFFu - kept->lo));
-  line[4] = max(line[4], (ulong)kept->hi);
+  line[3] = max(line[3], (ulong)(0xFFFFFFFFu - lo));
+  line[4] = max(line[4], (ulong)hi);
   line[5] += skipped;
 #else
   if (candidates) atom_add(&line[0], (ulong)candidates);
-  if (kept->kept) {
-    atom_add(&line[1], (ulong)kept->kept);
-    atom_max(&line[3], (ulong)(0xFFFFFFFFu - kept->lo));
-    atom_max(&line[4], (ulong)kept->hi);
+  if (kept) {
+    atom_add(&line[1], (ulong)kept);
+    atom_max(&line[3], (ulong)(0xFFFFFFFFu - lo));
+    atom_max(&line[4], (ulong)hi);
   }
   if (culled) atom_add(&line[2], (ulong)culled);
   if (skipped) atom_add(&line[5], (ulong)skipped);
@@ -1070,6 +1081,7 @@ __kernel void GenerateProject(
   uint candidates = 0, culled = 0;
   Splats kept;  // the last batch's depth tests run on into the next entry
   kept.kept = 0u; kept.lo = 0xFFFFFFFFu; kept.hi = 0u; kept.n = 0; kept.epoch = params.epoch;
+  kept.keptL = (intL)(0); kept.loL = (uintL)(0xFFFFFFFFu); kept.hiL = (uintL)(0u);
   CandidateBatch cb;  // a cell's last candidates wait in it for the next cell's
   cb.n = cb.cells = 0;
   cb.sequence = countMode == PBVR_COUNT_POISSON && stratified;
