@@ -328,13 +328,13 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
 
 // A batch's cell data per lane, taken from the slots where the lane code uses them (CellV, CellSv,
 // ...): a batch of one slot broadcasts its fields, several permute them (SlotLanes). Held as
-// vectors for the whole batch they were about 45, more than the registers, and went to the stack.
+// vectors for a whole batch, the ~45 fields outnumber the vector registers and go to the stack.
 typedef struct {
   const CandidateBatch* cb;
   const CellSlots* f;
   intL idx;             // the lane's slot (lanes past n: slot 0)
   int one;              // the batch holds one slot (broadcast, no permutes)
-  int tets;             // every lane's cell is a tetrahedron (v, sv, detJ hold them)
+  int tets;             // every lane's cell is a tetrahedron (the slots' v, sv, detJ hold them)
   int kinds;            // the batch's sampling kinds (bit k: kind k)
   int lines;            // some lane has a majorant line t0 + slope (s - lo) (a hexahedron's or tetrahedron's)
   uint key0;
@@ -503,8 +503,7 @@ PBVR_FN SampleLanes SampleTetraLanes(const LaneCells* c, floatL u0, floatL u1, f
 }
 
 // Batches not only of tetrahedra: the others by IsoparametricLanes.h, each lane its kind's form.
-// Not inlined, and given copies, so that the tetrahedra's lane code and its LaneCells stay in
-// registers as they were.
+// Not inlined, and given copies of the nodes, so that the tetrahedra's lane code keeps its registers.
 typedef struct {
   floatL v[24], sv[8];
 #ifdef PBVR_COLOR_FIELD
