@@ -77,6 +77,41 @@ PBVR_FN void EvalIsoparametricLanes(const floatL v[24], const floatL sv[8], cons
   *absDetJ = fabs(Det3Lanes(j0, j1, j2));
 }
 
+// HexShape's N_i and its derivatives in r, s, t at node i (VTK's order: node i sits at
+// (((i + 1) >> 1) & 1, (i >> 1) & 1, i >> 2)), by the products ShapeLanes forms.
+PBVR_FN void HexNodeLanes(int i, floatL r, floatL s, floatL t, floatL rm, floatL sm, floatL tm, floatL* N,
+                          floatL dN[3]) {
+  int a = ((i + 1) >> 1) & 1, b = (i >> 1) & 1, c = i >> 2;
+  floatL A = a ? r : rm, B = b ? s : sm, C = c ? t : tm;
+  *N = A * B * C;
+  dN[0] = (a ? B : -B) * C;
+  dN[1] = (b ? A : -A) * C;
+  dN[2] = (c ? A : -A) * B;
+}
+
+// EvalIsoparametricLanes of a hexahedron at (r, s, t), each node's shape values formed where they
+// are summed (all 32 held at once go to the stack): the same values, summed in the same order.
+PBVR_FN void EvalHexahedronLanes(const floatL v[24], const floatL sv[8], floatL r, floatL s, floatL t, floatL x[3],
+                                 floatL* value, floatL* absDetJ) {
+  floatL rm = 1.0f - r, sm = 1.0f - s, tm = 1.0f - t;
+  floatL j0[3], j1[3], j2[3], f = (floatL)(0.0f);
+  #pragma unroll
+  for (int k = 0; k < 3; ++k) x[k] = j0[k] = j1[k] = j2[k] = (floatL)(0.0f);
+  #pragma unroll
+  for (int i = 0; i < 8; ++i) {
+    floatL N, dN[3];
+    HexNodeLanes(i, r, s, t, rm, sm, tm, &N, dN);
+    #pragma unroll
+    for (int k = 0; k < 3; ++k) {
+      floatL c = v[3 * i + k];
+      x[k] += N * c; j0[k] += dN[0] * c; j1[k] += dN[1] * c; j2[k] += dN[2] * c;
+    }
+    f += N * sv[i];
+  }
+  *value = f;
+  *absDetJ = fabs(Det3Lanes(j0, j1, j2));
+}
+
 // SamplePyramid per lane.
 PBVR_FN void SamplePyramidLanes(const floatL v[24], const floatL sv[8], floatL u0, floatL u1, floatL u2, floatL x[3],
                                 floatL* value, floatL* weight) {
@@ -104,7 +139,9 @@ PBVR_FN void SampleIsoparametricLanes(const floatL v[24], const floatL sv[8], in
   int anyHex = (kinds & PBVR_KIND_BIT(PBVR_KIND_HEXAHEDRON)) != 0;
   int anyWedge = (kinds & PBVR_KIND_BIT(PBVR_KIND_WEDGE)) != 0;
   int anyPyramid = (kinds & PBVR_KIND_BIT(PBVR_KIND_PYRAMID)) != 0;
-  if (anyHex || anyWedge) {
+  if (anyHex && !anyWedge) {
+    EvalHexahedronLanes(v, sv, u0, u1, u2, x, value, weight);
+  } else if (anyHex || anyWedge) {
     intL wedge = kind == PBVR_KIND_WEDGE;
     floatL r = u0, s = u1;
     if (anyWedge) {  // SampleUniformTriangle in the wedge lanes
