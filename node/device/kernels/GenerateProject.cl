@@ -382,10 +382,18 @@ PBVR_FN UniformBlockLanes UniformLanes(const LaneCells* c, const CandidateBatch*
   uintL G = PBVR_SLOT_UINT(c, key1) + as_uintL(select((intL)(cb->g[0]), vloadL(0, cb->g), live));
   uintL m = select((uintL)(cb->m[0]), vloadL(0, cb->m), live);
   if (cb->sequence) {  // PassSequence.h: Sobol' point G, shifted per (cell, m)
-    uintL key[2] = {(uintL)(c->key0), (uintL)(0u)};
-    uintL ctr[4] = {PBVR_SLOT_UINT(c, ctr0), PBVR_SLOT_UINT(c, ctr1), m, (uintL)(PBVR_TAG_SCRAMBLE << 24)};
     uintL w[4];
-    RngWordsLanes(key, ctr, w);
+    if (c->one && AllLanes(m == (uintL)(cb->m[0]))) {  // one cell and one m: one shift for all lanes
+      philox4x32_key_t k = {{c->key0, 0u}};
+      philox4x32_ctr_t q = {{c->f->ctr0[0], c->f->ctr1[0], cb->m[0], PBVR_TAG_SCRAMBLE << 24}};
+      philox4x32_ctr_t o = philox4x32(q, k);
+      #pragma unroll
+      for (int i = 0; i < 4; ++i) w[i] = (uintL)(o.v[i]);
+    } else {
+      uintL key[2] = {(uintL)(c->key0), (uintL)(0u)};
+      uintL ctr[4] = {PBVR_SLOT_UINT(c, ctr0), PBVR_SLOT_UINT(c, ctr1), m, (uintL)(PBVR_TAG_SCRAMBLE << 24)};
+      RngWordsLanes(key, ctr, w);
+    }
     XorSobolWordsLanes(G, w, &cb->sobol);
     return UniformsOfWordsLanes(w);
   }
