@@ -112,6 +112,43 @@ PBVR_FN void EvalHexahedronLanes(const floatL v[24], const floatL sv[8], floatL 
   *absDetJ = fabs(Det3Lanes(j0, j1, j2));
 }
 
+// WedgeShape's N_i and its derivatives in r, s, t at node i (nodes 6 and 7 weigh 0), as ShapeLanes
+// forms them (w = 1 - r - s, tm = 1 - t).
+PBVR_FN void WedgeNodeLanes(int i, floatL r, floatL s, floatL t, floatL w, floatL tm, floatL* N, floatL dN[3]) {
+  floatL zero = (floatL)(0.0f);
+  switch (i) {
+    case 0: *N = w * tm; dN[0] = -tm; dN[1] = -tm; dN[2] = -w; break;
+    case 1: *N = r * tm; dN[0] = tm; dN[1] = zero; dN[2] = -r; break;
+    case 2: *N = s * tm; dN[0] = zero; dN[1] = tm; dN[2] = -s; break;
+    case 3: *N = w * t; dN[0] = -t; dN[1] = -t; dN[2] = w; break;
+    case 4: *N = r * t; dN[0] = t; dN[1] = zero; dN[2] = r; break;
+    case 5: *N = s * t; dN[0] = zero; dN[1] = t; dN[2] = s; break;
+    default: *N = zero; dN[0] = zero; dN[1] = zero; dN[2] = zero;
+  }
+}
+
+// EvalIsoparametricLanes of a wedge at (r, s, t), as EvalHexahedronLanes does it for hexahedra.
+PBVR_FN void EvalWedgeLanes(const floatL v[24], const floatL sv[8], floatL r, floatL s, floatL t, floatL x[3],
+                            floatL* value, floatL* absDetJ) {
+  floatL tm = 1.0f - t, w = 1.0f - r - s;
+  floatL j0[3], j1[3], j2[3], f = (floatL)(0.0f);
+  #pragma unroll
+  for (int k = 0; k < 3; ++k) x[k] = j0[k] = j1[k] = j2[k] = (floatL)(0.0f);
+  #pragma unroll
+  for (int i = 0; i < 8; ++i) {
+    floatL N, dN[3];
+    WedgeNodeLanes(i, r, s, t, w, tm, &N, dN);
+    #pragma unroll
+    for (int k = 0; k < 3; ++k) {
+      floatL c = v[3 * i + k];
+      x[k] += N * c; j0[k] += dN[0] * c; j1[k] += dN[1] * c; j2[k] += dN[2] * c;
+    }
+    f += N * sv[i];
+  }
+  *value = f;
+  *absDetJ = fabs(Det3Lanes(j0, j1, j2));
+}
+
 // SamplePyramid per lane.
 PBVR_FN void SamplePyramidLanes(const floatL v[24], const floatL sv[8], floatL u0, floatL u1, floatL u2, floatL x[3],
                                 floatL* value, floatL* weight) {
@@ -141,6 +178,9 @@ PBVR_FN void SampleIsoparametricLanes(const floatL v[24], const floatL sv[8], in
   int anyPyramid = (kinds & PBVR_KIND_BIT(PBVR_KIND_PYRAMID)) != 0;
   if (anyHex && !anyWedge) {
     EvalHexahedronLanes(v, sv, u0, u1, u2, x, value, weight);
+  } else if (anyWedge && !anyHex) {  // SampleUniformTriangle in every lane
+    intL flip = u0 + u1 > 1.0f;
+    EvalWedgeLanes(v, sv, select(u0, 1.0f - u0, flip), select(u1, 1.0f - u1, flip), u2, x, value, weight);
   } else if (anyHex || anyWedge) {
     intL wedge = kind == PBVR_KIND_WEDGE;
     floatL r = u0, s = u1;
