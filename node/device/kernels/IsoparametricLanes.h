@@ -89,29 +89,6 @@ PBVR_FN void HexNodeLanes(int i, floatL r, floatL s, floatL t, floatL rm, floatL
   dN[2] = (c ? A : -A) * B;
 }
 
-// EvalIsoparametricLanes of a hexahedron at (r, s, t), each node's shape values formed where they
-// are summed (all 32 held at once go to the stack): the same values, summed in the same order.
-PBVR_FN void EvalHexahedronLanes(const floatL v[24], const floatL sv[8], floatL r, floatL s, floatL t, floatL x[3],
-                                 floatL* value, floatL* absDetJ) {
-  floatL rm = 1.0f - r, sm = 1.0f - s, tm = 1.0f - t;
-  floatL j0[3], j1[3], j2[3], f = (floatL)(0.0f);
-  #pragma unroll
-  for (int k = 0; k < 3; ++k) x[k] = j0[k] = j1[k] = j2[k] = (floatL)(0.0f);
-  #pragma unroll
-  for (int i = 0; i < 8; ++i) {
-    floatL N, dN[3];
-    HexNodeLanes(i, r, s, t, rm, sm, tm, &N, dN);
-    #pragma unroll
-    for (int k = 0; k < 3; ++k) {
-      floatL c = v[3 * i + k];
-      x[k] += N * c; j0[k] += dN[0] * c; j1[k] += dN[1] * c; j2[k] += dN[2] * c;
-    }
-    f += N * sv[i];
-  }
-  *value = f;
-  *absDetJ = fabs(Det3Lanes(j0, j1, j2));
-}
-
 // WedgeShape's N_i and its derivatives in r, s, t at node i (nodes 6 and 7 weigh 0), as ShapeLanes
 // forms them (w = 1 - r - s, tm = 1 - t).
 PBVR_FN void WedgeNodeLanes(int i, floatL r, floatL s, floatL t, floatL w, floatL tm, floatL* N, floatL dN[3]) {
@@ -127,23 +104,45 @@ PBVR_FN void WedgeNodeLanes(int i, floatL r, floatL s, floatL t, floatL w, float
   }
 }
 
-// EvalIsoparametricLanes of a wedge at (r, s, t), as EvalHexahedronLanes does it for hexahedra.
+// Node i's terms of EvalIsoparametricLanes' sums (x, the Jacobian's columns j0..j2, the value f).
+PBVR_FN void AddNodeLanes(const floatL v[24], const floatL sv[8], int i, floatL N, const floatL dN[3], floatL x[3],
+                          floatL j0[3], floatL j1[3], floatL j2[3], floatL* f) {
+  #pragma unroll
+  for (int k = 0; k < 3; ++k) {
+    floatL c = v[3 * i + k];
+    x[k] += N * c; j0[k] += dN[0] * c; j1[k] += dN[1] * c; j2[k] += dN[2] * c;
+  }
+  *f += N * sv[i];
+}
+
+// EvalIsoparametricLanes of a hexahedron, then of a wedge, at (r, s, t), each node's shape values
+// formed where they are summed (all 32 held at once go to the stack): the same values, summed in the
+// same order.
+PBVR_FN void EvalHexahedronLanes(const floatL v[24], const floatL sv[8], floatL r, floatL s, floatL t, floatL x[3],
+                                 floatL* value, floatL* absDetJ) {
+  floatL rm = 1.0f - r, sm = 1.0f - s, tm = 1.0f - t, j0[3], j1[3], j2[3], f = (floatL)(0.0f);
+  #pragma unroll
+  for (int k = 0; k < 3; ++k) x[k] = j0[k] = j1[k] = j2[k] = (floatL)(0.0f);
+  #pragma unroll
+  for (int i = 0; i < 8; ++i) {
+    floatL N, dN[3];
+    HexNodeLanes(i, r, s, t, rm, sm, tm, &N, dN);
+    AddNodeLanes(v, sv, i, N, dN, x, j0, j1, j2, &f);
+  }
+  *value = f;
+  *absDetJ = fabs(Det3Lanes(j0, j1, j2));
+}
+
 PBVR_FN void EvalWedgeLanes(const floatL v[24], const floatL sv[8], floatL r, floatL s, floatL t, floatL x[3],
                             floatL* value, floatL* absDetJ) {
-  floatL tm = 1.0f - t, w = 1.0f - r - s;
-  floatL j0[3], j1[3], j2[3], f = (floatL)(0.0f);
+  floatL tm = 1.0f - t, w = 1.0f - r - s, j0[3], j1[3], j2[3], f = (floatL)(0.0f);
   #pragma unroll
   for (int k = 0; k < 3; ++k) x[k] = j0[k] = j1[k] = j2[k] = (floatL)(0.0f);
   #pragma unroll
   for (int i = 0; i < 8; ++i) {
     floatL N, dN[3];
     WedgeNodeLanes(i, r, s, t, w, tm, &N, dN);
-    #pragma unroll
-    for (int k = 0; k < 3; ++k) {
-      floatL c = v[3 * i + k];
-      x[k] += N * c; j0[k] += dN[0] * c; j1[k] += dN[1] * c; j2[k] += dN[2] * c;
-    }
-    f += N * sv[i];
+    AddNodeLanes(v, sv, i, N, dN, x, j0, j1, j2, &f);
   }
   *value = f;
   *absDetJ = fabs(Det3Lanes(j0, j1, j2));
