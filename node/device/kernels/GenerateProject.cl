@@ -330,7 +330,6 @@ PBVR_FN int InsertCell(CandidateBatch* cb, int n, const CellData* cd, const Cell
 // ...): a batch of one slot broadcasts its fields, several permute them (SlotLanes). Held as
 // vectors for a whole batch, the ~45 fields outnumber the vector registers and go to the stack.
 typedef struct {
-  const CandidateBatch* cb;
   const CellSlots* f;
   intL idx;             // the lane's slot (lanes past n: slot 0)
   int one;              // the batch holds one slot (broadcast, no permutes)
@@ -360,7 +359,6 @@ PBVR_FN floatL CellTauConst(const LaneCells* c) { return PBVR_SLOT(c, tauConst);
 
 PBVR_FN LaneCells LaneCellsOf(const CandidateBatch* cb, int n, int one) {
   LaneCells c;
-  c.cb = cb;
   c.f = &cb->f;
   c.idx = select((intL)(0), vloadL(0, cb->slot), PBVR_LANE_INDEX < n);
   c.one = one;
